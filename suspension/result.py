@@ -1,0 +1,166 @@
+"""The outcome of one simulation run: time histories, residuals and statistics."""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .model import COORDINATE_NAMES, ELEMENTS, TruckModel
+
+
+@dataclass
+class IntegratorStats:
+    """Work the integrator did (as SUNDIALS counts it) and the wall time.
+
+    ``jac_evals`` counts the setups of the Newton iteration matrix: CasADi
+    hands SUNDIALS an exact Jacobian, evaluated once per setup.  ``wall_s``
+    is the time spent integrating (restarts and consistent re-initialisation
+    included); ``setup_s`` the time to build the integrators.
+    """
+
+    steps: int
+    rhs_evals: int
+    jac_evals: int
+    error_test_failures: int
+    nonlinear_iterations: int
+    nonlinear_convergence_failures: int
+    last_step: float
+    last_order: int
+    wall_s: float
+    setup_s: float = 0.0
+
+    @classmethod
+    def from_casadi(cls, stats: dict[str, Any], wall_s: float,
+                    setup_s: float = 0.0) -> "IntegratorStats":
+        return cls(steps=int(stats["nsteps"]), rhs_evals=int(stats["nfevals"]),
+                   jac_evals=int(stats["nlinsetups"]),
+                   error_test_failures=int(stats["netfails"]),
+                   nonlinear_iterations=int(stats["nniters"]),
+                   nonlinear_convergence_failures=int(stats["nncfails"]),
+                   last_step=float(stats["hlast"]), last_order=int(stats["qlast"]),
+                   wall_s=float(wall_s), setup_s=float(setup_s))
+
+    def as_dict(self) -> dict[str, float]:
+        return dict(self.__dict__)
+
+
+@dataclass
+class SimulationResult:
+    """Time histories of a run on the nonlinear truck.
+
+    Attributes
+    ----------
+    t : (N,) array
+        Output times (s).
+    p, v, accelerations : (N, 11) arrays
+        Coordinates, velocities and accelerations v̇ (SI units, rad for angles).
+    lam : (N,) array
+        Constraint force λ of the load hinge (N).
+    road : (N, 4) array
+        Road inputs (u_rear, u_front, u_rear_dot, u_front_dot).
+    element_forces : (N, 10) array
+        Passive force of every element, in the order of
+        :data:`~suspension.model.ELEMENTS` (N).
+    actuator_forces : (N, n_a) array
+        Actuator force in parallel with each of ``model.actuators`` (N).
+    g, Gv : (N,) arrays
+        Position and velocity constraint residuals.
+    stats : IntegratorStats
+        Steps, evaluations, failures and wall time.
+    formulation : str
+        Name of the formulation integrated.
+    """
+
+    t: np.ndarray
+    p: np.ndarray
+    v: np.ndarray
+    accelerations: np.ndarray
+    lam: np.ndarray
+    road: np.ndarray
+    element_forces: np.ndarray
+    actuator_forces: np.ndarray
+    g: np.ndarray
+    Gv: np.ndarray
+    stats: IntegratorStats
+    formulation: str
+    model: TruckModel = field(repr=False)
+    road_description: str = ""
+    tolerances: dict[str, float] = field(default_factory=dict)
+
+    # -- derived signals -----------------------------------------------------
+    def force(self, element: str) -> np.ndarray:
+        """Passive force history of one element, e.g. ``"13"`` (N)."""
+        return self.element_forces[:, ELEMENTS.index(element)]
+
+    @property
+    def seat_acceleration(self) -> np.ndarray:
+        """Vertical acceleration of the driver seat, v̇9 (m/s²)."""
+        return self.accelerations[:, 8]
+
+    @property
+    def tyre_loads(self) -> np.ndarray:
+        """Vertical load of the rear and front tyre on the road, −F10 and −F20 (N)."""
+        return -self.element_forces[:, :2]
+
+    @property
+    def dynamic_tyre_loads(self) -> np.ndarray:
+        """Tyre loads minus their static values (N), columns rear, front."""
+        rest = self.model.equilibrium.rest_forces
+        return self.tyre_loads + np.array([rest["10"], rest["20"]])
+
+    @property
+    def max_constraint_residual(self) -> float:
+        """max |g(p(t))| over the output times (m)."""
+        return float(np.max(np.abs(self.g)))
+
+    def ride_summary(self) -> dict[str, float]:
+        """Peak and RMS seat acceleration and peak dynamic tyre loads."""
+        acc = self.seat_acceleration
+        dyn = self.dynamic_tyre_loads
+        return {
+            "seat_acc_peak": float(np.max(np.abs(acc))),
+            "seat_acc_rms": float(np.sqrt(np.mean(acc ** 2))),
+            "tyre_load_dyn_peak_rear": float(np.max(np.abs(dyn[:, 0]))),
+            "tyre_load_dyn_peak_front": float(np.max(np.abs(dyn[:, 1]))),
+        }
+
+    # -- export ----------------------------------------------------------------
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every time history by column name, in CSV order."""
+        cols: dict[str, np.ndarray] = {"t": self.t}
+        for i, name in enumerate(COORDINATE_NAMES):
+            cols[name] = self.p[:, i]
+        for i in range(len(COORDINATE_NAMES)):
+            cols[f"v{i + 1}"] = self.v[:, i]
+        for i in range(len(COORDINATE_NAMES)):
+            cols[f"a{i + 1}"] = self.accelerations[:, i]
+        cols["lambda"] = self.lam
+        for i, e in enumerate(ELEMENTS):
+            cols[f"F{e}"] = self.element_forces[:, i]
+        for i, e in enumerate(self.model.actuators):
+            cols[f"actuator{e}"] = self.actuator_forces[:, i]
+        for i, name in enumerate(("u_rear", "u_front", "u_rear_dot", "u_front_dot")):
+            cols[name] = self.road[:, i]
+        cols["g"] = self.g
+        cols["Gv"] = self.Gv
+        return cols
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the time histories as CSV with a header row; returns the path."""
+        path = Path(path)
+        cols = self.columns()
+        data = np.column_stack(list(cols.values()))
+        with path.open("w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(cols.keys())
+            writer.writerows(data.tolist())
+        return path
+
+    def plot(self, path: str | Path | None = None):
+        """Road, seat and tyre-force time histories; saved as PNG if ``path`` is given."""
+        from .plotting import plot_result
+        return plot_result(self, path)
