@@ -51,13 +51,13 @@ class Road:
         raise NotImplementedError
 
     def breakpoints(self) -> tuple[float, ...]:
-        """Distances (m) where the profile or its slope may jump.
+        """Distances (m) where the slope of the profile jumps.
 
-        The simulator restarts its integrator when a wheel passes one, as a
-        BDF code must at a discontinuity; x = 0, where the road begins, is
-        one for every road.
+        There u̇ and with it the damper forces and accelerations jump, and the
+        simulator restarts its integrator, as a BDF code must at a
+        discontinuity.  The roads here are C¹ except where noted.
         """
-        return (0.0,)
+        return ()
 
     # -- shared -------------------------------------------------------------
     @property
@@ -167,6 +167,10 @@ class FourierRoad(Road):
             alpha[-1] /= 2.0
             beta[-1] = 0.0
         return alpha, beta
+
+    def breakpoints(self) -> tuple[float, ...]:
+        # the road starts at x = 0 with the series' slope: u̇ jumps there
+        return (0.0,)
 
     @property
     def period(self) -> float:
@@ -318,9 +322,6 @@ class ISO8608Road(Road):
         """One-sided displacement PSD Gd(n) (m³) at spatial frequencies n (cycles/m)."""
         return self.gd0 * (np.asarray(n, dtype=float) / self.N0) ** (-self.WAVINESS)
 
-    def breakpoints(self) -> tuple[float, ...]:
-        return (0.0, self.taper, self.length - self.taper, self.length)
-
     def profile(self, x):
         z = 0
         for a, n, phi in zip(self.amplitudes, self.frequencies, self.phases):
@@ -358,9 +359,6 @@ class CosineBump(Road):
         self.bump_height = float(height)
         self.length = _check_positive("length", length, "m")
         self.start = _check_positive("start", start, "m", allow_zero=True)
-
-    def breakpoints(self) -> tuple[float, ...]:
-        return (0.0, self.start, self.start + self.length)
 
     def profile(self, x):
         s = (x - self.start) / self.length
@@ -400,10 +398,6 @@ class Pothole(Road):
             raise ValueError(f"edge must be at most length/2 = {self.length / 2:g} m, "
                              f"got {edge!r}")
         self.start = _check_positive("start", start, "m", allow_zero=True)
-
-    def breakpoints(self) -> tuple[float, ...]:
-        s, L, e = self.start, self.length, self.edge
-        return (0.0, s, s + e, s + L - e, s + L)
 
     def profile(self, x):
         s = x - self.start

@@ -80,20 +80,33 @@ class Formulation:
         return ca.mtimes(ca.DM(m.M), w) - m.applied_forces(p, v, u, a) \
             + G.T * (lam_scaled / self.lambda_scale)
 
+    def consistent_algebraic(self, x, u, a):
+        """Algebraic unknowns consistent with the differential state x.
+
+        w and λ from the index-1 system, μ = 0: on g = 0, G v = 0 every
+        constraint of every formulation then holds.  Works on numbers and on
+        CasADi symbols alike.
+        """
+        n = self.model.n_p
+        w, lam = self.model.accelerations(x[:n], x[n:], u, a)
+        extra = [0] * (self.n_z - n - 1)
+        return ca.vertcat(w, lam * self.lambda_scale, *extra)
+
     def initial_values(self, p0: np.ndarray, v0: np.ndarray, u0: np.ndarray,
                        a0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Consistent (x0, z0) from coordinates and velocities.
 
-        p10 and v10 are recomputed from g = 0 and G v = 0, w and λ from the
-        index-1 system, μ = 0; so every constraint of every formulation holds
-        at t0.
+        p10 and v10 are recomputed from g = 0 and G v = 0, then z from
+        :meth:`consistent_algebraic`.
         """
         p0, v0 = self.model.project(p0, v0)
-        w, lam = self.model.accelerations(p0, v0, u0, a0)
-        z0 = np.zeros(self.n_z)
-        z0[:self.model.n_p] = np.array(w).ravel()
-        z0[self.model.n_p] = float(lam) * self.lambda_scale
-        return np.concatenate([p0, v0]), z0
+        x0 = np.concatenate([p0, v0])
+        return x0, np.array(self.consistent_algebraic(x0, u0, a0)).ravel()
+
+    def project(self, x: np.ndarray) -> np.ndarray:
+        """Put x back on g = 0, G v = 0 (p10, v10 from the other coordinates)."""
+        n = self.model.n_p
+        return np.concatenate(self.model.project(x[:n], x[n:]))
 
     def unpack(self, x: np.ndarray, z: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -210,11 +223,17 @@ class StateSpace(Formulation):
         nq = self.n_x // 2
         return self.model.state_space_rhs(x[:nq], x[nq:], u, a), ca.SX(0, 1)
 
+    def consistent_algebraic(self, x, u, a):
+        return ca.DM(0, 1)
+
     def initial_values(self, p0, v0, u0, a0):
         keep = list(self.model.state_space_indices)
         p0 = np.asarray(p0, dtype=float)
         v0 = np.asarray(v0, dtype=float)
         return np.concatenate([p0[keep], v0[keep]]), np.zeros(0)
+
+    def project(self, x):
+        return x
 
     def unpack(self, x, z):
         nq = self.n_x // 2

@@ -83,7 +83,7 @@ def _captured_output(log: io.StringIO):
                     os.dup2(tmp.fileno(), fd)
                 except OSError:  # no such descriptor (embedded interpreters)
                     pass
-            with contextlib.redirect_stdout(log):
+            with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
                 yield
         finally:
             for stream in (sys.stdout, sys.stderr):
@@ -241,21 +241,21 @@ class Simulator:
         zs = np.empty((form.n_z, grid.size))
         xs[:, 0], zs[:, 0] = x0, z0
         totals: list[dict] = []
+        setup = 0.0
         tic = time.perf_counter()
         if a_values is None:
             # one integrator call per smooth stretch of road, restarted at the kinks
             cuts = [t0, *(b for b in self._breakpoints() if t0 < b < t_end), t_end]
             dae = form.dae(self._road_inputs(t), a_expr)
             dae["t"] = t
-            segments = []
+            x = x0
             for ta, tb in zip(cuts[:-1], cuts[1:]):
                 idx = np.nonzero((grid > ta) & (grid <= tb))[0]
                 times = grid[idx] if idx.size and grid[idx[-1]] >= tb else np.r_[grid[idx], tb]
-                segments.append((ta, idx, self._make_integrator(dae, float(ta), times)))
-            setup = time.perf_counter() - tic
-            x = x0
-            for ta, idx, integrator in segments:
-                x, z = self._restart(x, ta, self._force_at(ta, forces, a_fun))
+                x, z, xdot, _ = self._restart(x, ta, self._force_at(ta, forces, a_fun))
+                built = time.perf_counter()
+                integrator = self._make_integrator(dae, float(ta), times, xdot)
+                setup += time.perf_counter() - built
                 out = self._call(integrator, {"x0": x, "z0": z}, lambda s: s)
                 totals.append(integrator.stats())
                 xo = np.array(out["xf"]).reshape(form.n_x, -1)
@@ -298,25 +298,62 @@ class Simulator:
             opts["abstol"] = self.atol
         return opts
 
-    def _make_integrator(self, dae: dict, t_start: float, times) -> ca.Function:
+    def _make_integrator(self, dae: dict, t_start: float, times,
+                         xdot0: np.ndarray | None = None) -> ca.Function:
+        opts = self._options()
         if self.formulation.n_z == 0:
             dae = {k: val for k, val in dae.items() if k not in ("z", "alg")}
-        return ca.integrator("truck", self.solver, dae, t_start, list(times), self._options())
+        elif xdot0 is not None:
+            # IDAS starts from ẋ(t0); CasADi would otherwise assume 0, which is
+            # inconsistent wherever the truck accelerates
+            opts["init_xdot"] = [float(v) for v in xdot0]
+        return ca.integrator("truck", self.solver, dae, t_start, list(times), opts)
+
+    def _restart_function(self) -> ca.Function:
+        """(x, t, a) -> (z, ẋ, ż): a consistent start for IDAS at any state.
+
+        z from the index-1 system, ẋ = ode(x, z), and ż its exact time
+        derivative along the solution (road accelerations included).
+        """
+        if getattr(self, "_restart_fn", None) is None:
+            form = self.formulation
+            t = ca.SX.sym("t")
+            a = ca.SX.sym("a", self.model.n_a)
+            x = ca.SX.sym("x", form.n_x)
+            u = self._road_inputs(t)
+            z = ca.SX(form.consistent_algebraic(x, u, a))
+            dae = form.dae(u, a)
+            xdot = ca.substitute(dae["ode"], ca.vertcat(dae["x"], dae["z"]), ca.vertcat(x, z))
+            zdot = ca.jtimes(z, x, xdot) + ca.jacobian(z, t)
+            self._restart_fn = ca.Function("restart", [x, t, a], [z, xdot, zdot])
+        return self._restart_fn
 
     def _step_integrator(self) -> ca.Function:
-        """One-interval integrator in normalised time, reused for every interval.
+        """One-interval integrator, built once and reused for every interval.
 
-        Parameters (t_start, duration, forces); t = t_start + duration · s with
-        s ∈ [0, 1], so the same function integrates any interval.
+        Time is normalised, t = t_start + duration · s with s ∈ [0, 1], and the
+        unknowns are deviations from the tangent at the start,
+        ξ = x − x₀ − (t − t₀) ẋ₀ and ζ = z − z₀ − (t − t₀) ż₀, so that
+        ξ = ζ = 0 with zero derivatives is a consistent start for IDAS
+        whatever the state (CasADi fixes IDAS's initial derivatives when the
+        integrator is built).  Parameters (t₀, duration, forces, x₀, ẋ₀, z₀, ż₀).
         """
         if getattr(self, "_step", None) is None:
+            form, n_a = self.formulation, self.model.n_a
+            n_x, n_z = form.n_x, form.n_z
             s = ca.SX.sym("s")
-            par = ca.SX.sym("par", 2 + self.model.n_a)
-            t = par[0] + par[1] * s
-            dae = self.formulation.dae(self._road_inputs(t), par[2:])
-            dae["ode"] = dae["ode"] * par[1]
-            dae.update({"t": s, "p": par})
-            self._step = self._make_integrator(dae, 0.0, [1.0])
+            par = ca.SX.sym("par", 2 + n_a + 2 * n_x + 2 * n_z)
+            t_start, duration, a = par[0], par[1], par[2:2 + n_a]
+            x0, xdot0, z0, zdot0 = ca.vertsplit(par[2 + n_a:],
+                                                np.cumsum([0, n_x, n_x, n_z, n_z]).tolist())
+            dae = form.dae(self._road_inputs(t_start + duration * s), a)
+            xi, zeta = ca.SX.sym("xi", n_x), ca.SX.sym("zeta", n_z)
+            tau = duration * s
+            ode, alg = ca.substitute([dae["ode"], dae["alg"]], [dae["x"], dae["z"]],
+                                     [x0 + tau * xdot0 + xi, z0 + tau * zdot0 + zeta])
+            self._step = self._make_integrator(
+                {"x": xi, "z": zeta, "p": par, "t": s, "ode": duration * (ode - xdot0),
+                 "alg": alg}, 0.0, [1.0])
         return self._step
 
     def _advance(self, step: ca.Function, x: np.ndarray, ta: float, tb: float,
@@ -324,11 +361,12 @@ class Simulator:
         """Integrate from ta to tb under constant forces a, restarting at road kinks."""
         cuts = [ta, *(b for b in self._breakpoints() if ta < b < tb), tb]
         for t1, t2 in zip(cuts[:-1], cuts[1:]):
-            x, z = self._restart(x, t1, a)
-            out = self._call(step, {"x0": x, "z0": z, "p": np.r_[t1, t2 - t1, a]},
+            x, z, xdot, zdot = self._restart(x, t1, a)
+            out = self._call(step, {"x0": np.zeros_like(x), "z0": np.zeros_like(z),
+                                    "p": np.r_[t1, t2 - t1, a, x, xdot, z, zdot]},
                              lambda s, t1=t1, t2=t2: t1 + s * (t2 - t1))
             totals.append(step.stats())
-            x = np.array(out["xf"]).ravel()
+            x = x + (t2 - t1) * xdot + np.array(out["xf"]).ravel()
         return x
 
     def _force_at(self, t: float, forces: ForceSpec, a_fun) -> np.ndarray:
@@ -339,13 +377,11 @@ class Simulator:
             return np.zeros(self.model.n_a)
         return np.asarray(forces, dtype=float).ravel()
 
-    def _restart(self, x: np.ndarray, t: float, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Consistent algebraic unknowns for differential state x at time t under forces a."""
-        form, m = self.formulation, self.model
-        if form.n_z == 0:
-            return x, np.zeros(0)
-        u = self._road_numeric(np.array([t]))[0]
-        return form.initial_values(x[:m.n_p], x[m.n_p:], u, a)
+    def _restart(self, x: np.ndarray, t: float, a: np.ndarray):
+        """Project x onto the constraints and give (x, z, ẋ, ż) at time t."""
+        x = self.formulation.project(np.asarray(x, dtype=float))
+        z, xdot, zdot = (np.array(o).ravel() for o in self._restart_function()(x, t, a))
+        return x, z, xdot, zdot
 
     def _call(self, integrator: ca.Function, args: dict, to_time) -> dict:
         if self.formulation.n_z == 0:
