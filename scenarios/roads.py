@@ -44,6 +44,7 @@ class Road:
         self.speed = _check_positive("speed", speed, "m/s")
         self.wheelbase = _check_positive("wheelbase", wheelbase, "m")
         self._fn: ca.Function | None = None
+        self._maps: dict[int, ca.Function] = {}
 
     # -- to be provided -----------------------------------------------------
     def profile(self, x: ca.SX) -> ca.SX:
@@ -77,7 +78,9 @@ class Road:
     def height(self, x: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
         """Height z (m) and slope dz/dx at distances ``x`` (m)."""
         x = np.atleast_1d(np.asarray(x, dtype=float))
-        z, dz = self._height_function.map(x.size)(x.reshape(1, -1))
+        if x.size not in self._maps:
+            self._maps[x.size] = self._height_function.map(x.size)
+        z, dz = self._maps[x.size](x.reshape(1, -1))
         return np.array(z).ravel(), np.array(dz).ravel()
 
     def wheel_inputs(self, t):

@@ -253,6 +253,17 @@ class TruckModel:
         self.accelerations_given_lambda = ca.Function(
             "accelerations_given_lambda", args + [lam], [Minv * (f - G.T * lam)],
             names + ["lam"], ["w"])
+        self._maps: dict[tuple[str, int], ca.Function] = {}
+        # everything a simulation result reports, in one pass per time point
+        F_vec = ca.vertcat(*(F[e] for e in ELEMENTS))
+        Gv = ca.mtimes(G, v)
+        w_given = Minv * (f - G.T * lam)
+        self.signals = ca.Function(
+            "signals", args + [lam], [w_given, F_vec, g, Gv], names + ["lam"],
+            ["w", "F", "g", "Gv"], {"cse": True})
+        self.signals_kkt = ca.Function(
+            "signals_kkt", args, [w, lam_kkt, F_vec, g, Gv], names,
+            ["w", "lam", "F", "g", "Gv"], {"cse": True})
         eq_res = f - G.T * self._lam_rest
         zeros = [ca.DM.zeros(s.shape) for s in args]
         residual = np.array(ca.Function("r", args, [eq_res])(*zeros)).ravel()
@@ -317,6 +328,16 @@ class TruckModel:
     def symbols(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
         """The symbols (p, v, u, a) every model function is built on."""
         return self._p, self._v, self._u, self._a
+
+    def evaluate_many(self, fn: ca.Function, *args: np.ndarray) -> list[np.ndarray]:
+        """Evaluate a model function at N points (arguments with N columns)."""
+        n = int(np.shape(args[0])[1])
+        key = (fn.name(), n)
+        if key not in self._maps:
+            self._maps[key] = fn.map(n)
+        out = self._maps[key](*args)
+        out = out if isinstance(out, (list, tuple)) else [out]
+        return [np.array(o) for o in out]
 
     def project(self, p: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Make (p, v) consistent with g = 0 and G v = 0 by setting p10 and v10."""

@@ -425,16 +425,13 @@ class Simulator:
         n = grid.size
         args = (p.T, v.T, road.T, a_grid.T.reshape(m.n_a, n))
         if lam is None:  # state space: λ from the index-1 system, exact on g = 0
-            w, lam = m.accelerations.map(n)(*args)
+            w, lam, F, g, Gv = m.evaluate_many(m.signals_kkt, *args)
         else:
-            w = m.accelerations_given_lambda.map(n)(*args, np.asarray(lam).reshape(1, -1))
-        F = np.array(m.element_forces.map(n)(*args)).T
-        g = np.array(m.constraint.map(n)(p.T)).ravel()
-        G = np.array(m.constraint_jacobian.map(n)(p.T)).reshape(n, m.n_p)
+            w, F, g, Gv = m.evaluate_many(m.signals, *args, np.asarray(lam).reshape(1, -1))
         return SimulationResult(
-            t=grid, p=p, v=v, accelerations=np.array(w).T, lam=np.asarray(lam).ravel(),
-            road=road, element_forces=F, actuator_forces=a_grid, g=g,
-            Gv=np.einsum("ij,ij->i", G, v), stats=stats, formulation=form.name, model=m,
+            t=grid, p=p, v=v, accelerations=w.T, lam=np.asarray(lam).ravel(),
+            road=road, element_forces=F.T, actuator_forces=a_grid, g=g.ravel(),
+            Gv=Gv.ravel(), stats=stats, formulation=form.name, model=m,
             road_description=self.road.describe() if hasattr(self.road, "describe") else "flat",
             tolerances={"rtol": self.rtol, "atol": self.atol, "atol_lambda": self.atol_lambda,
                         "lambda_scale": form.lambda_scale})

@@ -1,7 +1,12 @@
+import os
+
 import pytest
 
 from scenarios.roads import PaperRoad
 from suspension import TruckModel
+
+# tests write plots to files and never need a screen
+os.environ.setdefault("MPLBACKEND", "Agg")
 
 
 @pytest.fixture(scope="session")

@@ -1,0 +1,63 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from scenarios.cli import main
+
+
+def test_equilibrium_json(capsys):
+    assert main(["equilibrium", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["lambda"] == pytest.approx(-68000.7009, rel=1e-6)
+    assert set(out["Feq"]) == {"10", "20", "13", "23", "34", "43", "35", "53", "56", "37"}
+    assert out["max_residual"] < 1e-6
+
+
+def test_simulate_json_csv_and_plot(tmp_path, capsys):
+    csv, png = tmp_path / "run.csv", tmp_path / "run.png"
+    code = main(["simulate", "--t-end", "2", "--json", "--save", str(csv), "--plot", str(png)])
+    assert code == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("steps", "rhs_evals", "jac_evals", "max_constraint_residual", "wall_s",
+                "lambda_equilibrium", "seat_acc_rms", "tyre_load_dyn_peak_rear"):
+        assert key in out
+    assert out["steps"] > 0 and out["max_constraint_residual"] < 1e-6
+    data = np.loadtxt(csv, delimiter=",", skiprows=1)
+    assert data.shape[0] == 201
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("road", ["iso:C", "bump", "pothole"])
+def test_simulate_other_roads(road, capsys):
+    assert main(["simulate", "--road", road, "--speed", "15", "--t-end", "1", "--plot", "",
+                 "--formulation", "state-space", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["speed"] == 15.0 and out["seat_acc_peak"] > 0
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["simulate", "--road", "iso:Q"], "road_class must be one of"),
+    (["simulate", "--speed", "-3"], "--speed: must be a finite number > 0"),
+    (["simulate", "--formulation", "index9"], "invalid choice"),
+])
+def test_bad_arguments_exit_with_a_clear_message(argv, fragment, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert fragment in capsys.readouterr().err
+
+
+def test_failed_integration_exits_nonzero(capsys):
+    assert main(["simulate", "--formulation", "index3", "--plot", ""]) == 1
+    assert "index3 integration failed at t =" in capsys.readouterr().err
+
+
+def test_module_entry_point_runs_as_a_program(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "scenarios.cli", "simulate", "--t-end", "1",
+                           "--plot", ""], capture_output=True, text=True, cwd=tmp_path,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "seat acceleration" in proc.stdout
