@@ -162,7 +162,7 @@ class Simulator:
         return np.asarray(self.road.wheel_inputs(t), dtype=float).reshape(t.size, -1)
 
     def _forces(self, forces: ForceSpec, t: ca.SX, grid: np.ndarray):
-        """Symbolic actuator forces and the numeric piecewise-constant input, if any."""
+        """(symbolic forces, values held per output interval, function of t): one is used."""
         n_a = self.model.n_a
         if forces is None:
             return ca.SX.zeros(n_a), None, None
@@ -187,8 +187,7 @@ class Simulator:
         if arr.ndim == 2 and arr.shape == (n_int, n_a):
             if not np.all(np.isfinite(arr)):
                 raise ValueError("forces must be finite")
-            u = ca.SX.sym("a", n_a)
-            return u, arr, None
+            return None, arr, None
         raise ValueError(f"forces must be None, a callable of t, {n_a} constant values, or an "
                          f"array of shape ({n_int}, {n_a}) held over the output intervals; "
                          f"got shape {arr.shape}")
@@ -241,9 +240,11 @@ class Simulator:
         zs = np.empty((form.n_z, grid.size))
         xs[:, 0], zs[:, 0] = x0, z0
         totals: list[dict] = []
-        setup = 0.0
         tic = time.perf_counter()
-        if a_values is None:
+        self._restart_function()
+        step = self._step_integrator() if a_values is not None else None
+        setup = time.perf_counter() - tic
+        if step is None:
             # one integrator call per smooth stretch of road, restarted at the kinks
             cuts = [t0, *(b for b in self._breakpoints() if t0 < b < t_end), t_end]
             dae = form.dae(self._road_inputs(t), a_expr)
@@ -264,8 +265,6 @@ class Simulator:
                     zs[:, idx] = np.array(out["zf"]).reshape(form.n_z, -1)[:, :idx.size]
                 x = xo[:, -1]
         else:
-            step = self._step_integrator()
-            setup = time.perf_counter() - tic
             x = x0
             for k in range(grid.size - 1):
                 x = self._advance(step, x, grid[k], grid[k + 1], a_values[k], totals)
