@@ -64,6 +64,7 @@ def _sum_stats(all_stats: list[dict]) -> dict:
     return total
 
 
+Feedback = Callable[[float, np.ndarray, np.ndarray, np.ndarray], Sequence[float]]
 ForceSpec = None | Sequence[float] | np.ndarray | Callable[[ca.SX], object]
 
 
@@ -194,7 +195,8 @@ class Simulator:
 
     def run(self, t_end: float, *, dt_out: float = 0.01, t0: float = 0.0,
             forces: ForceSpec = None, p0: np.ndarray | None = None,
-            v0: np.ndarray | None = None) -> SimulationResult:
+            v0: np.ndarray | None = None, feedback: Feedback | None = None,
+            hold: int = 1) -> SimulationResult:
         """Integrate from ``t0`` to ``t_end`` and return the time histories.
 
         Parameters
@@ -212,6 +214,13 @@ class Simulator:
         p0, v0 : arrays of 11, optional
             Initial coordinates and velocities (default the equilibrium, 0);
             p10 and v10 are adjusted to satisfy the constraints.
+        feedback : callable, optional
+            ``feedback(t, p, v, a_prev) -> forces``, called every ``hold``
+            output intervals with the plant's coordinates and velocities; the
+            forces it returns are held until the next call (a sampled
+            controller with sample time ``hold · dt_out``).  Excludes ``forces``.
+        hold : int
+            Output intervals per feedback sample.
 
         Raises
         ------
@@ -226,8 +235,14 @@ class Simulator:
                              f"got {dt_out!r}")
         n_out = int(round((t_end - t0) / dt_out))
         grid = np.linspace(t0, t_end, max(n_out, 1) + 1)
+        if not (isinstance(hold, (int, np.integer)) and hold >= 1):
+            raise ValueError(f"hold must be an integer >= 1, got {hold!r}")
+        if feedback is not None and (forces is not None or not callable(feedback)):
+            raise ValueError("give either forces or a callable feedback, not both")
         t = ca.SX.sym("t")
         a_expr, a_values, a_fun = self._forces(forces, t, grid)
+        if feedback is not None:
+            a_values = np.full((grid.size - 1, m.n_a), np.nan)  # filled as the run goes
         p0 = np.zeros(m.n_p) if p0 is None else np.asarray(p0, dtype=float)
         v0 = np.zeros(m.n_p) if v0 is None else np.asarray(v0, dtype=float)
         if p0.shape != (m.n_p,) or v0.shape != (m.n_p,) or not (
@@ -242,9 +257,10 @@ class Simulator:
         totals: list[dict] = []
         tic = time.perf_counter()
         self._restart_function()
-        step = self._step_integrator() if a_values is not None else None
+        if a_values is not None:
+            self._step_integrator(hold)
         setup = time.perf_counter() - tic
-        if step is None:
+        if a_values is None:
             # one integrator call per smooth stretch of road, restarted at the kinks
             cuts = [t0, *(b for b in self._breakpoints() if t0 < b < t_end), t_end]
             dae = form.dae(self._road_inputs(t), a_expr)
@@ -266,10 +282,23 @@ class Simulator:
                 x = xo[:, -1]
         else:
             x = x0
-            for k in range(grid.size - 1):
-                x = self._advance(step, x, grid[k], grid[k + 1], a_values[k], totals)
-                xs[:, k + 1] = x
-                zs[:, k + 1] = self._restart(x, grid[k + 1], a_values[k])[1]
+            a_prev = np.zeros(m.n_a)
+            for k in range(0, grid.size - 1, hold):
+                kb = min(k + hold, grid.size - 1)
+                if feedback is not None:
+                    p, v, _ = form.unpack(x.reshape(-1, 1), zs[:, k:k + 1])
+                    a_now = np.asarray(feedback(float(grid[k]), p[0], v[0], a_prev),
+                                       dtype=float).reshape(m.n_a)
+                    if not np.all(np.isfinite(a_now)):
+                        raise SimulationError(form.name, float(grid[k]),
+                                              f"feedback returned non-finite forces {a_now}")
+                    a_values[k:kb] = a_now
+                    a_prev = a_now
+                xs[:, k + 1:kb + 1], zs[:, k + 1:kb + 1] = self._advance(
+                    x, grid[k:kb + 1], a_values[k], totals)
+                x = xs[:, kb]
+            if feedback is not None:
+                a_grid = np.vstack([a_values[:1], a_values])
         wall = time.perf_counter() - tic - setup
         if not np.all(np.isfinite(xs)):
             bad = int(np.argmax(~np.all(np.isfinite(xs), axis=0)))
@@ -327,17 +356,19 @@ class Simulator:
             self._restart_fn = ca.Function("restart", [x, t, a], [z, xdot, zdot])
         return self._restart_fn
 
-    def _step_integrator(self) -> ca.Function:
-        """One-interval integrator, built once and reused for every interval.
+    def _step_integrator(self, n_out: int = 1) -> ca.Function:
+        """Integrator over one held-force interval, built once per ``n_out``.
 
-        Time is normalised, t = t_start + duration · s with s ∈ [0, 1], and the
-        unknowns are deviations from the tangent at the start,
-        ξ = x − x₀ − (t − t₀) ẋ₀ and ζ = z − z₀ − (t − t₀) ż₀, so that
-        ξ = ζ = 0 with zero derivatives is a consistent start for IDAS
-        whatever the state (CasADi fixes IDAS's initial derivatives when the
-        integrator is built).  Parameters (t₀, duration, forces, x₀, ẋ₀, z₀, ż₀).
+        Time is normalised, t = t_start + duration · s with s ∈ [0, 1] and
+        outputs at s = 1/n_out, 2/n_out, …, 1; the unknowns are deviations
+        from the tangent at the start, ξ = x − x₀ − (t − t₀) ẋ₀ and
+        ζ = z − z₀ − (t − t₀) ż₀, so that ξ = ζ = 0 with zero derivatives is
+        a consistent start for IDAS whatever the state (CasADi fixes IDAS's
+        initial derivatives when the integrator is built).  Parameters
+        (t₀, duration, forces, x₀, ẋ₀, z₀, ż₀).
         """
-        if getattr(self, "_step", None) is None:
+        cache = self.__dict__.setdefault("_steps", {})
+        if n_out not in cache:
             form, n_a = self.formulation, self.model.n_a
             n_x, n_z = form.n_x, form.n_z
             s = ca.SX.sym("s")
@@ -350,23 +381,38 @@ class Simulator:
             tau = duration * s
             ode, alg = ca.substitute([dae["ode"], dae["alg"]], [dae["x"], dae["z"]],
                                      [x0 + tau * xdot0 + xi, z0 + tau * zdot0 + zeta])
-            self._step = self._make_integrator(
+            cache[n_out] = self._make_integrator(
                 {"x": xi, "z": zeta, "p": par, "t": s, "ode": duration * (ode - xdot0),
-                 "alg": alg}, 0.0, [1.0])
-        return self._step
+                 "alg": alg}, 0.0, np.linspace(0.0, 1.0, n_out + 1)[1:])
+        return cache[n_out]
 
-    def _advance(self, step: ca.Function, x: np.ndarray, ta: float, tb: float,
-                 a: np.ndarray, totals: list) -> np.ndarray:
-        """Integrate from ta to tb under constant forces a, restarting at road kinks."""
-        cuts = [ta, *(b for b in self._breakpoints() if ta < b < tb), tb]
-        for t1, t2 in zip(cuts[:-1], cuts[1:]):
-            x, z, xdot, zdot = self._restart(x, t1, a)
-            out = self._call(step, {"x0": np.zeros_like(x), "z0": np.zeros_like(z),
-                                    "p": np.r_[t1, t2 - t1, a, x, xdot, z, zdot]},
-                             lambda s, t1=t1, t2=t2: t1 + s * (t2 - t1))
-            totals.append(step.stats())
-            x = x + (t2 - t1) * xdot + np.array(out["xf"]).ravel()
-        return x
+    def _advance(self, x: np.ndarray, times: np.ndarray, a: np.ndarray,
+                 totals: list) -> tuple[np.ndarray, np.ndarray]:
+        """States x and algebraic unknowns z at times[1:], from x at times[0],
+        under constant forces a; restarts where a wheel passes a kink of the road.
+        """
+        ta, tb = float(times[0]), float(times[-1])
+        cut = next((b for b in self._breakpoints() if ta < b < tb), None)
+        if cut is not None:
+            if len(times) > 2:  # split the block into single intervals
+                pieces = []
+                for t1, t2 in zip(times[:-1], times[1:]):
+                    pieces.append(self._advance(x, np.array([t1, t2]), a, totals))
+                    x = pieces[-1][0][:, -1]
+                return tuple(np.hstack(part) for part in zip(*pieces))
+            x = self._advance(x, np.array([ta, cut]), a, totals)[0][:, -1]
+            return self._advance(x, np.array([cut, tb]), a, totals)
+        step = self._step_integrator(len(times) - 1)
+        x, z, xdot, zdot = self._restart(x, ta, a)
+        out = self._call(step, {"x0": np.zeros_like(x), "z0": np.zeros_like(z),
+                                "p": np.r_[ta, tb - ta, a, x, xdot, z, zdot]},
+                         lambda s: ta + s * (tb - ta))
+        totals.append(step.stats())
+        tau = (times[1:] - ta)
+        xi = np.array(out["xf"]).reshape(x.size, -1)
+        zeta = np.array(out["zf"]).reshape(z.size, -1) if z.size else np.zeros((0, tau.size))
+        return (x.reshape(-1, 1) + np.outer(xdot, tau) + xi,
+                z.reshape(-1, 1) + np.outer(zdot, tau) + zeta)
 
     def _force_at(self, t: float, forces: ForceSpec, a_fun) -> np.ndarray:
         """Actuator forces at time t for forces given as None, constants or a function."""

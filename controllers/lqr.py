@@ -1,0 +1,166 @@
+"""LQR state feedback and LQG output feedback, designed on the linearised truck."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+
+from suspension import TruckModel
+from suspension.linear import linearize, state_names
+from suspension.ride import ISO2631Weighting
+
+from .base import Controller
+
+#: Performance outputs of the designs, in the order of their weights.
+PERFORMANCE_OUTPUTS = ("seat_acc", "tyre_force_rear", "tyre_force_front", "x13", "x23")
+
+
+@dataclass(frozen=True)
+class RideWeights:
+    """Weights of the quadratic ride cost, on normalised signals.
+
+    J = ∫ comfort·(W_k a_seat / 1 m/s²)² + road_holding·Σ(ΔF_tyre / F_static)²
+        + travel·Σ(x / travel_scale)² + effort·Σ(a / force_scale)² dt
+
+    Attributes
+    ----------
+    comfort, road_holding, travel, effort : float
+        Non-negative weights (effort > 0).
+    travel_scale : float
+        Suspension travel that counts as 1 (m).
+    force_scale : float
+        Actuator force that counts as 1 (N).
+    wk_shaping : bool
+        Weight the seat acceleration through ISO 2631-1 W_k (the controller
+        then runs the weighting filter on the measured seat acceleration).
+    """
+
+    comfort: float = 10.0
+    road_holding: float = 1.0
+    travel: float = 10.0
+    effort: float = 0.1
+    travel_scale: float = 0.1
+    force_scale: float = 1e4
+    wk_shaping: bool = True
+
+    def __post_init__(self):
+        for name in ("comfort", "road_holding", "travel"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        for name in ("effort", "travel_scale", "force_scale"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+
+
+@dataclass
+class DesignPlant:
+    """The linearised truck augmented for design: states, the actuator and road
+    inputs, and the normalised performance outputs z = C_z x + D_z a."""
+
+    A: np.ndarray
+    B: np.ndarray        # actuator inputs
+    E: np.ndarray        # road inputs (u_rear, u_front, u_rear_dot, u_front_dot)
+    Cz: np.ndarray
+    Dz: np.ndarray       # on actuator inputs
+    Fz: np.ndarray       # on road inputs
+    weights_vector: np.ndarray
+    n_plant: int
+    filter: control.StateSpace | None = field(default=None)
+    plant: control.StateSpace | None = field(default=None)
+
+
+def design_plant(model: TruckModel, weights: RideWeights) -> DesignPlant:
+    """Linearise and, with ``wk_shaping``, append the W_k filter on the seat acceleration."""
+    sys = linearize(model, outputs=PERFORMANCE_OUTPUTS, road_inputs=True)
+    n_a = model.n_a
+    A, B, C, D = (np.asarray(M) for M in (sys.A, sys.B, sys.C, sys.D))
+    Ba, Bu = B[:, :n_a], B[:, n_a:]
+    Da, Du = D[:, :n_a], D[:, n_a:]
+    rest = model.equilibrium.rest_forces
+    scale = np.array([1.0, -rest["10"], -rest["20"], weights.travel_scale, weights.travel_scale])
+    Cn, Dan, Dun = C / scale[:, None], Da / scale[:, None], Du / scale[:, None]
+    n = A.shape[0]
+    filt = None
+    if weights.wk_shaping:
+        filt = ISO2631Weighting("k", band_limiting=False).state_space()
+        Aw, Bw, Cw, Dw = (np.asarray(M) for M in (filt.A, filt.B, filt.C, filt.D))
+        nw = Aw.shape[0]
+        # seat acceleration s = C0 x + Da0 a + Du0 u drives the filter
+        A = np.block([[A, np.zeros((n, nw))], [Bw @ Cn[:1], Aw]])
+        Ba = np.vstack([Ba, Bw @ Dan[:1]])
+        Bu = np.vstack([Bu, Bw @ Dun[:1]])
+        Cn = np.vstack([np.hstack([Dw @ Cn[:1], Cw]), np.hstack([Cn[1:], np.zeros((4, nw))])])
+        Dan = np.vstack([Dw @ Dan[:1], Dan[1:]])
+        Dun = np.vstack([Dw @ Dun[:1], Dun[1:]])
+    q = np.array([weights.comfort, weights.road_holding, weights.road_holding,
+                  weights.travel, weights.travel])
+    return DesignPlant(A, Ba, Bu, Cn, Dan, Dun, q, n, filt, sys)
+
+
+def lqr_gain(dp: DesignPlant, weights: RideWeights) -> tuple[np.ndarray, np.ndarray]:
+    """State-feedback gain K (a = −K x) and the closed-loop eigenvalues."""
+    Q = dp.Cz.T @ np.diag(dp.weights_vector) @ dp.Cz
+    n_a = dp.B.shape[1]
+    R = dp.Dz.T @ np.diag(dp.weights_vector) @ dp.Dz + weights.effort * np.eye(n_a) \
+        / weights.force_scale ** 2
+    Q, R = (Q + Q.T) / 2, (R + R.T) / 2  # symmetric to rounding, as care() insists
+    N = dp.Cz.T @ np.diag(dp.weights_vector) @ dp.Dz
+    K, _, E = control.lqr(dp.A, dp.B, Q, R, N)
+    return np.asarray(K), np.asarray(E)
+
+
+class LQR(Controller):
+    """LQR state feedback a = −K x on the full plant state (and the W_k filter state).
+
+    Parameters
+    ----------
+    model : TruckModel
+        The plant (its actuators are the inputs).
+    weights : RideWeights
+        The ride cost.
+    sample_time : float
+        Sampling interval (s); the W_k filter runs discretised at this rate.
+    """
+
+    name = "lqr"
+
+    def __init__(self, model: TruckModel, weights: RideWeights = RideWeights(),
+                 sample_time: float = 0.01) -> None:
+        self.weights = weights
+        self.design = design_plant(model, weights)
+        self.K, self.poles = lqr_gain(self.design, weights)
+        if np.any(np.real(self.poles) >= 0):
+            raise RuntimeError(f"LQR design is not stabilising: poles {self.poles}")
+        meas = state_names(model) + (["seat_acc"] if weights.wk_shaping else [])
+        super().__init__(model, meas, sample_time)
+        self._filter = None
+        if weights.wk_shaping:
+            self._filter = control.c2d(self.design.filter, self.sample_time, method="zoh")
+        self.reset()
+
+    def reset(self) -> None:
+        self._xw = np.zeros(self.design.A.shape[0] - self.design.n_plant)
+
+    def update(self, t, y):
+        n = self.design.n_plant
+        x = np.concatenate([y[:n], self._xw])
+        a = -self.K @ x
+        if self._filter is not None:
+            # the filter state advances with the seat acceleration just measured
+            Fw = self._filter
+            self._xw = np.asarray(Fw.A) @ self._xw + np.asarray(Fw.B).ravel() * y[n]
+        return a
+
+    def closed_loop(self) -> control.StateSpace:
+        """Linear closed loop from the road inputs to performance outputs and forces."""
+        dp = self.design
+        A = dp.A - dp.B @ self.K
+        C = np.vstack([dp.Cz - dp.Dz @ self.K, -self.K])
+        D = np.vstack([dp.Fz, np.zeros((self.model.n_a, dp.E.shape[1]))])
+        outputs = ["z_" + n for n in PERFORMANCE_OUTPUTS] + [f"a{e}" for e in self.model.actuators]
+        return control.ss(A, dp.E, C, D, inputs=list(dp.plant.input_labels[self.model.n_a:]),
+                          outputs=outputs, name="lqr_closed_loop")

@@ -1,0 +1,232 @@
+"""Ride quality: ISO 2631-1 frequency weightings and the ride scorecard.
+
+The weighting is one object for two uses: a SciPy filter for measuring the
+weighted acceleration of a simulation, and a python-control state-space
+system for use as a design weight — so the metric and the weight agree.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import control
+import numpy as np
+from scipy import signal as sps
+
+from .model import ELEMENTS
+from .result import SimulationResult
+from .signals import signal_function
+
+#: Corner frequencies (Hz) and quality factors of ISO 2631-1:1997, Annex A.
+ISO2631_PARAMETERS: dict[str, dict[str, float]] = {
+    # vertical, seated/standing/recumbent: comfort and health
+    "k": {"f1": 0.4, "f2": 100.0, "f3": 12.5, "f4": 12.5, "Q4": 0.63,
+          "f5": 2.37, "Q5": 0.91, "f6": 3.35, "Q6": 0.91},
+    # horizontal
+    "d": {"f1": 0.4, "f2": 100.0, "f3": 2.0, "f4": 2.0, "Q4": 0.63},
+}
+
+
+class ISO2631Weighting:
+    """ISO 2631-1 frequency weighting W_k (vertical) or W_d (horizontal).
+
+    H(s) = H_h H_l H_t H_s: band limiting (2nd-order Butterworth high pass at
+    f1 and low pass at f2), the acceleration–velocity transition H_t and the
+    upward step H_s (W_k only), from the standard's analytic definitions.
+
+    Parameters
+    ----------
+    kind : {"k", "d"}
+        Which weighting.
+    band_limiting : bool
+        Include the band-limiting filters (the metric does; a design weight
+        usually leaves them out, keeping the weight proper and non-stiff).
+    """
+
+    def __init__(self, kind: str = "k", band_limiting: bool = True) -> None:
+        if kind not in ISO2631_PARAMETERS:
+            raise ValueError(f"kind must be one of {sorted(ISO2631_PARAMETERS)}, got {kind!r}")
+        self.kind = kind
+        self.band_limiting = bool(band_limiting)
+
+    def coefficients(self) -> tuple[np.ndarray, np.ndarray]:
+        """Numerator and denominator of H(s), in descending powers of s."""
+        c = ISO2631_PARAMETERS[self.kind]
+        w = {k: 2 * np.pi * v for k, v in c.items() if k.startswith("f")}
+        q1 = 1 / np.sqrt(2)
+        num, den = np.array([1.0]), np.array([1.0])
+
+        def mul(n, d):
+            nonlocal num, den
+            num, den = np.polymul(num, n), np.polymul(den, d)
+
+        if self.band_limiting:
+            mul([1.0, 0.0, 0.0], [1.0, w["f1"] / q1, w["f1"] ** 2])          # high pass
+            mul([w["f2"] ** 2], [1.0, w["f2"] / q1, w["f2"] ** 2])          # low pass
+        # transition: (1 + s/ω3) / (1 + s/(Q4 ω4) + s²/ω4²)
+        mul([1 / w["f3"], 1.0], [1 / w["f4"] ** 2, 1 / (c["Q4"] * w["f4"]), 1.0])
+        if "f5" in c:
+            # upward step: (1 + s/(Q5 ω5) + s²/ω5²)/(1 + s/(Q6 ω6) + s²/ω6²) · (ω5/ω6)²
+            k = (w["f5"] / w["f6"]) ** 2
+            mul(k * np.array([1 / w["f5"] ** 2, 1 / (c["Q5"] * w["f5"]), 1.0]),
+                [1 / w["f6"] ** 2, 1 / (c["Q6"] * w["f6"]), 1.0])
+        return num / den[0], den / den[0]
+
+    def gain(self, frequency_hz: np.ndarray | float) -> np.ndarray:
+        """|H(j 2π f)| at the given frequencies (Hz)."""
+        num, den = self.coefficients()
+        s = 2j * np.pi * np.asarray(frequency_hz, dtype=float)
+        return np.abs(np.polyval(num, s) / np.polyval(den, s))
+
+    def transfer_function(self) -> control.TransferFunction:
+        """H(s) as a python-control transfer function."""
+        return control.tf(*self.coefficients(), name=f"W{self.kind}")
+
+    def state_space(self) -> control.StateSpace:
+        """H(s) as a python-control state-space system (for design weights)."""
+        sys = control.tf2ss(self.transfer_function())
+        return control.ss(sys.A, sys.B, sys.C, sys.D, name=f"W{self.kind}")
+
+    def filter(self, x: np.ndarray, dt: float) -> np.ndarray:
+        """Weight a uniformly sampled signal (sample interval ``dt``, s).
+
+        The analogue filter is discretised by the bilinear transform,
+        pre-warped at the frequency where the weighting peaks; sample at
+        250 Hz or more for the band up to 80 Hz the standard weights.
+        """
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be a finite sample interval > 0 s, got {dt!r}")
+        num, den = self.coefficients()
+        fs = 1.0 / dt
+        f_peak = 6.0 if self.kind == "k" else 1.0
+        b, a = sps.bilinear(num, den, fs=_prewarped_rate(fs, f_peak))
+        return sps.lfilter(b, a, np.asarray(x, dtype=float))
+
+
+def _prewarped_rate(fs: float, f0: float) -> float:
+    """Sampling rate for scipy's bilinear transform that maps f0 exactly."""
+    if f0 >= fs / 2:
+        return fs
+    w0 = 2 * np.pi * f0
+    return w0 / (2 * np.tan(w0 / (2 * fs)))
+
+
+def running_rms(x: np.ndarray, dt: float, window: float = 1.0) -> np.ndarray:
+    """Running RMS over the last ``window`` seconds (ISO 2631-1 MTVV, linear)."""
+    n = max(int(round(window / dt)), 1)
+    c = np.concatenate([[0.0], np.cumsum(np.asarray(x) ** 2)])
+    k = np.arange(1, len(x) + 1)
+    lo = np.maximum(k - n, 0)
+    return np.sqrt((c[k] - c[lo]) / n)
+
+
+@dataclass
+class RideScorecard:
+    """Ride comfort, road holding, working space and actuator effort of one run."""
+
+    a_w: float                        # Wk-weighted RMS seat acceleration (m/s²)
+    vdv: float                        # vibration dose value (m/s^1.75)
+    mtvv: float                       # maximum transient vibration value, 1 s (m/s²)
+    crest_factor: float               # peak / RMS of the weighted acceleration
+    seat_acc_rms: float               # unweighted RMS seat acceleration (m/s²)
+    tyre_load_rms_rear: float         # dynamic tyre load RMS / static load
+    tyre_load_rms_front: float
+    tyre_load_min_rear: float         # minimum tyre load (N); < 0 means lift-off
+    tyre_load_min_front: float
+    lift_off: bool
+    travel_rms_rear: float            # RMS of x13 (m)
+    travel_rms_front: float           # RMS of x23 (m)
+    travel_peak_rear: float           # max |x13| (m)
+    travel_peak_front: float          # max |x23| (m)
+    travel_limit: float               # the limit the peaks are held against (m)
+    travel_within_limit: bool
+    actuator_rms: float               # largest RMS over the actuators (N)
+    actuator_peak: float              # largest |force| (N)
+    actuator_power_mean: float        # mean power the actuators put in (W)
+    actuator_power_positive_mean: float  # mean of the positive part (W)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def scorecard(result: SimulationResult, travel_limit: float = 0.1,
+              skip: float = 0.0) -> RideScorecard:
+    """The :class:`RideScorecard` of a simulation result.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run on a uniform output grid (250 Hz or finer for the weighting).
+    travel_limit : float
+        Suspension travel allowed each way from the design height (m); the
+        pneumatic springs bottom out at −(l + 1/s) ≈ −0.186 m.
+    skip : float
+        Seconds at the start left out (lead-in transients).
+    """
+    if not (np.isfinite(travel_limit) and travel_limit > 0):
+        raise ValueError(f"travel_limit must be a finite number > 0 m, got {travel_limit!r}")
+    t = result.t
+    dt = float(t[1] - t[0])
+    keep = t >= t[0] + skip
+    if keep.sum() < 10:
+        raise ValueError(f"skip = {skip} s leaves fewer than 10 samples")
+    model = result.model
+    a_w_t = ISO2631Weighting("k").filter(result.seat_acceleration, dt)[keep]
+    a_w = float(np.sqrt(np.mean(a_w_t ** 2)))
+    duration = dt * keep.sum()
+    fn = signal_function(model, ["x13", "x23", "x13_dot", "x23_dot"])
+    x = model.evaluate_many(fn, result.p.T, result.v.T, result.road.T,
+                            result.actuator_forces.T)[0].T[keep]
+    rest = model.equilibrium.rest_forces
+    static = np.array([-rest["10"], -rest["20"]])
+    loads = result.tyre_loads[keep]
+    dyn = loads - static
+    a = result.actuator_forces[keep]
+    # power the actuators deliver to the truck: −a_j · ẋ_j for actuator j on element j
+    rates = np.column_stack([_element_rate(model, e, result)[keep] for e in model.actuators]) \
+        if model.n_a else np.zeros((keep.sum(), 0))
+    power = -np.sum(a * rates, axis=1) if model.n_a else np.zeros(keep.sum())
+    peaks = np.max(np.abs(x[:, :2]), axis=0)
+    return RideScorecard(
+        a_w=a_w,
+        vdv=float((np.sum(a_w_t ** 4) * dt) ** 0.25),
+        mtvv=float(np.max(running_rms(a_w_t, dt))),
+        crest_factor=float(np.max(np.abs(a_w_t)) / a_w) if a_w > 0 else 0.0,
+        seat_acc_rms=float(np.sqrt(np.mean(result.seat_acceleration[keep] ** 2))),
+        tyre_load_rms_rear=float(np.sqrt(np.mean(dyn[:, 0] ** 2)) / static[0]),
+        tyre_load_rms_front=float(np.sqrt(np.mean(dyn[:, 1] ** 2)) / static[1]),
+        tyre_load_min_rear=float(loads[:, 0].min()),
+        tyre_load_min_front=float(loads[:, 1].min()),
+        lift_off=bool(loads.min() < 0),
+        travel_rms_rear=float(np.sqrt(np.mean(x[:, 0] ** 2))),
+        travel_rms_front=float(np.sqrt(np.mean(x[:, 1] ** 2))),
+        travel_peak_rear=float(peaks[0]), travel_peak_front=float(peaks[1]),
+        travel_limit=float(travel_limit),
+        travel_within_limit=bool(np.all(peaks <= travel_limit)),
+        actuator_rms=float(np.max(np.sqrt(np.mean(a ** 2, axis=0)))) if model.n_a else 0.0,
+        actuator_peak=float(np.max(np.abs(a))) if model.n_a else 0.0,
+        actuator_power_mean=float(np.mean(power)),
+        actuator_power_positive_mean=float(np.mean(np.maximum(power, 0.0))),
+    ) if duration > 0 else None
+
+
+def _element_rate(model, element: str, result: SimulationResult) -> np.ndarray:
+    """ẋ of one force element along a result (m/s)."""
+    import casadi as ca
+    p, v, u, a = model.symbols
+    i = ELEMENTS.index(element)
+    x = model.relative_displacement(p, u)[i]
+    rate = ca.jtimes(x, p, v) + ca.jtimes(x, u[:2], u[2:])
+    fn = ca.Function(f"rate{element}", [p, v, u, a], [rate])
+    return model.evaluate_many(fn, result.p.T, result.v.T, result.road.T,
+                               result.actuator_forces.T)[0].ravel()
+
+
+def weighted_spectrum(result: SimulationResult, skip: float = 0.0,
+                      segment: float = 8.0) -> tuple[np.ndarray, np.ndarray]:
+    """Welch PSD of the Wk-weighted seat acceleration: (frequency Hz, PSD (m/s²)²/Hz)."""
+    dt = float(result.t[1] - result.t[0])
+    keep = result.t >= result.t[0] + skip
+    a_w = ISO2631Weighting("k").filter(result.seat_acceleration, dt)[keep]
+    nper = min(len(a_w), int(segment / dt))
+    return sps.welch(a_w, fs=1 / dt, nperseg=nper)
