@@ -55,6 +55,9 @@ class Controller(ABC):
     def update(self, t: float, y: np.ndarray) -> np.ndarray:
         """Actuator forces (N) for measurements ``y`` taken at time ``t``."""
 
+    def applied(self, forces: np.ndarray) -> None:
+        """The forces actually applied after ``update`` (saturated); observers use them."""
+
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(name={self.name!r}, sample_time={self.sample_time:g}, "
                 f"measurements={len(self.measurements)})")

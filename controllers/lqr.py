@@ -12,6 +12,7 @@ from suspension.linear import linearize, state_names
 from suspension.ride import ISO2631Weighting
 
 from .base import Controller
+from .estimation import DEFAULT_NOISE, DEFAULT_SENSORS, DiscreteEstimator, RoadDisturbance
 
 #: Performance outputs of the designs, in the order of their weights.
 PERFORMANCE_OUTPUTS = ("seat_acc", "tyre_force_rear", "tyre_force_front", "x13", "x23")
@@ -63,18 +64,28 @@ class DesignPlant:
 
     A: np.ndarray
     B: np.ndarray        # actuator inputs
-    E: np.ndarray        # road inputs (u_rear, u_front, u_rear_dot, u_front_dot)
+    E: np.ndarray        # road inputs (u_rear, u_front, u_rear_dot, u_front_dot), or the
+    #                      two road velocities when the road is modelled as states
     Cz: np.ndarray
     Dz: np.ndarray       # on actuator inputs
     Fz: np.ndarray       # on road inputs
     weights_vector: np.ndarray
-    n_plant: int
+    n_plant: int          # truck states
+    n_measured: int       # truck (and road) states the gain acts on before the filter
     filter: control.StateSpace | None = field(default=None)
     plant: control.StateSpace | None = field(default=None)
 
 
-def design_plant(model: TruckModel, weights: RideWeights) -> DesignPlant:
-    """Linearise and, with ``wk_shaping``, append the W_k filter on the seat acceleration."""
+def design_plant(model: TruckModel, weights: RideWeights,
+                 road: RoadDisturbance | None = None) -> DesignPlant:
+    """The linearised truck for design, in normalised performance outputs.
+
+    With ``road``, the two road displacements become (leaky-integrator) states
+    driven by the white road velocities, so that a gain can act on the tyre
+    deflection rather than on absolute heights; with ``wk_shaping`` the W_k
+    filter on the seat acceleration is appended.  State order: truck, road,
+    filter.
+    """
     sys = linearize(model, outputs=PERFORMANCE_OUTPUTS, road_inputs=True)
     n_a = model.n_a
     A, B, C, D = (np.asarray(M) for M in (sys.A, sys.B, sys.C, sys.D))
@@ -83,6 +94,18 @@ def design_plant(model: TruckModel, weights: RideWeights) -> DesignPlant:
     rest = model.equilibrium.rest_forces
     scale = np.array([1.0, -rest["10"], -rest["20"], weights.travel_scale, weights.travel_scale])
     Cn, Dan, Dun = C / scale[:, None], Da / scale[:, None], Du / scale[:, None]
+    n = A.shape[0]
+    if road is not None:
+        # u = r, u̇ = w − leak r, ṙ = w − leak r: inputs become states and white noise
+        leak = 2 * np.pi * road.leak_hz
+        Eu, Ev = Bu[:, :2], Bu[:, 2:]
+        Fu, Fv = Dun[:, :2], Dun[:, 2:]
+        A = np.block([[A, Eu - leak * Ev], [np.zeros((2, n)), -leak * np.eye(2)]])
+        Ba = np.vstack([Ba, np.zeros((2, n_a))])
+        Bu = np.vstack([Ev, np.eye(2)])
+        Cn = np.hstack([Cn, Fu - leak * Fv])
+        Dun = Fv
+    n_truck = n
     n = A.shape[0]
     filt = None
     if weights.wk_shaping:
@@ -98,7 +121,7 @@ def design_plant(model: TruckModel, weights: RideWeights) -> DesignPlant:
         Dun = np.vstack([Dw @ Dun[:1], Dun[1:]])
     q = np.array([weights.comfort, weights.road_holding, weights.road_holding,
                   weights.travel, weights.travel])
-    return DesignPlant(A, Ba, Bu, Cn, Dan, Dun, q, n, filt, sys)
+    return DesignPlant(A, Ba, Bu, Cn, Dan, Dun, q, n_truck, n, filt, sys)
 
 
 def lqr_gain(dp: DesignPlant, weights: RideWeights) -> tuple[np.ndarray, np.ndarray]:
@@ -129,13 +152,15 @@ class LQR(Controller):
     name = "lqr"
 
     def __init__(self, model: TruckModel, weights: RideWeights = RideWeights(),
-                 sample_time: float = 0.01) -> None:
+                 sample_time: float = 0.01, road: RoadDisturbance | None = None) -> None:
         self.weights = weights
-        self.design = design_plant(model, weights)
+        self.design = design_plant(model, weights, road)
         self.K, self.poles = lqr_gain(self.design, weights)
         if np.any(np.real(self.poles) >= 0):
             raise RuntimeError(f"LQR design is not stabilising: poles {self.poles}")
-        meas = state_names(model) + (["seat_acc"] if weights.wk_shaping else [])
+        # with a road model the gain also needs the road states: only LQG has them
+        meas = state_names(model) + (["u_rear_state", "u_front_state"] if road else []) \
+            + (["seat_acc"] if weights.wk_shaping else [])
         super().__init__(model, meas, sample_time)
         self._filter = None
         if weights.wk_shaping:
@@ -143,10 +168,10 @@ class LQR(Controller):
         self.reset()
 
     def reset(self) -> None:
-        self._xw = np.zeros(self.design.A.shape[0] - self.design.n_plant)
+        self._xw = np.zeros(self.design.A.shape[0] - self.design.n_measured)
 
     def update(self, t, y):
-        n = self.design.n_plant
+        n = self.design.n_measured
         x = np.concatenate([y[:n], self._xw])
         a = -self.K @ x
         if self._filter is not None:
@@ -162,5 +187,63 @@ class LQR(Controller):
         C = np.vstack([dp.Cz - dp.Dz @ self.K, -self.K])
         D = np.vstack([dp.Fz, np.zeros((self.model.n_a, dp.E.shape[1]))])
         outputs = ["z_" + n for n in PERFORMANCE_OUTPUTS] + [f"a{e}" for e in self.model.actuators]
-        return control.ss(A, dp.E, C, D, inputs=list(dp.plant.input_labels[self.model.n_a:]),
-                          outputs=outputs, name="lqr_closed_loop")
+        inputs = list(dp.plant.input_labels[self.model.n_a:]) if dp.n_measured == dp.n_plant \
+            else ["w_rear", "w_front"]
+        return control.ss(A, dp.E, C, D, inputs=inputs, outputs=outputs, name="lqr_closed_loop")
+
+
+class LQG(Controller):
+    """LQR gain on a Kalman estimate from realistic sensors (output feedback).
+
+    Parameters
+    ----------
+    model : TruckModel
+        The plant.
+    weights : RideWeights
+        The ride cost of the state-feedback gain.
+    sensors : sequence of str
+        Measured signals (accelerometers, deflection sensors); with
+        ``wk_shaping`` it must include ``seat_acc``.
+    noise : dict
+        Noise standard deviation of each sensor (SI units).
+    road : RoadDisturbance
+        The road the estimator expects (class and speed).
+    sample_time : float
+        Sampling interval (s).
+    """
+
+    name = "lqg"
+
+    def __init__(self, model: TruckModel, weights: RideWeights = RideWeights(),
+                 sensors=DEFAULT_SENSORS, noise=None, road: RoadDisturbance = RoadDisturbance(),
+                 sample_time: float = 0.01) -> None:
+        sensors = tuple(sensors)
+        if weights.wk_shaping and "seat_acc" not in sensors:
+            raise ValueError("sensors must include 'seat_acc' when weights.wk_shaping is on")
+        super().__init__(model, sensors, sample_time)
+        self.weights = weights
+        # the regulator acts on the estimated truck and road states
+        self.state_feedback = LQR(model, weights, sample_time, road=road)
+        self.estimator = DiscreteEstimator(model, sensors, {**DEFAULT_NOISE, **(noise or {})},
+                                           road, sample_time)
+        self._seat = sensors.index("seat_acc") if "seat_acc" in sensors else None
+        self.reset()
+
+    def reset(self) -> None:
+        self.state_feedback.reset()
+        self.estimator.reset()
+        self._a = np.zeros(self.model.n_a)
+        self._y = np.zeros(len(self.measurements))
+
+    def update(self, t, y):
+        sf = self.state_feedback
+        y_sf = np.concatenate([self.estimator.x, [y[self._seat]] if self._seat is not None
+                               else []])
+        self._y = np.asarray(y, dtype=float)
+        return sf.update(t, y_sf)
+
+    def applied(self, forces):
+        # the estimator predicts with the force the plant really got
+        a = np.asarray(forces, dtype=float)
+        self.estimator.advance(a, self._y, self._a)
+        self._a = a

@@ -81,6 +81,7 @@ def run_closed_loop(model: TruckModel, road, controller: Controller, t_end: floa
         counters["time"] += time.perf_counter() - tic
         counters["samples"] += 1
         clipped = np.clip(a, -force_limit, force_limit)
+        controller.applied(clipped)
         counters["saturated"] += int(np.any(clipped != a))
         return clipped
 
