@@ -38,11 +38,11 @@ class HInfWeights:
         Road velocity at a wheel taken as unit disturbance (m/s).
     """
 
-    comfort: float = 1.0
-    road_holding: float = 1.0
-    travel: float = 2.0
+    comfort: float = 2.0
+    road_holding: float = 2.0
+    travel: float = 0.5
     effort: float = 0.3
-    actuator_bandwidth_hz: float = 5.0
+    actuator_bandwidth_hz: float = 2.0
     rolloff: float = 20.0
     road_velocity: float = 0.15
     travel_scale: float = 0.1

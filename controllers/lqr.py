@@ -213,8 +213,12 @@ class LQG(Controller):
     """
 
     name = "lqg"
+    #: The estimate carries the road states, so the regulator sees the road
+    #: coming through the tyres; a higher effort weight than the LQR's keeps
+    #: the forces moderate.
+    DEFAULT_WEIGHTS = RideWeights(effort=0.7)
 
-    def __init__(self, model: TruckModel, weights: RideWeights = RideWeights(),
+    def __init__(self, model: TruckModel, weights: RideWeights = DEFAULT_WEIGHTS,
                  sensors=DEFAULT_SENSORS, noise=None, road: RoadDisturbance = RoadDisturbance(),
                  sample_time: float = 0.01) -> None:
         sensors = tuple(sensors)

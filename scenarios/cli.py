@@ -77,6 +77,83 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _names(text: str) -> list[str]:
+    return [t.strip() for t in text.split(",") if t.strip()]
+
+
+def _linearize(args: argparse.Namespace) -> int:
+    from suspension.export import export_mat
+    from suspension.linear import linearize
+
+    model = TruckModel(actuators=_names(args.actuators))
+    sys = linearize(model, outputs=_names(args.outputs))
+    export_mat(args.mat, sys, model)
+    if args.json:
+        print(json.dumps({"mat": args.mat, "states": sys.nstates, "inputs": sys.input_labels,
+                          "outputs": sys.output_labels, "actuators": list(model.actuators)},
+                         indent=2))
+    else:
+        print(f"linear model: {sys.nstates} states, inputs {', '.join(sys.input_labels)}; "
+              f"outputs {', '.join(sys.output_labels)}")
+        print(f"written: {args.mat}  (MATLAB/Octave: load {Path(args.mat).name}; "
+              "sys = ss(A, B, C, D))")
+    return 0
+
+
+def _modes(args: argparse.Namespace) -> int:
+    from suspension.linear import modes, modes_table, plot_modes
+
+    mode_list = modes(TruckModel())
+    if args.plot:
+        plot_modes(mode_list, args.plot)
+    if args.json:
+        print(json.dumps([{"frequency_hz": m.frequency_hz, "damping": m.damping,
+                           "body": m.body, "oscillatory": m.oscillatory,
+                           "eigenvalue": [m.eigenvalue.real, m.eigenvalue.imag],
+                           "shape": [float(abs(c)) for c in m.shape]} for m in mode_list],
+                         indent=2))
+        return 0
+    print(modes_table(mode_list))
+    if args.plot:
+        print(f"plot: {args.plot}")
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from controllers import CONTROLLERS
+
+    from .compare import compare, plot_comparison, table, to_records, write_csv
+
+    names = _names(args.controllers)
+    unknown = [n for n in names if n not in CONTROLLERS]
+    if unknown or not names:
+        raise ValueError(f"--controllers must name some of {', '.join(CONTROLLERS)}, "
+                         f"got {args.controllers!r}")
+    road = make_road(args.road, args.speed)
+    try:
+        runs = compare(road, names, args.t_end, sample_time=args.sample_time,
+                       force_limit=args.force_limit, travel_limit=args.travel_limit,
+                       skip=min(2.0, 0.2 * args.t_end), progress=not args.json)
+    except SimulationError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    out = Path(args.out) if args.out else None
+    if out:
+        out.mkdir(parents=True, exist_ok=True)
+        write_csv(runs, out / "scorecard.csv")
+        plot_comparison(runs, out / "comparison.png")
+    if args.json:
+        print(json.dumps({"road": road.describe(), "t_end": args.t_end,
+                          "runs": to_records(runs)}, indent=2))
+        return 0
+    print(f"road: {road.describe()}, {args.t_end:g} s (first {min(2.0, 0.2 * args.t_end):g} s "
+          f"left out of the scores)")
+    print(table(runs, "passive" if "passive" in runs else None))
+    if out:
+        print(f"written: {out / 'scorecard.csv'}, {out / 'comparison.png'}")
+    return 0
+
+
 def _paper(args: argparse.Namespace) -> int:
     from .paper_study import main as paper_main
     return paper_main(plot=args.plot, json_output=args.json)
@@ -118,6 +195,40 @@ def build_parser() -> argparse.ArgumentParser:
     eq = sub.add_parser("equilibrium", help="the static equilibrium: λ and every element force")
     eq.add_argument("--json", action="store_true", help="print one JSON object")
     eq.set_defaults(func=_equilibrium)
+
+    lin = sub.add_parser("linearize", help="linearise at rest and write the matrices as .mat")
+    lin.add_argument("--mat", metavar="FILE", default="truck_linear.mat",
+                     help="output file (default truck_linear.mat)")
+    lin.add_argument("--actuators", default="13,23",
+                     help="force elements with actuators, comma separated (default 13,23)")
+    lin.add_argument("--outputs", default="seat_acc,cabin_acc,chassis_acc,chassis_pitch_acc,"
+                                          "x13,x23,tyre_force_rear,tyre_force_front",
+                     help="output signals, comma separated (see suspension.signals)")
+    lin.add_argument("--json", action="store_true", help="print one JSON object")
+    lin.set_defaults(func=_linearize)
+
+    mod = sub.add_parser("modes", help="natural frequencies, damping and mode shapes")
+    mod.add_argument("--plot", metavar="FILE", default="", help="PNG of the modes")
+    mod.add_argument("--json", action="store_true", help="print JSON")
+    mod.set_defaults(func=_modes)
+
+    cmp_ = sub.add_parser("compare", help="closed-loop comparison of controllers on the "
+                                         "nonlinear truck")
+    cmp_.add_argument("--road", default="iso:C", help="as for simulate (default iso:C)")
+    cmp_.add_argument("--speed", type=_positive, default=None, help="m/s (default 20; paper 30)")
+    cmp_.add_argument("--t-end", type=_positive, default=20.0, help="duration in s (20)")
+    cmp_.add_argument("--controllers", default="passive,skyhook,lqr,lqg,hinf",
+                      help="comma separated: passive, skyhook, lqr, lqg, hinf")
+    cmp_.add_argument("--sample-time", type=_positive, default=0.01, help="controller sample "
+                                                                         "time in s (0.01)")
+    cmp_.add_argument("--force-limit", type=_positive, default=30e3,
+                      help="actuator saturation in N (30000)")
+    cmp_.add_argument("--travel-limit", type=_positive, default=0.1,
+                      help="suspension travel limit in m (0.1)")
+    cmp_.add_argument("--out", metavar="DIR", default="truck-compare",
+                      help="folder for scorecard.csv and comparison.png ('' for none)")
+    cmp_.add_argument("--json", action="store_true", help="print one JSON object")
+    cmp_.set_defaults(func=_compare)
 
     pap = sub.add_parser("paper", help="reproduce the paper's numerical findings")
     pap.add_argument("--plot", metavar="FILE", default="truck-paper-findings.png",

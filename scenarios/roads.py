@@ -60,6 +60,14 @@ class Road:
         """
         return ()
 
+    def feature_length(self) -> float:
+        """Shortest length (m) over which the profile changes appreciably.
+
+        The simulator keeps its steps below a quarter of the time a wheel
+        takes to cross it, so that no bump is stepped over.
+        """
+        return math.inf
+
     # -- shared -------------------------------------------------------------
     @property
     def delay(self) -> float:
@@ -174,6 +182,9 @@ class FourierRoad(Road):
     def breakpoints(self) -> tuple[float, ...]:
         # the road starts at x = 0 with the series' slope: u̇ jumps there
         return (0.0,)
+
+    def feature_length(self) -> float:
+        return self.period / (2 * max(len(self.alpha) - 1, 1))
 
     @property
     def period(self) -> float:
@@ -316,6 +327,9 @@ class ISO8608Road(Road):
         self.amplitudes = np.sqrt(2.0 * self.psd(self.frequencies) * np.diff(edges))
         self.phases = np.random.default_rng(self.seed).uniform(0.0, 2 * np.pi, int(n_waves))
 
+    def feature_length(self) -> float:
+        return min(self.taper, 1.0 / self.frequencies[-1])
+
     @property
     def gd0(self) -> float:
         """Gd(n0) of the class (m³)."""
@@ -363,6 +377,9 @@ class CosineBump(Road):
         self.length = _check_positive("length", length, "m")
         self.start = _check_positive("start", start, "m", allow_zero=True)
 
+    def feature_length(self) -> float:
+        return self.length
+
     def profile(self, x):
         s = (x - self.start) / self.length
         inside = ca.logic_and(s >= 0, s <= 1)
@@ -401,6 +418,9 @@ class Pothole(Road):
             raise ValueError(f"edge must be at most length/2 = {self.length / 2:g} m, "
                              f"got {edge!r}")
         self.start = _check_positive("start", start, "m", allow_zero=True)
+
+    def feature_length(self) -> float:
+        return self.edge
 
     def profile(self, x):
         s = x - self.start

@@ -271,7 +271,8 @@ class Simulator:
                 times = grid[idx] if idx.size and grid[idx[-1]] >= tb else np.r_[grid[idx], tb]
                 x, z, xdot, _ = self._restart(x, ta, self._force_at(ta, forces, a_fun))
                 built = time.perf_counter()
-                integrator = self._make_integrator(dae, float(ta), times, xdot)
+                integrator = self._make_integrator(dae, float(ta), times, xdot,
+                                                   self._max_step())
                 setup += time.perf_counter() - built
                 out = self._call(integrator, {"x0": x, "z0": z}, lambda s: s)
                 totals.append(integrator.stats())
@@ -314,6 +315,12 @@ class Simulator:
         v, tau = self.road.speed, self.road.delay
         return sorted({x / v + lag for x in self.road.breakpoints() for lag in (0.0, tau)})
 
+    def _max_step(self) -> float | None:
+        """A quarter of the time a wheel takes to cross the road's shortest feature,
+        so that no bump is stepped over (None when the road has none)."""
+        feature = getattr(self.road, "feature_length", lambda: np.inf)()
+        return feature / self.road.speed / 4 if np.isfinite(feature) else None
+
     def _options(self) -> dict:
         form = self.formulation
         opts = {"reltol": self.rtol, "max_num_steps": self.max_num_steps}
@@ -327,8 +334,11 @@ class Simulator:
         return opts
 
     def _make_integrator(self, dae: dict, t_start: float, times,
-                         xdot0: np.ndarray | None = None) -> ca.Function:
+                         xdot0: np.ndarray | None = None,
+                         max_step: float | None = None) -> ca.Function:
         opts = self._options()
+        if max_step is not None:
+            opts["max_step_size"] = max_step
         if self.formulation.n_z == 0:
             dae = {k: val for k, val in dae.items() if k not in ("z", "alg")}
         elif xdot0 is not None:

@@ -61,3 +61,38 @@ def test_module_entry_point_runs_as_a_program(tmp_path):
                           timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert "seat acceleration" in proc.stdout
+
+
+def test_linearize_writes_a_mat_file(tmp_path, capsys):
+    from suspension.export import load_mat
+    path = tmp_path / "lin.mat"
+    assert main(["linearize", "--mat", str(path), "--actuators", "13,23,56",
+                 "--outputs", "seat_acc,x13", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["states"] == 20 and out["inputs"][:3] == ["a13", "a23", "a56"]
+    data = load_mat(path)
+    assert data["B"].shape == (20, 7) and data["output_names"] == ["seat_acc", "x13"]
+
+
+def test_modes_json(capsys):
+    assert main(["modes", "--json"]) == 0
+    modes = json.loads(capsys.readouterr().out)
+    assert len(modes) == 11
+    assert any(m["body"] == "engine" and m["damping"] < 0.02 for m in modes)
+
+
+def test_compare_json_and_files(tmp_path, capsys):
+    out_dir = tmp_path / "cmp"
+    assert main(["compare", "--road", "bump", "--t-end", "2", "--controllers", "passive,lqr",
+                 "--json", "--out", str(out_dir)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    names = [r["controller"] for r in out["runs"]]
+    assert names == ["passive", "lqr"]
+    assert all(r["a_w"] > 0 for r in out["runs"])
+    assert (out_dir / "comparison.png").exists() and (out_dir / "scorecard.csv").exists()
+
+
+def test_compare_rejects_unknown_controllers(capsys):
+    with pytest.raises(SystemExit):
+        main(["compare", "--controllers", "passive,fuzzy"])
+    assert "--controllers must name some of" in capsys.readouterr().err
