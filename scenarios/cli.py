@@ -108,7 +108,7 @@ def _modes(args: argparse.Namespace) -> int:
         plot_modes(mode_list, args.plot)
     if args.json:
         print(json.dumps([{"frequency_hz": m.frequency_hz, "damping": m.damping,
-                           "body": m.body, "oscillatory": m.oscillatory,
+                           "body": m.body, "oscillatory": bool(m.oscillatory),
                            "eigenvalue": [m.eigenvalue.real, m.eigenvalue.imag],
                            "shape": [float(abs(c)) for c in m.shape]} for m in mode_list],
                          indent=2))

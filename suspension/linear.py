@@ -116,7 +116,7 @@ def modes(model: TruckModel) -> list[Mode]:
         big = shape[np.argmax(np.abs(shape))]
         out.append(Mode(frequency_hz=wn / (2 * np.pi), damping=float(zeta), eigenvalue=complex(lam),
                         shape=np.real_if_close(shape / big), body=BODIES[int(np.argmax(per_body))],
-                        oscillatory=abs(lam.imag) > 1e-9))
+                        oscillatory=bool(abs(lam.imag) > 1e-9)))
     return sorted(out, key=lambda m: m.frequency_hz)
 
 

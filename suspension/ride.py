@@ -173,7 +173,6 @@ def scorecard(result: SimulationResult, travel_limit: float = 0.1,
     model = result.model
     a_w_t = ISO2631Weighting("k").filter(result.seat_acceleration, dt)[keep]
     a_w = float(np.sqrt(np.mean(a_w_t ** 2)))
-    duration = dt * keep.sum()
     fn = signal_function(model, ["x13", "x23", "x13_dot", "x23_dot"])
     x = model.evaluate_many(fn, result.p.T, result.v.T, result.road.T,
                             result.actuator_forces.T)[0].T[keep]
@@ -207,7 +206,7 @@ def scorecard(result: SimulationResult, travel_limit: float = 0.1,
         actuator_peak=float(np.max(np.abs(a))) if model.n_a else 0.0,
         actuator_power_mean=float(np.mean(power)),
         actuator_power_positive_mean=float(np.mean(np.maximum(power, 0.0))),
-    ) if duration > 0 else None
+    )
 
 
 def _element_rate(model, element: str, result: SimulationResult) -> np.ndarray:
