@@ -10,13 +10,25 @@ from .base import Controller, Passive, Skyhook
 from .estimation import DEFAULT_NOISE, DEFAULT_SENSORS, RoadDisturbance
 from .hinf import HInfinity, HInfWeights
 from .lqr import LQG, LQR, RideWeights
+from .mpc import MPC, MPCSettings
 
-CONTROLLERS = ("passive", "skyhook", "lqr", "lqg", "hinf")
+CONTROLLERS = ("passive", "skyhook", "lqr", "lqg", "hinf", "mpc", "mpc-no-preview")
+#: Sample times of the default designs (s): MPC at 50 Hz, the others at 100 Hz.
+DEFAULT_SAMPLE_TIMES = {"mpc": 0.02, "mpc-no-preview": 0.02}
 
 
-def make_controller(name: str, model, sample_time: float = 0.01) -> Controller:
-    """A controller by name, with the toolkit's default design."""
+def make_controller(name: str, model, sample_time: float | None = None,
+                    road=None) -> Controller:
+    """A controller by name, with the toolkit's default design.
+
+    ``road`` is the road the MPC previews (ignored by the others); without
+    ``sample_time`` each design uses its default (MPC 0.02 s, others 0.01 s).
+    """
     key = name.strip().lower()
+    if sample_time is None:
+        sample_time = DEFAULT_SAMPLE_TIMES.get(key, 0.01)
+    if key in ("mpc", "mpc-no-preview"):
+        return MPC(model, road, preview=key == "mpc", sample_time=sample_time)
     if key == "passive":
         return Passive(model, sample_time)
     if key == "skyhook":
@@ -31,5 +43,5 @@ def make_controller(name: str, model, sample_time: float = 0.01) -> Controller:
 
 
 __all__ = ["CONTROLLERS", "Controller", "DEFAULT_NOISE", "DEFAULT_SENSORS", "HInfWeights",
-           "HInfinity", "LQG", "LQR", "Passive", "RideWeights", "RoadDisturbance", "Skyhook",
-           "make_controller"]
+           "HInfinity", "LQG", "LQR", "MPC", "MPCSettings", "Passive", "RideWeights",
+           "RoadDisturbance", "Skyhook", "make_controller"]

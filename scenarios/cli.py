@@ -217,10 +217,12 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--road", default="iso:C", help="as for simulate (default iso:C)")
     cmp_.add_argument("--speed", type=_positive, default=None, help="m/s (default 20; paper 30)")
     cmp_.add_argument("--t-end", type=_positive, default=20.0, help="duration in s (20)")
-    cmp_.add_argument("--controllers", default="passive,skyhook,lqr,lqg,hinf",
-                      help="comma separated: passive, skyhook, lqr, lqg, hinf")
-    cmp_.add_argument("--sample-time", type=_positive, default=0.01, help="controller sample "
-                                                                         "time in s (0.01)")
+    cmp_.add_argument("--controllers", default="passive,skyhook,lqr,lqg,hinf,mpc",
+                      help="comma separated: passive, skyhook, lqr, lqg, hinf, mpc, "
+                           "mpc-no-preview")
+    cmp_.add_argument("--sample-time", type=_positive, default=None,
+                      help="controller sample time in s (default per design: MPC 0.02, "
+                           "others 0.01)")
     cmp_.add_argument("--force-limit", type=_positive, default=30e3,
                       help="actuator saturation in N (30000)")
     cmp_.add_argument("--travel-limit", type=_positive, default=0.1,

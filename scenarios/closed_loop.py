@@ -23,7 +23,8 @@ class ClosedLoopResult:
     saturated_fraction: float      # share of samples with a force at the limit
     controller_time_s: float       # total time spent in the controller's update
     wall_s: float                  # the whole run
-    events: list
+    events: list                   # samples where a controller fell back, and why
+    solve_times: dict              # median / p95 / max solve time (s) of optimising controllers
 
 
 def run_closed_loop(model: TruckModel, road, controller: Controller, t_end: float, *,
@@ -90,6 +91,8 @@ def run_closed_loop(model: TruckModel, road, controller: Controller, t_end: floa
     res = sim.run(t_end, dt_out=dt_out, feedback=feedback, hold=hold)
     wall = time.perf_counter() - start
     events = list(getattr(controller, "events", []))
+    timing = controller.timing() if hasattr(controller, "timing") else {}
+    solve = {k: timing[k] for k in ("median", "p95", "max") if k in timing}
     return ClosedLoopResult(controller.name, res, scorecard(res, travel_limit, skip),
                             counters["saturated"] / max(counters["samples"], 1),
-                            counters["time"], wall, events)
+                            counters["time"], wall, events, solve)

@@ -30,7 +30,7 @@ TABLE_COLUMNS = (
 
 
 def compare(road, controllers: Sequence[str], t_end: float, *, model: TruckModel | None = None,
-            sample_time: float = 0.01, progress: bool = True, **run_options
+            sample_time: float | None = None, progress: bool = True, **run_options
             ) -> dict[str, ClosedLoopResult]:
     """Run each named controller on ``road``; returns the runs by name."""
     model = TruckModel() if model is None else model
@@ -38,14 +38,15 @@ def compare(road, controllers: Sequence[str], t_end: float, *, model: TruckModel
     bar = tqdm(list(controllers), desc="closed-loop runs", unit="controller", disable=not progress)
     for name in bar:
         bar.set_postfix_str(name)
-        controller = make_controller(name, model, sample_time)
+        controller = make_controller(name, model, sample_time, road=road)
         runs[name] = run_closed_loop(model, road, controller, t_end, **run_options)
     return runs
 
 
 def table(runs: dict[str, ClosedLoopResult], reference: str | None = "passive") -> str:
     """The scorecards as an aligned text table, with a_w change against ``reference``."""
-    heads = ["controller"] + [h for _, h, _, _ in TABLE_COLUMNS] + ["Δa_w", "sat %"]
+    heads = ["controller"] + [h for _, h, _, _ in TABLE_COLUMNS] + ["Δa_w", "sat %",
+                                                                     "fallback"]
     rows = []
     ref = runs.get(reference) if reference else None
     for name, run in runs.items():
@@ -53,6 +54,7 @@ def table(runs: dict[str, ClosedLoopResult], reference: str | None = "passive") 
         row = [name] + [format(sc[k] * s, f) for k, _, s, f in TABLE_COLUMNS]
         row.append(f"{100 * (sc['a_w'] / ref.scorecard.a_w - 1):+.0f}%" if ref else "")
         row.append(f"{100 * run.saturated_fraction:.1f}")
+        row.append(str(len(run.events)))
         rows.append(row)
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(heads)]
     line = lambda cells: "  ".join(c.rjust(w) for c, w in zip(cells, widths))  # noqa: E731
@@ -64,7 +66,8 @@ def to_records(runs: dict[str, ClosedLoopResult]) -> list[dict]:
     return [{"controller": name, **run.scorecard.as_dict(),
              "saturated_fraction": run.saturated_fraction, "wall_s": run.wall_s,
              "controller_time_s": run.controller_time_s,
-             "integrator_steps": run.result.stats.steps}
+             "integrator_steps": run.result.stats.steps, "fallback_steps": len(run.events),
+             **{f"solve_{k}_s": v for k, v in run.solve_times.items()}}
             for name, run in runs.items()]
 
 
