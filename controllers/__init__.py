@@ -18,17 +18,19 @@ DEFAULT_SAMPLE_TIMES = {"mpc": 0.02, "mpc-no-preview": 0.02}
 
 
 def make_controller(name: str, model, sample_time: float | None = None,
-                    road=None) -> Controller:
+                    road=None, force_limit: float | None = None) -> Controller:
     """A controller by name, with the toolkit's default design.
 
-    ``road`` is the road the MPC previews (ignored by the others); without
-    ``sample_time`` each design uses its default (MPC 0.02 s, others 0.01 s).
+    ``road`` is the road the MPC previews and ``force_limit`` its hard force
+    bound (both ignored by the others); without ``sample_time`` each design
+    uses its default (MPC 0.02 s, others 0.01 s).
     """
     key = name.strip().lower()
     if sample_time is None:
         sample_time = DEFAULT_SAMPLE_TIMES.get(key, 0.01)
     if key in ("mpc", "mpc-no-preview"):
-        return MPC(model, road, preview=key == "mpc", sample_time=sample_time)
+        settings = MPCSettings() if force_limit is None else MPCSettings(force_limit=force_limit)
+        return MPC(model, road, settings, preview=key == "mpc", sample_time=sample_time)
     if key == "passive":
         return Passive(model, sample_time)
     if key == "skyhook":

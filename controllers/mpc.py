@@ -64,7 +64,7 @@ class MPCSettings:
     travel: float = 1.0
     effort: float = 0.1
     rate: float = 0.01
-    force_limit: float = 25e3         # N, hard
+    force_limit: float = 30e3         # N, hard (the runner's default saturation)
     rate_limit: float = 1.5e6         # N/s, hard
     travel_limit: float = 0.1         # m, soft
     slack_weight: float = 1e3         # exact L1 penalty on travel beyond the limit
@@ -203,6 +203,15 @@ class MPC(Controller):
                             (ak - a_prev) * fs / (h * st.rate_limit))   # in [−1, 1]
         zs = ca.vertcat(xt, u)
         Kv = ca.vec(K)
+        # the problem itself, for other transcriptions of the same OCP (benchmarks)
+        self.problem = {
+            "stage": ca.Function("mpc_stage_problem", [xt, u, Kv, r],
+                                 [colloc, x_next, resid, lincon, st.slack_weight * ca.sum1(slack)],
+                                 ["xt", "u", "K", "r"],
+                                 ["colloc", "x_next", "residual", "lincon", "slack_cost"]),
+            "dynamics": ca.Function("mpc_dynamics", [x, a_s, r[:, 0]],
+                                    list(dynamics(x, a_s, r[:, 0]))[:1]),
+        }
         Jr = ca.jacobian(resid, zs)
         outputs = [colloc, ca.jacobian(colloc, Kv), ca.jacobian(colloc, zs),
                    x_next, ca.jacobian(x_next, Kv), ca.jacobian(x_next, zs),

@@ -122,35 +122,50 @@ def _modes(args: argparse.Namespace) -> int:
 def _compare(args: argparse.Namespace) -> int:
     from controllers import CONTROLLERS
 
-    from .compare import compare, plot_comparison, table, to_records, write_csv
+    from .compare import compare, table, to_records
+    from .report import write_report
+    from .scenario import load_scenario
 
-    names = _names(args.controllers)
+    sc = load_scenario(args.scenario)
+    names = _names(args.controllers) if args.controllers else list(sc.controllers)
     unknown = [n for n in names if n not in CONTROLLERS]
     if unknown or not names:
         raise ValueError(f"--controllers must name some of {', '.join(CONTROLLERS)}, "
                          f"got {args.controllers!r}")
-    road = make_road(args.road, args.speed)
+    if args.speed and not args.road:
+        raise ValueError("--speed needs --road (a scenario fixes its own speed)")
+    road = make_road(args.road, args.speed) if args.road else sc.road
+    t_end = args.t_end or sc.duration
+    skip = min(sc.skip, 0.2 * t_end)
+    model = TruckModel(actuators=sc.actuators)
     try:
-        runs = compare(road, names, args.t_end, sample_time=args.sample_time,
-                       force_limit=args.force_limit, travel_limit=args.travel_limit,
-                       skip=min(2.0, 0.2 * args.t_end), progress=not args.json)
+        runs = compare(road, names, t_end, model=model, sample_time=args.sample_time
+                       or sc.sample_time, force_limit=args.force_limit or sc.force_limit,
+                       travel_limit=args.travel_limit or sc.travel_limit, skip=skip,
+                       formulation=sc.formulation, progress=not args.json)
     except SimulationError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    out = Path(args.out) if args.out else None
-    if out:
-        out.mkdir(parents=True, exist_ok=True)
-        write_csv(runs, out / "scorecard.csv")
-        plot_comparison(runs, out / "comparison.png")
+    title = f"{sc.name}: {road.describe()}, {t_end:g} s"
+    files = write_report(runs, args.out, title) if args.out else {}
     if args.json:
-        print(json.dumps({"road": road.describe(), "t_end": args.t_end,
-                          "runs": to_records(runs)}, indent=2))
+        print(json.dumps({"scenario": sc.name, "road": road.describe(), "t_end": t_end,
+                          "runs": to_records(runs),
+                          "files": {k: str(v) for k, v in files.items()}}, indent=2))
         return 0
-    print(f"road: {road.describe()}, {args.t_end:g} s (first {min(2.0, 0.2 * args.t_end):g} s "
-          f"left out of the scores)")
+    print(f"scenario {sc.name}: {road.describe()}, {t_end:g} s (first {skip:g} s left out "
+          "of the scores)")
     print(table(runs, "passive" if "passive" in runs else None))
-    if out:
-        print(f"written: {out / 'scorecard.csv'}, {out / 'comparison.png'}")
+    if files:
+        print("report: " + ", ".join(str(p) for p in files.values()))
+    return 0
+
+
+def _scenarios(args: argparse.Namespace) -> int:
+    from .scenario import available, load_scenario
+
+    for name in available():
+        print(f"{name:<12} {load_scenario(name).description}")
     return 0
 
 
@@ -214,23 +229,31 @@ def build_parser() -> argparse.ArgumentParser:
 
     cmp_ = sub.add_parser("compare", help="closed-loop comparison of controllers on the "
                                          "nonlinear truck")
-    cmp_.add_argument("--road", default="iso:C", help="as for simulate (default iso:C)")
-    cmp_.add_argument("--speed", type=_positive, default=None, help="m/s (default 20; paper 30)")
-    cmp_.add_argument("--t-end", type=_positive, default=20.0, help="duration in s (20)")
-    cmp_.add_argument("--controllers", default="passive,skyhook,lqr,lqg,hinf,mpc",
+    cmp_.add_argument("--scenario", default="iso-c-20",
+                      help="a shipped scenario (see 'truck-suspension scenarios') or a .toml "
+                           "file (default iso-c-20); the options below override it")
+    cmp_.add_argument("--road", default=None, help="as for simulate, e.g. iso:C, paper, bump")
+    cmp_.add_argument("--speed", type=_positive, default=None,
+                      help="m/s, with --road (default 20; paper 30)")
+    cmp_.add_argument("--t-end", type=_positive, default=None, help="duration in s")
+    cmp_.add_argument("--controllers", default=None,
                       help="comma separated: passive, skyhook, lqr, lqg, hinf, mpc, "
-                           "mpc-no-preview")
+                           "mpc-no-preview (default: the scenario's)")
     cmp_.add_argument("--sample-time", type=_positive, default=None,
                       help="controller sample time in s (default per design: MPC 0.02, "
                            "others 0.01)")
-    cmp_.add_argument("--force-limit", type=_positive, default=30e3,
-                      help="actuator saturation in N (30000)")
-    cmp_.add_argument("--travel-limit", type=_positive, default=0.1,
-                      help="suspension travel limit in m (0.1)")
-    cmp_.add_argument("--out", metavar="DIR", default="truck-compare",
-                      help="folder for scorecard.csv and comparison.png ('' for none)")
+    cmp_.add_argument("--force-limit", type=_positive, default=None,
+                      help="actuator saturation in N (scenario default 30000)")
+    cmp_.add_argument("--travel-limit", type=_positive, default=None,
+                      help="suspension travel limit in m (scenario default 0.1)")
+    cmp_.add_argument("--out", metavar="DIR", default="report",
+                      help="report folder: scorecard.csv, scorecard.md, comparison.png, "
+                           "scorecard.png (default report; '' for none)")
     cmp_.add_argument("--json", action="store_true", help="print one JSON object")
     cmp_.set_defaults(func=_compare)
+
+    scn = sub.add_parser("scenarios", help="list the shipped scenarios")
+    scn.set_defaults(func=_scenarios)
 
     pap = sub.add_parser("paper", help="reproduce the paper's numerical findings")
     pap.add_argument("--plot", metavar="FILE", default="truck-paper-findings.png",

@@ -38,7 +38,8 @@ def compare(road, controllers: Sequence[str], t_end: float, *, model: TruckModel
     bar = tqdm(list(controllers), desc="closed-loop runs", unit="controller", disable=not progress)
     for name in bar:
         bar.set_postfix_str(name)
-        controller = make_controller(name, model, sample_time, road=road)
+        controller = make_controller(name, model, sample_time, road=road,
+                                     force_limit=run_options.get("force_limit"))
         runs[name] = run_closed_loop(model, road, controller, t_end, **run_options)
     return runs
 
@@ -74,8 +75,9 @@ def to_records(runs: dict[str, ClosedLoopResult]) -> list[dict]:
 def write_csv(runs: dict[str, ClosedLoopResult], path: str | Path) -> Path:
     path = Path(path)
     records = to_records(runs)
+    fields = list(dict.fromkeys(k for r in records for k in r))
     with path.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(records[0]))
+        writer = csv.DictWriter(fh, fieldnames=fields, restval="")
         writer.writeheader()
         writer.writerows(records)
     return path

@@ -81,7 +81,7 @@ def test_modes_json(capsys):
     assert any(m["body"] == "engine" and m["damping"] < 0.02 for m in modes)
 
 
-def test_compare_json_and_files(tmp_path, capsys):
+def test_compare_json_and_report(tmp_path, capsys):
     out_dir = tmp_path / "cmp"
     assert main(["compare", "--road", "bump", "--t-end", "2", "--controllers", "passive,lqr",
                  "--json", "--out", str(out_dir)]) == 0
@@ -89,7 +89,26 @@ def test_compare_json_and_files(tmp_path, capsys):
     names = [r["controller"] for r in out["runs"]]
     assert names == ["passive", "lqr"]
     assert all(r["a_w"] > 0 for r in out["runs"])
-    assert (out_dir / "comparison.png").exists() and (out_dir / "scorecard.csv").exists()
+    for name in ("comparison.png", "scorecard.png", "scorecard.csv", "scorecard.md"):
+        assert (out_dir / name).stat().st_size > 100
+    md = (out_dir / "scorecard.md").read_text()
+    assert "| passive |" in md and "| lqr |" in md
+
+
+def test_compare_runs_a_named_scenario_with_mpc(tmp_path, capsys):
+    assert main(["compare", "--scenario", "large-bump", "--t-end", "1",
+                 "--controllers", "passive,mpc", "--out", str(tmp_path / "r")]) == 0
+    text = capsys.readouterr().out
+    assert "scenario large-bump" in text and "mpc" in text
+    rows = (tmp_path / "r" / "scorecard.csv").read_text().splitlines()
+    assert rows[0].startswith("controller,") and "solve_median_s" in rows[0]
+    assert len(rows) == 3
+
+
+def test_compare_with_an_unknown_scenario_fails_clearly(capsys):
+    with pytest.raises(SystemExit):
+        main(["compare", "--scenario", "moon-dust"])
+    assert "unknown scenario 'moon-dust'" in capsys.readouterr().err
 
 
 def test_compare_rejects_unknown_controllers(capsys):
