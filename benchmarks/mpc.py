@@ -184,33 +184,40 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--road", default="bump")
     parser.add_argument("--speed", type=float, default=20.0)
-    parser.add_argument("--t-end", type=float, default=2.5)
+    parser.add_argument("--t-end", type=float, default=2.5,
+                        help="closed-loop duration for this toolkit's MPC (s)")
+    parser.add_argument("--t-end-ipopt", type=float, default=0.5,
+                        help="duration for the IPOPT-based rows, which are much slower (s)")
     args = parser.parse_args()
     model = TruckModel()
     road = make_road(args.road, args.speed)
     ours = MPC(model, road)
-    rows = [("this toolkit (RTI, HPIPM)", ours)]
-    rows.append(("this toolkit (converged)", MPC(model, road, MPCSettings(mode="converged"))))
-    rows.append(("casadi.Opti + IPOPT", OptiMPC(MPC(model, road))))
-    try:
-        rows.append(("do-mpc + IPOPT", DoMPC(MPC(model, road))))
-    except ImportError:
-        print("do-mpc is not installed (pip install do-mpc): its row is skipped")
-    results = []
-    for label, controller in rows:
-        run = run_closed_loop(model, road, controller, args.t_end, formulation="state-space")
-        results.append((label, controller.timing(), run))
-        print(f"done: {label}", flush=True)
-    base = results[0][1]["median"]
     h = ours.sample_time
-    print(f"\n{road.describe()}, {args.t_end:g} s, horizon {ours.settings.horizon} × {h:g} s "
+    print(f"{road.describe()}; horizon {ours.settings.horizon} × {h:g} s "
           f"({ours.settings.horizon * h:g} s), collocation degree {ours.settings.degree}")
-    print(f"{'solver':<28}{'median ms':>10}{'p95 ms':>9}{'max ms':>9}{'× ours':>8}"
-          f"{'real time ×':>12}{'a_w':>8}{'fallbacks':>10}")
-    for label, timing, run in results:
-        print(f"{label:<28}{timing['median'] * 1e3:10.2f}{timing['p95'] * 1e3:9.2f}"
+    print(f"{'solver':<28}{'run s':>6}{'steps':>6}{'median ms':>10}{'p95 ms':>9}{'max ms':>9}"
+          f"{'× ours':>8}{'real time ×':>12}{'a_w':>8}{'fallbacks':>10}", flush=True)
+    rows = [("this toolkit (RTI, HPIPM)", lambda: ours, args.t_end),
+            ("this toolkit (converged)",
+             lambda: MPC(model, road, MPCSettings(mode="converged")), args.t_end),
+            ("casadi.Opti + IPOPT", lambda: OptiMPC(MPC(model, road)), args.t_end_ipopt),
+            ("do-mpc + IPOPT", lambda: DoMPC(MPC(model, road)), args.t_end_ipopt)]
+    base = None
+    for label, build, t_end in rows:
+        try:
+            controller = build()
+        except ImportError:
+            print(f"{label:<28}  skipped: do-mpc is not installed (pip install do-mpc)")
+            continue
+        run = run_closed_loop(model, road, controller, t_end, formulation="state-space")
+        timing = controller.timing()
+        base = base or timing["median"]
+        print(f"{label:<28}{t_end:6.2g}{len(controller.solve_times):6d}"
+              f"{timing['median'] * 1e3:10.2f}{timing['p95'] * 1e3:9.2f}"
               f"{timing['max'] * 1e3:9.2f}{timing['median'] / base:8.1f}"
-              f"{args.t_end / run.wall_s:12.2f}{run.scorecard.a_w:8.4f}{len(run.events):10d}")
+              f"{t_end / run.wall_s:12.2f}{run.scorecard.a_w:8.4f}{len(run.events):10d}",
+              flush=True)
+    print("a_w compares only between rows of equal duration.")
 
 
 if __name__ == "__main__":

@@ -124,16 +124,23 @@ def design_plant(model: TruckModel, weights: RideWeights,
     return DesignPlant(A, Ba, Bu, Cn, Dan, Dun, q, n_truck, n, filt, sys)
 
 
+def lqr_solution(dp: DesignPlant, weights: RideWeights
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Gain K (a = −K x), Riccati solution S and closed-loop eigenvalues of the ride cost."""
+    W = np.diag(dp.weights_vector)
+    n_a = dp.B.shape[1]
+    Q = dp.Cz.T @ W @ dp.Cz
+    R = dp.Dz.T @ W @ dp.Dz + weights.effort * np.eye(n_a) / weights.force_scale ** 2
+    N = dp.Cz.T @ W @ dp.Dz
+    Q, R = (Q + Q.T) / 2, (R + R.T) / 2  # symmetric to rounding, as care() insists
+    K, S, E = control.lqr(dp.A, dp.B, Q, R, N)
+    return np.asarray(K), np.asarray(S), np.asarray(E)
+
+
 def lqr_gain(dp: DesignPlant, weights: RideWeights) -> tuple[np.ndarray, np.ndarray]:
     """State-feedback gain K (a = −K x) and the closed-loop eigenvalues."""
-    Q = dp.Cz.T @ np.diag(dp.weights_vector) @ dp.Cz
-    n_a = dp.B.shape[1]
-    R = dp.Dz.T @ np.diag(dp.weights_vector) @ dp.Dz + weights.effort * np.eye(n_a) \
-        / weights.force_scale ** 2
-    Q, R = (Q + Q.T) / 2, (R + R.T) / 2  # symmetric to rounding, as care() insists
-    N = dp.Cz.T @ np.diag(dp.weights_vector) @ dp.Dz
-    K, _, E = control.lqr(dp.A, dp.B, Q, R, N)
-    return np.asarray(K), np.asarray(E)
+    K, _, E = lqr_solution(dp, weights)
+    return K, E
 
 
 class LQR(Controller):

@@ -35,7 +35,6 @@ import time
 from dataclasses import dataclass
 
 import casadi as ca
-import control
 import numpy as np
 
 from suspension import TruckModel
@@ -44,7 +43,7 @@ from suspension.ride import ISO2631Weighting
 from suspension.signals import signal_function
 
 from .base import Controller
-from .lqr import LQR, RideWeights
+from .lqr import LQR, RideWeights, lqr_solution
 
 
 @dataclass(frozen=True)
@@ -228,12 +227,7 @@ class MPC(Controller):
         self._ng = lincon.shape[0]
 
         # terminal cost x_Nᵀ P x_N from the LQR Riccati solution (truck + filter states)
-        dp = self.fallback.design
-        Q = dp.Cz.T @ np.diag(dp.weights_vector) @ dp.Cz
-        R = dp.Dz.T @ np.diag(dp.weights_vector) @ dp.Dz + self.fallback.weights.effort \
-            * np.eye(n_a) / self.fallback.weights.force_scale ** 2
-        N_ = dp.Cz.T @ np.diag(dp.weights_vector) @ dp.Dz
-        _, S, _ = control.lqr(dp.A, dp.B, (Q + Q.T) / 2, (R + R.T) / 2, N_)
+        _, S, _ = lqr_solution(self.fallback.design, self.fallback.weights)
         self._P = np.zeros((nxt, nxt))
         # the Riccati solution prices the integral of the cost; the stage cost is a
         # sum over samples, so the cost-to-go in those units is S / h
@@ -318,7 +312,7 @@ class MPC(Controller):
 
     def _initial_guess(self, x0: np.ndarray) -> None:
         """Shift the previous solution by one sample (or fill it from x0)."""
-        dm, n_a = self._dims, self.model.n_a
+        dm = self._dims
         nxt, nz, N, d = dm["nxt"], self._nz, dm["N"], dm["d"]
         xt = np.r_[x0, self._a / self.settings.force_scale]
         if self._started:
@@ -334,7 +328,7 @@ class MPC(Controller):
     def _solve_qp(self, R: np.ndarray) -> int:
         """Gauss–Newton SQP steps on the lifted collocation problem; returns the count."""
         st, dm = self.settings, self._dims
-        N, nxt, nu, nz = dm["N"], dm["nxt"], dm["nu"], self._nz
+        N, nxt, nz = dm["N"], dm["nxt"], self._nz
         iters = 1 if st.mode == "rti" else st.max_iter
         for it in range(iters):
             W = self._W

@@ -6,7 +6,7 @@ from scipy.optimize import fsolve
 from scenarios.roads import CosineBump, FlatRoad
 from suspension import (ELEMENTS, SimulationError, Simulator, TruckModel, TruckParameters,
                         simulate)
-from suspension.model import LINEAR_ELEMENTS, PNEUMATIC_ELEMENTS
+from suspension.model import LINEAR_ELEMENTS
 
 VERTICAL = (0, 1, 2, 4, 6, 8, 9)  # coordinates that are heights (gravity acts on them)
 
