@@ -146,15 +146,16 @@ def _compare(args: argparse.Namespace) -> int:
     except SimulationError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    title = f"{sc.name}: {road.describe()}, {t_end:g} s"
+    label = f"--road {args.road}" if args.road else f"scenario {sc.name}"
+    title = f"{label}: {road.describe()}, {t_end:g} s"
     files = write_report(runs, args.out, title) if args.out else {}
     if args.json:
-        print(json.dumps({"scenario": sc.name, "road": road.describe(), "t_end": t_end,
+        print(json.dumps({"scenario": None if args.road else sc.name,
+                          "road": road.describe(), "t_end": t_end,
                           "runs": to_records(runs),
                           "files": {k: str(v) for k, v in files.items()}}, indent=2))
         return 0
-    print(f"scenario {sc.name}: {road.describe()}, {t_end:g} s (first {skip:g} s left out "
-          "of the scores)")
+    print(f"{label}: {road.describe()}, {t_end:g} s (first {skip:g} s left out of the scores)")
     print(table(runs, "passive" if "passive" in runs else None))
     if files:
         print("report: " + ", ".join(str(p) for p in files.values()))
