@@ -11,7 +11,10 @@ do-mpc is installed only for this benchmark (``pip install do-mpc``); without
 it its row is skipped.  do-mpc has no hard force-rate limit; there the rate
 is only penalised.
 
-    python benchmarks/mpc.py [--road bump] [--t-end 2.5]
+    python benchmarks/mpc.py [--road bump] [--t-end 2.5] [--t-end-ipopt 0.3] [--no-do-mpc]
+
+do-mpc's IPOPT takes seconds per step once the bump is in the horizon: its row
+alone can run for many minutes.
 """
 
 from __future__ import annotations
@@ -186,8 +189,9 @@ def main() -> None:
     parser.add_argument("--speed", type=float, default=20.0)
     parser.add_argument("--t-end", type=float, default=2.5,
                         help="closed-loop duration for this toolkit's MPC (s)")
-    parser.add_argument("--t-end-ipopt", type=float, default=0.5,
+    parser.add_argument("--t-end-ipopt", type=float, default=0.3,
                         help="duration for the IPOPT-based rows, which are much slower (s)")
+    parser.add_argument("--no-do-mpc", action="store_true", help="skip the do-mpc row")
     args = parser.parse_args()
     model = TruckModel()
     road = make_road(args.road, args.speed)
@@ -202,6 +206,8 @@ def main() -> None:
              lambda: MPC(model, road, MPCSettings(mode="converged")), args.t_end),
             ("casadi.Opti + IPOPT", lambda: OptiMPC(MPC(model, road)), args.t_end_ipopt),
             ("do-mpc + IPOPT", lambda: DoMPC(MPC(model, road)), args.t_end_ipopt)]
+    if args.no_do_mpc:
+        rows = rows[:3]
     base = None
     for label, build, t_end in rows:
         try:
