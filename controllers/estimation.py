@@ -42,6 +42,22 @@ class RoadDisturbance:
         """Two-sided white-noise intensity of the road velocity ((m/s)²·s)."""
         return self.velocity_psd / 2
 
+    def augment(self, A: np.ndarray, E: np.ndarray, C: np.ndarray, F: np.ndarray):
+        """Turn the four road inputs of a linear model into two states and white noise.
+
+        ``E`` and ``F`` are the state and output matrices of the road inputs
+        (u_rear, u_front, u̇_rear, u̇_front).  With u̇ = w − leak·u the model
+        becomes ẋ = A' x' + G w, y = C' x' + F_w w, x' = (x, u_rear, u_front).
+
+        Returns
+        -------
+        A', G, C', F_w
+        """
+        n, leak = A.shape[0], 2 * np.pi * self.leak_hz
+        Eu, Ev, Fu, Fv = E[:, :2], E[:, 2:], F[:, :2], F[:, 2:]
+        A_aug = np.block([[A, Eu - leak * Ev], [np.zeros((2, n)), -leak * np.eye(2)]])
+        return A_aug, np.vstack([Ev, np.eye(2)]), np.hstack([C, Fu - leak * Fv]), Fv
+
 
 def estimator_plant(model: TruckModel, sensors, road: RoadDisturbance):
     """The linear truck with the two road displacements as extra states.
@@ -50,16 +66,11 @@ def estimator_plant(model: TruckModel, sensors, road: RoadDisturbance):
     the two road velocities; x = (truck states, u_rear, u_front).
     """
     sys = linearize(model, outputs=sensors, road_inputs=True)
-    n, n_a = sys.nstates, model.n_a
+    n_a = model.n_a
     A0, B0, C0, D0 = (np.asarray(M) for M in (sys.A, sys.B, sys.C, sys.D))
-    Ba, Eu, Ev = B0[:, :n_a], B0[:, n_a:n_a + 2], B0[:, n_a + 2:]
-    Da, Fu, Fv = D0[:, :n_a], D0[:, n_a:n_a + 2], D0[:, n_a + 2:]
-    leak = 2 * np.pi * road.leak_hz
-    # u̇ = w − leak·u enters the truck through Ev as well
-    A = np.block([[A0, Eu - leak * Ev], [np.zeros((2, n)), -leak * np.eye(2)]])
-    B = np.vstack([Ba, np.zeros((2, n_a))])
-    G = np.vstack([Ev, np.eye(2)])
-    C = np.hstack([C0, Fu - leak * Fv])
+    A, G, C, Fv = road.augment(A0, B0[:, n_a:], C0, D0[:, n_a:])
+    B = np.vstack([B0[:, :n_a], np.zeros((2, n_a))])
+    Da = D0[:, :n_a]
     if np.max(np.abs(Fv)) > 1e-9 * max(np.max(np.abs(C0)), 1.0):
         raise ValueError("a sensor sees the road velocity directly; choose other sensors")
     return A, B, G, C, Da

@@ -70,16 +70,12 @@ def generalized_plant(model: TruckModel, weights: HInfWeights, sensors=DEFAULT_S
     n_a = model.n_a
     lin = linearize(model, outputs=PERFORMANCE_OUTPUTS + sensors, road_inputs=True)
     A0, B0, C0, D0 = (np.asarray(M) for M in (lin.A, lin.B, lin.C, lin.D))
-    n, nz0, ny = A0.shape[0], len(PERFORMANCE_OUTPUTS), len(sensors)
-    leak = 2 * np.pi * road.leak_hz
-    Ba, Eu, Ev = B0[:, :n_a] * weights.force_scale, B0[:, n_a:n_a + 2], B0[:, n_a + 2:]
-    Da, Fu, Fv = D0[:, :n_a] * weights.force_scale, D0[:, n_a:n_a + 2], D0[:, n_a + 2:]
+    nz0, ny = len(PERFORMANCE_OUTPUTS), len(sensors)
     # truck + road states; w_road enters as road velocity
-    A = np.block([[A0, Eu - leak * Ev], [np.zeros((2, n)), -leak * np.eye(2)]])
-    Bw = np.vstack([Ev, np.eye(2)]) * weights.road_velocity
-    Bu = np.vstack([Ba, np.zeros((2, n_a))])
-    C = np.hstack([C0, Fu - leak * Fv])
-    Dw = Fv * weights.road_velocity
+    A, G, C, Fv = road.augment(A0, B0[:, n_a:], C0, D0[:, n_a:])
+    Bw, Dw = G * weights.road_velocity, Fv * weights.road_velocity
+    Bu = np.vstack([B0[:, :n_a] * weights.force_scale, np.zeros((2, n_a))])
+    Da = D0[:, :n_a] * weights.force_scale
     rest = model.equilibrium.rest_forces
     zscale = np.array([1.0, -rest["10"], -rest["20"], weights.travel_scale,
                        weights.travel_scale])

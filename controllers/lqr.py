@@ -96,15 +96,9 @@ def design_plant(model: TruckModel, weights: RideWeights,
     Cn, Dan, Dun = C / scale[:, None], Da / scale[:, None], Du / scale[:, None]
     n = A.shape[0]
     if road is not None:
-        # u = r, u̇ = w − leak r, ṙ = w − leak r: inputs become states and white noise
-        leak = 2 * np.pi * road.leak_hz
-        Eu, Ev = Bu[:, :2], Bu[:, 2:]
-        Fu, Fv = Dun[:, :2], Dun[:, 2:]
-        A = np.block([[A, Eu - leak * Ev], [np.zeros((2, n)), -leak * np.eye(2)]])
+        # the road inputs become states driven by white road velocity
+        A, Bu, Cn, Dun = road.augment(A, Bu, Cn, Dun)
         Ba = np.vstack([Ba, np.zeros((2, n_a))])
-        Bu = np.vstack([Ev, np.eye(2)])
-        Cn = np.hstack([Cn, Fu - leak * Fv])
-        Dun = Fv
     n_truck = n
     n = A.shape[0]
     filt = None

@@ -171,6 +171,7 @@ class MPC(Controller):
             return dx, y
 
         tau = ca.collocation_points(d, "radau")
+        self._tau = np.r_[0.0, np.array(tau)]  # stage start and collocation points, in samples
         C, D, _ = (np.array(M) for M in ca.collocation_coeff(tau))
         D = D.ravel()
         xt = ca.SX.sym("xt", nxt)      # stage state: truck, filter, previous force
@@ -302,9 +303,8 @@ class MPC(Controller):
     def _road_parameters(self, t: float) -> np.ndarray:
         dm = self._dims
         N, d, h = dm["N"], dm["d"], self.sample_time
-        tau = np.r_[0.0, np.array(ca.collocation_points(d, "radau"))]
         if self.preview:
-            times = (t + h * (np.arange(N)[:, None] + tau[None, :])).ravel()
+            times = (t + h * (np.arange(N)[:, None] + self._tau[None, :])).ravel()
             return np.asarray(self.road.wheel_inputs(times)).T
         now = np.zeros(4) if self.road is None else np.asarray(self.road.wheel_inputs([t]))[0]
         now = np.r_[now[:2], 0.0, 0.0]  # the present road, held flat

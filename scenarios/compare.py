@@ -90,8 +90,8 @@ def plot_comparison(runs: dict[str, ClosedLoopResult], path: str | Path | None =
     if path is not None:
         matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
-    import numpy as np
 
+    from suspension.model import ELEMENTS
     from suspension.ride import ISO2631Weighting, weighted_spectrum
 
     fig = plt.figure(figsize=(13, 10), constrained_layout=True)
@@ -107,7 +107,8 @@ def plot_comparison(runs: dict[str, ClosedLoopResult], path: str | Path | None =
         a_w = ISO2631Weighting("k").filter(res.seat_acceleration, dt)
         axes[0].plot(res.t[k], a_w[k], lw=0.8, label=name)
         axes[1].plot(res.t[k], 1e-3 * res.dynamic_tyre_loads[k, 0], lw=0.8, label=name)
-        defl = res.p[:, 2] + res.model.parameters.a13 * np.sin(res.p[:, 3]) - res.p[:, 0]
+        x = res.model.evaluate_many(res.model.relative_displacement, res.p.T, res.road.T)[0]
+        defl = x[ELEMENTS.index("13")]
         axes[2].plot(res.t[k], 1e3 * defl[k], lw=0.8, label=name)
         if res.actuator_forces.shape[1]:
             axes[3].plot(res.t[k], 1e-3 * res.actuator_forces[k, 0], lw=0.8, label=name)
