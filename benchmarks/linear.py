@@ -51,14 +51,19 @@ def main() -> None:
     t, _ = median_time(lambda: LQG(model), args.repeats)
     rows.append(("LQG synthesis (LQR + discrete Kalman)", t, ""))
     t, hinf = median_time(lambda: HInfinity(model), args.repeats)
-    rows.append(("H-inf synthesis, verified γ-bisection", t,
-                 f"γ = {hinf.gamma:.4f}, closed-loop ‖·‖∞ = {hinf.closed_loop_norm:.4f}"))
+    rows.append(
+        (
+            "H-inf synthesis, verified γ-bisection",
+            t,
+            f"γ = {hinf.gamma:.4f}, closed-loop ‖·‖∞ = {hinf.closed_loop_norm:.4f}",
+        )
+    )
     ny, nu = len(DEFAULT_SENSORS), model.n_a
-    t, (K, _, gamma, _) = median_time(lambda: control.hinfsyn(hinf.plant, ny, nu),
-                                      args.repeats)
+    t, (K, _, gamma, _) = median_time(lambda: control.hinfsyn(hinf.plant, ny, nu), args.repeats)
     norm = control.system_norm(hinf.plant.lft(K, nu=nu, ny=ny), p="inf")
-    rows.append(("H-inf synthesis, control.hinfsyn", t,
-                 f"γ = {gamma:.4f}, closed-loop ‖·‖∞ = {norm:.4f}"))
+    rows.append(
+        ("H-inf synthesis, control.hinfsyn", t, f"γ = {gamma:.4f}, closed-loop ‖·‖∞ = {norm:.4f}")
+    )
 
     road = make_road(args.road, args.speed)
     runs = []
@@ -68,18 +73,23 @@ def main() -> None:
             tic = time.perf_counter()
             run = run_closed_loop(model, road, c, args.t_end, formulation=form)
             wall = time.perf_counter() - tic
-            runs.append((name, form, wall, run.result.stats.steps, run.controller_time_s,
-                         run.scorecard.a_w))
+            runs.append(
+                (name, form, wall, run.result.stats.steps, run.controller_time_s, run.scorecard.a_w)
+            )
 
     print(f"\n{'design step':<42}{'median s':>10}  note")
     for label, t, note in rows:
         print(f"{label:<42}{t:10.3f}  {note}")
     print(f"\nclosed loop, {road.describe()}, {args.t_end:g} s, controllers at 100 Hz")
-    print(f"{'controller':<11}{'plant':<13}{'wall s':>8}{'× real time':>13}{'steps':>8}"
-          f"{'controller ms':>15}{'a_w':>8}")
+    print(
+        f"{'controller':<11}{'plant':<13}{'wall s':>8}{'× real time':>13}{'steps':>8}"
+        f"{'controller ms':>15}{'a_w':>8}"
+    )
     for name, form, wall, steps, ctrl, a_w in runs:
-        print(f"{name:<11}{form:<13}{wall:8.2f}{args.t_end / wall:13.2f}{steps:8d}"
-              f"{ctrl * 1e3:15.1f}{a_w:8.4f}")
+        print(
+            f"{name:<11}{form:<13}{wall:8.2f}{args.t_end / wall:13.2f}{steps:8d}"
+            f"{ctrl * 1e3:15.1f}{a_w:8.4f}"
+        )
 
 
 if __name__ == "__main__":

@@ -26,11 +26,11 @@ from suspension import TruckModel, simulate
 from suspension.reference import Q_INDICES, NumpyStateSpace
 
 
-def numpy_paper_road(road: PaperRoad):
+def numpy_paper_road(road: PaperRoad, wheelbase: float):
     """The paper road's wheel inputs, evaluated with NumPy (for the SciPy baseline)."""
     k = np.arange(1, len(road.alpha))
     w = 2 * np.pi / road.period
-    v, tau, decay = road.speed, road.delay, road.decay_length
+    v, tau, decay = road.speed, road.delay(wheelbase), road.decay_length
 
     def height(x):
         if x < 0:
@@ -74,65 +74,102 @@ def main() -> None:
     reference = simulate(model, road, args.t_end, "state-space", rtol=1e-11, atol=1e-13)
 
     rows = []
-    casadi_cases = [("CasADi CVODES", "state-space", {}), ("CasADi IDAS", "state-space",
-                                                         {"solver": "idas"}),
-                    ("CasADi IDAS", "ggl", {}), ("CasADi IDAS", "index1", {})]
+    casadi_cases = [
+        ("CasADi CVODES", "state-space", {}),
+        ("CasADi IDAS", "state-space", {"solver": "idas"}),
+        ("CasADi IDAS", "ggl", {}),
+        ("CasADi IDAS", "index1", {}),
+    ]
     scipy_cases = ["Radau", "BDF"]
     bar = tqdm(total=len(casadi_cases) + len(scipy_cases), desc="benchmark", unit="method")
     for label, formulation, extra in casadi_cases:
-        wall, results = time_it(lambda: simulate(model, road, args.t_end, formulation,
-                                                 atol_lambda=1e-1, **tol, **extra), args.repeats)
+        wall, results = time_it(
+            lambda f=formulation, e=extra: simulate(
+                model, road, args.t_end, f, atol_lambda=1e-1, **tol, **e
+            ),
+            args.repeats,
+        )
         res = results[-1]
         st = res.stats
-        rows.append({"method": f"{label} {formulation}", "steps": st.steps,
-                     "rhs": st.rhs_evals, "jac": st.jac_evals, "etf": st.error_test_failures,
-                     "integrate_s": statistics.median(r.stats.wall_s for r in results),
-                     "total_s": wall,
-                     "p9_error": float(np.max(np.abs(res.p[:, 8] - reference.p[:, 8])))})
+        rows.append(
+            {
+                "method": f"{label} {formulation}",
+                "steps": st.steps,
+                "rhs": st.rhs_evals,
+                "jac": st.jac_evals,
+                "etf": st.error_test_failures,
+                "integrate_s": statistics.median(r.stats.wall_s for r in results),
+                "total_s": wall,
+                "p9_error": float(np.max(np.abs(res.p[:, 8] - reference.p[:, 8]))),
+            }
+        )
         bar.update()
 
-    rhs = NumpyStateSpace(model.equilibrium.Feq, numpy_paper_road(road))
+    rhs = NumpyStateSpace(model.equilibrium.Feq, numpy_paper_road(road, model.wheelbase))
     x0 = np.zeros(20)
     for method in scipy_cases:
-        def run():
+
+        def run(method=method):
             rhs.n_calls = 0
             return solve_ivp(rhs, (0.0, args.t_end), x0, method=method, t_eval=t_out, **tol)
+
         wall, sols = time_it(run, args.repeats)
         sol = sols[-1]
         if not sol.success:
             raise RuntimeError(f"SciPy {method} failed: {sol.message}")
         p9 = sol.y[list(Q_INDICES).index(8)]
-        rows.append({"method": f"SciPy {method} state-space", "steps": None, "rhs": sol.nfev,
-                     "jac": sol.njev, "etf": None, "integrate_s": wall, "total_s": wall,
-                     "p9_error": float(np.max(np.abs(p9 - reference.p[:, 8])))})
+        rows.append(
+            {
+                "method": f"SciPy {method} state-space",
+                "steps": None,
+                "rhs": sol.nfev,
+                "jac": sol.njev,
+                "etf": None,
+                "integrate_s": wall,
+                "total_s": wall,
+                "p9_error": float(np.max(np.abs(p9 - reference.p[:, 8]))),
+            }
+        )
         bar.update()
     bar.close()
 
     radau = next(r for r in rows if r["method"].startswith("SciPy Radau"))["total_s"]
-    print(f"\n20 s paper road, rtol {args.rtol:g}, atol {args.atol:g}, "
-          f"median of {args.repeats} runs; speed-up = SciPy Radau wall / this wall, "
-          "for the integration alone and for the whole call")
-    head = (f"{'method':<30}{'steps':>7}{'rhs':>8}{'jac':>6}{'etf':>5}"
-            f"{'integrate ms':>14}{'total ms':>10}{'× integ.':>10}{'× total':>9}"
-            f"{'max|Δp9| m':>12}")
+    print(
+        f"\n20 s paper road, rtol {args.rtol:g}, atol {args.atol:g}, "
+        f"median of {args.repeats} runs; speed-up = SciPy Radau wall / this wall, "
+        "for the integration alone and for the whole call"
+    )
+    head = (
+        f"{'method':<30}{'steps':>7}{'rhs':>8}{'jac':>6}{'etf':>5}"
+        f"{'integrate ms':>14}{'total ms':>10}{'× integ.':>10}{'× total':>9}"
+        f"{'max|Δp9| m':>12}"
+    )
     print(head)
     print("-" * len(head))
-    fmt = lambda v: "-" if v is None else str(v)  # noqa: E731
+    fmt = lambda v: "-" if v is None else str(v)
     for r in rows:
-        print(f"{r['method']:<30}{fmt(r['steps']):>7}{r['rhs']:>8}{r['jac']:>6}"
-              f"{fmt(r['etf']):>5}{r['integrate_s'] * 1e3:14.1f}{r['total_s'] * 1e3:10.1f}"
-              f"{radau / r['integrate_s']:10.1f}{radau / r['total_s']:9.1f}"
-              f"{r['p9_error']:12.2e}")
+        print(
+            f"{r['method']:<30}{fmt(r['steps']):>7}{r['rhs']:>8}{r['jac']:>6}"
+            f"{fmt(r['etf']):>5}{r['integrate_s'] * 1e3:14.1f}{r['total_s'] * 1e3:10.1f}"
+            f"{radau / r['integrate_s']:10.1f}{radau / r['total_s']:9.1f}"
+            f"{r['p9_error']:12.2e}"
+        )
     p = ODASSL_STATS
-    print(f"{'ODASSL (paper, 1994)':<30}{p['steps']:>7}{p['rhs_evals']:>8}{p['jac_evals']:>6}"
-          f"{p['error_test_failures']:>5}")
-    print("SciPy's solve_ivp does not report its step count. 'total' is the whole simulate() "
-          "call: building the integrators and the result's forces and residuals included.")
+    print(
+        f"{'ODASSL (paper, 1994)':<30}{p['steps']:>7}{p['rhs_evals']:>8}{p['jac_evals']:>6}"
+        f"{p['error_test_failures']:>5}"
+    )
+    print(
+        "SciPy's solve_ivp does not report its step count. 'total' is the whole simulate() "
+        "call: building the integrators and the result's forces and residuals included."
+    )
 
     if args.plot:
         import matplotlib
+
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
+
         fig, ax = plt.subplots(figsize=(8, 4), constrained_layout=True)
         ax.barh([r["method"] for r in rows], [r["total_s"] * 1e3 for r in rows])
         ax.set_xscale("log")

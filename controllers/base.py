@@ -4,18 +4,35 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from typing import Sequence
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-from suspension import TruckModel
+from suspension import TruckModel, defaults
+from suspension.sampled import LinearFeedback
 
 
 def check_sample_time(sample_time: float) -> float:
-    if not (isinstance(sample_time, (int, float)) and math.isfinite(sample_time)
-            and sample_time > 0):
+    """``sample_time`` as a float if it is a finite number > 0 s, else a ValueError."""
+    if not (
+        isinstance(sample_time, (int, float))
+        and not isinstance(sample_time, bool)
+        and math.isfinite(sample_time)
+        and sample_time > 0
+    ):
         raise ValueError(f"sample_time must be a finite number > 0 s, got {sample_time!r}")
     return float(sample_time)
+
+
+@dataclass(frozen=True)
+class ControllerEvent:
+    """A sample at which a controller did not apply its own fresh decision."""
+
+    t: float  # sample time (s)
+    action: str  # what it did instead, e.g. "shifted plan", "LQR fallback"
+    reason: str  # why
 
 
 class Controller(ABC):
@@ -23,8 +40,8 @@ class Controller(ABC):
 
     Every ``sample_time`` seconds the closed-loop runner hands it the
     measured signals named in ``measurements`` (see
-    :mod:`suspension.signals`) and holds the forces it returns, one per
-    actuator of ``model``, until the next sample.
+    :mod:`suspension.signals`), holds the forces it returns, one per actuator
+    of ``model``, until the next sample, and tells it what was applied.
 
     Attributes
     ----------
@@ -36,20 +53,31 @@ class Controller(ABC):
         Signal names it reads.
     sample_time : float
         Sampling interval (s).
+    events : list of ControllerEvent
+        Samples of the present run where it fell back, and why.
+    solve_times : list of float
+        Wall time (s) of each optimisation, for controllers that solve one.
     """
 
     name: str = "controller"
 
-    def __init__(self, model: TruckModel, measurements: Sequence[str],
-                 sample_time: float) -> None:
+    def __init__(self, model: TruckModel, measurements: Sequence[str], sample_time: float) -> None:
         if not isinstance(model, TruckModel):
             raise TypeError(f"model must be a TruckModel, got {type(model).__name__}")
         self.model = model
         self.measurements = tuple(measurements)
         self.sample_time = check_sample_time(sample_time)
+        self.events: list[ControllerEvent] = []
+        self.solve_times: list[float] = []
 
     def reset(self) -> None:
-        """Forget any internal state (called at the start of every run)."""
+        """Forget the past run: events, timings and internal state."""
+        self.events = []
+        self.solve_times = []
+        self.reset_state()
+
+    def reset_state(self) -> None:
+        """Forget any internal state (filters, estimates, warm starts)."""
 
     @abstractmethod
     def update(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -58,9 +86,35 @@ class Controller(ABC):
     def applied(self, forces: np.ndarray) -> None:
         """The forces actually applied after ``update`` (saturated); observers use them."""
 
+    def linear_form(self) -> LinearFeedback | None:
+        """The controller as a discrete linear system, if it is one (else None).
+
+        Engines that know the form run the whole closed loop in compiled code
+        (:class:`suspension.FixedStepEngine`); the result is the same as
+        sampling :meth:`update` (a test holds the two together).
+        """
+        return None
+
+    def timing(self) -> dict[str, float]:
+        """Median, 95th percentile and maximum of ``solve_times`` (s); empty if none."""
+        t = np.asarray(self.solve_times)
+        if t.size == 0:
+            return {}
+        return {
+            "median": float(np.median(t)),
+            "p95": float(np.percentile(t, 95)),
+            "max": float(t.max()),
+        }
+
+    def record(self, t: float, action: str, reason: str) -> None:
+        """Note a sample at which the controller fell back."""
+        self.events.append(ControllerEvent(float(t), action, reason))
+
     def __repr__(self) -> str:
-        return (f"{type(self).__name__}(name={self.name!r}, sample_time={self.sample_time:g}, "
-                f"measurements={len(self.measurements)})")
+        return (
+            f"{type(self).__name__}(name={self.name!r}, sample_time={self.sample_time:g}, "
+            f"measurements={len(self.measurements)})"
+        )
 
 
 class Passive(Controller):
@@ -68,11 +122,14 @@ class Passive(Controller):
 
     name = "passive"
 
-    def __init__(self, model: TruckModel, sample_time: float = 0.01) -> None:
+    def __init__(self, model: TruckModel, sample_time: float = defaults.SAMPLE_TIME) -> None:
         super().__init__(model, (), sample_time)
 
     def update(self, t, y):
         return np.zeros(self.model.n_a)
+
+    def linear_form(self) -> LinearFeedback:
+        return LinearFeedback.build((), self.model.n_a)
 
 
 class Skyhook(Controller):
@@ -91,10 +148,14 @@ class Skyhook(Controller):
     """
 
     name = "skyhook"
-    _VELOCITY = {"13": "chassis_vel_rear", "23": "chassis_vel_front"}
+    _VELOCITY: ClassVar[dict[str, str]] = {"13": "chassis_vel_rear", "23": "chassis_vel_front"}
 
-    def __init__(self, model: TruckModel, c_sky: float | Sequence[float] = 30e3,
-                 sample_time: float = 0.01) -> None:
+    def __init__(
+        self,
+        model: TruckModel,
+        c_sky: float | Sequence[float] = 30e3,
+        sample_time: float = defaults.SAMPLE_TIME,
+    ) -> None:
         bad = [e for e in model.actuators if e not in self._VELOCITY]
         if bad:
             raise ValueError(f"skyhook needs actuators on elements 13/23 only, got {bad}")
@@ -106,3 +167,6 @@ class Skyhook(Controller):
 
     def update(self, t, y):
         return self.c_sky * np.asarray(y)
+
+    def linear_form(self) -> LinearFeedback:
+        return LinearFeedback.build(self.measurements, self.model.n_a, D=np.diag(self.c_sky))

@@ -7,109 +7,96 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from suspension import TruckModel
-from suspension.linear import linearize
-from suspension.ride import ISO2631Weighting
+from suspension import TruckModel, defaults
+from suspension.sampled import LinearFeedback
 
 from .base import Controller
-from .estimation import DEFAULT_NOISE, DEFAULT_SENSORS, RoadDisturbance
-from .lqr import PERFORMANCE_OUTPUTS
+from .cost import RideWeights
+from .design import design_plant
+from .estimation import DEFAULT_SENSORS, sensor_noise
+from .road_model import RoadDisturbance
 
 
 @dataclass(frozen=True)
-class HInfWeights:
-    """Weights of the H-infinity design, on the same normalised signals as the LQR.
+class HInfShaping:
+    """What the H-infinity design adds to the ride cost: the actuator weight's
+    shape and the size of the road disturbance.
 
     Attributes
     ----------
-    comfort : float
-        On W_k-weighted seat acceleration (per m/s²).
-    road_holding : float
-        On dynamic tyre load / static load.
-    travel : float
-        On suspension deflection / ``travel_scale``.
-    effort : float
-        Low-frequency weight on actuator force / ``force_scale``.
     actuator_bandwidth_hz : float
         Above this frequency the force weight rises (×``rolloff`` at high frequency).
     rolloff : float
-        High-frequency over low-frequency force weight.
+        High-frequency over low-frequency force weight, >= 1.
     road_velocity : float
         Road velocity at a wheel taken as unit disturbance (m/s).
     """
 
-    comfort: float = 2.0
-    road_holding: float = 2.0
-    travel: float = 0.5
-    effort: float = 0.3
     actuator_bandwidth_hz: float = 2.0
     rolloff: float = 20.0
     road_velocity: float = 0.15
-    travel_scale: float = 0.1
-    force_scale: float = 1e4
 
     def __post_init__(self):
         for name, v in self.__dict__.items():
-            if not (np.isfinite(v) and v > 0):
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
         if self.rolloff < 1:
             raise ValueError(f"rolloff must be >= 1, got {self.rolloff!r}")
 
+    def force_weight(self, effort: float) -> control.TransferFunction:
+        """W_u(s): ``effort`` at low frequency, rising to effort·rolloff above the bandwidth."""
+        wb = 2 * np.pi * self.actuator_bandwidth_hz
+        return control.tf([effort / wb, effort], [1 / (wb * self.rolloff), 1])
 
-def generalized_plant(model: TruckModel, weights: HInfWeights, sensors=DEFAULT_SENSORS,
-                      noise: dict | None = None,
-                      road: RoadDisturbance = RoadDisturbance()) -> control.StateSpace:
+
+#: Default weights of the H-infinity design (gains on the normalised signals).
+HINF_WEIGHTS = RideWeights(comfort=2.0, road_holding=2.0, travel=0.5, effort=0.3)
+
+
+def generalized_plant(
+    model: TruckModel,
+    weights: RideWeights = HINF_WEIGHTS,
+    shaping: HInfShaping = HInfShaping(),
+    sensors=DEFAULT_SENSORS,
+    noise: dict | None = None,
+    road: RoadDisturbance = RoadDisturbance(),
+) -> control.StateSpace:
     """The generalised plant P: inputs [w; u], outputs [z; y].
 
     w = (road velocities / road_velocity, sensor noises / σ), u = forces /
-    force_scale; z = (comfort·W_k a_seat, road_holding·ΔF/F_static ×2,
-    travel·x/travel_scale ×2, W_u·u), y = sensors / σ.
+    force_scale; z = (weighted normalised performance signals with a nonzero
+    weight, W_u·u), y = sensors / σ.  Built on the shared design plant, so the
+    W_k weight, the scaling and the road model are those of every design.
     """
-    noise = {**DEFAULT_NOISE, **(noise or {})}
     sensors = tuple(sensors)
-    n_a = model.n_a
-    lin = linearize(model, outputs=PERFORMANCE_OUTPUTS + sensors, road_inputs=True)
-    A0, B0, C0, D0 = (np.asarray(M) for M in (lin.A, lin.B, lin.C, lin.D))
-    nz0, ny = len(PERFORMANCE_OUTPUTS), len(sensors)
-    # truck + road states; w_road enters as road velocity
-    A, G, C, Fv = road.augment(A0, B0[:, n_a:], C0, D0[:, n_a:])
-    Bw, Dw = G * weights.road_velocity, Fv * weights.road_velocity
-    Bu = np.vstack([B0[:, :n_a] * weights.force_scale, np.zeros((2, n_a))])
-    Da = D0[:, :n_a] * weights.force_scale
-    rest = model.equilibrium.rest_forces
-    zscale = np.array([1.0, -rest["10"], -rest["20"], weights.travel_scale,
-                       weights.travel_scale])
-    zgain = np.array([weights.comfort, weights.road_holding, weights.road_holding,
-                      weights.travel, weights.travel]) / zscale
-    sigma = np.array([noise[s] for s in sensors])
-    P_truck = control.ss(A, np.hstack([Bw, np.zeros((A.shape[0], ny)), Bu]),
-                         np.vstack([C[:nz0] * zgain[:, None], C[nz0:] / sigma[:, None]]),
-                         np.block([[Dw[:nz0] * zgain[:, None], np.zeros((nz0, ny)),
-                                    Da[:nz0] * zgain[:, None]],
-                                   [Dw[nz0:] / sigma[:, None], np.eye(ny),
-                                    Da[nz0:] / sigma[:, None]]]))
-    # W_k on the comfort channel (output 0), actuator weight W_u on u
-    Wk = ISO2631Weighting("k", band_limiting=False).state_space()
-    wb = 2 * np.pi * weights.actuator_bandwidth_hz
-    Wu1 = control.tf([weights.effort * weights.rolloff / (wb * weights.rolloff), weights.effort],
-                     [1 / (wb * weights.rolloff), 1])
-    Wu = control.append(*[control.ss(Wu1)] * n_a) if n_a > 1 else control.ss(Wu1)
-    ones = [control.ss([], [], [], np.eye(1))] * (nz0 - 1 + ny)
-    Wout = control.append(Wk, *ones)
-    P_shaped = Wout * P_truck  # outputs [Wk z0, z1..z4, y]
-    n_w = 2 + ny
-    # add W_u·u as the last performance outputs
-    Pu = control.ss(np.asarray(Wu.A), np.hstack([np.zeros((Wu.nstates, n_w)), np.asarray(Wu.B)]),
-                    np.asarray(Wu.C), np.hstack([np.zeros((n_a, n_w)), np.asarray(Wu.D)]))
-    Pa = control.ss(
-        np.block([[np.asarray(P_shaped.A), np.zeros((P_shaped.nstates, Pu.nstates))],
-                  [np.zeros((Pu.nstates, P_shaped.nstates)), np.asarray(Pu.A)]]),
-        np.vstack([np.asarray(P_shaped.B), np.asarray(Pu.B)]),
-        np.block([[np.asarray(P_shaped.C)[:nz0], np.zeros((nz0, Pu.nstates))],
-                  [np.zeros((n_a, P_shaped.nstates)), np.asarray(Pu.C)],
-                  [np.asarray(P_shaped.C)[nz0:], np.zeros((ny, Pu.nstates))]]),
-        np.vstack([np.asarray(P_shaped.D)[:nz0], np.asarray(Pu.D), np.asarray(P_shaped.D)[nz0:]]))
-    return Pa
+    dp = design_plant(model, weights, road, sensors)
+    n_a, ny = model.n_a, len(sensors)
+    gains = weights.output_weights()
+    keep = gains > 0
+    zg = gains[keep][:, None]
+    sigma = sensor_noise(sensors, noise)[:, None]
+    rv, fs = shaping.road_velocity, weights.force_scale
+    Wu = control.ss(shaping.force_weight(weights.effort))
+    Wu = control.append(*[Wu] * n_a) if n_a > 1 else Wu
+    Aw, Bw, Cw, Dw = (np.asarray(M) for M in (Wu.A, Wu.B, Wu.C, Wu.D))
+    n, nw, nz = dp.A.shape[0], Aw.shape[0], int(keep.sum())
+    A = np.block([[dp.A, np.zeros((n, nw))], [np.zeros((nw, n)), Aw]])
+    B = np.block([[dp.E * rv, np.zeros((n, ny)), dp.B * fs], [np.zeros((nw, 2 + ny)), Bw]])
+    C = np.block(
+        [
+            [dp.Cz[keep] * zg, np.zeros((nz, nw))],
+            [np.zeros((n_a, n)), Cw],
+            [dp.Cy / sigma, np.zeros((ny, nw))],
+        ]
+    )
+    D = np.block(
+        [
+            [dp.Fz[keep] * zg * rv, np.zeros((nz, ny)), dp.Dz[keep] * zg * fs],
+            [np.zeros((n_a, 2 + ny)), Dw],
+            [dp.Fy * rv / sigma, np.eye(ny), dp.Dy * fs / sigma],
+        ]
+    )
+    return control.ss(A, B, C, D)
 
 
 class HInfinity(Controller):
@@ -119,12 +106,14 @@ class HInfinity(Controller):
     ----------
     model : TruckModel
         The plant.
-    weights : HInfWeights
-        The design weights.
-    sensors, noise : as for :class:`controllers.lqr.LQG`.
+    weights : RideWeights
+        The ride cost, as gains on the normalised signals.
+    shaping : HInfShaping
+        Actuator weight and disturbance size.
+    sensors, noise : as for :class:`controllers.lqg.LQG`.
     road : RoadDisturbance
         Sets the road model (leak corner); the disturbance scale is
-        ``weights.road_velocity``.
+        ``shaping.road_velocity``.
     order : int or None
         Reduce the controller to this order by balanced truncation (None keeps
         the full order); the reduced controller must still stabilise the
@@ -140,14 +129,23 @@ class HInfinity(Controller):
 
     name = "hinf"
 
-    def __init__(self, model: TruckModel, weights: HInfWeights = HInfWeights(),
-                 sensors=DEFAULT_SENSORS, noise=None, road: RoadDisturbance = RoadDisturbance(),
-                 order: int | None = None, sample_time: float = 0.01) -> None:
+    def __init__(
+        self,
+        model: TruckModel,
+        weights: RideWeights = HINF_WEIGHTS,
+        shaping: HInfShaping = HInfShaping(),
+        sensors=DEFAULT_SENSORS,
+        noise=None,
+        road: RoadDisturbance = RoadDisturbance(),
+        order: int | None = None,
+        sample_time: float = defaults.SAMPLE_TIME,
+    ) -> None:
         sensors = tuple(sensors)
         super().__init__(model, sensors, sample_time)
         self.weights = weights
-        self.noise = {**DEFAULT_NOISE, **(noise or {})}
-        self.plant = generalized_plant(model, weights, sensors, self.noise, road)
+        self.shaping = shaping
+        self.road = road
+        self.plant = generalized_plant(model, weights, shaping, sensors, noise, road)
         ny, nu = len(sensors), model.n_a
         K, gamma, norm = verified_hinfsyn(self.plant, ny, nu)
         self.gamma = gamma
@@ -158,12 +156,12 @@ class HInfinity(Controller):
             if _stabilises(self.plant, Kr, ny, nu):
                 K = Kr
         self.K = K
-        self._sigma = np.array([self.noise[s] for s in sensors])
+        self._sigma = sensor_noise(sensors, noise)
         Kd = control.c2d(K, sample_time, method="tustin")
         self._A, self._B, self._C, self._D = (np.asarray(M) for M in (Kd.A, Kd.B, Kd.C, Kd.D))
         self.reset()
 
-    def reset(self) -> None:
+    def reset_state(self) -> None:
         self._x = np.zeros(self._A.shape[0])
 
     def update(self, t, y):
@@ -172,9 +170,26 @@ class HInfinity(Controller):
         self._x = self._A @ self._x + self._B @ ys
         return u * self.weights.force_scale
 
+    def linear_form(self) -> LinearFeedback:
+        return _hinf_linear_form(self)
 
-def verified_hinfsyn(P: control.StateSpace, nmeas: int, ncon: int, *, gamma_max: float = 1e3,
-                     rel_tol: float = 0.02) -> tuple[control.StateSpace, float, float]:
+
+def _hinf_linear_form(c: HInfinity) -> LinearFeedback:
+    """y scaled by σ in, force scaled by force_scale out."""
+    fs, s = c.weights.force_scale, c._sigma
+    return LinearFeedback.build(
+        c.measurements,
+        c.model.n_a,
+        A=c._A,
+        B=c._B / s[None, :],
+        C=c._C * fs,
+        D=c._D / s[None, :] * fs,
+    )
+
+
+def verified_hinfsyn(
+    P: control.StateSpace, nmeas: int, ncon: int, *, gamma_max: float = 1e3, rel_tol: float = 0.02
+) -> tuple[control.StateSpace, float, float]:
     """H-infinity synthesis with a γ-bisection whose every step is checked.
 
     SLICOT's SB10AD (through slycot, as python-control's ``hinfsyn`` uses it)
@@ -204,8 +219,7 @@ def verified_hinfsyn(P: control.StateSpace, nmeas: int, ncon: int, *, gamma_max:
 
     def attempt(gamma):
         try:
-            out = sb10ad(A.shape[0], B.shape[1], C.shape[0], ncon, nmeas, gamma, A, B, C, D,
-                         job=4)
+            out = sb10ad(A.shape[0], B.shape[1], C.shape[0], ncon, nmeas, gamma, A, B, C, D, job=4)
         except Exception:  # slycot raises when γ is not achievable
             return None
         K = control.ss(*out[1:5])
@@ -217,8 +231,10 @@ def verified_hinfsyn(P: control.StateSpace, nmeas: int, ncon: int, *, gamma_max:
 
     hi, best = gamma_max, attempt(gamma_max)
     if best is None:
-        raise RuntimeError(f"H-infinity synthesis found no stabilising controller with "
-                           f"gamma <= {gamma_max:g}; check the weights")
+        raise RuntimeError(
+            f"H-infinity synthesis found no stabilising controller with "
+            f"gamma <= {gamma_max:g}; check the weights"
+        )
     hi = min(hi, best[1] * (1 + 1e-6))
     lo = 0.0
     while hi - lo > rel_tol * hi:

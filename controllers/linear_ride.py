@@ -14,10 +14,12 @@ import control
 import numpy as np
 
 from suspension.ride import ISO2631Weighting
+from suspension.roads import ISO8608Road
 
 
-def road_to_output_response(sys: control.StateSpace, frequencies_hz: np.ndarray,
-                            delay: float, road_offset: int) -> np.ndarray:
+def road_to_output_response(
+    sys: control.StateSpace, frequencies_hz: np.ndarray, delay: float, road_offset: int
+) -> np.ndarray:
     """Complex response of every output to the road profile, (n_out, n_freq).
 
     ``road_offset`` is the index of u_rear among the inputs; the four road
@@ -33,9 +35,17 @@ def road_to_output_response(sys: control.StateSpace, frequencies_hz: np.ndarray,
     return front + rear * np.exp(-jw * delay)
 
 
-def ride_rms(sys: control.StateSpace, road, *, weighted: dict[str, str] | None = None,
-             f_min: float = 0.1, f_max: float = 60.0, n: int = 1500,
-             road_offset: int | None = None) -> dict[str, float]:
+def ride_rms(
+    sys: control.StateSpace,
+    road: ISO8608Road,
+    *,
+    wheelbase: float,
+    weighted: dict[str, str] | None = None,
+    f_min: float = 0.1,
+    f_max: float = 60.0,
+    n: int = 1500,
+    road_offset: int | None = None,
+) -> dict[str, float]:
     """RMS of every output of ``sys`` driven by ``road`` (an ISO8608Road).
 
     Parameters
@@ -43,14 +53,16 @@ def ride_rms(sys: control.StateSpace, road, *, weighted: dict[str, str] | None =
     sys : control.StateSpace
         Linear model (open or closed loop) with the four road inputs.
     road : ISO8608Road
-        Gives the PSD, speed and wheelbase delay.
+        Gives the PSD and the speed.
+    wheelbase : float
+        The truck's (m): the rear wheel sees the road ``wheelbase / speed`` later.
     weighted : dict
         ``{output_name: "k" | "d"}``: outputs to weight with ISO 2631-1 first.
     """
     if road_offset is None:
         road_offset = list(sys.input_labels).index("u_rear")
     f = np.geomspace(f_min, f_max, n)
-    H = road_to_output_response(sys, f, road.delay, road_offset)
+    H = road_to_output_response(sys, f, road.delay(wheelbase), road_offset)
     psd = road.psd(f / road.speed) / road.speed  # displacement PSD in time, m²/Hz
     out = {}
     for i, name in enumerate(sys.output_labels):
@@ -59,37 +71,3 @@ def ride_rms(sys: control.StateSpace, road, *, weighted: dict[str, str] | None =
             mag2 = mag2 * ISO2631Weighting(weighted[name]).gain(f) ** 2
         out[name] = float(np.sqrt(np.trapezoid(mag2 * psd, f)))
     return out
-
-
-def output_feedback_loop(model, K: control.StateSpace, sensors, sensor_scale, force_scale,
-                         outputs) -> control.StateSpace:
-    """Linear closed loop of the truck with a continuous controller K.
-
-    K maps scaled sensors (y / sensor_scale) to scaled forces (a / force_scale);
-    a direct feedthrough of the forces to the sensors (accelerometers) is
-    solved as an algebraic loop.  Returns the system from the four road
-    inputs to ``outputs`` and the forces.
-    """
-    from suspension.linear import linearize
-
-    n_a = model.n_a
-    sys = linearize(model, outputs=tuple(outputs) + tuple(sensors), road_inputs=True)
-    A, B, C, D = (np.asarray(M) for M in (sys.A, sys.B, sys.C, sys.D))
-    no = len(outputs)
-    Ba, Br = B[:, :n_a], B[:, n_a:]
-    Cz, Cy = C[:no], C[no:] / np.asarray(sensor_scale)[:, None]
-    Dza, Dzr = D[:no, :n_a], D[:no, n_a:]
-    Dya, Dyr = (D[no:, :n_a] / np.asarray(sensor_scale)[:, None],
-                D[no:, n_a:] / np.asarray(sensor_scale)[:, None])
-    Ak, Bk, Ck, Dk = (np.asarray(M) for M in (K.A, K.B, K.C, K.D))
-    fs = float(force_scale)
-    # a = fs (Ck xk + Dk y) with y = Cy x + Dya a + Dyr r: solve the algebraic loop
-    M = np.linalg.inv(np.eye(n_a) - fs * Dk @ Dya)
-    Kx, Kk, Kr = M @ (fs * Dk @ Cy), M @ (fs * Ck), M @ (fs * Dk @ Dyr)
-    Yx, Yk, Yr = Cy + Dya @ Kx, Dya @ Kk, Dyr + Dya @ Kr
-    Acl = np.block([[A + Ba @ Kx, Ba @ Kk], [Bk @ Yx, Ak + Bk @ Yk]])
-    Bcl = np.vstack([Br + Ba @ Kr, Bk @ Yr])
-    Ccl = np.vstack([np.hstack([Cz + Dza @ Kx, Dza @ Kk]), np.hstack([Kx, Kk])])
-    Dcl = np.vstack([Dzr + Dza @ Kr, Kr])
-    return control.ss(Acl, Bcl, Ccl, Dcl, inputs=list(sys.input_labels[n_a:]),
-                      outputs=list(outputs) + [f"a{e}" for e in model.actuators])

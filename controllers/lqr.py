@@ -1,140 +1,92 @@
-"""LQR state feedback and LQG output feedback, designed on the linearised truck."""
+"""LQR state feedback, designed on the linearised truck with the ride cost."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import control
 import numpy as np
 
-from suspension import TruckModel
-from suspension.linear import linearize, state_names
-from suspension.ride import ISO2631Weighting
+from suspension import TruckModel, defaults
+from suspension.linear import state_names
+from suspension.sampled import LinearFeedback
 
 from .base import Controller
-from .estimation import DEFAULT_NOISE, DEFAULT_SENSORS, DiscreteEstimator, RoadDisturbance
+from .cost import PERFORMANCE_OUTPUTS, RideWeights
+from .design import ComfortFilter, DesignPlant, design_plant
+from .road_model import RoadDisturbance
 
-#: Performance outputs of the designs, in the order of their weights.
-PERFORMANCE_OUTPUTS = ("seat_acc", "tyre_force_rear", "tyre_force_front", "x13", "x23")
+#: Signals an LQR with a road model reads for the road states: the road under each wheel.
+ROAD_STATE_SIGNALS = ("u_rear", "u_front")
 
 
 @dataclass(frozen=True)
-class RideWeights:
-    """Weights of the quadratic ride cost, on normalised signals.
+class LQRDesign:
+    """An LQR design: the plant it is for, the gain, the Riccati solution.
 
-    J = ∫ comfort·(W_k a_seat / 1 m/s²)² + road_holding·Σ(ΔF_tyre / F_static)²
-        + travel·Σ(x / travel_scale)² + effort·Σ(a / force_scale)² dt
-
-    Attributes
-    ----------
-    comfort, road_holding, travel, effort : float
-        Non-negative weights (effort > 0).
-    travel_scale : float
-        Suspension travel that counts as 1 (m).
-    force_scale : float
-        Actuator force that counts as 1 (N).
-    wk_shaping : bool
-        Weight the seat acceleration through ISO 2631-1 W_k (the controller
-        then runs the weighting filter on the measured seat acceleration).
+    a = −K x on the design plant's states (truck, road, W_k filter); the
+    cost-to-go of the continuous ride cost from state x is xᵀ S x.
     """
 
-    comfort: float = 10.0
-    road_holding: float = 1.0
-    travel: float = 10.0
-    effort: float = 0.1
-    travel_scale: float = 0.1
-    force_scale: float = 1e4
-    wk_shaping: bool = True
-
-    def __post_init__(self):
-        for name in ("comfort", "road_holding", "travel"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
-        for name in ("effort", "travel_scale", "force_scale"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+    plant: DesignPlant
+    weights: RideWeights
+    K: np.ndarray
+    S: np.ndarray
+    poles: np.ndarray
 
 
-@dataclass
-class DesignPlant:
-    """The linearised truck augmented for design: states, the actuator and road
-    inputs, and the normalised performance outputs z = C_z x + D_z a."""
+def lqr_design(
+    model: TruckModel, weights: RideWeights, road: RoadDisturbance | None = None
+) -> LQRDesign:
+    """The LQR of the ride cost on the design plant (python-control ``lqr``).
 
-    A: np.ndarray
-    B: np.ndarray        # actuator inputs
-    E: np.ndarray        # road inputs (u_rear, u_front, u_rear_dot, u_front_dot), or the
-    #                      two road velocities when the road is modelled as states
-    Cz: np.ndarray
-    Dz: np.ndarray       # on actuator inputs
-    Fz: np.ndarray       # on road inputs
-    weights_vector: np.ndarray
-    n_plant: int          # truck states
-    n_measured: int       # truck (and road) states the gain acts on before the filter
-    filter: control.StateSpace | None = field(default=None)
-    plant: control.StateSpace | None = field(default=None)
-
-
-def design_plant(model: TruckModel, weights: RideWeights,
-                 road: RoadDisturbance | None = None) -> DesignPlant:
-    """The linearised truck for design, in normalised performance outputs.
-
-    With ``road``, the two road displacements become (leaky-integrator) states
-    driven by the white road velocities, so that a gain can act on the tyre
-    deflection rather than on absolute heights; with ``wk_shaping`` the W_k
-    filter on the seat acceleration is appended.  State order: truck, road,
-    filter.
+    Raises
+    ------
+    RuntimeError
+        If the design does not stabilise the linear plant.
     """
-    sys = linearize(model, outputs=PERFORMANCE_OUTPUTS, road_inputs=True)
-    n_a = model.n_a
-    A, B, C, D = (np.asarray(M) for M in (sys.A, sys.B, sys.C, sys.D))
-    Ba, Bu = B[:, :n_a], B[:, n_a:]
-    Da, Du = D[:, :n_a], D[:, n_a:]
-    rest = model.equilibrium.rest_forces
-    scale = np.array([1.0, -rest["10"], -rest["20"], weights.travel_scale, weights.travel_scale])
-    Cn, Dan, Dun = C / scale[:, None], Da / scale[:, None], Du / scale[:, None]
-    n = A.shape[0]
-    if road is not None:
-        # the road inputs become states driven by white road velocity
-        A, Bu, Cn, Dun = road.augment(A, Bu, Cn, Dun)
-        Ba = np.vstack([Ba, np.zeros((2, n_a))])
-    n_truck = n
-    n = A.shape[0]
-    filt = None
-    if weights.wk_shaping:
-        filt = ISO2631Weighting("k", band_limiting=False).state_space()
-        Aw, Bw, Cw, Dw = (np.asarray(M) for M in (filt.A, filt.B, filt.C, filt.D))
-        nw = Aw.shape[0]
-        # seat acceleration s = C0 x + Da0 a + Du0 u drives the filter
-        A = np.block([[A, np.zeros((n, nw))], [Bw @ Cn[:1], Aw]])
-        Ba = np.vstack([Ba, Bw @ Dan[:1]])
-        Bu = np.vstack([Bu, Bw @ Dun[:1]])
-        Cn = np.vstack([np.hstack([Dw @ Cn[:1], Cw]), np.hstack([Cn[1:], np.zeros((4, nw))])])
-        Dan = np.vstack([Dw @ Dan[:1], Dan[1:]])
-        Dun = np.vstack([Dw @ Dun[:1], Dun[1:]])
-    q = np.array([weights.comfort, weights.road_holding, weights.road_holding,
-                  weights.travel, weights.travel])
-    return DesignPlant(A, Ba, Bu, Cn, Dan, Dun, q, n_truck, n, filt, sys)
-
-
-def lqr_solution(dp: DesignPlant, weights: RideWeights
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Gain K (a = −K x), Riccati solution S and closed-loop eigenvalues of the ride cost."""
-    W = np.diag(dp.weights_vector)
-    n_a = dp.B.shape[1]
+    dp = design_plant(model, weights, road)
+    W = np.diag(weights.output_weights())
     Q = dp.Cz.T @ W @ dp.Cz
-    R = dp.Dz.T @ W @ dp.Dz + weights.effort * np.eye(n_a) / weights.force_scale ** 2
+    R = dp.Dz.T @ W @ dp.Dz + weights.effort * np.eye(model.n_a) / weights.force_scale**2
     N = dp.Cz.T @ W @ dp.Dz
     Q, R = (Q + Q.T) / 2, (R + R.T) / 2  # symmetric to rounding, as care() insists
-    K, S, E = control.lqr(dp.A, dp.B, Q, R, N)
-    return np.asarray(K), np.asarray(S), np.asarray(E)
+    K, S, E = (np.asarray(M) for M in control.lqr(dp.A, dp.B, Q, R, N))
+    if np.any(np.real(E) >= 0):
+        raise RuntimeError(f"LQR design is not stabilising: poles {E}")
+    return LQRDesign(dp, weights, K, S, E)
 
 
-def lqr_gain(dp: DesignPlant, weights: RideWeights) -> tuple[np.ndarray, np.ndarray]:
-    """State-feedback gain K (a = −K x) and the closed-loop eigenvalues."""
-    K, _, E = lqr_solution(dp, weights)
-    return K, E
+class StateFeedback:
+    """a = −K [x; x_w]: an LQR gain with the W_k filter state it needs.
+
+    ``x`` are the truck (and road) states, measured or estimated; the W_k
+    state x_w is the gain's own, advanced by :meth:`take_in` with each
+    measured seat acceleration.
+    """
+
+    def __init__(self, design: LQRDesign, sample_time: float) -> None:
+        self.design = design
+        self.comfort_filter = ComfortFilter(sample_time) if design.weights.wk_shaping else None
+        self.reset()
+
+    def reset(self) -> None:
+        if self.comfort_filter is not None:
+            self.comfort_filter.reset()
+
+    @property
+    def filter_state(self) -> np.ndarray:
+        """The W_k filter state (empty without W_k shaping)."""
+        return self.comfort_filter.state if self.comfort_filter is not None else np.zeros(0)
+
+    def forces(self, x: np.ndarray) -> np.ndarray:
+        """The forces for truck (and road) states ``x`` and the present filter state."""
+        return -self.design.K @ np.concatenate([x, self.filter_state])
+
+    def take_in(self, seat_acc: float) -> None:
+        """Advance the W_k filter with the seat acceleration measured at this sample."""
+        if self.comfort_filter is not None:
+            self.comfort_filter.advance(seat_acc)
 
 
 class LQR(Controller):
@@ -148,107 +100,64 @@ class LQR(Controller):
         The ride cost.
     sample_time : float
         Sampling interval (s); the W_k filter runs discretised at this rate.
+    road : RoadDisturbance, optional
+        Design with the road displacements as states: the gain then also acts
+        on the road height under each wheel, which this controller measures
+        (``u_rear``, ``u_front``).
     """
 
     name = "lqr"
 
-    def __init__(self, model: TruckModel, weights: RideWeights = RideWeights(),
-                 sample_time: float = 0.01, road: RoadDisturbance | None = None) -> None:
+    def __init__(
+        self,
+        model: TruckModel,
+        weights: RideWeights = RideWeights(),
+        sample_time: float = defaults.SAMPLE_TIME,
+        road: RoadDisturbance | None = None,
+    ) -> None:
         self.weights = weights
-        self.design = design_plant(model, weights, road)
-        self.K, self.poles = lqr_gain(self.design, weights)
-        if np.any(np.real(self.poles) >= 0):
-            raise RuntimeError(f"LQR design is not stabilising: poles {self.poles}")
-        # with a road model the gain also needs the road states: only LQG has them
-        meas = state_names(model) + (["u_rear_state", "u_front_state"] if road else []) \
+        self.lqr = lqr_design(model, weights, road)
+        self.design = self.lqr.plant
+        self.K, self.poles = self.lqr.K, self.lqr.poles
+        meas = (
+            state_names(model)
+            + (list(ROAD_STATE_SIGNALS) if road is not None else [])
             + (["seat_acc"] if weights.wk_shaping else [])
+        )
         super().__init__(model, meas, sample_time)
-        self._filter = None
-        if weights.wk_shaping:
-            self._filter = control.c2d(self.design.filter, self.sample_time, method="zoh")
+        self.state_feedback = StateFeedback(self.lqr, self.sample_time)
         self.reset()
 
-    def reset(self) -> None:
-        self._xw = np.zeros(self.design.A.shape[0] - self.design.n_measured)
+    def reset_state(self) -> None:
+        self.state_feedback.reset()
 
     def update(self, t, y):
         n = self.design.n_measured
-        x = np.concatenate([y[:n], self._xw])
-        a = -self.K @ x
-        if self._filter is not None:
-            # the filter state advances with the seat acceleration just measured
-            Fw = self._filter
-            self._xw = np.asarray(Fw.A) @ self._xw + np.asarray(Fw.B).ravel() * y[n]
+        a = self.state_feedback.forces(y[:n])
+        if self.weights.wk_shaping:
+            self.state_feedback.take_in(y[n])
         return a
 
+    def linear_form(self) -> LinearFeedback:
+        sf, n = self.state_feedback, self.design.n_measured
+        K = self.lqr.K
+        ny = len(self.measurements)
+        D = np.zeros((self.model.n_a, ny))
+        D[:, :n] = -K[:, :n]
+        if sf.comfort_filter is None:
+            return LinearFeedback.build(self.measurements, self.model.n_a, D=D)
+        f = sf.comfort_filter
+        B = np.zeros((f.n_states, ny))
+        B[:, n] = f.B
+        return LinearFeedback.build(self.measurements, self.model.n_a, A=f.A, B=B, C=-K[:, n:], D=D)
+
     def closed_loop(self) -> control.StateSpace:
-        """Linear closed loop from the road inputs to performance outputs and forces."""
+        """Linear closed loop from the disturbances to performance outputs and forces."""
         dp = self.design
         A = dp.A - dp.B @ self.K
         C = np.vstack([dp.Cz - dp.Dz @ self.K, -self.K])
         D = np.vstack([dp.Fz, np.zeros((self.model.n_a, dp.E.shape[1]))])
         outputs = ["z_" + n for n in PERFORMANCE_OUTPUTS] + [f"a{e}" for e in self.model.actuators]
-        inputs = list(dp.plant.input_labels[self.model.n_a:]) if dp.n_measured == dp.n_plant \
-            else ["w_rear", "w_front"]
-        return control.ss(A, dp.E, C, D, inputs=inputs, outputs=outputs, name="lqr_closed_loop")
-
-
-class LQG(Controller):
-    """LQR gain on a Kalman estimate from realistic sensors (output feedback).
-
-    Parameters
-    ----------
-    model : TruckModel
-        The plant.
-    weights : RideWeights
-        The ride cost of the state-feedback gain.
-    sensors : sequence of str
-        Measured signals (accelerometers, deflection sensors); with
-        ``wk_shaping`` it must include ``seat_acc``.
-    noise : dict
-        Noise standard deviation of each sensor (SI units).
-    road : RoadDisturbance
-        The road the estimator expects (class and speed).
-    sample_time : float
-        Sampling interval (s).
-    """
-
-    name = "lqg"
-    #: The estimate carries the road states, so the regulator sees the road
-    #: coming through the tyres; a higher effort weight than the LQR's keeps
-    #: the forces moderate.
-    DEFAULT_WEIGHTS = RideWeights(effort=0.7)
-
-    def __init__(self, model: TruckModel, weights: RideWeights = DEFAULT_WEIGHTS,
-                 sensors=DEFAULT_SENSORS, noise=None, road: RoadDisturbance = RoadDisturbance(),
-                 sample_time: float = 0.01) -> None:
-        sensors = tuple(sensors)
-        if weights.wk_shaping and "seat_acc" not in sensors:
-            raise ValueError("sensors must include 'seat_acc' when weights.wk_shaping is on")
-        super().__init__(model, sensors, sample_time)
-        self.weights = weights
-        # the regulator acts on the estimated truck and road states
-        self.state_feedback = LQR(model, weights, sample_time, road=road)
-        self.estimator = DiscreteEstimator(model, sensors, {**DEFAULT_NOISE, **(noise or {})},
-                                           road, sample_time)
-        self._seat = sensors.index("seat_acc") if "seat_acc" in sensors else None
-        self.reset()
-
-    def reset(self) -> None:
-        self.state_feedback.reset()
-        self.estimator.reset()
-        self._a = np.zeros(self.model.n_a)
-        self._y = np.zeros(len(self.measurements))
-
-    def update(self, t, y):
-        sf = self.state_feedback
-        y_sf = np.concatenate([self.estimator.x, [y[self._seat]] if self._seat is not None
-                               else []])
-        self._y = np.asarray(y, dtype=float)
-        return sf.update(t, y_sf)
-
-    def applied(self, forces):
-        # the estimator predicts with the force the plant really got
-        a = np.asarray(forces, dtype=float)
-        self.estimator.advance(a, self._y, self._a)
-        self._a = a
+        return control.ss(
+            A, dp.E, C, D, inputs=dp.disturbances, outputs=outputs, name="lqr_closed_loop"
+        )

@@ -2,15 +2,21 @@
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.base import Controller
-from suspension import SimulationResult, Simulator, TruckModel
+from controllers.base import Controller, ControllerEvent
+from suspension import SimulationResult, Simulator, TruckModel, defaults
+from suspension.buffered import BufferedFunction
 from suspension.ride import RideScorecard, scorecard
+from suspension.roads import Road
 from suspension.signals import signal_function
+from suspension.simulation import ENGINE_FORMULATIONS, output_grid
+
+from .interrupts import InterruptGuard
 
 
 @dataclass
@@ -20,17 +26,122 @@ class ClosedLoopResult:
     controller: str
     result: SimulationResult
     scorecard: RideScorecard
-    saturated_fraction: float      # share of samples with a force at the limit
-    controller_time_s: float       # total time spent in the controller's update
-    wall_s: float                  # the whole run
-    events: list                   # samples where a controller fell back, and why
-    solve_times: dict              # median / p95 / max solve time (s) of optimising controllers
+    saturated_fraction: float  # share of samples with a force at the limit
+    controller_time_s: float  # total time spent in the controller's update
+    wall_s: float  # the whole run
+    events: list[ControllerEvent]  # samples where the controller fell back, and why
+    solve_times: dict  # median / p95 / max solve time (s) of optimising controllers
+    skip: float = 0.0  # seconds left out of the scores
 
 
-def run_closed_loop(model: TruckModel, road, controller: Controller, t_end: float, *,
-                    formulation: str = "ggl", force_limit: float = 30e3, dt_out: float = 0.002,
-                    travel_limit: float = 0.1, skip: float = 0.0, rtol: float = 1e-5,
-                    atol: float = 1e-7, **simulator_options) -> ClosedLoopResult:
+def samples_per_period(
+    t_end: float,
+    sample_time: float,
+    dt_out: float = defaults.CLOSED_LOOP_OUTPUT_INTERVAL,
+    who: str = "the controller",
+) -> int:
+    """Output intervals per controller sample, checking that a closed loop makes sense.
+
+    Raises ValueError naming ``t_end``, ``sample_time`` or ``dt_out`` when the
+    run is not a finite positive duration within the output-point limit, the
+    output interval does not divide the sample time, or the controller would
+    act only once in the run.
+    """
+    for name, value in (("t_end", t_end), ("sample_time", sample_time), ("dt_out", dt_out)):
+        if not (
+            isinstance(value, (int, float))
+            and not isinstance(value, bool)
+            and math.isfinite(value)
+            and value > 0
+        ):
+            raise ValueError(f"{name} must be a finite number > 0 s, got {value!r}")
+    if t_end / dt_out + 1 > defaults.MAX_OUTPUT_POINTS:
+        raise ValueError(
+            f"t_end = {t_end:g} s at dt_out = {dt_out:g} s would make more than "
+            f"the {defaults.MAX_OUTPUT_POINTS:.0e} output points a run may hold "
+            f"(at most {defaults.MAX_OUTPUT_POINTS * dt_out:g} s)"
+        )
+    hold = int(round(sample_time / dt_out))
+    if hold < 1 or abs(hold * dt_out - sample_time) > 1e-9:
+        raise ValueError(
+            f"sample_time = {sample_time:g} s must be a whole multiple of the "
+            f"output interval dt_out = {dt_out:g} s"
+        )
+    if sample_time >= t_end:
+        raise ValueError(
+            f"sample_time = {sample_time:g} s of {who} is not shorter than the "
+            f"t_end = {t_end:g} s run: it would act only once"
+        )
+    return hold
+
+
+class _Loop:
+    """The controller's side of one run: measure, decide, saturate, report back."""
+
+    def __init__(
+        self,
+        model: TruckModel,
+        road: Road,
+        controller: Controller,
+        force_limit: float,
+        interrupt: InterruptGuard | None,
+    ) -> None:
+        self.model, self.road, self.controller = model, road, controller
+        self.force_limit = force_limit
+        self.interrupt = interrupt
+        self.measure = (
+            BufferedFunction(signal_function(model, controller.measurements))
+            if controller.measurements
+            else None
+        )
+        self.saturated = self.samples = 0
+        self.time = 0.0
+
+    def __call__(self, t: float, p: np.ndarray, v: np.ndarray, u: np.ndarray, a_prev: np.ndarray):
+        if self.interrupt is not None:
+            self.interrupt.check()  # a safe point: between integrator calls
+        y = np.zeros(0)
+        if self.measure is not None:
+            y = self.measure(p, v, u, a_prev)[0].ravel()
+        tic = time.perf_counter()
+        a = np.asarray(self.controller.update(t, y), dtype=float)
+        self.time += time.perf_counter() - tic
+        n_a = self.model.n_a
+        if a.size != n_a:
+            raise ValueError(
+                f"controller {self.controller.name!r} returned {a.size} force(s) "
+                f"at t = {t:.6g} s; the truck has {n_a} actuator(s)"
+            )
+        a = a.reshape(n_a)
+        if not np.all(np.isfinite(a)):
+            raise ValueError(
+                f"controller {self.controller.name!r} returned non-finite forces "
+                f"{a} at t = {t:.6g} s"
+            )
+        self.samples += 1
+        clipped = np.clip(a, -self.force_limit, self.force_limit)
+        self.controller.applied(clipped)
+        self.saturated += int(np.any(clipped != a))
+        return clipped
+
+
+def run_closed_loop(
+    model: TruckModel,
+    road: Road,
+    controller: Controller,
+    t_end: float,
+    *,
+    formulation: str | None = None,
+    force_limit: float = defaults.FORCE_LIMIT,
+    dt_out: float = defaults.CLOSED_LOOP_OUTPUT_INTERVAL,
+    travel_limit: float = defaults.TRAVEL_LIMIT,
+    skip: float | None = None,
+    rtol: float = defaults.CLOSED_LOOP_RTOL,
+    atol: float = defaults.CLOSED_LOOP_ATOL,
+    engine: str = "adaptive",
+    interrupt: InterruptGuard | None = None,
+    **simulator_options,
+) -> ClosedLoopResult:
     """Simulate ``controller`` on the nonlinear truck driven by ``road``.
 
     The plant is the full nonlinear model (the stabilised DAE by default,
@@ -48,51 +159,66 @@ def run_closed_loop(model: TruckModel, road, controller: Controller, t_end: floa
         Anything implementing :class:`controllers.base.Controller`.
     t_end : float
         Duration (s).
-    formulation : str
+    formulation : str or None
         Plant formulation (``"ggl"`` or ``"state-space"``; both are the
-        nonlinear model).
+        nonlinear model); default the engine's (GGL for the adaptive engine,
+        the state space for the fixed-step one).
     force_limit : float
         Actuator saturation (N).
     dt_out : float
         Output interval (s); must divide the sample time.
-    travel_limit, skip : float
+    travel_limit : float
         Passed to :func:`suspension.ride.scorecard`.
+    skip : float or None
+        Seconds left out of the scores; default the toolkit's scoring window
+        (:func:`suspension.defaults.scoring_skip`), as on the command line.
+    engine : str
+        Plant engine for the sampled loop (see :data:`suspension.ENGINES`):
+        ``"adaptive"`` (SUNDIALS restarted every sample, the reference) or
+        ``"fixed-step"`` (RK4, compiled per sample, many times faster).
+    interrupt : InterruptGuard, optional
+        Looked at once per sample: a Ctrl-C stops the run there.
     """
+    if not isinstance(controller, Controller):
+        raise TypeError(
+            f"controller must be a controllers.Controller, got {type(controller).__name__}"
+        )
     if controller.model.actuators != model.actuators:
-        raise ValueError(f"controller {controller.name!r} drives actuators "
-                         f"{controller.model.actuators}, the plant has {model.actuators}")
+        raise ValueError(
+            f"controller {controller.name!r} drives actuators "
+            f"{controller.model.actuators}, the plant has {model.actuators}"
+        )
     if not (np.isfinite(force_limit) and force_limit > 0):
         raise ValueError(f"force_limit must be a finite number > 0 N, got {force_limit!r}")
-    hold = int(round(controller.sample_time / dt_out))
-    if hold < 1 or abs(hold * dt_out - controller.sample_time) > 1e-9:
-        raise ValueError(f"dt_out = {dt_out} s must divide the sample time "
-                         f"{controller.sample_time} s")
-    measure = signal_function(model, controller.measurements) if controller.measurements \
-        else None
-    counters = {"saturated": 0, "samples": 0, "time": 0.0}
+    hold = samples_per_period(
+        t_end, controller.sample_time, dt_out, who=f"controller {controller.name!r}"
+    )
+    skip = defaults.scoring_skip(t_end, skip)
     controller.reset()
-
-    def feedback(t, p, v, a_prev):
-        y = np.zeros(0)
-        if measure is not None:
-            u = road.wheel_inputs(np.array([t]))[0]
-            y = np.array(measure(p, v, u, a_prev)).ravel()
-        tic = time.perf_counter()
-        a = np.asarray(controller.update(t, y), dtype=float).reshape(model.n_a)
-        counters["time"] += time.perf_counter() - tic
-        counters["samples"] += 1
-        clipped = np.clip(a, -force_limit, force_limit)
-        controller.applied(clipped)
-        counters["saturated"] += int(np.any(clipped != a))
-        return clipped
-
-    sim = Simulator(model, road, formulation, rtol=rtol, atol=atol, **simulator_options)
+    loop = _Loop(model, road, controller, force_limit, interrupt)
+    if formulation is None:
+        formulation = ENGINE_FORMULATIONS.get(engine, defaults.CLOSED_LOOP_FORMULATION)
+    sim = Simulator(
+        model, road, formulation, rtol=rtol, atol=atol, engine=engine, **simulator_options
+    )
+    grid = output_grid(0.0, t_end, dt_out)
     start = time.perf_counter()
-    res = sim.run(t_end, dt_out=dt_out, feedback=feedback, hold=hold)
+    law = controller.linear_form() if sim.engine.compiles_linear_loops else None
+    if law is not None and (grid.size - 1) % hold == 0:
+        # the whole loop in compiled code: the same law, no Python per sample
+        res, saturated = sim.engine.run_linear(grid, hold, law, force_limit)
+    else:
+        res = sim.engine.run(grid, hold, loop)
+        saturated = loop.saturated / max(loop.samples, 1)
     wall = time.perf_counter() - start
-    events = list(getattr(controller, "events", []))
-    timing = controller.timing() if hasattr(controller, "timing") else {}
-    solve = {k: timing[k] for k in ("median", "p95", "max") if k in timing}
-    return ClosedLoopResult(controller.name, res, scorecard(res, travel_limit, skip),
-                            counters["saturated"] / max(counters["samples"], 1),
-                            counters["time"], wall, events, solve)
+    return ClosedLoopResult(
+        controller.name,
+        res,
+        scorecard(res, travel_limit, skip),
+        saturated,
+        loop.time,
+        wall,
+        list(controller.events),
+        controller.timing(),
+        skip,
+    )

@@ -2,48 +2,100 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
+import shutil
+import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
+from suspension.outputs import check_output_folder
+from suspension.plotting import finish, new_figure, style_axes
+from suspension.ride import weighted_seat_acceleration, weighted_spectrum
+from suspension.tables import write_records_csv
+
 from .closed_loop import ClosedLoopResult
-from .compare import TABLE_COLUMNS, plot_comparison, write_csv
+from .compare import scorecard_table, to_records, warnings_for
 
 #: Scorecard entries in the bar chart, relative to the reference controller.
-BAR_METRICS = (("a_w", "a_w"), ("vdv", "VDV"), ("tyre_load_rms_rear", "tyre load R"),
-               ("tyre_load_rms_front", "tyre load F"), ("travel_peak_rear", "travel R"),
-               ("travel_peak_front", "travel F"))
+BAR_METRICS = (
+    ("a_w", "a_w"),
+    ("vdv", "VDV"),
+    ("tyre_load_rms_rear", "tyre load R"),
+    ("tyre_load_rms_front", "tyre load F"),
+    ("travel_peak_rear", "travel R"),
+    ("travel_peak_front", "travel F"),
+)
 
 
 def markdown_table(runs: dict[str, ClosedLoopResult], reference: str | None = "passive") -> str:
     """The scorecard as a Markdown table."""
-    ref = runs.get(reference) if reference else None
-    heads = ["controller"] + [h for _, h, _, _ in TABLE_COLUMNS] + ["Δa_w", "fallback steps"]
-    lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+    return scorecard_table(runs, reference).markdown()
+
+
+def plot_comparison(
+    runs: dict[str, ClosedLoopResult],
+    path: str | Path | None = None,
+    window: tuple[float, float] | None = None,
+):
+    """Seat acceleration, tyre load, deflection, actuator force and the W_k spectrum."""
+    fig, _ = new_figure(path, figsize=(13, 10))
+    gs = fig.add_gridspec(3, 2)
+    axes = [
+        fig.add_subplot(gs[0, 0]),
+        fig.add_subplot(gs[0, 1]),
+        fig.add_subplot(gs[1, 0]),
+        fig.add_subplot(gs[1, 1]),
+        fig.add_subplot(gs[2, :]),
+    ]
+    first = next(iter(runs.values())).result
+    t0, t1 = window or (first.t[0], first.t[-1])
     for name, run in runs.items():
-        sc = run.scorecard.as_dict()
-        cells = [name] + [format(sc[k] * s, f) for k, _, s, f in TABLE_COLUMNS]
-        cells.append(f"{100 * (sc['a_w'] / ref.scorecard.a_w - 1):+.0f} %" if ref else "")
-        cells.append(str(len(run.events)))
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+        res = run.result
+        k = (res.t >= t0) & (res.t <= t1)
+        axes[0].plot(res.t[k], weighted_seat_acceleration(res)[k], lw=0.8, label=name)
+        axes[1].plot(res.t[k], 1e-3 * res["tyre_force_rear"][k], lw=0.8, label=name)
+        axes[2].plot(res.t[k], 1e3 * res["x13"][k], lw=0.8, label=name)
+        if res.actuator_forces.shape[1]:
+            axes[3].plot(res.t[k], 1e-3 * res.actuator_forces[k, 0], lw=0.8, label=name)
+        f, P = weighted_spectrum(res, skip=run.skip)
+        axes[4].loglog(f[1:], P[1:], lw=1.0, label=f"{name}  a_w = {run.scorecard.a_w:.3f}")
+    titles = [
+        ("W_k-weighted seat acceleration", "m/s²"),
+        ("dynamic rear tyre load", "kN"),
+        ("rear suspension deflection x13", "mm"),
+        ("rear actuator force", "kN"),
+    ]
+    for ax, (title, unit) in zip(axes[:4], titles):
+        ax.set_title(title)
+        ax.set_ylabel(unit)
+        ax.set_xlabel("time [s]")
+    axes[4].set_title("spectrum of the W_k-weighted seat acceleration")
+    axes[4].set_xlabel("frequency [Hz]")
+    axes[4].set_ylabel("PSD [(m/s²)²/Hz]")
+    axes[4].set_xlim(0.2, 50)
+    top = max(line.get_ydata().max() for line in axes[4].get_lines())
+    if top > 0:
+        axes[4].set_ylim(top * 1e-6, top * 3)
+    style_axes(*axes)
+    fig.suptitle(first.road_description)
+    return finish(fig, path)
 
 
-def plot_scorecard_bars(runs: dict[str, ClosedLoopResult], path: str | Path | None = None,
-                        reference: str = "passive"):
+def plot_scorecard_bars(
+    runs: dict[str, ClosedLoopResult], path: str | Path | None = None, reference: str = "passive"
+):
     """Bar chart of the main scores of every controller, relative to ``reference``."""
-    import matplotlib
-    if path is not None:
-        matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-    import numpy as np
-
     ref = runs.get(reference)
-    fig, ax = plt.subplots(figsize=(11, 4.5), constrained_layout=True)
+    fig, ax = new_figure(path, nrows=1, ncols=1, figsize=(11, 4.5))
     width = 0.8 / len(runs)
     x = np.arange(len(BAR_METRICS))
     for i, (name, run) in enumerate(runs.items()):
         sc = run.scorecard.as_dict()
-        values = [sc[k] / ref.scorecard.as_dict()[k] if ref and ref.scorecard.as_dict()[k]
-                  else sc[k] for k, _ in BAR_METRICS]
+        base = ref.scorecard.as_dict() if ref else {}
+        values = [sc[k] / base[k] if base.get(k) else sc[k] for k, _ in BAR_METRICS]
         ax.bar(x + (i - (len(runs) - 1) / 2) * width, values, width, label=name)
     ax.axhline(1.0, color="k", lw=0.8)
     ax.set_xticks(x, [label for _, label in BAR_METRICS])
@@ -51,22 +103,98 @@ def plot_scorecard_bars(runs: dict[str, ClosedLoopResult], path: str | Path | No
     ax.set_title("ride scorecard")
     ax.legend(ncol=len(runs), fontsize=8)
     ax.grid(True, axis="y", alpha=0.3)
-    if path is not None:
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-    return fig
+    return finish(fig, path)
 
 
-def write_report(runs: dict[str, ClosedLoopResult], out_dir: str | Path, title: str = "",
-                 reference: str = "passive") -> dict[str, Path]:
-    """Write scorecard.csv, scorecard.md, comparison.png and scorecard.png to ``out_dir``."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    files = {"csv": write_csv(runs, out / "scorecard.csv"),
-             "markdown": out / "scorecard.md", "comparison": out / "comparison.png",
-             "bars": out / "scorecard.png"}
-    md = (f"# {title}\n\n" if title else "") + markdown_table(runs, reference) + "\n"
-    files["markdown"].write_text(md)
-    plot_comparison(runs, files["comparison"])
-    plot_scorecard_bars(runs, files["bars"], reference)
-    return files
+def write_report(
+    runs: dict[str, ClosedLoopResult],
+    out_dir: str | Path,
+    title: str = "",
+    reference: str = "passive",
+    missing: Sequence[str] = (),
+) -> dict[str, Path]:
+    """Write scorecard.csv, scorecard.md, comparison.png and scorecard.png to ``out_dir``.
+
+    The report is written into a fresh folder beside ``out_dir`` and swapped
+    in under a lock, so ``out_dir`` always holds one run's whole report, even
+    when two runs write there at once.  ``missing`` names controllers that
+    did not finish (an interrupted run): the report then says it is
+    incomplete, in ``scorecard.md`` and in a file ``INCOMPLETE``.
+    """
+    out = check_output_folder(out_dir, "report folder")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    staging.chmod(0o777 & ~_umask())  # mkdtemp makes it private; a report is not
+    try:
+        _write_files(runs, staging, title, reference, missing)
+        with _folder_lock(out):
+            _swap_in(staging, out)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return {k: out / name for k, name in REPORT_FILES.items() if (out / name).exists()}
+
+
+#: The files of a report folder, by role.
+REPORT_FILES = {
+    "csv": "scorecard.csv",
+    "markdown": "scorecard.md",
+    "comparison": "comparison.png",
+    "bars": "scorecard.png",
+}
+
+
+def _write_files(runs, folder: Path, title: str, reference: str, missing) -> None:
+    write_records_csv(to_records(runs), folder / REPORT_FILES["csv"])
+    note = ""
+    if missing:
+        note = (
+            f"**Incomplete**: interrupted before {', '.join(missing)} finished; "
+            f"{len(runs)} controller(s) below.\n\n"
+        )
+        (folder / "INCOMPLETE").write_text("interrupted; not run: " + ", ".join(missing) + "\n")
+    warn = "".join(f"\n- warning: {line}" for line in warnings_for(runs))
+    md = (
+        (f"# {title}\n\n" if title else "")
+        + note
+        + markdown_table(runs, reference)
+        + "\n"
+        + (warn + "\n" if warn else "")
+    )
+    (folder / REPORT_FILES["markdown"]).write_text(md)
+    if runs:
+        plot_comparison(runs, folder / REPORT_FILES["comparison"])
+        plot_scorecard_bars(runs, folder / REPORT_FILES["bars"], reference)
+
+
+@contextlib.contextmanager
+def _folder_lock(out: Path):
+    """An exclusive lock beside ``out`` (POSIX advisory lock; none elsewhere)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    with open(out.parent / f".{out.name}.lock", "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _swap_in(staging: Path, out: Path) -> None:
+    """Replace the folder ``out`` by ``staging`` (renames on one file system)."""
+    old = None
+    if out.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
+        old.rmdir()
+        out.rename(old)
+    staging.rename(out)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)

@@ -27,28 +27,64 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from .roads import CosineBump, FlatRoad, ISO8608Road, PaperRoad, Pothole, Road
+from suspension import defaults
+from suspension.roads import CosineBump, FlatRoad, ISO8608Road, PaperRoad, Pothole, Road
+
+from .plan import PlanError, RunPlan, check_run_plan
 
 LIBRARY = Path(__file__).with_name("library")
 DEFAULT_SCENARIO = "iso-c-20"
 
-#: Road types and the keys each takes (besides ``type``), mapped to constructor arguments.
-ROAD_KEYS = {
-    "paper": {"speed": "speed", "sample_interval": "sample_interval", "unit": "unit",
-              "envelope_rate": "envelope_rate", "reference_speed": "reference_speed"},
-    "iso": {"class": "road_class", "speed": "speed", "length": "length", "seed": "seed",
-            "n_waves": "n_waves", "taper": "taper"},
-    "bump": {"height": "height", "length": "length", "start": "start", "speed": "speed"},
-    "pothole": {"depth": "depth", "length": "length", "edge": "edge", "start": "start",
-                "speed": "speed"},
-    "flat": {"speed": "speed"},
+#: Road types and their keys (besides ``type``): constructor argument and value type.
+ROAD_KEYS: dict[str, dict[str, tuple[str, type]]] = {
+    "paper": {
+        "speed": ("speed", float),
+        "sample_interval": ("sample_interval", float),
+        "unit": ("unit", float),
+        "envelope_rate": ("envelope_rate", float),
+        "reference_speed": ("reference_speed", float),
+    },
+    "iso": {
+        "class": ("road_class", str),
+        "speed": ("speed", float),
+        "length": ("length", float),
+        "seed": ("seed", int),
+        "n_waves": ("n_waves", int),
+        "taper": ("taper", float),
+    },
+    "bump": {
+        "height": ("height", float),
+        "length": ("length", float),
+        "start": ("start", float),
+        "speed": ("speed", float),
+    },
+    "pothole": {
+        "depth": ("depth", float),
+        "length": ("length", float),
+        "edge": ("edge", float),
+        "start": ("start", float),
+        "speed": ("speed", float),
+    },
+    "flat": {"speed": ("speed", float)},
 }
-_ROAD_CLASSES = {"paper": PaperRoad, "iso": ISO8608Road, "bump": CosineBump,
-                 "pothole": Pothole, "flat": FlatRoad}
-RUN_KEYS = {"duration": 20.0, "force_limit": 30e3, "travel_limit": 0.1, "skip": 2.0,
-            "formulation": "ggl"}
+_ROAD_CLASSES = {
+    "paper": PaperRoad,
+    "iso": ISO8608Road,
+    "bump": CosineBump,
+    "pothole": Pothole,
+    "flat": FlatRoad,
+}
+RUN_KEYS = {
+    "duration": 20.0,
+    "force_limit": defaults.FORCE_LIMIT,
+    "travel_limit": defaults.TRAVEL_LIMIT,
+    "skip": defaults.SCORING_SKIP,
+    "formulation": defaults.CLOSED_LOOP_FORMULATION,
+}
 CONTROLLER_KEYS = ("names", "sample_time")
 TOP_KEYS = ("description", "road", "run", "model", "controllers")
+#: Longest closed-loop run a scenario may ask for (s): its time histories must fit in memory.
+MAX_DURATION = defaults.MAX_OUTPUT_POINTS * defaults.CLOSED_LOOP_OUTPUT_INTERVAL
 
 
 class ScenarioError(ValueError):
@@ -63,102 +99,214 @@ class Scenario:
     description: str
     road: Road
     duration: float = 20.0
-    force_limit: float = 30e3
-    travel_limit: float = 0.1
-    skip: float = 2.0
-    formulation: str = "ggl"
+    force_limit: float = defaults.FORCE_LIMIT
+    travel_limit: float = defaults.TRAVEL_LIMIT
+    skip: float = defaults.SCORING_SKIP
+    formulation: str = defaults.CLOSED_LOOP_FORMULATION
     actuators: tuple[str, ...] = ("13", "23")
     controllers: tuple[str, ...] = ("passive", "skyhook", "lqr", "lqg", "hinf", "mpc")
     sample_time: float | None = None
     source: Path | None = field(default=None, repr=False)
 
+    def plan(
+        self,
+        *,
+        road: Road | None = None,
+        controllers=None,
+        duration: float | None = None,
+        sample_time: float | None = None,
+        force_limit: float | None = None,
+        travel_limit: float | None = None,
+        label: str | None = None,
+    ) -> RunPlan:
+        """What to run: this scenario with the given overrides.
+
+        Every argument that is not None replaces the scenario's value (the
+        command line's options map onto these); the scoring window is the
+        scenario's ``skip`` under the toolkit's rule
+        (:func:`suspension.defaults.scoring_skip`).
+        """
+        duration = self.duration if duration is None else duration
+        names = self.controllers if controllers is None else controllers
+        sample_time = self.sample_time if sample_time is None else sample_time
+        force_limit = self.force_limit if force_limit is None else force_limit
+        travel_limit = self.travel_limit if travel_limit is None else travel_limit
+        names = check_run_plan(names, duration, sample_time, force_limit, travel_limit)
+        return RunPlan(
+            label=label or (f"scenario {self.name}" if road is None else "custom road"),
+            road=self.road if road is None else road,
+            controllers=names,
+            duration=float(duration),
+            sample_time=sample_time,
+            force_limit=float(force_limit),
+            travel_limit=float(travel_limit),
+            skip=defaults.scoring_skip(duration, self.skip),
+            formulation=self.formulation,
+            actuators=self.actuators,
+        )
+
     @classmethod
-    def from_file(cls, path: str | Path) -> "Scenario":
+    def from_file(cls, path: str | Path) -> Scenario:
         path = Path(path)
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise ScenarioError(f"scenario file {str(path)!r} does not exist") from None
+        except IsADirectoryError:
+            raise ScenarioError(f"scenario file {str(path)!r} is a folder") from None
+        except UnicodeDecodeError as exc:
+            raise ScenarioError(
+                f"{path.name}: not UTF-8 text (byte {exc.start}); scenario files are UTF-8 TOML"
+            ) from None
         except tomllib.TOMLDecodeError as exc:
             raise ScenarioError(f"{path.name}: not valid TOML: {exc}") from None
         return cls.from_dict(data, name=path.stem, source=path)
 
     @classmethod
-    def from_dict(cls, data: dict, name: str = "scenario",
-                  source: Path | None = None) -> "Scenario":
+    def from_dict(cls, data: dict, name: str = "scenario", source: Path | None = None) -> Scenario:
+        """A scenario from the tables of a scenario file (every key and value checked)."""
         where = source.name if source else name
         _only(data, TOP_KEYS, where, "top level")
-        road_table = data.get("road")
-        if not isinstance(road_table, dict) or "type" not in road_table:
-            raise ScenarioError(f"{where}: a [road] table with a 'type' key is required "
-                                f"(one of {sorted(ROAD_KEYS)})")
-        kind = road_table["type"]
-        if kind not in ROAD_KEYS:
-            raise ScenarioError(f"{where}: road.type must be one of {sorted(ROAD_KEYS)}, "
-                                f"got {kind!r}")
-        allowed = ROAD_KEYS[kind]
-        _only({k: v for k, v in road_table.items() if k != "type"}, tuple(allowed), where,
-              f"[road] of type {kind!r}")
-        kwargs = {allowed[k]: v for k, v in road_table.items() if k != "type"}
-        try:
-            road = _ROAD_CLASSES[kind](**kwargs)
-        except (ValueError, TypeError) as exc:
-            raise ScenarioError(f"{where}: [road]: {exc}") from None
-        run = data.get("run", {})
-        _only(run, tuple(RUN_KEYS), where, "[run]")
-        values = {**RUN_KEYS, **run}
-        for key in ("duration", "force_limit", "travel_limit"):
-            _positive(values[key], f"run.{key}", where)
-        if not (isinstance(values["skip"], (int, float)) and 0 <= values["skip"]
-                < values["duration"]):
-            raise ScenarioError(f"{where}: run.skip must be in [0, run.duration), got "
-                                f"{values['skip']!r}")
-        from suspension import FORMULATIONS
-        if values["formulation"] not in FORMULATIONS:
-            raise ScenarioError(f"{where}: run.formulation must be one of "
-                                f"{sorted(FORMULATIONS)}, got {values['formulation']!r}")
+        road = _road(data.get("road"), where)
+        run = _run(data.get("run", {}), where)
         model = data.get("model", {})
         _only(model, ("actuators",), where, "[model]")
-        actuators = tuple(str(a) for a in model.get("actuators", ("13", "23")))
         from suspension.model import ELEMENTS
-        bad = [a for a in actuators if a not in ELEMENTS]
-        if bad or not actuators:
-            raise ScenarioError(f"{where}: model.actuators must name force elements from "
-                                f"{ELEMENTS}, got {list(actuators)}")
+
+        actuators = _names(model, "actuators", ("13", "23"), ELEMENTS, where, "model")
         ctrl = data.get("controllers", {})
         _only(ctrl, CONTROLLER_KEYS, where, "[controllers]")
         from controllers import CONTROLLERS
-        names = tuple(ctrl.get("names", cls.controllers))
-        unknown = [n for n in names if n not in CONTROLLERS]
-        if unknown or not names:
-            raise ScenarioError(f"{where}: controllers.names must be some of {CONTROLLERS}, "
-                                f"got {list(names)}")
+
+        names = _names(ctrl, "names", cls.controllers, CONTROLLERS, where, "controllers")
         sample_time = ctrl.get("sample_time")
         if sample_time is not None:
-            _positive(sample_time, "controllers.sample_time", where)
+            sample_time = _positive(sample_time, "controllers.sample_time", where)
         description = data.get("description", "")
         if not isinstance(description, str):
-            raise ScenarioError(f"{where}: description must be a string")
-        return cls(name=name, description=description, road=road,
-                   duration=float(values["duration"]), force_limit=float(values["force_limit"]),
-                   travel_limit=float(values["travel_limit"]), skip=float(values["skip"]),
-                   formulation=values["formulation"], actuators=actuators,
-                   controllers=names, sample_time=sample_time, source=source)
+            raise ScenarioError(f"{where}: description must be a string, got {description!r}")
+        try:
+            check_run_plan(
+                names, run["duration"], sample_time, run["force_limit"], run["travel_limit"]
+            )
+        except PlanError as exc:
+            key = {"sample_time": "controllers.sample_time", "controllers": "controllers.names"}
+            raise ScenarioError(
+                f"{where}: {key.get(exc.parameter, 'run.' + exc.parameter)}: {exc}"
+            ) from None
+        return cls(
+            name=name,
+            description=description,
+            road=road,
+            **run,
+            actuators=actuators,
+            controllers=names,
+            sample_time=sample_time,
+            source=source,
+        )
 
 
 def _only(table, allowed, where: str, what: str) -> None:
     if not isinstance(table, dict):
-        raise ScenarioError(f"{where}: {what} must be a table")
+        raise ScenarioError(f"{where}: {what} must be a table, got {table!r}")
     unknown = sorted(set(table) - set(allowed))
     if unknown:
-        raise ScenarioError(f"{where}: unknown key(s) {unknown} in {what}; allowed are "
-                            f"{sorted(allowed)}")
+        raise ScenarioError(
+            f"{where}: unknown key(s) {unknown} in {what}; allowed are {sorted(allowed)}"
+        )
 
 
-def _positive(value, key: str, where: str) -> None:
-    if not (isinstance(value, (int, float)) and not isinstance(value, bool)
-            and math.isfinite(value) and value > 0):
+def _number(value, key: str, where: str) -> float:
+    if not (
+        isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ):
+        raise ScenarioError(f"{where}: {key} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _positive(value, key: str, where: str) -> float:
+    value = _number(value, key, where)
+    if not value > 0:
         raise ScenarioError(f"{where}: {key} must be a finite number > 0, got {value!r}")
+    return value
+
+
+def _typed(value, kind: type, key: str, where: str):
+    """``value`` as ``kind`` (str, int or float), or an error naming the key."""
+    if kind is float:
+        return _number(value, key, where)
+    if kind is int and not (isinstance(value, int) and not isinstance(value, bool)):
+        raise ScenarioError(f"{where}: {key} must be an integer, got {value!r}")
+    if kind is str and not isinstance(value, str):
+        raise ScenarioError(f"{where}: {key} must be a string, got {value!r}")
+    return value
+
+
+def _road(table, where: str) -> Road:
+    if not isinstance(table, dict) or "type" not in table:
+        raise ScenarioError(
+            f"{where}: a [road] table with a 'type' key is required (one of {sorted(ROAD_KEYS)})"
+        )
+    kind = table["type"]
+    if not isinstance(kind, str) or kind not in ROAD_KEYS:
+        raise ScenarioError(f"{where}: road.type must be one of {sorted(ROAD_KEYS)}, got {kind!r}")
+    allowed = ROAD_KEYS[kind]
+    options = {k: v for k, v in table.items() if k != "type"}
+    _only(options, tuple(allowed), where, f"[road] of type {kind!r}")
+    kwargs = {
+        allowed[k][0]: _typed(v, allowed[k][1], f"road.{k}", where) for k, v in options.items()
+    }
+    try:
+        return _ROAD_CLASSES[kind](**kwargs)
+    except (ValueError, TypeError) as exc:
+        raise ScenarioError(f"{where}: [road]: {exc}") from None
+
+
+def _run(table, where: str) -> dict:
+    """The [run] table's values, defaults filled in, as Scenario fields."""
+    _only(table, tuple(RUN_KEYS), where, "[run]")
+    values = {**RUN_KEYS, **table}
+    for key in ("duration", "force_limit", "travel_limit"):
+        values[key] = _positive(values[key], f"run.{key}", where)
+    if values["duration"] > MAX_DURATION:
+        raise ScenarioError(
+            f"{where}: run.duration = {values['duration']:g} s is longer than "
+            f"the {MAX_DURATION:g} s a run may last (its time histories at "
+            f"{1 / defaults.CLOSED_LOOP_OUTPUT_INTERVAL:g} Hz must fit in memory)"
+        )
+    values["skip"] = _number(values["skip"], "run.skip", where)
+    # an explicit skip must leave something to score; the default follows the scoring rule
+    if "skip" in table and not 0 <= values["skip"] < values["duration"]:
+        raise ScenarioError(
+            f"{where}: run.skip must be in [0, run.duration = "
+            f"{values['duration']:g}) s, got {values['skip']!r}"
+        )
+    from suspension import FORMULATIONS
+
+    if not isinstance(values["formulation"], str) or values["formulation"] not in FORMULATIONS:
+        raise ScenarioError(
+            f"{where}: run.formulation must be one of "
+            f"{sorted(FORMULATIONS)}, got {values['formulation']!r}"
+        )
+    return values
+
+
+def _names(table: dict, key: str, default, allowed, where: str, section: str) -> tuple:
+    """A list of names from ``allowed``: non-empty, no repeats, strings only."""
+    names = table.get(key, default)
+    full = f"{section}.{key}"
+    if not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names):
+        raise ScenarioError(
+            f"{where}: {full} must be a list of strings, e.g. "
+            f"[{', '.join(repr(a) for a in list(allowed)[:2])}], got {names!r}"
+        )
+    unknown = [n for n in names if n not in allowed]
+    if unknown or not names:
+        raise ScenarioError(f"{where}: {full} must be some of {list(allowed)}, got {list(names)}")
+    repeated = sorted({n for n in names if list(names).count(n) > 1})
+    if repeated:
+        raise ScenarioError(f"{where}: {full} names {repeated} more than once")
+    return tuple(names)
 
 
 def available() -> list[str]:
@@ -173,6 +321,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         return Scenario.from_file(candidate)
     path = LIBRARY / f"{name_or_path}.toml"
     if not path.exists():
-        raise ScenarioError(f"unknown scenario {str(name_or_path)!r}; shipped are "
-                            f"{', '.join(available())}, or give a path to a .toml file")
+        raise ScenarioError(
+            f"unknown scenario {str(name_or_path)!r}; shipped are "
+            f"{', '.join(available())}, or give a path to a .toml file"
+        )
     return Scenario.from_file(path)

@@ -72,13 +72,17 @@ class Formulation:
         ode, alg = self.equations(x, z, u, a)
         return {"x": x, "z": z, "ode": ode, "alg": alg}
 
-    def _dynamics(self, p: ca.SX, v: ca.SX, w: ca.SX, lam_scaled: ca.SX, u: ca.SX,
-                  a: ca.SX) -> ca.SX:
+    def _dynamics(
+        self, p: ca.SX, v: ca.SX, w: ca.SX, lam_scaled: ca.SX, u: ca.SX, a: ca.SX
+    ) -> ca.SX:
         """Residual M w − f + Gᵀ λ of the equations of motion (form (6c) of the paper)."""
         m = self.model
         G = m.constraint_jacobian(p)
-        return ca.mtimes(ca.DM(m.M), w) - m.applied_forces(p, v, u, a) \
+        return (
+            ca.mtimes(ca.DM(m.M), w)
+            - m.applied_forces(p, v, u, a)
             + G.T * (lam_scaled / self.lambda_scale)
+        )
 
     def consistent_algebraic(self, x, u, a):
         """Algebraic unknowns consistent with the differential state x.
@@ -92,8 +96,9 @@ class Formulation:
         extra = [0] * (self.n_z - n - 1)
         return ca.vertcat(w, lam * self.lambda_scale, *extra)
 
-    def initial_values(self, p0: np.ndarray, v0: np.ndarray, u0: np.ndarray,
-                       a0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def initial_values(
+        self, p0: np.ndarray, v0: np.ndarray, u0: np.ndarray, a0: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Consistent (x0, z0) from coordinates and velocities.
 
         p10 and v10 are recomputed from g = 0 and G v = 0, then z from
@@ -108,8 +113,9 @@ class Formulation:
         n = self.model.n_p
         return np.concatenate(self.model.project(x[:n], x[n:]))
 
-    def unpack(self, x: np.ndarray, z: np.ndarray
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    def unpack(
+        self, x: np.ndarray, z: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """Coordinates p (N×11), velocities v (N×11) and λ (N) from integrator output.
 
         ``x`` is (n_x, N) and ``z`` is (n_z, N), as CasADi returns them.
@@ -120,11 +126,17 @@ class Formulation:
     def multiplier_mask(self) -> np.ndarray:
         """Boolean mask of the z entries that are multipliers (λ̃, μ), not accelerations."""
         mask = np.zeros(self.n_z, dtype=bool)
-        mask[self.model.n_p:] = True
+        mask[self.model.n_p :] = True
         return mask
 
-    def newton_matrix(self, h: float, x: np.ndarray, z: np.ndarray,
-                      u: np.ndarray | None = None, a: np.ndarray | None = None) -> np.ndarray:
+    def newton_matrix(
+        self,
+        h: float,
+        x: np.ndarray,
+        z: np.ndarray,
+        u: np.ndarray | None = None,
+        a: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Iteration matrix F_ẏ/h + F_y of F(y, ẏ) = [ẋ − ode; alg] at y = (x, z).
 
         This is the matrix a BDF code factorises for step size h (up to the
@@ -197,8 +209,7 @@ class StabilizedIndex2(Formulation):
         n = m.n_p
         p, v, w = x[:n], x[n:], z[:n]
         G = m.constraint_jacobian(p)
-        alg = ca.vertcat(self._dynamics(p, v, w, z[n], u, a), m.constraint(p),
-                         ca.mtimes(G, v))
+        alg = ca.vertcat(self._dynamics(p, v, w, z[n], u, a), m.constraint(p), ca.mtimes(G, v))
         return ca.vertcat(v - G.T * z[n + 1], w), alg
 
 
@@ -246,14 +257,16 @@ FORMULATIONS: dict[str, type[Formulation]] = {
 }
 
 
-def get_formulation(name: str | Formulation, model: TruckModel,
-                    lambda_scale: float = 1e-6) -> Formulation:
+def get_formulation(
+    name: str | Formulation, model: TruckModel, lambda_scale: float = 1e-6
+) -> Formulation:
     """A formulation by name (``index3``, ``index1``, ``ggl``, ``state-space``)."""
     if isinstance(name, Formulation):
         return name
     try:
         cls = FORMULATIONS[name]
     except KeyError:
-        raise ValueError(f"unknown formulation {name!r}; choose one of "
-                         f"{sorted(FORMULATIONS)}") from None
+        raise ValueError(
+            f"unknown formulation {name!r}; choose one of {sorted(FORMULATIONS)}"
+        ) from None
     return cls(model, lambda_scale=lambda_scale)

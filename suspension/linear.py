@@ -6,19 +6,28 @@ no spurious constraint modes, with exact Jacobians of the symbolic model.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import casadi as ca
 import control
 import numpy as np
 
 from .model import COORDINATE_NAMES, COORDINATES, ROAD_INPUTS, TruckModel
-from .signals import signal_function
+from .plotting import finish, new_figure, style_axes
+from .signals import check_signals, signal_function
+from .tables import Table
 
 DEFAULT_OUTPUTS: tuple[str, ...] = (
-    "seat_acc", "cabin_acc", "chassis_acc", "chassis_pitch_acc", "x13", "x23",
-    "tyre_force_rear", "tyre_force_front")
+    "seat_acc",
+    "cabin_acc",
+    "chassis_acc",
+    "chassis_pitch_acc",
+    "x13",
+    "x23",
+    "tyre_force_rear",
+    "tyre_force_front",
+)
 
 
 def state_names(model: TruckModel) -> list[str]:
@@ -33,8 +42,13 @@ def input_names(model: TruckModel, road: bool = True) -> list[str]:
     return names + (list(ROAD_INPUTS) if road else [])
 
 
-def linearize(model: TruckModel, outputs: Sequence[str] = DEFAULT_OUTPUTS, *,
-              road_inputs: bool = True, name: str = "truck") -> control.StateSpace:
+def linearize(
+    model: TruckModel,
+    outputs: Sequence[str] = DEFAULT_OUTPUTS,
+    *,
+    road_inputs: bool = True,
+    name: str = "truck",
+) -> control.StateSpace:
     """The truck linearised at rest as a python-control ``StateSpace``.
 
     Parameters
@@ -55,6 +69,12 @@ def linearize(model: TruckModel, outputs: Sequence[str] = DEFAULT_OUTPUTS, *,
     control.StateSpace
         With named states, inputs and outputs (SI units).
     """
+    if isinstance(outputs, str):
+        outputs = (outputs,)
+    try:
+        outputs = check_signals(model, outputs)
+    except ValueError as exc:
+        raise ValueError(f"outputs: {exc}") from None
     keep = list(model.state_space_indices)
     nq = len(keep)
     q, qd = ca.SX.sym("q", nq), ca.SX.sym("qd", nq)
@@ -64,23 +84,35 @@ def linearize(model: TruckModel, outputs: Sequence[str] = DEFAULT_OUTPUTS, *,
     inputs = ca.vertcat(a, u) if road_inputs else a
     f = model.state_space_rhs(q, qd, u, a)
     y = signal_function(model, outputs)(p, v, u, a)
-    jac = ca.Function("linearization", [x, u, a], [ca.jacobian(f, x), ca.jacobian(f, inputs),
-                                         ca.jacobian(y, x), ca.jacobian(y, inputs)])
-    A, B, C, D = (np.array(m) for m in jac(np.zeros(2 * nq), np.zeros(model.n_road),
-                                           np.zeros(model.n_a)))
-    return control.ss(A, B, C, D, name=name, states=state_names(model),
-                      inputs=input_names(model, road_inputs), outputs=list(outputs))
+    jac = ca.Function(
+        "linearization",
+        [x, u, a],
+        [ca.jacobian(f, x), ca.jacobian(f, inputs), ca.jacobian(y, x), ca.jacobian(y, inputs)],
+    )
+    A, B, C, D = (
+        np.array(m) for m in jac(np.zeros(2 * nq), np.zeros(model.n_road), np.zeros(model.n_a))
+    )
+    return control.ss(
+        A,
+        B,
+        C,
+        D,
+        name=name,
+        states=state_names(model),
+        inputs=input_names(model, road_inputs),
+        outputs=list(outputs),
+    )
 
 
 @dataclass(frozen=True)
 class Mode:
     """One mode of the linearised truck."""
 
-    frequency_hz: float      # undamped natural frequency
-    damping: float           # damping ratio ζ (1 or more: overdamped / real)
+    frequency_hz: float  # undamped natural frequency
+    damping: float  # damping ratio ζ (1 or more: overdamped / real)
     eigenvalue: complex
-    shape: np.ndarray        # normalised coordinate amplitudes (|max| = 1), p1..p11
-    body: str                # body carrying most of the mode's kinetic energy
+    shape: np.ndarray  # normalised coordinate amplitudes (|max| = 1), p1..p11
+    body: str  # body carrying most of the mode's kinetic energy
     oscillatory: bool
 
 
@@ -100,8 +132,11 @@ def modes(model: TruckModel) -> list[Mode]:
     nq = sys.nstates // 2
     # full coordinates of a small displacement δq: p = J δq (p10 from the constraint)
     qs = ca.SX.sym("q", nq)
-    J = np.array(ca.Function("J", [qs], [ca.jacobian(model.full_coordinates(
-        qs, ca.SX.zeros(nq))[0], qs)])(np.zeros(nq)))
+    J = np.array(
+        ca.Function("J", [qs], [ca.jacobian(model.full_coordinates(qs, ca.SX.zeros(nq))[0], qs)])(
+            np.zeros(nq)
+        )
+    )
     masses = np.array(model.parameters.masses)
     out = []
     for lam, vec in zip(eigval, eigvec.T):
@@ -114,64 +149,83 @@ def modes(model: TruckModel) -> list[Mode]:
         wn = abs(lam)
         zeta = -lam.real / wn if wn > 0 else 1.0
         big = shape[np.argmax(np.abs(shape))]
-        out.append(Mode(frequency_hz=wn / (2 * np.pi), damping=float(zeta), eigenvalue=complex(lam),
-                        shape=np.real_if_close(shape / big), body=BODIES[int(np.argmax(per_body))],
-                        oscillatory=bool(abs(lam.imag) > 1e-9)))
+        out.append(
+            Mode(
+                frequency_hz=wn / (2 * np.pi),
+                damping=float(zeta),
+                eigenvalue=complex(lam),
+                shape=np.real_if_close(shape / big),
+                body=BODIES[int(np.argmax(per_body))],
+                oscillatory=bool(abs(lam.imag) > 1e-9),
+            )
+        )
     return sorted(out, key=lambda m: m.frequency_hz)
 
 
-def modes_table(mode_list: Sequence[Mode]) -> str:
-    """The modes as a text table."""
-    lines = [f"{'#':>3} {'f [Hz]':>9} {'zeta':>8} {'body':<11} {'dominant coordinates'}"]
+def modes_table(mode_list: Sequence[Mode]) -> Table:
+    """The modes as a :class:`~suspension.tables.Table` (``.text()``, ``.markdown()``)."""
+    table = Table(["#", "f [Hz]", "zeta", "body", "dominant coordinates"])
     for i, m in enumerate(mode_list, 1):
         order = np.argsort(-np.abs(m.shape))[:3]
         coords = ", ".join(f"{COORDINATES[j][0]} {abs(m.shape[j]):.2f}" for j in order)
         kind = "" if m.oscillatory else " (real)"
-        lines.append(f"{i:>3} {m.frequency_hz:9.3f} {m.damping:8.4f} {m.body:<11} "
-                     f"{coords}{kind}")
-    return "\n".join(lines)
+        table.add([i, f"{m.frequency_hz:.3f}", f"{m.damping:.4f}", m.body, coords + kind])
+    return table
 
 
 def plot_modes(mode_list: Sequence[Mode], path: str | None = None):
     """Frequency–damping map and the shapes of the oscillatory modes."""
-    import matplotlib
-    if path:
-        matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
     osc = [m for m in mode_list if m.oscillatory]
-    fig, axes = plt.subplots(1, 2, figsize=(13, 4.5), constrained_layout=True,
-                             gridspec_kw={"width_ratios": [1, 1.6]})
+    fig, axes = new_figure(
+        path or None, nrows=1, ncols=2, figsize=(13, 4.5), gridspec_kw={"width_ratios": [1, 1.6]}
+    )
     ax = axes[0]
     for m in mode_list:
-        ax.semilogx(m.frequency_hz, min(m.damping, 1.5), "o" if m.oscillatory else "x",
-                    color="C0" if m.oscillatory else "C3")
+        ax.semilogx(
+            m.frequency_hz,
+            min(m.damping, 1.5),
+            "o" if m.oscillatory else "x",
+            color="C0" if m.oscillatory else "C3",
+        )
         if m.oscillatory:
-            ax.annotate(m.body, (m.frequency_hz, m.damping), fontsize=7,
-                        textcoords="offset points", xytext=(4, 3))
+            ax.annotate(
+                m.body,
+                (m.frequency_hz, m.damping),
+                fontsize=7,
+                textcoords="offset points",
+                xytext=(4, 3),
+            )
     ax.set_xlabel("natural frequency [Hz]")
     ax.set_ylabel("damping ratio ζ (real modes clipped at 1.5)")
     ax.set_title("modes of the linearised truck")
-    ax.grid(True, which="both", alpha=0.3)
     ax = axes[1]
     width = 0.8 / max(len(osc), 1)
     for k, m in enumerate(osc):
-        ax.bar(np.arange(11) + k * width, np.real(m.shape), width,
-               label=f"{m.frequency_hz:.2f} Hz {m.body}")
+        ax.bar(
+            np.arange(11) + k * width,
+            np.real(m.shape),
+            width,
+            label=f"{m.frequency_hz:.2f} Hz {m.body}",
+        )
     ax.set_xticks(np.arange(11) + 0.4, COORDINATE_NAMES)
     ax.set_ylabel("normalised amplitude (real part)")
     ax.set_title("mode shapes")
     ax.legend(fontsize=7, ncol=2)
+    axes[0].grid(True, which="both", alpha=0.3)
     ax.grid(True, alpha=0.3)
-    if path:
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-    return fig
+    return finish(fig, path or None)
 
 
-def nonlinear_frequency_response(model: TruckModel, frequencies_hz: Sequence[float], *,
-                                 actuator: int = 0, output: str = "seat_acc",
-                                 amplitude: float = 500.0, periods: int = 12,
-                                 settle_periods: int = 8) -> np.ndarray:
+def nonlinear_frequency_response(
+    model: TruckModel,
+    frequencies_hz: Sequence[float],
+    *,
+    actuator: int = 0,
+    output: str = "seat_acc",
+    amplitude: float = 500.0,
+    periods: int = 12,
+    settle_periods: int = 8,
+) -> np.ndarray:
     """Frequency response from one actuator force to an output, estimated from
     nonlinear sine runs on a flat road.
 
@@ -181,10 +235,8 @@ def nonlinear_frequency_response(model: TruckModel, frequencies_hz: Sequence[flo
     amplitude and phase of the output come from a least-squares fit of
     sin/cos over the last ``periods`` periods.  Returns complex gains.
     """
-    from .signals import signal_function
     from .simulation import simulate
 
-    fn = signal_function(model, [output])
     out = []
     for f in frequencies_hz:
         w = 2 * np.pi * f
@@ -194,12 +246,14 @@ def nonlinear_frequency_response(model: TruckModel, frequencies_hz: Sequence[flo
         dt = T / 40
 
         def force(t, w=w):
-            return ca.vertcat(*[amplitude * ca.sin(w * t) if i == actuator else 0 * t
-                                for i in range(model.n_a)])
+            return ca.vertcat(
+                *[amplitude * ca.sin(w * t) if i == actuator else 0 * t for i in range(model.n_a)]
+            )
 
-        res = simulate(model, None, t_end, "state-space", forces=force, rtol=1e-9,
-                       atol=1e-11, dt_out=dt)
-        y = model.evaluate_many(fn, res.p.T, res.v.T, res.road.T, res.actuator_forces.T)[0].ravel()
+        res = simulate(
+            model, None, t_end, "state-space", forces=force, rtol=1e-9, atol=1e-11, dt_out=dt
+        )
+        y = res[output]
         k = res.t >= settle - 1e-12
         basis = np.column_stack([np.sin(w * res.t[k]), np.cos(w * res.t[k]), np.ones(k.sum())])
         (s, c, _), *_ = np.linalg.lstsq(basis, y[k], rcond=None)
@@ -207,32 +261,37 @@ def nonlinear_frequency_response(model: TruckModel, frequencies_hz: Sequence[flo
     return np.array(out)
 
 
-def plot_bode_check(sys: control.StateSpace, frequencies_hz, nonlinear: np.ndarray,
-                    input_name: str, output_name: str, path: str | None = None):
+def plot_bode_check(
+    sys: control.StateSpace,
+    frequencies_hz,
+    nonlinear: np.ndarray,
+    input_name: str,
+    output_name: str,
+    path: str | None = None,
+):
     """Bode plot of the linear model with the nonlinear sine-run estimates on top."""
-    import matplotlib
-    if path:
-        matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
     f = np.geomspace(0.2, 30, 400)
     H = np.asarray(sys[output_name, input_name](2j * np.pi * f)).ravel()
-    fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(8, 6), constrained_layout=True)
+    fig, (ax1, ax2) = new_figure(path or None, nrows=2, ncols=1, sharex=True, figsize=(8, 6))
     ax1.loglog(f, np.abs(H), label="linear model")
     ax1.loglog(frequencies_hz, np.abs(nonlinear), "o", label="nonlinear sine runs")
     ax2.semilogx(f, np.degrees(np.unwrap(np.angle(H))), label="linear model")
     ph = np.degrees(np.angle(nonlinear))
-    ref = np.degrees(np.unwrap(np.angle(np.asarray(sys[output_name, input_name](
-        2j * np.pi * np.asarray(frequencies_hz))).ravel())))
-    ax2.semilogx(frequencies_hz, ph + 360 * np.round((ref - ph) / 360), "o",
-                 label="nonlinear sine runs")
+    ref = np.degrees(
+        np.unwrap(
+            np.angle(
+                np.asarray(
+                    sys[output_name, input_name](2j * np.pi * np.asarray(frequencies_hz))
+                ).ravel()
+            )
+        )
+    )
+    ax2.semilogx(
+        frequencies_hz, ph + 360 * np.round((ref - ph) / 360), "o", label="nonlinear sine runs"
+    )
     ax1.set_ylabel(f"|{output_name} / {input_name}|")
     ax2.set_ylabel("phase [deg]")
     ax2.set_xlabel("frequency [Hz]")
-    for ax in (ax1, ax2):
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend()
+    style_axes(ax1, ax2)
     ax1.set_title(f"{input_name} → {output_name}: linearisation against the nonlinear truck")
-    if path:
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-    return fig
+    return finish(fig, path or None)

@@ -12,13 +12,18 @@ and a the actuator forces.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
 from .parameters import TruckParameters
+from .state_space import eliminate_constraint
+
+if TYPE_CHECKING:
+    from .roads import Road
 
 #: The paper's coordinates, in order, with their meaning.
 COORDINATES: tuple[tuple[str, str, str], ...] = (
@@ -99,20 +104,25 @@ class TruckModel:
     n_p = 11
     n_road = 4
 
-    def __init__(self, parameters: TruckParameters | None = None,
-                 actuators: Sequence[str] = DEFAULT_ACTUATORS,
-                 f11_arm: str = "published") -> None:
+    def __init__(
+        self,
+        parameters: TruckParameters | None = None,
+        actuators: Sequence[str] = DEFAULT_ACTUATORS,
+        f11_arm: str = "published",
+    ) -> None:
         self.parameters = parameters if parameters is not None else TruckParameters()
         if not isinstance(self.parameters, TruckParameters):
-            raise TypeError("parameters must be a TruckParameters, "
-                            f"got {type(self.parameters).__name__}")
+            raise TypeError(
+                f"parameters must be a TruckParameters, got {type(self.parameters).__name__}"
+            )
         if isinstance(actuators, str):
             actuators = (actuators,)
         actuators = tuple(str(a) for a in actuators)
         bad = [a for a in actuators if a not in ELEMENTS]
         if bad or len(set(actuators)) != len(actuators):
-            raise ValueError(f"actuators must be distinct force elements from {ELEMENTS}, "
-                             f"got {actuators}")
+            raise ValueError(
+                f"actuators must be distinct force elements from {ELEMENTS}, got {actuators}"
+            )
         if f11_arm not in F11_ARMS:
             raise ValueError(f"f11_arm must be one of {F11_ARMS}, got {f11_arm!r}")
         self.actuators = actuators
@@ -151,8 +161,16 @@ class TruckModel:
             -F["10"] + F["13"] - m[0] * grav,
             -F["20"] + F["23"] - m[1] * grav,
             -F["13"] - F["23"] + F["34"] + F["43"] + F["35"] + F["53"] + F["37"] - m[2] * grav,
-            (P.a23 * F["23"] - P.a13 * F["13"] - P.a37 * F["37"] - P.a34 * F["34"]
-             - P.a35 * F["35"] - P.a43 * F["43"] - P.a53 * F["53"]) * ca.cos(p[3]),
+            (
+                P.a23 * F["23"]
+                - P.a13 * F["13"]
+                - P.a37 * F["37"]
+                - P.a34 * F["34"]
+                - P.a35 * F["35"]
+                - P.a43 * F["43"]
+                - P.a53 * F["53"]
+            )
+            * ca.cos(p[3]),
             -F["34"] - F["43"] - m[4] * grav,
             (P.b43 * F["43"] - P.b34 * F["34"]) * ca.cos(p[5]),
             -F["35"] - F["53"] + F["56"] - m[6] * grav,
@@ -164,8 +182,15 @@ class TruckModel:
 
     def _constraint(self, p: ca.SX) -> ca.SX:
         P = self.parameters
-        return (-p[2] - P.az1 * ca.sin(p[3]) - P.az2 * ca.cos(p[3]) + p[9]
-                + P.ez1 * ca.sin(p[10]) - P.ez2 * ca.cos(p[10]) + P.hz)
+        return (
+            -p[2]
+            - P.az1 * ca.sin(p[3])
+            - P.az2 * ca.cos(p[3])
+            + p[9]
+            + P.ez1 * ca.sin(p[10])
+            - P.ez2 * ca.cos(p[10])
+            + P.hz
+        )
 
     def pneumatic_force(self, x: ca.SX | float, element: str) -> ca.SX | float:
         """Static force law f_j(x) of pneumatic spring ``element`` (13 or 23)."""
@@ -188,18 +213,61 @@ class TruckModel:
         b = -ca.evalf(ca.substitute(balance, unknowns, ca.DM.zeros(unknowns.shape[0])))
         sol = np.linalg.solve(np.array(A), np.array(b)).ravel()
         rest = {e: float(sol[i]) for i, e in enumerate(ELEMENTS)}
-        x_rest = ca.Function("x_rest", [self._p, self._u],
-                             [ca.vertcat(*self._relative_displacements(self._p, self._u).values())])
+        x_rest = ca.Function(
+            "x_rest",
+            [self._p, self._u],
+            [ca.vertcat(*self._relative_displacements(self._p, self._u).values())],
+        )
         x0 = np.array(x_rest(p0, ca.DM.zeros(self.n_road))).ravel()
         P = self.parameters
         Feq = {}
         for i, e in enumerate(ELEMENTS):
             # linear: F = k x − Feq; pneumatic: f_j(x_rest = 0) = Feq_j
-            Feq[e] = float(getattr(P, "k" + e) * x0[i] - rest[e]) if e in LINEAR_ELEMENTS \
-                else rest[e]
+            Feq[e] = (
+                float(getattr(P, "k" + e) * x0[i] - rest[e]) if e in LINEAR_ELEMENTS else rest[e]
+            )
         self.Feq = Feq
         self._rest = rest
         self._lam_rest = float(sol[-1])
+
+    def _element_forces(
+        self, x: dict[str, ca.SX], p: ca.SX, v: ca.SX, u: ca.SX
+    ) -> dict[str, ca.SX]:
+        """Force laws F_ij of the ten elements (without actuators)."""
+        P = self.parameters
+        F = {}
+        for e in ELEMENTS:
+            # ẋ by the chain rule; the road velocities enter through u̇ = u[2:4]
+            xdot = ca.jtimes(x[e], p, v) + ca.jtimes(x[e], u[:2], u[2:])
+            d = getattr(P, "d" + e)
+            if e in LINEAR_ELEMENTS:
+                F[e] = getattr(P, "k" + e) * x[e] + d * xdot - self.Feq[e]
+            else:
+                F[e] = self.pneumatic_force(x[e], e) + d * xdot
+        return F
+
+    def _build_result_functions(self, args, names, F, f, G, g, w, lam_kkt, lam) -> None:
+        """Everything a simulation result reports, in one pass per time point."""
+        v = args[1]
+        Minv = 1.0 / np.array(self.parameters.masses)
+        F_vec = ca.vertcat(*(F[e] for e in ELEMENTS))
+        Gv = ca.mtimes(G, v)
+        self.signals = ca.Function(
+            "signals",
+            args + [lam],
+            [Minv * (f - G.T * lam), F_vec, g, Gv],
+            names + ["lam"],
+            ["w", "F", "g", "Gv"],
+            {"cse": True},
+        )
+        self.signals_kkt = ca.Function(
+            "signals_kkt",
+            args,
+            [w, lam_kkt, F_vec, g, Gv],
+            names,
+            ["w", "lam", "F", "g", "Gv"],
+            {"cse": True},
+        )
 
     def _build(self) -> None:
         P = self.parameters
@@ -211,18 +279,7 @@ class TruckModel:
         self._solve_equilibrium()
 
         x = self._relative_displacements(p, u)
-        # ẋ by the chain rule; the road velocities enter through u̇ = u[2:4]
-        u_pos, u_vel = u[:2], u[2:]
-        xdot = {}
-        for e, xe in x.items():
-            xdot[e] = ca.jtimes(xe, p, v) + ca.jtimes(xe, u_pos, u_vel)
-        F = {}
-        for e in ELEMENTS:
-            d = getattr(P, "d" + e)
-            if e in LINEAR_ELEMENTS:
-                F[e] = getattr(P, "k" + e) * x[e] + d * xdot[e] - self.Feq[e]
-            else:
-                F[e] = self.pneumatic_force(x[e], e) + d * xdot[e]
+        F = self._element_forces(x, p, v, u)
         F_total = dict(F)
         for i, e in enumerate(self.actuators):
             F_total[e] = F_total[e] + a[i]
@@ -240,90 +297,53 @@ class TruckModel:
         args = [p, v, u, a]
         names = ["p", "v", "u", "a"]
         self.relative_displacement = ca.Function(
-            "relative_displacement", [p, u], [ca.vertcat(*x.values())], ["p", "u"], ["x"])
+            "relative_displacement", [p, u], [ca.vertcat(*x.values())], ["p", "u"], ["x"]
+        )
         self.element_forces = ca.Function(
-            "element_forces", args, [ca.vertcat(*(F[e] for e in ELEMENTS))], names, ["F"])
+            "element_forces", args, [ca.vertcat(*(F[e] for e in ELEMENTS))], names, ["F"]
+        )
         self.applied_forces = ca.Function("applied_forces", args, [f], names, ["f"])
         self.constraint = ca.Function("constraint", [p], [g], ["p"], ["g"])
         self.constraint_jacobian = ca.Function("constraint_jacobian", [p], [G], ["p"], ["G"])
-        self.constraint_curvature = ca.Function("constraint_curvature", [p, v], [gamma],
-                                                ["p", "v"], ["gamma"])
-        self.accelerations = ca.Function(
-            "accelerations", args, [w, lam_kkt], names, ["w", "lam"])
+        self.constraint_curvature = ca.Function(
+            "constraint_curvature", [p, v], [gamma], ["p", "v"], ["gamma"]
+        )
+        self.accelerations = ca.Function("accelerations", args, [w, lam_kkt], names, ["w", "lam"])
         self.accelerations_given_lambda = ca.Function(
-            "accelerations_given_lambda", args + [lam], [Minv * (f - G.T * lam)],
-            names + ["lam"], ["w"])
+            "accelerations_given_lambda",
+            args + [lam],
+            [Minv * (f - G.T * lam)],
+            names + ["lam"],
+            ["w"],
+        )
         self._maps: dict[tuple[str, int], ca.Function] = {}
-        # everything a simulation result reports, in one pass per time point
-        F_vec = ca.vertcat(*(F[e] for e in ELEMENTS))
-        Gv = ca.mtimes(G, v)
-        w_given = Minv * (f - G.T * lam)
-        self.signals = ca.Function(
-            "signals", args + [lam], [w_given, F_vec, g, Gv], names + ["lam"],
-            ["w", "F", "g", "Gv"], {"cse": True})
-        self.signals_kkt = ca.Function(
-            "signals_kkt", args, [w, lam_kkt, F_vec, g, Gv], names,
-            ["w", "lam", "F", "g", "Gv"], {"cse": True})
+        self._build_result_functions(args, names, F, f, G, g, w, lam_kkt, lam)
         eq_res = f - G.T * self._lam_rest
         zeros = [ca.DM.zeros(s.shape) for s in args]
         residual = np.array(ca.Function("r", args, [eq_res])(*zeros)).ravel()
         self.equilibrium = Equilibrium(self._lam_rest, dict(self._rest), dict(self.Feq), residual)
-        self._build_state_space(args, names, f)
-
-    def _build_state_space(self, args: list, names: list[str], f: ca.SX) -> None:
-        """Eliminate p10 through g = 0 and λ through the p10 equation (20 states).
-
-        g is affine in p10 with a constant coefficient c, so p10 = φ(q) with q
-        the other ten coordinates; then λ = (f10 − m7 p̈10)/c and the reduced
-        mass matrix M_q + m7 ∇φ ∇φᵀ is diagonal plus rank one, inverted exactly
-        by the Sherman–Morrison formula.
-        """
-        p, v, u, a = args
-        i10 = 9
-        keep = [i for i in range(self.n_p) if i != i10]
-        g = self._constraint(p)
-        c = ca.jacobian(g, p[i10])
-        if not c.is_constant() or float(ca.evalf(c)) == 0.0:
-            raise RuntimeError("constraint is not affine in p10: cannot eliminate it")
-        c = float(ca.evalf(c))
-        q = ca.SX.sym("q", len(keep))
-        qd = ca.SX.sym("qd", len(keep))
-        p_of_q = ca.SX.zeros(self.n_p)
-        for j, i in enumerate(keep):
-            p_of_q[i] = q[j]
-        phi = ca.substitute(p[i10] - g / c, p, p_of_q)  # independent of p10
-        p_of_q[i10] = phi
-        grad = ca.jacobian(phi, q)  # 1 × 10
-        v_of_q = ca.SX.zeros(self.n_p)
-        for j, i in enumerate(keep):
-            v_of_q[i] = qd[j]
-        v_of_q[i10] = ca.mtimes(grad, qd)
-        curv = ca.jtimes(ca.mtimes(grad, qd), q, qd)  # p̈10 = ∇φ q̈ + curv
-        f_red = ca.substitute(f, ca.vertcat(p, v), ca.vertcat(p_of_q, v_of_q))
-        m = np.array(self.parameters.masses)
-        m7 = m[i10]
-        Dinv = 1.0 / m[keep]
-        rhs = f_red[keep] + grad.T * (f_red[i10] - m7 * curv)
-        y = Dinv * rhs
-        zvec = Dinv * grad.T
-        qdd = y - zvec * (m7 * ca.mtimes(grad, y)) / (1 + m7 * ca.mtimes(grad, zvec))
-        lam = (f_red[i10] - m7 * (ca.mtimes(grad, qdd) + curv)) / c
-        sargs = [q, qd, u, a]
-        snames = ["q", "qd", "u", "a"]
-        self.state_space_indices = tuple(keep)
-        self.state_space_rhs = ca.Function(
-            "state_space_rhs", sargs, [ca.vertcat(qd, qdd)], snames, ["xdot"])
-        self.state_space_multiplier = ca.Function(
-            "state_space_multiplier", sargs, [lam], snames, ["lam"])
-        self.full_coordinates = ca.Function(
-            "full_coordinates", [q, qd], [p_of_q, v_of_q], ["q", "qd"], ["p", "v"])
-        Mq = ca.diag(ca.DM(m[keep])) + m7 * ca.mtimes(grad.T, grad)
-        self.state_space_mass_matrix = ca.Function("state_space_mass_matrix", [q], [Mq],
-                                                   ["q"], ["M"])
+        ss = eliminate_constraint(p, v, u, a, g, f, np.array(P.masses))
+        self.state_space_indices = ss.indices
+        self.state_space_rhs = ss.rhs
+        self.state_space_multiplier = ss.multiplier
+        self.full_coordinates = ss.full_coordinates
+        self.state_space_mass_matrix = ss.mass_matrix
 
     # ------------------------------------------------------------------ #
     # conveniences
     # ------------------------------------------------------------------ #
+    @property
+    def wheelbase(self) -> float:
+        """Distance between the axles (m): where the rear wheel meets the road."""
+        return self.parameters.wheelbase
+
+    def wheel_inputs(self, road: Road, t):
+        """Road inputs (u_rear, u_front, u̇_rear, u̇_front) of this truck on ``road`` at ``t``.
+
+        ``t`` a CasADi symbol (4×1 expression) or times (array (N, 4)).
+        """
+        return road.wheel_inputs(t, self.wheelbase)
+
     @property
     def symbols(self) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
         """The symbols (p, v, u, a) every model function is built on."""
@@ -348,5 +368,7 @@ class TruckModel:
         return np.array(pf).ravel(), np.array(vf).ravel()
 
     def __repr__(self) -> str:
-        return (f"TruckModel(actuators={self.actuators}, f11_arm={self.f11_arm!r}, "
-                f"lambda_rest={self.equilibrium.lam:.4f} N)")
+        return (
+            f"TruckModel(actuators={self.actuators}, f11_arm={self.f11_arm!r}, "
+            f"lambda_rest={self.equilibrium.lam:.4f} N)"
+        )

@@ -13,11 +13,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 
-def _param(default: float, unit: str, doc: str, *, lower: float = 0.0,
-           strict: bool = True) -> Any:
+def _param(default: float, unit: str, doc: str, *, lower: float = 0.0, strict: bool = True) -> Any:
     """A dataclass field carrying its unit, meaning and admissible range."""
-    return field(default=default,
-                 metadata={"unit": unit, "doc": doc, "lower": lower, "strict": strict})
+    return field(
+        default=default, metadata={"unit": unit, "doc": doc, "lower": lower, "strict": strict}
+    )
 
 
 def _mass(default: float, doc: str) -> Any:
@@ -123,21 +123,25 @@ class TruckParameters:
             value = getattr(self, f.name)
             lower, strict = f.metadata["lower"], f.metadata["strict"]
             relation = ">" if strict else ">="
-            valid = isinstance(value, (int, float)) and not isinstance(value, bool) \
-                and math.isfinite(value) and (value > lower if strict else value >= lower)
+            valid = (
+                isinstance(value, (int, float))
+                and not isinstance(value, bool)
+                and math.isfinite(value)
+                and (value > lower if strict else value >= lower)
+            )
             if not valid:
                 raise ValueError(
                     f"parameter {f.name!r} ({f.metadata['doc']}) must be a finite number "
-                    f"{relation} {lower:g} {f.metadata['unit']}, got {value!r}")
+                    f"{relation} {lower:g} {f.metadata['unit']}, got {value!r}"
+                )
             object.__setattr__(self, f.name, float(value))
 
-    def replace(self, **changes: float) -> "TruckParameters":
+    def replace(self, **changes: float) -> TruckParameters:
         """A copy with some values changed (validated like the constructor)."""
         names = {f.name for f in dataclasses.fields(self)}
         unknown = sorted(set(changes) - names)
         if unknown:
-            raise ValueError(f"unknown truck parameter(s) {unknown}; "
-                             f"known are {sorted(names)}")
+            raise ValueError(f"unknown truck parameter(s) {unknown}; known are {sorted(names)}")
         return dataclasses.replace(self, **changes)
 
     def as_dict(self) -> dict[str, float]:
@@ -147,14 +151,27 @@ class TruckParameters:
     @staticmethod
     def describe() -> dict[str, tuple[str, str]]:
         """``{name: (unit, meaning)}`` for every parameter."""
-        return {f.name: (f.metadata["unit"], f.metadata["doc"])
-                for f in dataclasses.fields(TruckParameters)}
+        return {
+            f.name: (f.metadata["unit"], f.metadata["doc"])
+            for f in dataclasses.fields(TruckParameters)
+        }
 
     @property
     def masses(self) -> tuple[float, ...]:
         """Diagonal of the mass matrix M, in the order of p1..p11."""
-        return (self.m1, self.m2, self.m3, self.I3, self.m4, self.I4,
-                self.m5, self.I5, self.m6, self.m7, self.I7)
+        return (
+            self.m1,
+            self.m2,
+            self.m3,
+            self.I3,
+            self.m4,
+            self.I4,
+            self.m5,
+            self.I5,
+            self.m6,
+            self.m7,
+            self.I7,
+        )
 
     @property
     def total_mass(self) -> float:

@@ -60,19 +60,44 @@ class NumpyStateSpace:
 
         F10 = lin(P.k10, P.d10, Feq["10"], p[0] - ur, v[0] - urd)
         F20 = lin(P.k20, P.d20, Feq["20"], p[1] - uf, v[1] - ufd)
-        F34 = lin(P.k34, P.d34, Feq["34"], p[4] + P.b34 * s6 - p[2] + P.a34 * s4,
-                  v[4] + P.b34 * c6 * v[5] - v[2] + P.a34 * c4 * v[3])
-        F43 = lin(P.k43, P.d43, Feq["43"], p[4] - P.b43 * s6 - p[2] + P.a43 * s4,
-                  v[4] - P.b43 * c6 * v[5] - v[2] + P.a43 * c4 * v[3])
-        F35 = lin(P.k35, P.d35, Feq["35"], p[6] + P.c35 * s8 - p[2] + P.a35 * s4,
-                  v[6] + P.c35 * c8 * v[7] - v[2] + P.a35 * c4 * v[3])
-        F53 = lin(P.k53, P.d53, Feq["53"], p[6] - P.c53 * s8 - p[2] + P.a53 * s4,
-                  v[6] - P.c53 * c8 * v[7] - v[2] + P.a53 * c4 * v[3])
-        F56 = lin(P.k56, P.d56, Feq["56"], p[8] - p[6] + P.c56 * s8,
-                  v[8] - v[6] + P.c56 * c8 * v[7])
-        F37 = lin(P.k37, P.d37, Feq["37"],
-                  p[9] - P.e37 * s11 - P.ez2 * c11 - p[2] + P.a37 * s4,
-                  v[9] - P.e37 * c11 * v[10] + P.ez2 * s11 * v[10] - v[2] + P.a37 * c4 * v[3])
+        F34 = lin(
+            P.k34,
+            P.d34,
+            Feq["34"],
+            p[4] + P.b34 * s6 - p[2] + P.a34 * s4,
+            v[4] + P.b34 * c6 * v[5] - v[2] + P.a34 * c4 * v[3],
+        )
+        F43 = lin(
+            P.k43,
+            P.d43,
+            Feq["43"],
+            p[4] - P.b43 * s6 - p[2] + P.a43 * s4,
+            v[4] - P.b43 * c6 * v[5] - v[2] + P.a43 * c4 * v[3],
+        )
+        F35 = lin(
+            P.k35,
+            P.d35,
+            Feq["35"],
+            p[6] + P.c35 * s8 - p[2] + P.a35 * s4,
+            v[6] + P.c35 * c8 * v[7] - v[2] + P.a35 * c4 * v[3],
+        )
+        F53 = lin(
+            P.k53,
+            P.d53,
+            Feq["53"],
+            p[6] - P.c53 * s8 - p[2] + P.a53 * s4,
+            v[6] - P.c53 * c8 * v[7] - v[2] + P.a53 * c4 * v[3],
+        )
+        F56 = lin(
+            P.k56, P.d56, Feq["56"], p[8] - p[6] + P.c56 * s8, v[8] - v[6] + P.c56 * c8 * v[7]
+        )
+        F37 = lin(
+            P.k37,
+            P.d37,
+            Feq["37"],
+            p[9] - P.e37 * s11 - P.ez2 * c11 - p[2] + P.a37 * s4,
+            v[9] - P.e37 * c11 * v[10] + P.ez2 * s11 * v[10] - v[2] + P.a37 * c4 * v[3],
+        )
         paA = P.pa * P.A
 
         def pneumatic(Fq, l, x_):
@@ -84,20 +109,30 @@ class NumpyStateSpace:
         F23 = pneumatic(Feq["23"], P.l23, x23) + P.d23 * (v[2] - P.a23 * c4 * v[3] - v[1])
         g = P.gravity
         m = self.m
-        f = np.array([
-            -F10 + F13 - m[0] * g,
-            -F20 + F23 - m[1] * g,
-            -F13 - F23 + F34 + F43 + F35 + F53 + F37 - m[2] * g,
-            (P.a23 * F23 - P.a13 * F13 - P.a37 * F37 - P.a34 * F34 - P.a35 * F35
-             - P.a43 * F43 - P.a53 * F53) * c4,
-            -F34 - F43 - m[4] * g,
-            (P.b43 * F43 - P.b34 * F34) * c6,
-            -F35 - F53 + F56 - m[6] * g,
-            (P.c53 * F53 - P.c35 * F35 - P.c56 * F56) * c8,
-            -F56 - m[8] * g,
-            -F37 - m[9] * g,
-            P.e37 * c11 * F37,
-        ])
+        f = np.array(
+            [
+                -F10 + F13 - m[0] * g,
+                -F20 + F23 - m[1] * g,
+                -F13 - F23 + F34 + F43 + F35 + F53 + F37 - m[2] * g,
+                (
+                    P.a23 * F23
+                    - P.a13 * F13
+                    - P.a37 * F37
+                    - P.a34 * F34
+                    - P.a35 * F35
+                    - P.a43 * F43
+                    - P.a53 * F53
+                )
+                * c4,
+                -F34 - F43 - m[4] * g,
+                (P.b43 * F43 - P.b34 * F34) * c6,
+                -F35 - F53 + F56 - m[6] * g,
+                (P.c53 * F53 - P.c35 * F35 - P.c56 * F56) * c8,
+                -F56 - m[8] * g,
+                -F37 - m[9] * g,
+                P.e37 * c11 * F37,
+            ]
+        )
         # reduced equations: (M_q + m7 a aᵀ) q̈ = f_q + a (f10 − m7 c), p̈10 = a·q̈ + c
         a = np.zeros(10)
         a[2], a[3], a[9] = 1.0, dphi4, dphi11

@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import csv
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .model import COORDINATE_NAMES, ELEMENTS, TruckModel
+from .model import COORDINATE_NAMES, ELEMENTS, ROAD_INPUTS, TruckModel
+from .outputs import check_output_file, check_plot_file
+from .signals import signal_function
 
 
 @dataclass
@@ -34,15 +37,21 @@ class IntegratorStats:
     setup_s: float = 0.0
 
     @classmethod
-    def from_casadi(cls, stats: dict[str, Any], wall_s: float,
-                    setup_s: float = 0.0) -> "IntegratorStats":
-        return cls(steps=int(stats["nsteps"]), rhs_evals=int(stats["nfevals"]),
-                   jac_evals=int(stats["nlinsetups"]),
-                   error_test_failures=int(stats["netfails"]),
-                   nonlinear_iterations=int(stats["nniters"]),
-                   nonlinear_convergence_failures=int(stats["nncfails"]),
-                   last_step=float(stats["hlast"]), last_order=int(stats["qlast"]),
-                   wall_s=float(wall_s), setup_s=float(setup_s))
+    def from_casadi(
+        cls, stats: dict[str, Any], wall_s: float, setup_s: float = 0.0
+    ) -> IntegratorStats:
+        return cls(
+            steps=int(stats["nsteps"]),
+            rhs_evals=int(stats["nfevals"]),
+            jac_evals=int(stats["nlinsetups"]),
+            error_test_failures=int(stats["netfails"]),
+            nonlinear_iterations=int(stats["nniters"]),
+            nonlinear_convergence_failures=int(stats["nncfails"]),
+            last_step=float(stats["hlast"]),
+            last_order=int(stats["qlast"]),
+            wall_s=float(wall_s),
+            setup_s=float(setup_s),
+        )
 
     def as_dict(self) -> dict[str, float]:
         return dict(self.__dict__)
@@ -91,26 +100,57 @@ class SimulationResult:
     road_description: str = ""
     tolerances: dict[str, float] = field(default_factory=dict)
 
-    # -- derived signals -----------------------------------------------------
+    _signal_cache: dict[str, np.ndarray] = field(default_factory=dict, init=False, repr=False)
+
+    # -- signals by name -----------------------------------------------------
+    def __getitem__(self, name: str) -> np.ndarray:
+        """The time history of one signal by name, e.g. ``result["x13"]``.
+
+        Any name of the signal catalogue (:mod:`suspension.signals`:
+        ``"seat_acc"``, ``"x13"``, ``"tyre_force_rear"``, ``"p9"``, ``"v3"``,
+        ``"F37"``, ...) or ``"t"``, ``"lambda"``, ``"g"``, ``"Gv"``.
+        Accelerations are the run's own; each signal is computed once.
+        """
+        if not isinstance(name, str):
+            raise TypeError(f"signal name must be a string, got {name!r}")
+        extra = {"t": self.t, "lambda": self.lam, "g": self.g, "Gv": self.Gv}
+        if name in extra:
+            return extra[name]
+        if name not in self._signal_cache:
+            self.signals([name])
+        return self._signal_cache[name]
+
+    def signals(self, names: Sequence[str]) -> np.ndarray:
+        """Several signals at once, as columns of an (N, len(names)) array."""
+        missing = [n for n in dict.fromkeys(names) if n not in self._signal_cache]
+        if missing:
+            m = self.model
+            fn = signal_function(m, missing, given_accelerations=True)
+            values = m.evaluate_many(
+                fn, self.p.T, self.v.T, self.road.T, self.actuator_forces.T, self.accelerations.T
+            )[0]
+            for i, n in enumerate(missing):
+                self._signal_cache[n] = values[i].copy()
+        return np.column_stack([self._signal_cache[n] for n in names])
+
     def force(self, element: str) -> np.ndarray:
         """Passive force history of one element, e.g. ``"13"`` (N)."""
-        return self.element_forces[:, ELEMENTS.index(element)]
+        return self[f"F{element}"]
 
     @property
     def seat_acceleration(self) -> np.ndarray:
         """Vertical acceleration of the driver seat, v̇9 (m/s²)."""
-        return self.accelerations[:, 8]
+        return self["seat_acc"]
 
     @property
     def tyre_loads(self) -> np.ndarray:
         """Vertical load of the rear and front tyre on the road, −F10 and −F20 (N)."""
-        return -self.element_forces[:, :2]
+        return self.signals(["tyre_load_rear", "tyre_load_front"])
 
     @property
     def dynamic_tyre_loads(self) -> np.ndarray:
         """Tyre loads minus their static values (N), columns rear, front."""
-        rest = self.model.equilibrium.rest_forces
-        return self.tyre_loads + np.array([rest["10"], rest["20"]])
+        return self.signals(["tyre_force_rear", "tyre_force_front"])
 
     @property
     def max_constraint_residual(self) -> float:
@@ -123,7 +163,7 @@ class SimulationResult:
         dyn = self.dynamic_tyre_loads
         return {
             "seat_acc_peak": float(np.max(np.abs(acc))),
-            "seat_acc_rms": float(np.sqrt(np.mean(acc ** 2))),
+            "seat_acc_rms": float(np.sqrt(np.mean(acc**2))),
             "tyre_load_dyn_peak_rear": float(np.max(np.abs(dyn[:, 0]))),
             "tyre_load_dyn_peak_front": float(np.max(np.abs(dyn[:, 1]))),
         }
@@ -143,7 +183,7 @@ class SimulationResult:
             cols[f"F{e}"] = self.element_forces[:, i]
         for i, e in enumerate(self.model.actuators):
             cols[f"actuator{e}"] = self.actuator_forces[:, i]
-        for i, name in enumerate(("u_rear", "u_front", "u_rear_dot", "u_front_dot")):
+        for i, name in enumerate(ROAD_INPUTS):
             cols[name] = self.road[:, i]
         cols["g"] = self.g
         cols["Gv"] = self.Gv
@@ -151,7 +191,7 @@ class SimulationResult:
 
     def to_csv(self, path: str | Path) -> Path:
         """Write the time histories as CSV with a header row; returns the path."""
-        path = Path(path)
+        path = check_output_file(path, "the CSV file")
         cols = self.columns()
         data = np.column_stack(list(cols.values()))
         with path.open("w", newline="") as fh:
@@ -163,4 +203,7 @@ class SimulationResult:
     def plot(self, path: str | Path | None = None):
         """Road, seat and tyre-force time histories; saved as PNG if ``path`` is given."""
         from .plotting import plot_result
+
+        if path is not None:
+            check_plot_file(path, "the plot file")
         return plot_result(self, path)

@@ -13,15 +13,23 @@ import control
 import numpy as np
 from scipy import signal as sps
 
-from .model import ELEMENTS
+from .defaults import TRAVEL_LIMIT
 from .result import SimulationResult
-from .signals import signal_function
 
 #: Corner frequencies (Hz) and quality factors of ISO 2631-1:1997, Annex A.
 ISO2631_PARAMETERS: dict[str, dict[str, float]] = {
     # vertical, seated/standing/recumbent: comfort and health
-    "k": {"f1": 0.4, "f2": 100.0, "f3": 12.5, "f4": 12.5, "Q4": 0.63,
-          "f5": 2.37, "Q5": 0.91, "f6": 3.35, "Q6": 0.91},
+    "k": {
+        "f1": 0.4,
+        "f2": 100.0,
+        "f3": 12.5,
+        "f4": 12.5,
+        "Q4": 0.63,
+        "f5": 2.37,
+        "Q5": 0.91,
+        "f6": 3.35,
+        "Q6": 0.91,
+    },
     # horizontal
     "d": {"f1": 0.4, "f2": 100.0, "f3": 2.0, "f4": 2.0, "Q4": 0.63},
 }
@@ -61,15 +69,17 @@ class ISO2631Weighting:
             num, den = np.polymul(num, n), np.polymul(den, d)
 
         if self.band_limiting:
-            mul([1.0, 0.0, 0.0], [1.0, w["f1"] / q1, w["f1"] ** 2])          # high pass
-            mul([w["f2"] ** 2], [1.0, w["f2"] / q1, w["f2"] ** 2])          # low pass
+            mul([1.0, 0.0, 0.0], [1.0, w["f1"] / q1, w["f1"] ** 2])  # high pass
+            mul([w["f2"] ** 2], [1.0, w["f2"] / q1, w["f2"] ** 2])  # low pass
         # transition: (1 + s/ω3) / (1 + s/(Q4 ω4) + s²/ω4²)
         mul([1 / w["f3"], 1.0], [1 / w["f4"] ** 2, 1 / (c["Q4"] * w["f4"]), 1.0])
         if "f5" in c:
             # upward step: (1 + s/(Q5 ω5) + s²/ω5²)/(1 + s/(Q6 ω6) + s²/ω6²) · (ω5/ω6)²
             k = (w["f5"] / w["f6"]) ** 2
-            mul(k * np.array([1 / w["f5"] ** 2, 1 / (c["Q5"] * w["f5"]), 1.0]),
-                [1 / w["f6"] ** 2, 1 / (c["Q6"] * w["f6"]), 1.0])
+            mul(
+                k * np.array([1 / w["f5"] ** 2, 1 / (c["Q5"] * w["f5"]), 1.0]),
+                [1 / w["f6"] ** 2, 1 / (c["Q6"] * w["f6"]), 1.0],
+            )
         return num / den[0], den / den[0]
 
     def gain(self, frequency_hz: np.ndarray | float) -> np.ndarray:
@@ -124,33 +134,53 @@ def running_rms(x: np.ndarray, dt: float, window: float = 1.0) -> np.ndarray:
 class RideScorecard:
     """Ride comfort, road holding, working space and actuator effort of one run."""
 
-    a_w: float                        # Wk-weighted RMS seat acceleration (m/s²)
-    vdv: float                        # vibration dose value (m/s^1.75)
-    mtvv: float                       # maximum transient vibration value, 1 s (m/s²)
-    crest_factor: float               # peak / RMS of the weighted acceleration
-    seat_acc_rms: float               # unweighted RMS seat acceleration (m/s²)
-    tyre_load_rms_rear: float         # dynamic tyre load RMS / static load
+    a_w: float  # Wk-weighted RMS seat acceleration (m/s²)
+    vdv: float  # vibration dose value (m/s^1.75)
+    mtvv: float  # maximum transient vibration value, 1 s (m/s²)
+    crest_factor: float  # peak / RMS of the weighted acceleration
+    seat_acc_rms: float  # unweighted RMS seat acceleration (m/s²)
+    tyre_load_rms_rear: float  # dynamic tyre load RMS / static load
     tyre_load_rms_front: float
-    tyre_load_min_rear: float         # minimum tyre load (N); < 0 means lift-off
+    tyre_load_min_rear: float  # minimum tyre load (N); < 0 means lift-off
     tyre_load_min_front: float
     lift_off: bool
-    travel_rms_rear: float            # RMS of x13 (m)
-    travel_rms_front: float           # RMS of x23 (m)
-    travel_peak_rear: float           # max |x13| (m)
-    travel_peak_front: float          # max |x23| (m)
-    travel_limit: float               # the limit the peaks are held against (m)
+    travel_rms_rear: float  # RMS of x13 (m)
+    travel_rms_front: float  # RMS of x23 (m)
+    travel_peak_rear: float  # max |x13| (m)
+    travel_peak_front: float  # max |x23| (m)
+    travel_limit: float  # the limit the peaks are held against (m)
     travel_within_limit: bool
-    actuator_rms: float               # largest RMS over the actuators (N)
-    actuator_peak: float              # largest |force| (N)
-    actuator_power_mean: float        # mean power the actuators put in (W)
+    actuator_rms: float  # largest RMS over the actuators (N)
+    actuator_peak: float  # largest |force| (N)
+    actuator_power_mean: float  # mean power the actuators put in (W)
     actuator_power_positive_mean: float  # mean of the positive part (W)
 
     def as_dict(self) -> dict:
         return asdict(self)
 
 
-def scorecard(result: SimulationResult, travel_limit: float = 0.1,
-              skip: float = 0.0) -> RideScorecard:
+def weighted_seat_acceleration(result: SimulationResult) -> np.ndarray:
+    """The ISO 2631-1 W_k-weighted seat acceleration of a run (m/s²), every output time."""
+    dt = float(result.t[1] - result.t[0])
+    return ISO2631Weighting("k").filter(result.seat_acceleration, dt)
+
+
+def scoring_mask(result: SimulationResult, skip: float) -> np.ndarray:
+    """The output times scored when the first ``skip`` seconds are left out."""
+    if not (np.isfinite(skip) and skip >= 0):
+        raise ValueError(f"skip must be a finite number >= 0 s, got {skip!r}")
+    keep = result.t >= result.t[0] + skip
+    if keep.sum() < 10:
+        raise ValueError(
+            f"skip = {skip} s leaves fewer than 10 samples of the "
+            f"{result.t[-1] - result.t[0]:g} s run"
+        )
+    return keep
+
+
+def scorecard(
+    result: SimulationResult, travel_limit: float = TRAVEL_LIMIT, skip: float = 0.0
+) -> RideScorecard:
     """The :class:`RideScorecard` of a simulation result.
 
     Parameters
@@ -165,30 +195,35 @@ def scorecard(result: SimulationResult, travel_limit: float = 0.1,
     """
     if not (np.isfinite(travel_limit) and travel_limit > 0):
         raise ValueError(f"travel_limit must be a finite number > 0 m, got {travel_limit!r}")
-    t = result.t
-    dt = float(t[1] - t[0])
-    keep = t >= t[0] + skip
-    if keep.sum() < 10:
-        raise ValueError(f"skip = {skip} s leaves fewer than 10 samples")
+    keep = scoring_mask(result, skip)
+    dt = float(result.t[1] - result.t[0])
     model = result.model
-    a_w_t = ISO2631Weighting("k").filter(result.seat_acceleration, dt)[keep]
-    a_w = float(np.sqrt(np.mean(a_w_t ** 2)))
-    fn = signal_function(model, ["x13", "x23", "x13_dot", "x23_dot"])
-    x = model.evaluate_many(fn, result.p.T, result.v.T, result.road.T,
-                            result.actuator_forces.T)[0].T[keep]
+    a_w_t = weighted_seat_acceleration(result)[keep]
+    a_w = float(np.sqrt(np.mean(a_w_t**2)))
+    rates = [f"x{e}_dot" for e in model.actuators]
+    # every signal the scores need, in one evaluation over the run
+    sig = result.signals(
+        [
+            "x13",
+            "x23",
+            "tyre_load_rear",
+            "tyre_load_front",
+            "tyre_force_rear",
+            "tyre_force_front",
+            *rates,
+        ]
+    )[keep]
+    x = sig[:, :2]
     rest = model.equilibrium.rest_forces
     static = np.array([-rest["10"], -rest["20"]])
-    loads = result.tyre_loads[keep]
-    dyn = loads - static
+    loads, dyn = sig[:, 2:4], sig[:, 4:6]
     a = result.actuator_forces[keep]
     # power the actuators deliver to the truck: −a_j · ẋ_j for actuator j on element j
-    rates = np.column_stack([_element_rate(model, e, result)[keep] for e in model.actuators]) \
-        if model.n_a else np.zeros((keep.sum(), 0))
-    power = -np.sum(a * rates, axis=1) if model.n_a else np.zeros(keep.sum())
-    peaks = np.max(np.abs(x[:, :2]), axis=0)
+    power = -np.sum(a * sig[:, 6:], axis=1)
+    peaks = np.max(np.abs(x), axis=0)
     return RideScorecard(
         a_w=a_w,
-        vdv=float((np.sum(a_w_t ** 4) * dt) ** 0.25),
+        vdv=float((np.sum(a_w_t**4) * dt) ** 0.25),
         mtvv=float(np.max(running_rms(a_w_t, dt))),
         crest_factor=float(np.max(np.abs(a_w_t)) / a_w) if a_w > 0 else 0.0,
         seat_acc_rms=float(np.sqrt(np.mean(result.seat_acceleration[keep] ** 2))),
@@ -199,33 +234,22 @@ def scorecard(result: SimulationResult, travel_limit: float = 0.1,
         lift_off=bool(loads.min() < 0),
         travel_rms_rear=float(np.sqrt(np.mean(x[:, 0] ** 2))),
         travel_rms_front=float(np.sqrt(np.mean(x[:, 1] ** 2))),
-        travel_peak_rear=float(peaks[0]), travel_peak_front=float(peaks[1]),
+        travel_peak_rear=float(peaks[0]),
+        travel_peak_front=float(peaks[1]),
         travel_limit=float(travel_limit),
         travel_within_limit=bool(np.all(peaks <= travel_limit)),
-        actuator_rms=float(np.max(np.sqrt(np.mean(a ** 2, axis=0)))) if model.n_a else 0.0,
+        actuator_rms=float(np.max(np.sqrt(np.mean(a**2, axis=0)))) if model.n_a else 0.0,
         actuator_peak=float(np.max(np.abs(a))) if model.n_a else 0.0,
         actuator_power_mean=float(np.mean(power)),
         actuator_power_positive_mean=float(np.mean(np.maximum(power, 0.0))),
     )
 
 
-def _element_rate(model, element: str, result: SimulationResult) -> np.ndarray:
-    """ẋ of one force element along a result (m/s)."""
-    import casadi as ca
-    p, v, u, a = model.symbols
-    i = ELEMENTS.index(element)
-    x = model.relative_displacement(p, u)[i]
-    rate = ca.jtimes(x, p, v) + ca.jtimes(x, u[:2], u[2:])
-    fn = ca.Function(f"rate{element}", [p, v, u, a], [rate])
-    return model.evaluate_many(fn, result.p.T, result.v.T, result.road.T,
-                               result.actuator_forces.T)[0].ravel()
-
-
-def weighted_spectrum(result: SimulationResult, skip: float = 0.0,
-                      segment: float = 8.0) -> tuple[np.ndarray, np.ndarray]:
+def weighted_spectrum(
+    result: SimulationResult, skip: float = 0.0, segment: float = 8.0
+) -> tuple[np.ndarray, np.ndarray]:
     """Welch PSD of the Wk-weighted seat acceleration: (frequency Hz, PSD (m/s²)²/Hz)."""
     dt = float(result.t[1] - result.t[0])
-    keep = result.t >= result.t[0] + skip
-    a_w = ISO2631Weighting("k").filter(result.seat_acceleration, dt)[keep]
+    a_w = weighted_seat_acceleration(result)[scoring_mask(result, skip)]
     nper = min(len(a_w), int(segment / dt))
     return sps.welch(a_w, fs=1 / dt, nperseg=nper)

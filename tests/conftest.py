@@ -2,8 +2,8 @@ import os
 
 import pytest
 
-from scenarios.roads import PaperRoad
 from suspension import TruckModel
+from suspension.roads import PaperRoad
 
 # tests write plots to files and never need a screen
 os.environ.setdefault("MPLBACKEND", "Agg")

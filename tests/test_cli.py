@@ -21,8 +21,16 @@ def test_simulate_json_csv_and_plot(tmp_path, capsys):
     code = main(["simulate", "--t-end", "2", "--json", "--save", str(csv), "--plot", str(png)])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
-    for key in ("steps", "rhs_evals", "jac_evals", "max_constraint_residual", "wall_s",
-                "lambda_equilibrium", "seat_acc_rms", "tyre_load_dyn_peak_rear"):
+    for key in (
+        "steps",
+        "rhs_evals",
+        "jac_evals",
+        "max_constraint_residual",
+        "wall_s",
+        "lambda_equilibrium",
+        "seat_acc_rms",
+        "tyre_load_dyn_peak_rear",
+    ):
         assert key in out
     assert out["steps"] > 0 and out["max_constraint_residual"] < 1e-6
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
@@ -32,17 +40,37 @@ def test_simulate_json_csv_and_plot(tmp_path, capsys):
 
 @pytest.mark.parametrize("road", ["iso:C", "bump", "pothole"])
 def test_simulate_other_roads(road, capsys):
-    assert main(["simulate", "--road", road, "--speed", "15", "--t-end", "1", "--plot", "",
-                 "--formulation", "state-space", "--json"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--road",
+                road,
+                "--speed",
+                "15",
+                "--t-end",
+                "1",
+                "--plot",
+                "",
+                "--formulation",
+                "state-space",
+                "--json",
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert out["speed"] == 15.0 and out["seat_acc_peak"] > 0
 
 
-@pytest.mark.parametrize("argv, fragment", [
-    (["simulate", "--road", "iso:Q"], "road_class must be one of"),
-    (["simulate", "--speed", "-3"], "--speed: must be a finite number > 0"),
-    (["simulate", "--formulation", "index9"], "invalid choice"),
-])
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["simulate", "--road", "iso:Q"], "road_class must be one of"),
+        (["simulate", "--speed", "-3"], "--speed: must be a finite number > 0"),
+        (["simulate", "--formulation", "index9"], "invalid choice"),
+    ],
+)
 def test_bad_arguments_exit_with_a_clear_message(argv, fragment, capsys):
     with pytest.raises(SystemExit) as exc:
         main(argv)
@@ -56,18 +84,36 @@ def test_failed_integration_exits_nonzero(capsys):
 
 
 def test_module_entry_point_runs_as_a_program(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "scenarios.cli", "simulate", "--t-end", "1",
-                           "--plot", ""], capture_output=True, text=True, cwd=tmp_path,
-                          timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "scenarios.cli", "simulate", "--t-end", "1", "--plot", ""],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "seat acceleration" in proc.stdout
 
 
 def test_linearize_writes_a_mat_file(tmp_path, capsys):
     from suspension.export import load_mat
+
     path = tmp_path / "lin.mat"
-    assert main(["linearize", "--mat", str(path), "--actuators", "13,23,56",
-                 "--outputs", "seat_acc,x13", "--json"]) == 0
+    assert (
+        main(
+            [
+                "linearize",
+                "--mat",
+                str(path),
+                "--actuators",
+                "13,23,56",
+                "--outputs",
+                "seat_acc,x13",
+                "--json",
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert out["states"] == 20 and out["inputs"][:3] == ["a13", "a23", "a56"]
     data = load_mat(path)
@@ -83,8 +129,23 @@ def test_modes_json(capsys):
 
 def test_compare_json_and_report(tmp_path, capsys):
     out_dir = tmp_path / "cmp"
-    assert main(["compare", "--road", "bump", "--t-end", "2", "--controllers", "passive,lqr",
-                 "--json", "--out", str(out_dir)]) == 0
+    assert (
+        main(
+            [
+                "compare",
+                "--road",
+                "bump",
+                "--t-end",
+                "2",
+                "--controllers",
+                "passive,lqr",
+                "--json",
+                "--out",
+                str(out_dir),
+            ]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     names = [r["controller"] for r in out["runs"]]
     assert names == ["passive", "lqr"]
@@ -96,8 +157,22 @@ def test_compare_json_and_report(tmp_path, capsys):
 
 
 def test_compare_runs_a_named_scenario_with_mpc(tmp_path, capsys):
-    assert main(["compare", "--scenario", "large-bump", "--t-end", "1",
-                 "--controllers", "passive,mpc", "--out", str(tmp_path / "r")]) == 0
+    assert (
+        main(
+            [
+                "compare",
+                "--scenario",
+                "large-bump",
+                "--t-end",
+                "1",
+                "--controllers",
+                "passive,mpc",
+                "--out",
+                str(tmp_path / "r"),
+            ]
+        )
+        == 0
+    )
     text = capsys.readouterr().out
     assert "scenario large-bump" in text and "mpc" in text
     rows = (tmp_path / "r" / "scorecard.csv").read_text().splitlines()
@@ -114,4 +189,38 @@ def test_compare_with_an_unknown_scenario_fails_clearly(capsys):
 def test_compare_rejects_unknown_controllers(capsys):
     with pytest.raises(SystemExit):
         main(["compare", "--controllers", "passive,fuzzy"])
-    assert "--controllers must name some of" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--controllers" in err and "must be some of" in err and "fuzzy" in err
+
+
+def test_python_and_command_line_score_the_same_window(tmp_path, capsys):
+    # the scoring window is one rule of the library: a Python run with its defaults and
+    # the command line's compare on the same scenario give the same scores
+    from controllers import make_controller
+    from scenarios import load_scenario, run_closed_loop
+    from suspension import TruckModel, defaults
+
+    sc = load_scenario("iso-c-20")  # the default window: no skip of its own
+    assert (
+        main(
+            [
+                "compare",
+                "--scenario",
+                "iso-c-20",
+                "--controllers",
+                "passive,skyhook",
+                "--t-end",
+                "2",
+                "--out",
+                "",
+                "--json",
+            ]
+        )
+        == 0
+    )
+    cli = {r["controller"]: r for r in json.loads(capsys.readouterr().out)["runs"]}
+    model = TruckModel()
+    for name in ("passive", "skyhook"):
+        run = run_closed_loop(model, sc.road, make_controller(name, model, road=sc.road), 2.0)
+        assert run.skip == defaults.scoring_skip(2.0) == cli[name]["skip_s"] > 0
+        assert run.scorecard.a_w == pytest.approx(cli[name]["a_w"], rel=1e-9)

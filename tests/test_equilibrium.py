@@ -5,8 +5,15 @@ from suspension import TruckModel, TruckParameters
 
 # the reference page's table (N)
 REFERENCE_FEQ = {
-    "10": 122654.2774, "20": 53925.7226, "13": -108429.7774, "23": -48039.7226,
-    "34": 10265.1039, "43": 3027.4461, "35": 5597.4706, "53": 5193.5294, "56": 981.0,
+    "10": 122654.2774,
+    "20": 53925.7226,
+    "13": -108429.7774,
+    "23": -48039.7226,
+    "34": 10265.1039,
+    "43": 3027.4461,
+    "35": 5597.4706,
+    "53": 5193.5294,
+    "56": 981.0,
     "37": -630038.5509,
 }
 REFERENCE_LAMBDA = -68000.7009
@@ -39,7 +46,8 @@ def test_tyres_carry_the_whole_weight(model):
     eq = model.equilibrium
     # vertical balance of the whole truck: only the tyres push on it
     assert -(eq.rest_forces["10"] + eq.rest_forces["20"]) == pytest.approx(
-        P.total_mass * P.gravity, rel=1e-12)
+        P.total_mass * P.gravity, rel=1e-12
+    )
     # the seat spring carries the seat
     assert eq.rest_forces["56"] == pytest.approx(-P.m6 * P.gravity)
 
@@ -50,8 +58,9 @@ def test_equilibrium_is_solved_not_stored():
     assert heavy.equilibrium.lam != pytest.approx(base.equilibrium.lam, rel=1e-3)
     assert np.max(np.abs(eq_residual(heavy))) < 1e-6
     # the extra load goes through the tyres
-    extra = -(heavy.equilibrium.rest_forces["10"] + heavy.equilibrium.rest_forces["20"]) \
-        + (base.equilibrium.rest_forces["10"] + base.equilibrium.rest_forces["20"])
+    extra = -(heavy.equilibrium.rest_forces["10"] + heavy.equilibrium.rest_forces["20"]) + (
+        base.equilibrium.rest_forces["10"] + base.equilibrium.rest_forces["20"]
+    )
     assert extra == pytest.approx(11515.0 * 9.81, rel=1e-12)
 
 

@@ -5,12 +5,17 @@ import control
 import numpy as np
 import pytest
 
-from scenarios.roads import CosineBump
 from suspension import TruckModel, simulate
 from suspension.export import export_mat, load_mat
-from suspension.linear import (linearize, modes, nonlinear_frequency_response, plot_bode_check,
-                               plot_modes)
+from suspension.linear import (
+    linearize,
+    modes,
+    nonlinear_frequency_response,
+    plot_bode_check,
+    plot_modes,
+)
 from suspension.reference import NumpyStateSpace
+from suspension.roads import CosineBump
 from suspension.signals import signal_function
 
 
@@ -43,8 +48,8 @@ def test_jacobians_match_finite_differences_of_the_numpy_transcription(sys, mode
         h = 1e-7
         up, um = np.zeros(4), np.zeros(4)
         up[j], um[j] = h, -h
-        fp = NumpyStateSpace(model.equilibrium.Feq, lambda t: up)(0.0, np.zeros(20))
-        fm = NumpyStateSpace(model.equilibrium.Feq, lambda t: um)(0.0, np.zeros(20))
+        fp = NumpyStateSpace(model.equilibrium.Feq, lambda t, u=up: u)(0.0, np.zeros(20))
+        fm = NumpyStateSpace(model.equilibrium.Feq, lambda t, u=um: u)(0.0, np.zeros(20))
         B_fd[:, j] = (fp - fm) / (2 * h)
     B_road = np.asarray(sys.B)[:, 2:]
     assert np.allclose(B_road, B_fd, rtol=1e-5, atol=1e-6 * np.abs(B_fd).max())
@@ -76,10 +81,9 @@ def test_output_matrices_match_finite_differences(sys, model):
 
 def test_linear_and_nonlinear_agree_on_a_1mm_bump(model):
     road = CosineBump(height=0.001, length=2.0, start=2.0, speed=20.0)
-    res = simulate(model, road, 3.0, "ggl", rtol=1e-9, atol=1e-11, atol_lambda=1e-9,
-                   dt_out=0.002)
+    res = simulate(model, road, 3.0, "ggl", rtol=1e-9, atol=1e-11, atol_lambda=1e-9, dt_out=0.002)
     lin = linearize(model, outputs=("p9", "seat_acc"))
-    inputs = np.vstack([np.zeros((2, res.t.size)), road.wheel_inputs(res.t).T])
+    inputs = np.vstack([np.zeros((2, res.t.size)), model.wheel_inputs(road, res.t).T])
     y = control.forced_response(lin, res.t, inputs).outputs
     for i, nonlinear in enumerate((res.p[:, 8], res.seat_acceleration)):
         peak = np.max(np.abs(nonlinear))
@@ -89,8 +93,9 @@ def test_linear_and_nonlinear_agree_on_a_1mm_bump(model):
 def test_bode_matches_nonlinear_sine_runs(model, sys, tmp_path):
     freqs = [0.7, 2.0, 5.0]
     nonlinear = nonlinear_frequency_response(model, freqs, actuator=0, output="seat_acc")
-    linear = np.array([complex(np.asarray(sys["seat_acc", "a13"](2j * np.pi * f)).ravel()[0])
-                       for f in freqs])
+    linear = np.array(
+        [complex(np.asarray(sys["seat_acc", "a13"](2j * np.pi * f)).ravel()[0]) for f in freqs]
+    )
     assert np.all(np.abs(nonlinear - linear) < 0.02 * np.abs(linear))
     path = tmp_path / "bode.png"
     plot_bode_check(sys, freqs, nonlinear, "a13", "seat_acc", str(path))
@@ -133,10 +138,16 @@ def test_mat_export_round_trip(model, sys, tmp_path):
 @pytest.mark.skipif(shutil.which("octave") is None, reason="Octave is not installed")
 def test_octave_loads_the_export(model, sys, tmp_path):
     path = export_mat(tmp_path / "truck_linear.mat", sys, model)
-    script = (f"load('{path}'); printf('%d %d %s %s %.4f\\n', size(A, 1), size(B, 2), "
-              "state_names{1}, output_names{1}, equilibrium.lambda);")
-    out = subprocess.run(["octave", "--no-gui", "--quiet", "--eval", script],
-                         capture_output=True, text=True, timeout=120).stdout.split()
+    script = (
+        f"load('{path}'); printf('%d %d %s %s %.4f\\n', size(A, 1), size(B, 2), "
+        "state_names{1}, output_names{1}, equilibrium.lambda);"
+    )
+    out = subprocess.run(
+        ["octave", "--no-gui", "--quiet", "--eval", script],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    ).stdout.split()
     assert out[:4] == ["20", "6", "p1", "seat_acc"]
     assert float(out[4]) == pytest.approx(model.equilibrium.lam)
 

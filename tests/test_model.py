@@ -73,11 +73,18 @@ def test_actuator_acts_through_its_elements_kinematics(arm):
     m = TruckModel(actuators=ELEMENTS, f11_arm=arm)
     p, v = random_state()
     ps, vs, us, as_ = m.symbols
-    B = numeric(ca.Function("B", [ps, vs, us, as_],
-                            [ca.jacobian(m.applied_forces(ps, vs, us, as_), as_)]),
-                p, v, np.zeros(4), np.zeros(10))
-    X = numeric(ca.Function("X", [ps, us],
-                            [ca.jacobian(m.relative_displacement(ps, us), ps)]), p, np.zeros(4))
+    B = numeric(
+        ca.Function("B", [ps, vs, us, as_], [ca.jacobian(m.applied_forces(ps, vs, us, as_), as_)]),
+        p,
+        v,
+        np.zeros(4),
+        np.zeros(10),
+    )
+    X = numeric(
+        ca.Function("X", [ps, us], [ca.jacobian(m.relative_displacement(ps, us), ps)]),
+        p,
+        np.zeros(4),
+    )
     expected = -X.T
     if arm == "published":
         # the paper keeps only e37 cos p11 as the arm of F37 on the load pitch

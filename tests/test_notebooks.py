@@ -1,6 +1,5 @@
 """Every notebook runs, on short durations, and is stored without outputs."""
 
-
 from pathlib import Path
 
 import nbformat
@@ -28,9 +27,13 @@ def test_notebook_executes(path, tmp_path, monkeypatch):
     monkeypatch.setenv("TRUCK_NOTEBOOK_QUICK", "1")
     monkeypatch.setenv("MPLBACKEND", "module://matplotlib_inline.backend_inline")
     nb = nbformat.read(path, as_version=4)
-    NotebookClient(nb, timeout=600, kernel_name="python3",
-                   resources={"metadata": {"path": str(tmp_path)}}).execute()
-    images = sum("image/png" in out.get("data", {}) for cell in nb.cells
-                 if cell.cell_type == "code" for out in cell.outputs)
+    NotebookClient(
+        nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
+    ).execute()
+    images = sum(
+        "image/png" in out.get("data", {})
+        for cell in nb.cells
+        if cell.cell_type == "code"
+        for out in cell.outputs
+    )
     assert images >= 1, f"{path.name} shows no plot"
-

@@ -3,8 +3,14 @@
 import numpy as np
 import pytest
 
-from scenarios.paper_study import (INDEX3_TOLERANCES, ODASSL_TOLERANCES, condition_numbers,
-                                   dae_ode_agreement, drift_profile, index3_failure)
+from scenarios.paper_study import (
+    INDEX3_TOLERANCES,
+    ODASSL_TOLERANCES,
+    condition_numbers,
+    dae_ode_agreement,
+    drift_profile,
+    index3_failure,
+)
 from suspension import simulate
 
 TIMES = (1.0, 5.0, 10.0, 20.0)
@@ -16,8 +22,9 @@ def test_index3_bdf_breaks_down_in_the_first_fraction_of_a_second(model, lambda_
     assert outcome.failed
     assert outcome.t_fail < 0.5
     # the step size collapsed (h near machine precision) or the step limit ran out
-    assert (outcome.last_step is not None and outcome.last_step < 1e-8) \
-        or "mxstep" in outcome.reason
+    assert (
+        outcome.last_step is not None and outcome.last_step < 1e-8
+    ) or "mxstep" in outcome.reason
 
 
 def test_index3_breaks_down_where_stabilised_form_runs(model, paper_road):

@@ -14,14 +14,17 @@ def test_defaults_are_the_papers_truck():
     assert len(p.masses) == 11
 
 
-@pytest.mark.parametrize("name, value, fragment", [
-    ("m1", -1450.0, "'m1'"),
-    ("I7", 0.0, "'I7'"),
-    ("k10", math.nan, "'k10'"),
-    ("d13", -1.0, "'d13'"),
-    ("a13", math.inf, "'a13'"),
-    ("kappa", "1.4", "'kappa'"),
-])
+@pytest.mark.parametrize(
+    "name, value, fragment",
+    [
+        ("m1", -1450.0, "'m1'"),
+        ("I7", 0.0, "'I7'"),
+        ("k10", math.nan, "'k10'"),
+        ("d13", -1.0, "'d13'"),
+        ("a13", math.inf, "'a13'"),
+        ("kappa", "1.4", "'kappa'"),
+    ],
+)
 def test_bad_values_are_refused_naming_the_parameter(name, value, fragment):
     with pytest.raises(ValueError, match=fragment) as err:
         TruckParameters(**{name: value})

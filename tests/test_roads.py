@@ -2,11 +2,26 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from scenarios.roads import (ISO8608_CLASSES, CosineBump, FlatRoad, FourierRoad, ISO8608Road,
-                             PaperRoad, Pothole, make_road)
+from scenarios.roads import make_road
+from suspension.roads import (
+    ISO8608_CLASSES,
+    CosineBump,
+    FlatRoad,
+    FourierRoad,
+    ISO8608Road,
+    PaperRoad,
+    Pothole,
+)
 
-ROADS = [PaperRoad(), ISO8608Road("C", length=100.0), CosineBump(), Pothole(),
-         FourierRoad([0, 1, -1, 0.5], spacing=3.0, decay_length=50.0)]
+WB = 4.5  # the paper truck's wheelbase a13 + a23 (m)
+
+ROADS = [
+    PaperRoad(),
+    ISO8608Road("C", length=100.0),
+    CosineBump(),
+    Pothole(),
+    FourierRoad([0, 1, -1, 0.5], spacing=3.0, decay_length=50.0),
+]
 
 
 def test_paper_coefficients_are_the_interpolation_of_the_samples():
@@ -22,19 +37,22 @@ def test_paper_coefficients_are_the_interpolation_of_the_samples():
 def test_paper_road_passes_through_the_samples_at_its_time_scale():
     road = PaperRoad()
     t = 0.5 * np.arange(21)
-    u_front = road.wheel_inputs(t)[:, 1]
+    u_front = road.wheel_inputs(t, WB)[:, 1]
     samples = u_front / (0.01 * np.exp(-PaperRoad.GAMMA * t))
     assert np.allclose(samples, PaperRoad.SAMPLES, atol=1e-12)
-    assert road.delay == pytest.approx(0.15)
+    assert road.delay(WB) == pytest.approx(0.15)
 
 
 def test_paper_road_assumptions_are_parameters():
     slow = PaperRoad(speed=15.0)  # the same road in metres, driven at half speed
-    assert np.allclose(slow.wheel_inputs([2.0])[0, 1], PaperRoad().wheel_inputs([1.0])[0, 1])
+    assert np.allclose(
+        slow.wheel_inputs([2.0], WB)[0, 1], PaperRoad().wheel_inputs([1.0], WB)[0, 1]
+    )
     undamped = PaperRoad(envelope_rate=None)
-    assert undamped.wheel_inputs([10.5])[0, 1] == pytest.approx(0.0, abs=1e-12)  # periodic
+    assert undamped.wheel_inputs([10.5], WB)[0, 1] == pytest.approx(0.0, abs=1e-12)  # periodic
     mm = PaperRoad(unit=0.001)
-    assert mm.wheel_inputs([3.0])[0, 1] == pytest.approx(0.1 * PaperRoad().wheel_inputs([3.0])[0, 1])
+    full = PaperRoad().wheel_inputs([3.0], WB)[0, 1]
+    assert mm.wheel_inputs([3.0], WB)[0, 1] == pytest.approx(0.1 * full)
 
 
 @pytest.mark.parametrize("n", [5, 8])
@@ -48,10 +66,10 @@ def test_fourier_road_interpolates_any_samples(n):
 @pytest.mark.parametrize("road", ROADS, ids=lambda r: type(r).__name__)
 def test_rear_wheel_follows_the_front_wheel(road):
     t = np.linspace(0.0, 3.0, 301)
-    front = road.wheel_inputs(t)[:, 1]
-    rear = road.wheel_inputs(t + road.delay)[:, 0]
+    front = road.wheel_inputs(t, WB)[:, 1]
+    rear = road.wheel_inputs(t + road.delay(WB), WB)[:, 0]
     assert np.allclose(front, rear, atol=1e-14)
-    assert np.all(road.wheel_inputs(np.array([-1.0, -0.1]))[:, :2] == 0)
+    assert np.all(road.wheel_inputs(np.array([-1.0, -0.1]), WB)[:, :2] == 0)
 
 
 @pytest.mark.parametrize("road", ROADS, ids=lambda r: type(r).__name__)
@@ -59,19 +77,20 @@ def test_road_velocity_is_the_derivative_of_the_displacement(road):
     # sample between breakpoints so the central difference stays on one smooth piece
     t = np.linspace(0.3, 2.9, 53) + 1.234e-3
     h = 1e-6
-    u = road.wheel_inputs(t)
-    du = (road.wheel_inputs(t + h)[:, :2] - road.wheel_inputs(t - h)[:, :2]) / (2 * h)
+    u = road.wheel_inputs(t, WB)
+    du = (road.wheel_inputs(t + h, WB)[:, :2] - road.wheel_inputs(t - h, WB)[:, :2]) / (2 * h)
     scale = max(np.max(np.abs(u[:, 2:])), 1e-9)
     assert np.max(np.abs(du - u[:, 2:])) < 1e-5 * scale + 1e-9
 
 
 def test_symbolic_and_numeric_wheel_inputs_agree():
     import casadi as ca
+
     road = ISO8608Road("D", length=80.0, seed=3)
     t = ca.SX.sym("t")
-    f = ca.Function("u", [t], [road.wheel_inputs(t)])
+    f = ca.Function("u", [t], [road.wheel_inputs(t, WB)])
     for ti in (0.1, 0.77, 2.5):
-        assert np.allclose(np.array(f(ti)).ravel(), road.wheel_inputs([ti])[0], atol=1e-15)
+        assert np.allclose(np.array(f(ti)).ravel(), road.wheel_inputs([ti], WB)[0], atol=1e-15)
 
 
 def test_iso_road_is_reproducible_and_seeded():
@@ -100,7 +119,7 @@ def test_iso_road_has_the_class_spectrum():
         hi = 2 * lo
         band = (n >= lo) & (n < hi)
         measured = np.sum(G[band]) * (n[1] - n[0])
-        expected = road.gd0 * road.N0 ** 2 * (1 / lo - 1 / hi)
+        expected = road.gd0 * road.N0**2 * (1 / lo - 1 / hi)
         assert 0.7 < measured / expected < 1.4, (lo, measured / expected)
     assert road.psd(0.1) == pytest.approx(256e-6)
 
@@ -112,19 +131,22 @@ def test_bump_and_pothole_shapes():
     hole = Pothole(depth=0.04, length=1.0, edge=0.2, start=5.0)
     z, _ = hole.height(np.array([4.9, 5.5, 6.1]))
     assert np.allclose(z, [0.0, -0.04, 0.0])
-    assert np.all(FlatRoad().wheel_inputs(np.linspace(0, 5, 11)) == 0)
+    assert np.all(FlatRoad().wheel_inputs(np.linspace(0, 5, 11), WB) == 0)
 
 
-@pytest.mark.parametrize("build, fragment", [
-    (lambda: PaperRoad(speed=-30.0), "speed must be a finite number > 0"),
-    (lambda: ISO8608Road("Z"), "road_class must be one of ABCDEFGH"),
-    (lambda: ISO8608Road("C", length=-1.0), "length"),
-    (lambda: FourierRoad([], spacing=1.0), "samples must hold at least 2"),
-    (lambda: FourierRoad([0, np.nan], spacing=1.0), "samples"),
-    (lambda: CosineBump(height=0.0), "height"),
-    (lambda: Pothole(edge=1.0, length=1.0), "edge must be at most"),
-    (lambda: make_road("gravel"), "unknown road 'gravel'"),
-])
+@pytest.mark.parametrize(
+    "build, fragment",
+    [
+        (lambda: PaperRoad(speed=-30.0), "speed must be a finite number > 0"),
+        (lambda: ISO8608Road("Z"), "road_class must be one of ABCDEFGH"),
+        (lambda: ISO8608Road("C", length=-1.0), "length"),
+        (lambda: FourierRoad([], spacing=1.0), "samples must hold at least 2"),
+        (lambda: FourierRoad([0, np.nan], spacing=1.0), "samples"),
+        (lambda: CosineBump(height=0.0), "height"),
+        (lambda: Pothole(edge=1.0, length=1.0), "edge must be at most"),
+        (lambda: make_road("gravel"), "unknown road 'gravel'"),
+    ],
+)
 def test_bad_road_input_is_refused_clearly(build, fragment):
     with pytest.raises(ValueError, match=fragment):
         build()

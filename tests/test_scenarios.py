@@ -1,7 +1,7 @@
 import pytest
 
-from scenarios.roads import CosineBump, ISO8608Road, PaperRoad
 from scenarios.scenario import ScenarioError, available, load_scenario
+from suspension.roads import CosineBump, ISO8608Road, PaperRoad
 
 
 def test_shipped_scenarios_load_and_cover_the_required_cases():
@@ -28,7 +28,10 @@ def write(tmp_path, text):
 
 
 def test_a_scenario_file_by_path(tmp_path):
-    s = load_scenario(write(tmp_path, """
+    s = load_scenario(
+        write(
+            tmp_path,
+            """
 description = "mine"
 [road]
 type = "bump"
@@ -41,27 +44,40 @@ skip = 0.5
 actuators = ["13", "23"]
 [controllers]
 names = ["passive", "lqr"]
-sample_time = 0.005
-"""))
+sample_time = 0.004
+""",
+        )
+    )
     assert s.name == "custom" and s.road.speed == 12.0 and s.duration == 4.0
-    assert s.controllers == ("passive", "lqr") and s.sample_time == 0.005
+    assert s.controllers == ("passive", "lqr") and s.sample_time == 0.004
 
 
-@pytest.mark.parametrize("text, fragment", [
-    ('[road]\ntype = "iso"\nclass = "C"\nspeeed = 20.0', "unknown key(s) ['speeed']"),
-    ('[road]\ntype = "gravel"', "road.type must be one of"),
-    ('[road]\ntype = "iso"\nclass = "Q"', "road_class must be one of"),
-    ('[road]\ntype = "flat"\n[run]\nduration = -1.0', "run.duration must be a finite number > 0"),
-    ('[road]\ntype = "flat"\n[run]\nformulation = "index7"', "run.formulation"),
-    ('[road]\ntype = "flat"\n[controllers]\nnames = ["pid"]', "controllers.names"),
-    ('[road]\ntype = "flat"\n[model]\nactuators = ["99"]', "model.actuators"),
-    ('colour = "red"\n[road]\ntype = "flat"', "unknown key(s) ['colour']"),
-    ('[run]\nduration = 1.0', "a [road] table with a 'type' key is required"),
-    ('[road\ntype = "flat"', "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ('[road]\ntype = "iso"\nclass = "C"\nspeeed = 20.0', "unknown key(s) ['speeed']"),
+        ('[road]\ntype = "gravel"', "road.type must be one of"),
+        ('[road]\ntype = "iso"\nclass = "Q"', "road_class must be one of"),
+        (
+            '[road]\ntype = "flat"\n[run]\nduration = -1.0',
+            "run.duration must be a finite number > 0",
+        ),
+        ('[road]\ntype = "flat"\n[run]\nformulation = "index7"', "run.formulation"),
+        ('[road]\ntype = "flat"\n[controllers]\nnames = ["pid"]', "controllers.names"),
+        ('[road]\ntype = "flat"\n[model]\nactuators = ["99"]', "model.actuators"),
+        ('colour = "red"\n[road]\ntype = "flat"', "unknown key(s) ['colour']"),
+        ("[run]\nduration = 1.0", "a [road] table with a 'type' key is required"),
+        ('[road\ntype = "flat"', "not valid TOML"),
+    ],
+)
 def test_bad_scenarios_are_refused_clearly(tmp_path, text, fragment):
-    with pytest.raises(ScenarioError, match=fragment.replace("[", r"\[").replace("]", r"\]")
-                       .replace("(", r"\(").replace(")", r"\)")):
+    with pytest.raises(
+        ScenarioError,
+        match=fragment.replace("[", r"\[")
+        .replace("]", r"\]")
+        .replace("(", r"\(")
+        .replace(")", r"\)"),
+    ):
         load_scenario(write(tmp_path, text))
 
 

@@ -3,10 +3,9 @@ import numpy as np
 import pytest
 from scipy.optimize import fsolve
 
-from scenarios.roads import CosineBump, FlatRoad
-from suspension import (ELEMENTS, SimulationError, Simulator, TruckModel, TruckParameters,
-                        simulate)
+from suspension import ELEMENTS, SimulationError, Simulator, TruckModel, TruckParameters, simulate
 from suspension.model import LINEAR_ELEMENTS
+from suspension.roads import CosineBump, FlatRoad
 
 VERTICAL = (0, 1, 2, 4, 6, 8, 9)  # coordinates that are heights (gravity acts on them)
 
@@ -26,7 +25,7 @@ def energy(model, p, v):
             V += c * ((1 + s * (x[:, i] + l)) ** (1 - k) - (1 + s * l) ** (1 - k)) - paA * x[:, i]
     m = np.array(P.masses)
     V += P.gravity * (p[:, VERTICAL] @ m[list(VERTICAL)])
-    return 0.5 * (v ** 2) @ m + V
+    return 0.5 * (v**2) @ m + V
 
 
 @pytest.fixture(scope="module")
@@ -42,10 +41,11 @@ def test_undamped_truck_conserves_energy_with_the_consistent_arm(undamped, formu
     model = TruckModel(undamped, f11_arm="consistent")
     p0 = np.zeros(11)
     p0[[2, 3, 8, 10]] = [0.02, 0.01, 0.03, -0.01]
-    res = simulate(model, FlatRoad(), 2.0, formulation, p0=p0, rtol=1e-10, atol=1e-12,
-                   atol_lambda=1e-10)
+    res = simulate(
+        model, FlatRoad(), 2.0, formulation, p0=p0, rtol=1e-10, atol=1e-12, atol_lambda=1e-10
+    )
     E = energy(model, res.p, res.v)
-    swing = np.ptp(0.5 * (res.v ** 2) @ np.array(undamped.masses))  # kinetic energy range
+    swing = np.ptp(0.5 * (res.v**2) @ np.array(undamped.masses))  # kinetic energy range
     assert swing > 10.0  # the truck really moves
     assert np.ptp(E) < 1e-6 * swing
 
@@ -99,18 +99,23 @@ def test_three_ways_of_giving_the_same_force_agree(model):
     n = int(round(t_end / dt))
     opts = {"rtol": 1e-8, "atol": 1e-10, "atol_lambda": 1e-8, "dt_out": dt}
     const = simulate(model, road, t_end, "index1", forces=[800.0, -400.0], **opts)
-    held = simulate(model, road, t_end, "index1", forces=np.tile([800.0, -400.0], (n, 1)),
-                    **opts)
-    func = simulate(model, road, t_end, "index1",
-                    forces=lambda t: ca.vertcat(800.0 + 0 * t, -400.0), **opts)
+    held = simulate(model, road, t_end, "index1", forces=np.tile([800.0, -400.0], (n, 1)), **opts)
+    func = simulate(
+        model, road, t_end, "index1", forces=lambda t: ca.vertcat(800.0 + 0 * t, -400.0), **opts
+    )
     assert np.max(np.abs(const.p - held.p)) < 1e-8
     assert np.max(np.abs(const.p - func.p)) < 1e-8
     assert held.stats.steps > const.stats.steps  # the held form restarts every interval
 
 
 def test_time_varying_force_is_recorded(model):
-    res = simulate(model, FlatRoad(), 1.0, "state-space",
-                   forces=lambda t: ca.vertcat(1e3 * ca.sin(2 * ca.pi * t), 0))
+    res = simulate(
+        model,
+        FlatRoad(),
+        1.0,
+        "state-space",
+        forces=lambda t: ca.vertcat(1e3 * ca.sin(2 * ca.pi * t), 0),
+    )
     assert np.allclose(res.actuator_forces[:, 0], 1e3 * np.sin(2 * np.pi * res.t))
     assert np.max(np.abs(res.p[:, 2])) > 1e-5  # and it moved the chassis
 
@@ -124,20 +129,31 @@ def test_inconsistent_initial_values_are_projected(model):
 
 def test_index3_failure_says_when_and_why(model, paper_road):
     with pytest.raises(SimulationError) as err:
-        simulate(model, paper_road, 2.0, "index3", rtol=1e-3, atol=1e-4, atol_lambda=1.0,
-                 lambda_scale=1.0)
+        simulate(
+            model,
+            paper_road,
+            2.0,
+            "index3",
+            rtol=1e-3,
+            atol=1e-4,
+            atol_lambda=1.0,
+            lambda_scale=1.0,
+        )
     e = err.value
     assert e.t_fail is not None and 0 <= e.t_fail < 0.5
     assert "index3 integration failed at t =" in str(e) and e.reason
 
 
-@pytest.mark.parametrize("kwargs, fragment", [
-    ({"t_end": -1.0}, "t_end must be"),
-    ({"t_end": 1.0, "dt_out": 0.0}, "dt_out must be"),
-    ({"t_end": 1.0, "forces": np.zeros((3, 2))}, "forces must be"),
-    ({"t_end": 1.0, "forces": lambda t: t}, "must give 2 values"),
-    ({"t_end": 1.0, "p0": np.zeros(3)}, "p0 and v0"),
-])
+@pytest.mark.parametrize(
+    "kwargs, fragment",
+    [
+        ({"t_end": -1.0}, "t_end must be"),
+        ({"t_end": 1.0, "dt_out": 0.0}, "dt_out must be"),
+        ({"t_end": 1.0, "forces": np.zeros((3, 2))}, "forces must be"),
+        ({"t_end": 1.0, "forces": lambda t: t}, "must give 2 values"),
+        ({"t_end": 1.0, "p0": np.zeros(3)}, "p0 and v0"),
+    ],
+)
 def test_bad_run_arguments_are_refused(model, kwargs, fragment):
     with pytest.raises(ValueError, match=fragment):
         Simulator(model, FlatRoad(), "ggl").run(**kwargs)
@@ -162,8 +178,12 @@ def test_result_carries_everything_and_writes_csv(model, paper_road, tmp_path):
     assert res.g.shape == res.Gv.shape == res.lam.shape == (n,)
     st = res.stats
     assert st.steps > 0 and st.rhs_evals >= st.steps and st.jac_evals > 0 and st.wall_s > 0
-    assert set(res.ride_summary()) == {"seat_acc_peak", "seat_acc_rms",
-                                       "tyre_load_dyn_peak_rear", "tyre_load_dyn_peak_front"}
+    assert set(res.ride_summary()) == {
+        "seat_acc_peak",
+        "seat_acc_rms",
+        "tyre_load_dyn_peak_rear",
+        "tyre_load_dyn_peak_front",
+    }
     path = res.to_csv(tmp_path / "run.csv")
     header = path.read_text().splitlines()[0].split(",")
     data = np.loadtxt(path, delimiter=",", skiprows=1)
@@ -177,4 +197,25 @@ def test_seat_acceleration_is_the_derivative_of_the_seat_velocity(model, paper_r
     res = simulate(model, paper_road, 5.0, "state-space", rtol=1e-9, atol=1e-11, dt_out=1e-3)
     fd = np.gradient(res.v[:, 8], res.t)
     assert np.max(np.abs(fd[5:-5] - res.seat_acceleration[5:-5])) < 1e-3 * np.max(
-        np.abs(res.seat_acceleration))
+        np.abs(res.seat_acceleration)
+    )
+
+
+def test_results_by_name_match_their_definitions(model, paper_road):
+    res = simulate(model, paper_road, 2.0, "ggl")
+    P = model.parameters
+    p = res.p
+    # suspension deflection and tyre load recomputed here from the stored coordinates/forces
+    x13 = p[:, 2] + P.a13 * np.sin(p[:, 3]) - p[:, 0]
+    assert np.allclose(res["x13"], x13, atol=1e-15)
+    rest = model.equilibrium.rest_forces
+    assert np.allclose(res["tyre_force_rear"], -(res.element_forces[:, 0] - rest["10"]))
+    assert np.allclose(res.dynamic_tyre_loads[:, 1], res["tyre_load_front"] + rest["20"])
+    # the road under the rear wheel is the front wheel's, one wheelbase later
+    lag = int(round(model.wheelbase / paper_road.speed / (res.t[1] - res.t[0])))
+    assert np.allclose(res["u_rear"][lag:], res["u_front"][:-lag], atol=1e-12)
+    # accelerations are the run's own (the DAE's algebraic unknowns)
+    assert np.array_equal(res["seat_acc"], res.accelerations[:, 8])
+    assert res["x13"] is res["x13"]  # computed once
+    with pytest.raises(ValueError, match="unknown signal"):
+        res["x99"]

@@ -1,0 +1,99 @@
+"""LQG output feedback: the LQR gain on a Kalman estimate from realistic sensors."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from suspension import TruckModel, defaults
+from suspension.sampled import LinearFeedback
+
+from .base import Controller
+from .cost import RideWeights
+from .estimation import DEFAULT_SENSORS, DiscreteEstimator
+from .lqr import StateFeedback, lqr_design
+from .road_model import RoadDisturbance
+
+
+class LQG(Controller):
+    """LQR gain on a Kalman estimate of the truck and road states.
+
+    Parameters
+    ----------
+    model : TruckModel
+        The plant.
+    weights : RideWeights
+        The ride cost of the state-feedback gain.
+    sensors : sequence of str
+        Measured signals (accelerometers, deflection sensors); with
+        ``wk_shaping`` it must include ``seat_acc``.
+    noise : dict
+        Noise standard deviation of each sensor (SI units), over
+        :data:`~controllers.estimation.DEFAULT_NOISE`.
+    road : RoadDisturbance
+        The road the estimator expects (class and speed).
+    sample_time : float
+        Sampling interval (s).
+    """
+
+    name = "lqg"
+    #: The estimate carries the road states, so the regulator sees the road
+    #: coming through the tyres; a higher effort weight than the LQR's keeps
+    #: the forces moderate.
+    DEFAULT_WEIGHTS = RideWeights(effort=0.7)
+
+    def __init__(
+        self,
+        model: TruckModel,
+        weights: RideWeights = DEFAULT_WEIGHTS,
+        sensors=DEFAULT_SENSORS,
+        noise=None,
+        road: RoadDisturbance = RoadDisturbance(),
+        sample_time: float = defaults.SAMPLE_TIME,
+    ) -> None:
+        sensors = tuple(sensors)
+        if weights.wk_shaping and "seat_acc" not in sensors:
+            raise ValueError("sensors must include 'seat_acc' when weights.wk_shaping is on")
+        super().__init__(model, sensors, sample_time)
+        self.weights = weights
+        self.road = road
+        # the regulator acts on the estimated truck and road states and the W_k state
+        self.lqr = lqr_design(model, weights, road)
+        self.state_feedback = StateFeedback(self.lqr, self.sample_time)
+        self.estimator = DiscreteEstimator(model, sensors, noise, road, self.sample_time)
+        self._seat = sensors.index("seat_acc") if "seat_acc" in sensors else None
+        self.reset()
+
+    def reset_state(self) -> None:
+        self.estimator.reset()
+        self.state_feedback.reset()
+        self._a = np.zeros(self.model.n_a)
+        self._y = np.zeros(len(self.measurements))
+
+    def update(self, t, y):
+        self._y = np.asarray(y, dtype=float)
+        a = self.state_feedback.forces(self.estimator.x)
+        if self._seat is not None:
+            self.state_feedback.take_in(self._y[self._seat])
+        return a
+
+    def linear_form(self) -> LinearFeedback:
+        est, K = self.estimator, self.lqr.K
+        ne, ny, n_a = est.Ad.shape[0], len(self.measurements), self.model.n_a
+        f = self.state_feedback.comfort_filter
+        nw = 0 if f is None else f.n_states
+        A = np.zeros((ne + nw, ne + nw))
+        A[:ne, :ne] = est.Ad - est.L @ est.C
+        B = np.zeros((ne + nw, ny))
+        B[:ne] = est.L
+        if f is not None:
+            A[ne:, ne:] = f.A
+            B[ne:, self._seat] = f.B
+        E = np.vstack([est.Bd, np.zeros((nw, n_a))])
+        F = np.vstack([-est.L @ est.D, np.zeros((nw, n_a))])
+        return LinearFeedback.build(self.measurements, n_a, A=A, B=B, C=-K, E=E, F=F)
+
+    def applied(self, forces):
+        # the estimator predicts with the force the plant really got
+        a = np.asarray(forces, dtype=float)
+        self.estimator.advance(a, self._y, self._a)
+        self._a = a

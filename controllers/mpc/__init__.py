@@ -1,0 +1,38 @@
+"""Nonlinear model predictive control on the full nonlinear truck, with road preview.
+
+The package is split by responsibility:
+
+:mod:`~controllers.mpc.settings`
+    :class:`MPCSettings`: horizon, ride cost, limits, solver choices.
+:mod:`~controllers.mpc.ocp`
+    :class:`OptimalControlProblem`: the prediction model (the nonlinear
+    state-space truck with the W_k filter and the previous force), its Radau
+    collocation, the least-squares cost, constraints and the LQR terminal
+    cost; the stage function and its map over the horizon.
+:mod:`~controllers.mpc.qp`
+    :class:`GaussNewtonSQP`: scaling, bounds, the structured QP and the SQP
+    steps with the collocation states eliminated stage by stage.
+:mod:`~controllers.mpc.controller`
+    :class:`MPC`: the sampled controller (warm start, road preview, fallback
+    to the LQR, timing and events).
+"""
+
+from .controller import MPC
+from .ocp import LINEARISATION_OUTPUTS, STAGE_OUTPUTS, OCPDims, OptimalControlProblem
+from .qp import GaussNewtonSQP, Iterate, QPFailure
+from .settings import MODES, MPC_WEIGHTS, QP_SOLVERS, MPCSettings
+
+__all__ = [
+    "LINEARISATION_OUTPUTS",
+    "MODES",
+    "MPC",
+    "MPC_WEIGHTS",
+    "QP_SOLVERS",
+    "STAGE_OUTPUTS",
+    "GaussNewtonSQP",
+    "Iterate",
+    "MPCSettings",
+    "OCPDims",
+    "OptimalControlProblem",
+    "QPFailure",
+]

@@ -1,0 +1,350 @@
+"""The MPC's optimal control problem, transcribed by Radau collocation.
+
+Prediction model
+    The state-space form of the nonlinear truck (p10 and λ eliminated, from
+    the same symbolic model as the plant), augmented with the ISO 2631-1 W_k
+    filter on the seat acceleration and with the previous actuator force.  The
+    ODE is the plant's nonlinear model exactly, with no algebraic constraint
+    to drift from and the fewest unknowns; a DAE form would add 13 algebraic
+    unknowns per collocation point for no gain in fidelity.
+Transcription
+    Direct collocation (Radau IIA, ``degree`` points per sample) over
+    ``horizon`` samples; the road inputs at the start of every sample and at
+    its collocation points are per-stage parameters (:meth:`road_parameters`).
+Cost and constraints
+    Gauss–Newton least squares on the W_k-weighted seat and the cabin
+    acceleration, dynamic tyre loads, travel, force and force rate, each
+    normalised as :func:`controllers.cost.performance_scales` says; a terminal
+    cost from the LQR Riccati solution; linear constraints on travel (soft,
+    with slacks) and force rate.
+
+Everything is written once per stage, as CasADi functions of the stage state
+x̃ = (truck, filter, previous force / force_scale), the stage input
+u = (force / force_scale, two travel slacks), the collocation states K and the
+road r; :attr:`OptimalControlProblem.stage` is the problem itself, for other
+transcriptions, :attr:`OptimalControlProblem.linearisation` adds what a
+Gauss–Newton SQP needs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from suspension import TruckModel
+from suspension.buffered import BufferedFunction
+from suspension.roads import Road
+from suspension.signals import signal_function
+
+from ..cost import PERFORMANCE_OUTPUTS, performance_scales
+from ..design import comfort_weight
+from ..lqr import LQRDesign, lqr_design
+from .settings import MPCSettings
+
+#: Outputs of :attr:`OptimalControlProblem.stage`.
+STAGE_OUTPUTS = ("colloc", "x_next", "residual", "lincon", "slack_cost")
+#: Outputs of :attr:`OptimalControlProblem.linearisation` (z = (x̃, u)).
+LINEARISATION_OUTPUTS = (
+    "colloc",
+    "colloc_K",
+    "colloc_z",
+    "x_next",
+    "x_next_K",
+    "x_next_z",
+    "lincon",
+    "lincon_z",
+    "hessian",
+    "gradient",
+)
+
+#: (x, a / force_scale, road) -> (ẋ, performance outputs in SI units)
+Dynamics = Callable[[ca.SX, ca.SX, ca.SX], tuple[ca.SX, ca.SX]]
+
+
+@dataclass(frozen=True)
+class OCPDims:
+    """Sizes of the optimal control problem."""
+
+    nq: int  # truck coordinates of the state-space form
+    nw: int  # W_k filter states
+    nx: int  # collocated states: truck (2 nq) and filter
+    nxt: int  # stage state x̃: nx and the previous force
+    nu: int  # stage input u: the forces and two travel slacks
+    na: int  # actuators
+    ng: int  # linear constraints per stage (travel up, down, force rate)
+    N: int  # horizon (samples)
+    d: int  # collocation points per sample
+
+    @property
+    def nz(self) -> int:
+        """Stage variables z = (x̃, u)."""
+        return self.nxt + self.nu
+
+    @property
+    def nK(self) -> int:
+        """Collocation states per stage."""
+        return self.d * self.nx
+
+
+@dataclass(frozen=True)
+class _StageSymbols:
+    """The symbols of one stage and the parts of them the expressions use."""
+
+    xt: ca.SX  # stage state
+    u: ca.SX  # stage input
+    K: ca.SX  # collocation states, nx × d
+    r: ca.SX  # road at the stage start and the collocation points, 4 × (d + 1)
+
+    @classmethod
+    def create(cls, dims: OCPDims) -> _StageSymbols:
+        return cls(
+            ca.SX.sym("xt", dims.nxt),
+            ca.SX.sym("u", dims.nu),
+            ca.SX.sym("K", dims.nx, dims.d),
+            ca.SX.sym("r", 4, dims.d + 1),
+        )
+
+
+class OptimalControlProblem:
+    """The MPC's optimal control problem over the horizon (see the module docstring).
+
+    Parameters
+    ----------
+    model : TruckModel
+        The plant; its actuators are the decision variables.
+    settings : MPCSettings
+        Horizon, collocation degree, weights, limits (``jit`` compiles
+        :attr:`linearisation`).
+    sample_time : float
+        Sampling interval (s), also the collocation interval.
+    design : LQRDesign, optional
+        The LQR of ``settings.weights`` whose Riccati solution is the terminal
+        cost; designed here if not given.
+
+    Attributes
+    ----------
+    dims : OCPDims
+        Sizes.
+    tau : ndarray
+        Stage start and collocation points, in samples (0, then ``degree`` points).
+    stage : casadi.Function
+        (xt, u, K, r) -> (colloc, x_next, residual, lincon, slack_cost): the
+        collocation equations (= 0), the next stage state, the least-squares
+        residuals, the linear constraints (travel rows ≤ 1, rate rows in
+        [−1, 1]) and the slack penalty of one stage; K is the collocation
+        states stacked by point.
+    dynamics : casadi.Function
+        (x, a, r) -> ẋ of the prediction model, a the forces / force_scale,
+        r the four road inputs.
+    terminal_cost : ndarray
+        P of the terminal cost x̃_Nᵀ P x̃_N.
+    linearisation : casadi.Function
+        ``stage`` with its derivatives: the outputs :data:`LINEARISATION_OUTPUTS`
+        (the Gauss–Newton Hessian JᵀJ and gradient in z = (x̃, u)).
+    stage_map : BufferedFunction
+        ``linearisation`` mapped over the horizon, stages as columns.
+    """
+
+    def __init__(
+        self,
+        model: TruckModel,
+        settings: MPCSettings,
+        sample_time: float,
+        design: LQRDesign | None = None,
+    ) -> None:
+        self.model, self.settings, self.sample_time = model, settings, float(sample_time)
+        self.design = design if design is not None else lqr_design(model, settings.weights)
+        Wk = comfort_weight()
+        self._Aw, self._Bw, self._Cw, self._Dw = (np.asarray(M) for M in (Wk.A, Wk.B, Wk.C, Wk.D))
+        nq, nw, n_a = len(model.state_space_indices), self._Aw.shape[0], model.n_a
+        nx = 2 * nq + nw
+        self.dims = OCPDims(
+            nq=nq,
+            nw=nw,
+            nx=nx,
+            nxt=nx + n_a,
+            nu=n_a + 2,
+            na=n_a,
+            ng=4 + n_a,
+            N=settings.horizon,
+            d=settings.degree,
+        )
+        self._signals = signal_function(model, PERFORMANCE_OUTPUTS)
+        self._scales = performance_scales(model, settings.weights)
+        tau = ca.collocation_points(settings.degree, "radau")
+        self.tau = np.r_[0.0, np.array(tau)]
+        C, D, _ = (np.array(M) for M in ca.collocation_coeff(tau))
+        self._C, self._D = C, D.ravel()
+        self.stage, self.linearisation = self._stage_functions()
+        self.dynamics = self._dynamics_function()
+        self.stage_map = BufferedFunction(self.linearisation.map(settings.horizon))
+        self.terminal_cost = self._terminal_cost()
+
+    # ------------------------------------------------------------------ #
+    # the model
+    # ------------------------------------------------------------------ #
+    def _rhs(self, xc: ca.SX, a_scaled: ca.SX, road: ca.SX) -> tuple[ca.SX, ca.SX]:
+        """ẋ of the prediction model and the performance outputs (SI units)."""
+        nq, m = self.dims.nq, self.model
+        q, qd, xw = xc[:nq], xc[nq : 2 * nq], xc[2 * nq :]
+        a = a_scaled * self.settings.weights.force_scale
+        p, v = m.full_coordinates(q, qd)
+        y = self._signals(p, v, road, a)
+        # the filter runs on the seat acceleration in m/s², as the controller's filter does
+        dx = ca.vertcat(
+            m.state_space_rhs(q, qd, road, a), ca.mtimes(self._Aw, xw) + self._Bw @ y[:1]
+        )
+        return dx, y
+
+    def _dynamics_function(self) -> ca.Function:
+        x = ca.SX.sym("x", self.dims.nx)
+        a = ca.SX.sym("a", self.dims.na)
+        r = ca.SX.sym("r", 4)
+        return ca.Function(
+            "mpc_dynamics", [x, a, r], [self._rhs(x, a, r)[0]], ["x", "a", "r"], ["xdot"]
+        )
+
+    # ------------------------------------------------------------------ #
+    # one stage
+    # ------------------------------------------------------------------ #
+    def _collocation(self, s: _StageSymbols) -> tuple[ca.SX, ca.SX]:
+        """Radau collocation equations and the next stage state."""
+        nx, na, h = self.dims.nx, self.dims.na, self.sample_time
+        xk, ak = s.xt[:nx], s.u[:na]
+        Z = ca.horzcat(xk, s.K)
+        colloc = []
+        for j in range(self.dims.d):
+            dx, _ = self._rhs(s.K[:, j], ak, s.r[:, j + 1])
+            colloc.append(ca.mtimes(Z, self._C[:, j]) - h * dx)
+        return ca.vertcat(*colloc), ca.vertcat(ca.mtimes(Z, self._D), ak)
+
+    def _residual_and_constraints(self, s: _StageSymbols) -> tuple[ca.SX, ca.SX]:
+        """Least-squares residuals and linear constraints at the stage start."""
+        dm, st = self.dims, self.settings
+        w, sc = st.weights.output_weights(), self._scales
+        fs, h = st.weights.force_scale, self.sample_time
+        xk, a_prev = s.xt[: dm.nx], s.xt[dm.nx :]
+        ak, slack = s.u[: dm.na], s.u[dm.na :]
+        _, y = self._rhs(xk, ak, s.r[:, 0])
+        wk_seat = ca.mtimes(self._Cw, xk[2 * dm.nq :]) + self._Dw @ y[:1]
+        outputs = [np.sqrt(w[0]) * wk_seat / sc[0]] + [
+            np.sqrt(w[i]) * y[i] / sc[i] for i in range(1, len(PERFORMANCE_OUTPUTS))
+        ]
+        # the force change per sample per what the rate limit allows in one sample
+        resid = ca.vertcat(
+            *outputs,
+            np.sqrt(st.weights.effort) * ak,
+            np.sqrt(st.weights.rate) * (ak - a_prev) / (h * st.rate_limit / fs),
+        )
+        travel, L = y[4:6], st.travel_limit  # x13, x23
+        # travel beyond the slack per limit (rows ≤ 1), force rate per limit (rows in [−1, 1])
+        lincon = ca.vertcat(
+            travel / L - slack, -travel / L - slack, (ak - a_prev) * fs / (h * st.rate_limit)
+        )
+        return resid, lincon
+
+    def _stage_functions(self) -> tuple[ca.Function, ca.Function]:
+        """The stage problem and its Gauss–Newton linearisation."""
+        st = self.settings
+        s = _StageSymbols.create(self.dims)
+        colloc, x_next = self._collocation(s)
+        resid, lincon = self._residual_and_constraints(s)
+        slack_cost = st.slack_weight * ca.sum1(s.u[self.dims.na :])
+        z, Kv = ca.vertcat(s.xt, s.u), ca.vec(s.K)
+        args, names = [s.xt, s.u, Kv, s.r], ["xt", "u", "K", "r"]
+        stage = ca.Function(
+            "mpc_stage_problem",
+            args,
+            [colloc, x_next, resid, lincon, slack_cost],
+            names,
+            list(STAGE_OUTPUTS),
+        )
+        Jr = ca.jacobian(resid, z)
+        outputs = [
+            colloc,
+            ca.jacobian(colloc, Kv),
+            ca.jacobian(colloc, z),
+            x_next,
+            ca.jacobian(x_next, Kv),
+            ca.jacobian(x_next, z),
+            lincon,
+            ca.jacobian(lincon, z),
+            ca.mtimes(Jr.T, Jr),
+            ca.mtimes(Jr.T, resid) + ca.jacobian(slack_cost, z).T,
+        ]
+        opts: dict = {"cse": True}
+        if st.jit:
+            opts.update(
+                {
+                    "jit": True,
+                    "compiler": "shell",
+                    "jit_options": {"flags": ["-O2"], "verbose": False},
+                }
+            )
+        linearisation = ca.Function(
+            "mpc_stage",
+            args,
+            [ca.densify(o) for o in outputs],
+            names,
+            list(LINEARISATION_OUTPUTS),
+            opts,
+        )
+        return stage, linearisation
+
+    def _terminal_cost(self) -> np.ndarray:
+        """P on the truck and filter states from the LQR Riccati solution."""
+        dm, S = self.dims, np.asarray(self.design.S)
+        if S.shape != (dm.nx, dm.nx):
+            raise ValueError(
+                f"the LQR design has {S.shape[0]} states, the prediction model "
+                f"{dm.nx} (truck and W_k filter, no road states)"
+            )
+        P = np.zeros((dm.nxt, dm.nxt))
+        # the Riccati solution prices the integral of the cost; the stage cost is a
+        # sum over samples, so the cost-to-go in those units is S / h
+        P[: dm.nx, : dm.nx] = (S + S.T) / (2 * self.sample_time)
+        return P
+
+    # ------------------------------------------------------------------ #
+    # parameters and states
+    # ------------------------------------------------------------------ #
+    def road_parameters(self, road: Road | None, t: float, preview: bool = True) -> np.ndarray:
+        """The road parameters r of every stage for a solve at time ``t``.
+
+        Parameters
+        ----------
+        road : Road or None
+            The road; None is a flat road.
+        t : float
+            Time of the solve (s), the start of stage 0.
+        preview : bool
+            Read the road ahead at every stage's start and collocation points;
+            without it the present road heights are held, flat (zero rates).
+
+        Returns
+        -------
+        ndarray, shape (4, horizon · (degree + 1))
+            Road inputs (u_rear, u_front, u̇_rear, u̇_front), stage by stage.
+        """
+        dm, h = self.dims, self.sample_time
+        if preview:
+            if road is None:
+                raise ValueError("preview needs a road")
+            times = (t + h * (np.arange(dm.N)[:, None] + self.tau[None, :])).ravel()
+            return np.asarray(self.model.wheel_inputs(road, times)).T
+        now = np.zeros(4) if road is None else np.asarray(self.model.wheel_inputs(road, [t]))[0]
+        now = np.r_[now[:2], 0.0, 0.0]  # the present road, held flat
+        return np.tile(now[:, None], (1, dm.N * (dm.d + 1)))
+
+    def stage_state(
+        self, x_truck: np.ndarray, filter_state: np.ndarray, previous_force: np.ndarray
+    ) -> np.ndarray:
+        """The stage state x̃ from the truck state, the W_k filter state and the last force (N)."""
+        return np.r_[
+            np.asarray(x_truck, dtype=float),
+            np.asarray(filter_state, dtype=float),
+            np.asarray(previous_force, dtype=float) / self.settings.weights.force_scale,
+        ]

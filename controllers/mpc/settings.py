@@ -1,0 +1,124 @@
+"""What the MPC is asked to do: horizon, ride cost, limits and solver choices."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+from suspension import defaults
+
+from ..cost import RideWeights
+
+#: The MPC's ride cost: the LQR's with a cabin and a force-rate term and a lighter
+#: travel weight (the travel limit is also a soft constraint).
+MPC_WEIGHTS = RideWeights(
+    comfort=10.0, cabin=0.5, road_holding=1.0, travel=1.0, effort=0.1, rate=0.01, travel_scale=0.1
+)
+#: QP solvers the MPC can use (CasADi ``conic`` plugins).
+QP_SOLVERS = ("hpipm", "osqp", "qrqp")
+#: ``"rti"``: one SQP step per sample; ``"converged"``: SQP steps to convergence.
+MODES = ("rti", "converged")
+#: Radau collocation points per sample the transcription supports.
+DEGREES = (1, 2, 3, 4)
+
+
+def _is_integer(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_positive(value: object) -> bool:
+    return (
+        isinstance(value, (int, float))
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and value > 0
+    )
+
+
+@dataclass(frozen=True)
+class MPCSettings:
+    """Horizon, ride cost, limits and solver choices of the MPC.
+
+    Attributes
+    ----------
+    horizon : int
+        Samples predicted, >= 2 (25: 0.5 s at 50 Hz).
+    degree : int
+        Radau collocation points per sample, 1..4.
+    weights : RideWeights
+        The ride cost on normalised signals (:mod:`controllers.cost`); also the
+        cost of the LQR that gives the terminal cost and the fallback.  Its
+        ``rate`` weighs the force change per sample per ``rate_limit``; it must
+        keep ``wk_shaping`` on (the prediction model carries the W_k filter).
+    force_limit : float
+        Hard bound on each force (N), > 0.
+    rate_limit : float
+        Hard bound on the force rate (N/s), > 0.
+    travel_limit : float
+        Soft bound on each suspension travel (m), > 0.
+    slack_weight : float
+        Exact L1 penalty on travel beyond ``travel_limit`` (per limit), > 0.
+    qp_solver : str
+        One of :data:`QP_SOLVERS`.
+    mode : str
+        One of :data:`MODES`.
+    max_iter : int
+        SQP steps per sample in converged mode, >= 1.
+    tol : float
+        Largest scaled step that counts as converged, > 0.
+    jit : bool
+        Compile the stage linearisation to C.
+    time_budget : float or None
+        A solve slower than this (s, > 0) counts as failed; None: no budget.
+    """
+
+    horizon: int = 25
+    degree: int = 2
+    weights: RideWeights = MPC_WEIGHTS
+    force_limit: float = defaults.FORCE_LIMIT
+    rate_limit: float = 1.5e6
+    travel_limit: float = defaults.TRAVEL_LIMIT
+    slack_weight: float = 1e3
+    qp_solver: str = "hpipm"
+    mode: str = "rti"
+    max_iter: int = 10
+    tol: float = 1e-6
+    jit: bool = False
+    time_budget: float | None = None
+
+    def __post_init__(self) -> None:
+        if not (_is_integer(self.horizon) and self.horizon >= 2):
+            raise ValueError(f"horizon must be an integer >= 2, got {self.horizon!r}")
+        if not (_is_integer(self.degree) and self.degree in DEGREES):
+            raise ValueError(
+                f"degree must be an integer in {DEGREES[0]}..{DEGREES[-1]}, got {self.degree!r}"
+            )
+        if not isinstance(self.weights, RideWeights):
+            raise ValueError(f"weights must be a RideWeights, got {type(self.weights).__name__}")
+        if not self.weights.wk_shaping:
+            raise ValueError(
+                "weights.wk_shaping must be True: the MPC's prediction model carries the W_k filter"
+            )
+        for name in ("force_limit", "rate_limit", "travel_limit", "slack_weight", "tol"):
+            value = getattr(self, name)
+            if not _is_positive(value):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        for name, allowed in (("qp_solver", QP_SOLVERS), ("mode", MODES)):
+            value = getattr(self, name)
+            if value not in allowed:
+                raise ValueError(
+                    f"{name} must be one of {', '.join(map(repr, allowed))}, got {value!r}"
+                )
+        if not (_is_integer(self.max_iter) and self.max_iter >= 1):
+            raise ValueError(f"max_iter must be an integer >= 1, got {self.max_iter!r}")
+        if not isinstance(self.jit, bool):
+            raise ValueError(f"jit must be True or False, got {self.jit!r}")
+        if self.time_budget is not None and not _is_positive(self.time_budget):
+            raise ValueError(
+                f"time_budget must be None or a finite number > 0 s, got {self.time_budget!r}"
+            )
+
+    def replace(self, **changes: object) -> MPCSettings:
+        """A copy with some settings changed (validated like the constructor)."""
+        return dataclasses.replace(self, **changes)

@@ -1,0 +1,109 @@
+"""The ``truck-suspension study`` command: run a study file and write its report."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from .report import summary_table, write_study_report
+from .runner import EXECUTORS, Study, StudyInterrupted
+from .spec import available_studies, load_study
+from .summary import headline, summarize
+
+
+def add_parser(sub) -> None:
+    """Add the ``study`` command to the command line's sub-parsers."""
+    st = sub.add_parser("study", help="run a design study (many closed loops, on Dask)")
+    st.add_argument(
+        "study", help="a shipped study (" + ", ".join(available_studies()) + ") or a .toml file"
+    )
+    st.add_argument(
+        "--out",
+        metavar="DIR",
+        default=None,
+        help="study folder: per-run Parquet files, results.parquet, summary.csv, "
+        "summary.md, PNGs (default study-<name>); running again resumes",
+    )
+    st.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default="dask",
+        help="dask (default: an embedded LocalCluster) or serial (this process)",
+    )
+    st.add_argument(
+        "--workers",
+        type=_count,
+        default=None,
+        help="worker processes of the embedded cluster (default: one per core)",
+    )
+    st.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="run on an existing Dask cluster, e.g. tcp://host:8786",
+    )
+    st.add_argument("--json", action="store_true", help="print one JSON object")
+    st.set_defaults(func=run)
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text}")
+    return value
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.scheduler and args.executor == "serial":
+        raise ValueError("--scheduler runs on Dask; it cannot go with --executor serial")
+    if args.scheduler and args.workers:
+        raise ValueError(
+            "--workers sizes the embedded cluster; an existing cluster (--scheduler) has its own"
+        )
+    spec = load_study(args.study)
+    study = Study(spec, args.out or f"study-{spec.name}")
+    try:
+        done = study.run(
+            executor=args.executor,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=not args.json,
+        )
+    except StudyInterrupted as stop:
+        print(
+            f"interrupted: {stop.done} of {stop.total} runs kept in {stop.out}; run the "
+            "same command again to resume",
+            file=sys.stderr,
+        )
+        return 130
+    files = write_study_report(done.results, done.out, spec.description or spec.name)
+    summary = summarize(done.results)
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "study": spec.name,
+                    "runs": len(done.results),
+                    "failed": done.failed,
+                    "skipped": done.skipped,
+                    "wall_s": done.wall_s,
+                    "workers": done.workers,
+                    "results": str(done.results_path),
+                    "files": {k: str(v) for k, v in files.items()},
+                    "summary": headline(summary),
+                },
+                indent=2,
+            )
+        )
+        return 0
+    print(
+        f"study {spec.name}: {len(done.results)} runs ({done.skipped} from before, "
+        f"{done.failed} failed) in {done.wall_s:.1f} s on {done.workers} worker(s)"
+    )
+    print(summary_table(summary).text())
+    print("report: " + ", ".join(str(p) for p in files.values()))
+    return 0

@@ -1,0 +1,157 @@
+"""A study's report folder: the summary as CSV and Markdown, and its pictures.
+
+``distributions.png`` — each controller's a_w over the study's points (box
+plot, points on top); ``pareto.png`` — a_w against rear tyre-load RMS, each
+run coloured by its force RMS, the non-dominated runs joined;
+``sensitivity.png`` — mean a_w with its 95 % band against every swept
+parameter that is not a seed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from suspension.plotting import finish, new_figure, style_axes
+from suspension.tables import Table
+
+from .summary import METRICS, axis_columns, summarize
+
+SEED_AXES = ("road.seed",)
+
+
+def summary_table(summary: pd.DataFrame, reference: str = "passive") -> Table:
+    """Per controller: every metric's mean [95 % CI], and a_w against the reference."""
+    metrics = list(METRICS)
+    table = Table(
+        ["controller", "runs", *(METRICS[m] for m in metrics), f"Δa_w vs {reference} [95 % CI]"],
+        align_first_left=True,
+    )
+    for name, part in summary.groupby("controller", sort=False):
+        cells = [name, str(int(part["n"].iloc[0]))]
+        by = part.set_index("metric")
+        for m in metrics:
+            r = by.loc[m]
+            cells.append(
+                f"{r['mean']:.4g} [{r['ci_low']:.4g}, {r['ci_high']:.4g}]"
+                if np.isfinite(r["ci_low"])
+                else f"{r['mean']:.4g}"
+            )
+        a = by.loc["a_w"]
+        rel = a.get("rel_mean", np.nan)
+        if name != reference and np.isfinite(rel):
+            lo, hi = (
+                100 * a[k] / (a["mean"] - a["diff_mean"]) for k in ("diff_ci_low", "diff_ci_high")
+            )
+            cells.append(f"{rel:+.1f} % [{lo:+.1f}, {hi:+.1f}]")
+        else:
+            cells.append("")
+        table.add(cells)
+    return table
+
+
+def plot_distributions(results: pd.DataFrame, path=None, metric: str = "a_w"):
+    ok = results[results["error"] == ""]
+    names = list(dict.fromkeys(ok["controller"]))
+    fig, ax = new_figure(path, nrows=1, ncols=1, figsize=(max(6, 1.3 * len(names)), 4.5))
+    data = [ok.loc[ok["controller"] == n, metric].to_numpy() for n in names]
+    ax.boxplot(data, tick_labels=names, showmeans=True)
+    for i, d in enumerate(data, 1):
+        ax.plot(np.full(d.size, i) + np.linspace(-0.12, 0.12, d.size), d, ".", alpha=0.5)
+    ax.set_ylabel(METRICS.get(metric, metric))
+    ax.set_title(f"{metric} over {len(data[0]) if data else 0} points per controller")
+    style_axes(ax)
+    return finish(fig, path)
+
+
+def plot_pareto(results: pd.DataFrame, path=None):
+    ok = results[results["error"] == ""]
+    fig, ax = new_figure(path, nrows=1, ncols=1, figsize=(7, 5))
+    sc = ax.scatter(
+        ok["tyre_load_rms_rear"], ok["a_w"], c=ok["actuator_rms"] / 1e3, cmap="viridis", s=18
+    )
+    front = _pareto_front(ok[["tyre_load_rms_rear", "a_w"]].to_numpy())
+    ax.plot(*front.T, "k--", lw=0.8, label="non-dominated")
+    for name, part in ok.groupby("controller", sort=False):
+        ax.annotate(name, (part["tyre_load_rms_rear"].mean(), part["a_w"].mean()), fontsize=8)
+    fig.colorbar(sc, ax=ax, label="force RMS [kN]")
+    ax.set_xlabel("rear tyre-load RMS / static")
+    ax.set_ylabel("a_w [m/s²]")
+    ax.set_title("comfort against road holding")
+    style_axes(ax)
+    return finish(fig, path)
+
+
+def _pareto_front(points: np.ndarray) -> np.ndarray:
+    """The points no other point beats in both coordinates (lower is better), sorted."""
+    pts = points[np.all(np.isfinite(points), axis=1)]
+    order = pts[np.argsort(pts[:, 0])]
+    front, best = [], np.inf
+    for p in order:
+        if p[1] < best:
+            front.append(p)
+            best = p[1]
+    return np.array(front).reshape(-1, 2)
+
+
+def plot_sensitivity(results: pd.DataFrame, path=None, metric: str = "a_w"):
+    """Mean ± 95 % band of ``metric`` against every numeric, non-seed axis (or None)."""
+    ok = results[results["error"] == ""]
+    axes = [
+        a
+        for a in axis_columns(ok)
+        if a not in SEED_AXES and pd.api.types.is_numeric_dtype(ok[a]) and ok[a].nunique() > 1
+    ]
+    if not axes:
+        return None
+    fig, plots = new_figure(
+        path, nrows=1, ncols=len(axes), figsize=(5.5 * len(axes), 4.2), squeeze=False
+    )
+    for ax, axis in zip(plots[0], axes):
+        summary = summarize(ok, by=axis)
+        part = summary[summary["metric"] == metric]
+        for name, rows in part.groupby("controller", sort=False):
+            rows = rows.sort_values(axis)
+            ax.plot(rows[axis], rows["mean"], "o-", label=name)
+            ax.fill_between(rows[axis], rows["ci_low"], rows["ci_high"], alpha=0.2)
+        ax.set_xlabel(axis)
+        ax.set_ylabel(METRICS.get(metric, metric))
+        ax.set_title(f"{metric} against {axis} (95 % band)")
+    style_axes(*plots[0])
+    return finish(fig, path)
+
+
+def write_study_report(
+    results: pd.DataFrame, out: Path, title: str = "", reference: str = "passive"
+) -> dict[str, Path]:
+    """summary.csv, summary.md and the pictures, beside results.parquet in ``out``."""
+    summary = summarize(results, reference)
+    files = {
+        "results": out / "results.parquet",
+        "summary_csv": out / "summary.csv",
+        "summary_md": out / "summary.md",
+    }
+    summary.to_csv(files["summary_csv"], index=False)
+    failed = results[results["error"] != ""] if "error" in results else results.iloc[:0]
+    lines = [
+        f"# {title}" if title else "# study",
+        "",
+        summary_table(summary, reference).markdown(),
+        "",
+    ]
+    if len(failed):
+        lines += [f"{len(failed)} run(s) failed:", ""]
+        lines += [f"- {r.controller} at {r.key}: {r.error}" for r in failed.itertuples()]
+    files["summary_md"].write_text("\n".join(lines) + "\n")
+    if len(results) > len(failed):
+        for key, plot in (
+            ("distributions", plot_distributions),
+            ("pareto", plot_pareto),
+            ("sensitivity", plot_sensitivity),
+        ):
+            path = out / f"{key}.png"
+            if plot(results, path) is not None:
+                files[key] = path
+    return files

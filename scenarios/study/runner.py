@@ -1,0 +1,208 @@
+"""Running a study: serially or on Dask, resumable, every finished run kept.
+
+Each finished run is written at once as its own small Parquet file under
+``<out>/runs/`` (named by the run's key), so a study interrupted or crashed
+loses nothing that finished, and running it again skips what is there.  At
+the end the runs of the study are gathered into ``<out>/results.parquet``.
+
+By default the study starts an embedded Dask ``LocalCluster`` (one worker
+process per core, one thread each) and stops it at the end; ``scheduler``
+runs the same study on an existing cluster, ``executor="serial"`` in this
+process (for debugging).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+from tqdm.auto import tqdm
+
+from suspension.outputs import check_output_folder
+
+from ..interrupts import InterruptGuard
+from .spec import StudySpec
+from .worker import run_task
+
+EXECUTORS = ("dask", "serial")
+
+
+class StudyInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a study; the finished runs are on disk (``done`` of ``total``)."""
+
+    def __init__(self, done: int, total: int, out: Path) -> None:
+        super().__init__(f"interrupted after {done} of {total} runs")
+        self.done, self.total, self.out = done, total, out
+
+
+@dataclass
+class StudyRun:
+    """What a study run did: its rows, where they are, how long it took."""
+
+    spec: StudySpec
+    results: pd.DataFrame
+    out: Path
+    wall_s: float
+    workers: int
+    skipped: int
+
+    @property
+    def failed(self) -> int:
+        """Runs that ended in an error."""
+        return int((self.results["error"] != "").sum())
+
+    @property
+    def results_path(self) -> Path:
+        return self.out / "results.parquet"
+
+
+class Study:
+    """A study to run (see :mod:`scenarios.study.spec` for what it is).
+
+    Parameters
+    ----------
+    spec : StudySpec
+        The study.
+    out : str or Path
+        Its folder: per-run Parquet files, the gathered results, the report.
+    """
+
+    def __init__(self, spec: StudySpec, out: str | Path) -> None:
+        self.spec = spec
+        self.out = check_output_folder(out, "study folder")
+        self.parts = self.out / "runs"
+
+    def pending(self) -> tuple[list[dict], int]:
+        """The tasks still to run, and how many already have a result."""
+        tasks = self.spec.tasks()
+        done = {p.stem for p in self.parts.glob("*.parquet")} if self.parts.exists() else set()
+        todo = [t for t in tasks if t["key"] not in done]
+        return todo, len(tasks) - len(todo)
+
+    def run(
+        self,
+        *,
+        executor: str = "dask",
+        workers: int | None = None,
+        scheduler: str | None = None,
+        client=None,
+        progress: bool = True,
+    ) -> StudyRun:
+        """Run every task that has no result yet; returns the gathered results.
+
+        Raises
+        ------
+        StudyInterrupted
+            On Ctrl-C, after keeping every finished run.
+        """
+        if executor not in EXECUTORS:
+            raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
+        if workers is not None and not (isinstance(workers, int) and workers >= 1):
+            raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+        self.parts.mkdir(parents=True, exist_ok=True)
+        todo, skipped = self.pending()
+        tic = time.perf_counter()
+        bar = tqdm(
+            total=len(todo) + skipped,
+            initial=skipped,
+            desc=f"study {self.spec.name}",
+            unit="run",
+            disable=not progress,
+        )
+        n_workers = 1
+        try:
+            with InterruptGuard() as guard:
+                if executor == "serial" or not todo:
+                    for task in todo:
+                        guard.check()
+                        self._keep(run_task(task), bar)
+                else:
+                    with _dask_client(client, scheduler, workers) as dask_client:
+                        n_workers = max(len(dask_client.scheduler_info()["workers"]), 1)
+                        self._run_on_dask(dask_client, todo, bar, guard)
+        except KeyboardInterrupt:
+            done = len(list(self.parts.glob("*.parquet")))
+            raise StudyInterrupted(done, len(todo) + skipped, self.out) from None
+        finally:
+            bar.close()
+        results = self.gather()
+        return StudyRun(self.spec, results, self.out, time.perf_counter() - tic, n_workers, skipped)
+
+    def _run_on_dask(self, client, todo: list[dict], bar, guard: InterruptGuard) -> None:
+        from distributed import wait
+
+        futures = client.map(run_task, todo, pure=False)
+        pending = set(futures)
+        try:
+            while pending:
+                guard.check()  # Ctrl-C is looked at twice a second, not only between runs
+                try:
+                    done, pending = wait(pending, timeout=0.5, return_when="FIRST_COMPLETED")
+                except TimeoutError:
+                    continue
+                for future in done:
+                    self._keep(future.result(), bar)
+        finally:
+            client.cancel(list(pending))
+
+    def _keep(self, row: dict, bar) -> None:
+        """Write one finished run at once (atomically), and count it."""
+        path = self.parts / f"{row['key']}.parquet"
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        pd.DataFrame([row]).to_parquet(tmp, index=False)
+        os.replace(tmp, path)
+        bar.update()
+
+    def gather(self) -> pd.DataFrame:
+        """The study's rows (in task order) from the per-run files; writes results.parquet."""
+        keys = [t["key"] for t in self.spec.tasks()]
+        frames = [
+            pd.read_parquet(self.parts / f"{k}.parquet")
+            for k in keys
+            if (self.parts / f"{k}.parquet").exists()
+        ]
+        results = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+        tmp = self.out / f".results.{os.getpid()}.tmp"
+        results.to_parquet(tmp, index=False)
+        os.replace(tmp, self.out / "results.parquet")
+        return results
+
+
+@contextlib.contextmanager
+def _dask_client(client, scheduler: str | None, workers: int | None):
+    """The given client, one for ``scheduler``, or an embedded LocalCluster."""
+    if client is not None:
+        yield client
+        return
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        with Client(scheduler) as c:
+            yield c
+        return
+    n = workers or os.cpu_count() or 1
+    # quiet: the progress bar says what happens; worker logs would drown it
+    for name in (
+        "distributed",
+        "distributed.worker",
+        "distributed.scheduler",
+        "distributed.nanny",
+        "distributed.core",
+    ):
+        logging.getLogger(name).setLevel(logging.ERROR)
+    with (
+        LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        ) as cluster,
+        Client(cluster) as c,
+    ):
+        yield c

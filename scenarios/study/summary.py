@@ -1,0 +1,97 @@
+"""What a study's results say: means, spreads, confidence intervals, paired differences.
+
+Every controller of a study ran at the same points (the same road
+realisations), so a controller's difference from the reference (passive) is
+taken point by point — a paired comparison, whose confidence interval is
+much narrower than the two unpaired ones would suggest.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+#: Scores summarised, with their table headers.
+METRICS = {
+    "a_w": "a_w m/s²",
+    "tyre_load_rms_rear": "tyre rms R",
+    "tyre_load_rms_front": "tyre rms F",
+    "travel_peak_rear": "travel R m",
+    "travel_peak_front": "travel F m",
+    "actuator_rms": "force rms N",
+}
+CONFIDENCE = 0.95
+
+
+def interval(values) -> tuple[float, float, float, float, int]:
+    """(mean, standard deviation, CI low, CI high, n) with a Student-t interval."""
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    n = x.size
+    if n == 0:
+        return (np.nan,) * 4 + (0,)
+    mean = float(x.mean())
+    if n == 1:
+        return mean, np.nan, np.nan, np.nan, 1
+    sd = float(x.std(ddof=1))
+    half = float(stats.t.ppf(0.5 + CONFIDENCE / 2, n - 1)) * sd / np.sqrt(n)
+    return mean, sd, mean - half, mean + half, n
+
+
+def axis_columns(results: pd.DataFrame) -> list[str]:
+    """The point's parameter columns of a results table."""
+    return [c for c in results.columns if "." in c]
+
+
+def summarize(
+    results: pd.DataFrame, reference: str = "passive", by: str | None = None
+) -> pd.DataFrame:
+    """One row per controller (and value of axis ``by``) and metric.
+
+    Columns: n, mean, std, ci_low, ci_high, and — against ``reference`` at
+    the same points — diff_mean, diff_ci_low, diff_ci_high (absolute) and
+    rel_mean (the mean difference over the reference's mean, per cent).
+    """
+    ok = results[results["error"] == ""] if "error" in results else results
+    axes = axis_columns(ok)
+    groups = [(None, ok)] if by is None else list(ok.groupby(by, sort=True))
+    rows = []
+    for value, part in groups:
+        ref = part[part["controller"] == reference].set_index(axes)
+        for name, runs in part.groupby("controller", sort=False):
+            own = runs.set_index(axes)
+            for metric in METRICS:
+                mean, sd, lo, hi, n = interval(own[metric])
+                row = {
+                    "controller": name,
+                    "metric": metric,
+                    "n": n,
+                    "mean": mean,
+                    "std": sd,
+                    "ci_low": lo,
+                    "ci_high": hi,
+                }
+                if by is not None:
+                    row = {by: value, **row}
+                if len(ref) and name != reference:
+                    diff = (own[metric] - ref[metric].reindex(own.index)).dropna()
+                    d_mean, _, d_lo, d_hi, _ = interval(diff)
+                    ref_mean = float(ref[metric].mean())
+                    row.update(
+                        diff_mean=d_mean,
+                        diff_ci_low=d_lo,
+                        diff_ci_high=d_hi,
+                        rel_mean=100 * d_mean / ref_mean if ref_mean else np.nan,
+                    )
+                rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def headline(summary: pd.DataFrame, metric: str = "a_w") -> dict[str, dict[str, float]]:
+    """Per controller: mean and 95 % CI of one metric (from an overall summary)."""
+    part = summary[summary["metric"] == metric]
+    return {
+        r.controller: {"mean": r.mean, "ci_low": r.ci_low, "ci_high": r.ci_high, "n": int(r.n)}
+        for r in part.itertuples()
+    }

@@ -1,0 +1,127 @@
+"""One run of a study, as a worker process does it.
+
+A worker builds each truck and each controller once (they are kept for the
+worker's life, keyed by what they are made of) and runs the closed loop of
+one task: a point of the study and a controller.  A failing run becomes a
+row with its error, never an exception that stops the study.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import time
+import traceback
+
+from controllers import DEFAULT_WEIGHTS, RoadDisturbance, make_controller
+from suspension import TruckModel, TruckParameters, defaults
+from suspension.ride import RideScorecard
+
+from ..closed_loop import run_closed_loop
+from ..scenario import Scenario, _road
+
+#: The paper's loading area + load, whose radius of gyration ``truck.load_mass`` keeps.
+PAPER_LOAD = TruckParameters()
+#: Scorecard fields every row carries (NaN in a failed run's row).
+SCORE_FIELDS = tuple(RideScorecard.__dataclass_fields__)
+
+
+def truck_parameters(point: dict) -> TruckParameters:
+    """The truck's parameters at a point: ``truck.*`` axes over the paper's values.
+
+    ``truck.load_mass`` sets m7 and scales I7 with it (the same radius of
+    gyration as the paper's load); the equilibrium is re-solved for the new
+    mass, with the pneumatic springs carrying it at the design height.
+    """
+    changes = {k.split(".", 1)[1]: v for k, v in point.items() if k.startswith("truck.")}
+    if "load_mass" in changes:
+        m7 = float(changes.pop("load_mass"))
+        changes.setdefault("m7", m7)
+        changes.setdefault("I7", PAPER_LOAD.I7 * m7 / PAPER_LOAD.m7)
+    return TruckParameters().replace(**changes)
+
+
+@functools.lru_cache(maxsize=32)
+def _model(parameters: TruckParameters, actuators: tuple[str, ...]) -> TruckModel:
+    return TruckModel(parameters, actuators=actuators)
+
+
+@functools.lru_cache(maxsize=128)
+def _linear_controller(
+    model: TruckModel,
+    name: str,
+    sample_time,
+    weights,
+    disturbance: RoadDisturbance,
+    force_limit: float,
+):
+    # the road enters the linear designs only through its disturbance model
+    return make_controller(
+        name, model, sample_time, force_limit=force_limit, weights=weights, disturbance=disturbance
+    )
+
+
+def build(task: dict):
+    """(scenario, road, model, controller) of a task."""
+    point, name = task["point"], task["controller"]
+    base = task["scenario"]
+    scenario = Scenario.from_dict(base["data"], name=base["name"])
+    road_table = dict(base["data"]["road"])
+    road_table.update({k.split(".", 1)[1]: v for k, v in point.items() if k.startswith("road.")})
+    road = _road(road_table, base["name"]) if len(road_table) > 1 else scenario.road
+    model = _model(truck_parameters(point), scenario.actuators)
+    weights = DEFAULT_WEIGHTS.get(name)
+    changes = {k.split(".", 1)[1]: v for k, v in point.items() if k.startswith(name + ".")}
+    if changes:
+        weights = weights.replace(**changes)
+    run = task["run"]
+    force_limit = point.get("run.force_limit", run.get("force_limit", scenario.force_limit))
+    sample_time = run.get("sample_time", scenario.sample_time)
+    if name.startswith("mpc"):  # previews the road object itself: built for this road
+        controller = make_controller(
+            name, model, sample_time, road=road, force_limit=force_limit, weights=weights
+        )
+    else:
+        controller = _linear_controller(
+            model, name, sample_time, weights, RoadDisturbance.for_road(road), force_limit
+        )
+    return scenario, road, model, controller
+
+
+def run_task(task: dict) -> dict:
+    """The result row of one task: the point, the controller, every score, or the error."""
+    tic = time.perf_counter()
+    row = {"key": task["key"], **task["point"], "controller": task["controller"]}
+    try:
+        scenario, road, model, controller = build(task)
+        run = task["run"]
+        duration = run.get("duration", scenario.duration)
+        point = task["point"]
+        result = run_closed_loop(
+            model,
+            road,
+            controller,
+            duration,
+            engine=run.get("engine", "fixed-step"),
+            force_limit=point.get("run.force_limit", run.get("force_limit", scenario.force_limit)),
+            travel_limit=point.get(
+                "run.travel_limit", run.get("travel_limit", scenario.travel_limit)
+            ),
+            skip=defaults.scoring_skip(duration, run.get("skip", scenario.skip)),
+        )
+        row.update(result.scorecard.as_dict())
+        row.update(
+            saturated_fraction=result.saturated_fraction,
+            fallback_steps=len(result.events),
+            error="",
+        )
+    except Exception as exc:  # a failing run is recorded, the study goes on
+        row.update({k: math.nan for k in SCORE_FIELDS})
+        row.update(
+            saturated_fraction=math.nan,
+            fallback_steps=0,
+            error=f"{type(exc).__name__}: {exc}"[:2000],
+        )
+        row["traceback"] = traceback.format_exc(limit=5)[-4000:]
+    row["wall_s"] = time.perf_counter() - tic
+    return row

@@ -1,0 +1,45 @@
+"""The toolkit's defaults, each in one place.
+
+Closed loops, scorecards, scenario files and the command line all take
+their defaults from here, so a Python run and a command-line run of the same
+experiment score the same thing.
+"""
+
+from __future__ import annotations
+
+#: Actuator force limit (N), the same for every controller.
+FORCE_LIMIT = 30e3
+#: Suspension travel allowed each way from the design height (m).
+TRAVEL_LIMIT = 0.1
+#: Seconds at the start of a run left out of the scores (lead-in transients).
+SCORING_SKIP = 2.0
+#: The scoring window never drops more than this share of a run.
+SCORING_SKIP_MAX_FRACTION = 0.2
+#: Controller sample time (s), for every design but the MPC.
+SAMPLE_TIME = 0.01
+#: The MPC's sample time (s), also its collocation interval.
+MPC_SAMPLE_TIME = 0.02
+#: Output interval of open-loop simulations (s).
+OUTPUT_INTERVAL = 0.01
+#: Output interval of closed-loop runs (s): 500 Hz for the ISO 2631 weighting.
+CLOSED_LOOP_OUTPUT_INTERVAL = 0.002
+#: Most output points a run may have: its time histories must fit in memory.
+MAX_OUTPUT_POINTS = 5_000_000
+#: Plant formulation of closed-loop runs.
+CLOSED_LOOP_FORMULATION = "ggl"
+#: Tolerances of closed-loop runs.
+CLOSED_LOOP_RTOL = 1e-5
+CLOSED_LOOP_ATOL = 1e-7
+
+
+def scoring_skip(duration: float, skip: float | None = None) -> float:
+    """Seconds left out of the scores of a run of ``duration`` seconds.
+
+    ``skip`` (default :data:`SCORING_SKIP`), but never more than
+    :data:`SCORING_SKIP_MAX_FRACTION` of the run, so short runs keep most
+    of their samples.
+    """
+    skip = SCORING_SKIP if skip is None else float(skip)
+    if not (skip >= 0):
+        raise ValueError(f"skip must be a number of seconds >= 0, got {skip!r}")
+    return min(skip, SCORING_SKIP_MAX_FRACTION * float(duration))

@@ -1,0 +1,232 @@
+"""A fast closed-loop engine: fixed Runge–Kutta steps on the state-space ODE.
+
+The sampled closed loop holds the force over each sample, so the plant's
+motion over one sample is a smooth ODE solve with known road inputs.  This
+engine does it with the classical fourth-order Runge–Kutta method at a fixed
+step (the output interval, or a fraction of it), compiled into one CasADi
+function per sample: the state at every output time of the sample and the
+full coordinates at its end come out of one call.  The road inputs at every
+Runge–Kutta stage are evaluated once for the whole run, before it starts.
+
+The truck's fastest mode has |λ| ≈ 92 1/s, so a 2 ms step (|λ h| ≈ 0.2) is
+well inside RK4's stability region and its error is far below the 1 % the
+scores need (``benchmarks/closed_loop.py`` and the tests measure it against
+the adaptive engine at tight tolerance).  Road kinks are stepped over, not
+located: the slope jump costs one step's local accuracy.
+"""
+
+from __future__ import annotations
+
+import time
+import weakref
+
+import casadi as ca
+import numpy as np
+
+from .buffered import BufferedFunction
+from .integration import PlantIntegration
+from .result import SimulationResult
+from .sampled import ClosedLoopEngine, Feedback, LinearFeedback
+from .signals import signal_function
+
+#: Compiled sample steps per truck: {model: {(outputs per sample, h, substeps): function}}.
+_STEP_FUNCTIONS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+class FixedStepEngine(ClosedLoopEngine):
+    """RK4 at fixed steps on the state-space form, one compiled call per sample.
+
+    Parameters
+    ----------
+    plant : PlantIntegration
+        Its formulation must be ``"state-space"``.
+    substeps : int
+        Runge–Kutta steps per output interval.
+    """
+
+    name = "fixed-step"
+    compiles_linear_loops = True
+
+    def __init__(self, plant: PlantIntegration, substeps: int = 1) -> None:
+        if plant.formulation.name != "state-space":
+            raise ValueError(
+                f"the fixed-step engine integrates the state-space form; "
+                f"got formulation {plant.formulation.name!r}"
+            )
+        if not (isinstance(substeps, int) and substeps >= 1):
+            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+        super().__init__(plant)
+        self.substeps = substeps
+        # built once per truck and step layout, shared by every engine on that truck
+        self._steps = _STEP_FUNCTIONS.setdefault(plant.model, {})
+
+    def _rk4(self, x: ca.SX, a: ca.SX, U: ca.SX, n_out: int, h: float):
+        """RK4 over n_out output intervals under held forces a: (outputs, end state)."""
+        m = self.plant.model
+        nq = len(m.state_space_indices)
+
+        def f(x, u):
+            return m.state_space_rhs(x[:nq], x[nq:], u, a)
+
+        outputs = []
+        for j in range(n_out * self.substeps):
+            u0, u1, u2 = U[:, 2 * j], U[:, 2 * j + 1], U[:, 2 * j + 2]
+            k1 = f(x, u0)
+            k2 = f(x + h / 2 * k1, u1)
+            k3 = f(x + h / 2 * k2, u1)
+            k4 = f(x + h * k3, u2)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            if (j + 1) % self.substeps == 0:
+                outputs.append(x)
+        return ca.horzcat(*outputs), x
+
+    def _step_function(self, n_out: int, h: float) -> BufferedFunction:
+        """(x, a, U) -> (x at the n_out output times, p and v at the end).
+
+        U holds the road inputs at every half step: column 2j at t0 + j h.
+        """
+        key = (n_out, h, self.substeps)
+        if key not in self._steps:
+            m = self.plant.model
+            nq = len(m.state_space_indices)
+            x0 = ca.SX.sym("x", 2 * nq)
+            a = ca.SX.sym("a", m.n_a)
+            U = ca.SX.sym("U", m.n_road, 2 * n_out * self.substeps + 1)
+            X, x = self._rk4(x0, a, U, n_out, h)
+            p, v = m.full_coordinates(x[:nq], x[nq:])
+            fn = ca.Function("rk4_sample", [x0, a, U], [X, p, v], {"cse": True})
+            self._steps[key] = BufferedFunction(fn)
+        return self._steps[key]
+
+    def run_linear(
+        self, grid: np.ndarray, hold: int, law: LinearFeedback, force_limit: float, p0=None, v0=None
+    ) -> tuple[SimulationResult, float]:
+        """The closed loop with a linear controller: plant and controller in one
+        compiled call per sample, no Python controller in between.
+
+        Returns the result and the share of samples at the force limit.  The
+        run must hold a whole number of samples.
+        """
+        plant, m = self.plant, self.plant.model
+        n_samples, rest = divmod(grid.size - 1, hold)
+        if rest:
+            raise ValueError(
+                f"run_linear needs a whole number of samples: {grid.size - 1} "
+                f"output intervals are not a multiple of {hold}"
+            )
+        h = float(grid[1] - grid[0]) / self.substeps
+        tic = time.perf_counter()
+        x0, _ = plant.initial_state(p0, v0, float(grid[0]), np.zeros(m.n_a))
+        stride = 2 * self.substeps * hold
+        U = plant.road_numeric(grid[0] + 0.5 * h * np.arange(stride * n_samples + 1)).T
+        sample = self._linear_sample(hold, h, law)
+        params = np.concatenate(
+            [M.ravel(order="F") for M in (law.A, law.B, law.C, law.D, law.E, law.F)]
+            + [[force_limit]]
+        )
+        setup = plant.build_s + time.perf_counter() - tic
+        tic = time.perf_counter()
+        state = np.r_[x0, np.zeros(law.A.shape[0]), np.zeros(m.n_a)]
+        xs = np.empty((x0.size, grid.size))
+        xs[:, 0] = x0
+        a_values = np.empty((grid.size - 1, m.n_a))
+        saturated = 0.0
+        for k in range(n_samples):
+            state, X, a, sat = sample(state, U[:, k * stride : (k + 1) * stride + 1], params)
+            xs[:, k * hold + 1 : (k + 1) * hold + 1] = X
+            a_values[k * hold : (k + 1) * hold] = a.ravel()
+            saturated += float(sat[0, 0])
+        wall = time.perf_counter() - tic
+        steps = (grid.size - 1) * self.substeps
+        stats = {"nsteps": steps, "nfevals": 4 * steps, "hlast": h, "qlast": 4}
+        result = plant.result(
+            grid,
+            xs,
+            np.zeros((0, grid.size)),
+            np.vstack([a_values[:1], a_values]),
+            [stats],
+            wall,
+            setup,
+            U[:, :: 2 * self.substeps].T,
+        )
+        return result, saturated / n_samples
+
+    def _linear_sample(self, hold: int, h: float, law: LinearFeedback) -> BufferedFunction:
+        """One sample of plant and controller: (state, road, law) -> (state⁺, X, a, saturated).
+
+        state = (plant x, controller x_c, force applied so far); the law's
+        matrices and the force limit are an input, so one function serves
+        every controller with the same measurements and state size.
+        """
+        m = self.plant.model
+        n_c, ny, n_a = law.A.shape[0], len(law.measurements), m.n_a
+        key = ("linear", hold, h, self.substeps, law.measurements, n_c)
+        if key in self._steps:
+            return self._steps[key]
+        nq = len(m.state_space_indices)
+        state = ca.SX.sym("state", 2 * nq + n_c + n_a)
+        U = ca.SX.sym("U", m.n_road, 2 * hold * self.substeps + 1)
+        shapes = [(n_c, n_c), (n_c, ny), (n_a, n_c), (n_a, ny), (n_c, n_a), (n_c, n_a)]
+        P = ca.SX.sym("law", sum(r * c for r, c in shapes) + 1)
+        mats, i = [], 0
+        for r, c in shapes:
+            mats.append(ca.reshape(P[i : i + r * c], r, c))
+            i += r * c
+        A, B, C, D, E, F = mats
+        limit = P[-1]
+        x, xc, a_prev = state[: 2 * nq], state[2 * nq : 2 * nq + n_c], state[2 * nq + n_c :]
+        p, v = m.full_coordinates(x[:nq], x[nq:])
+        y = signal_function(m, law.measurements)(p, v, U[:, 0], a_prev) if ny else ca.SX.zeros(0)
+        cmd = ca.mtimes(C, xc) + ca.mtimes(D, y)
+        a = ca.fmin(ca.fmax(cmd, -limit), limit)
+        xc_next = ca.mtimes(A, xc) + ca.mtimes(B, y) + ca.mtimes(E, a) + ca.mtimes(F, a_prev)
+        X, x_next = self._rk4(x, a, U, hold, h)
+        saturated = ca.mmax(ca.fabs(cmd)) > limit if n_a else ca.SX(0)
+        fn = ca.Function(
+            "closed_loop_sample",
+            [state, U, P],
+            [ca.vertcat(x_next, xc_next, a), X, a, saturated],
+            {"cse": True},
+        )
+        self._steps[key] = BufferedFunction(fn)
+        return self._steps[key]
+
+    def run(self, grid, hold, feedback: Feedback, p0=None, v0=None) -> SimulationResult:
+        plant, n_a = self.plant, self.plant.model.n_a
+        if not (isinstance(hold, (int, np.integer)) and hold >= 1):
+            raise ValueError(f"hold must be an integer >= 1, got {hold!r}")
+        h = float(grid[1] - grid[0]) / self.substeps
+        tic = time.perf_counter()
+        x, _ = plant.initial_state(p0, v0, float(grid[0]), np.zeros(n_a))
+        stride = 2 * self.substeps
+        U = plant.road_numeric(grid[0] + 0.5 * h * np.arange(stride * (grid.size - 1) + 1)).T
+        starts = list(range(0, grid.size - 1, hold))
+        for n in {min(hold, grid.size - 1 - k) for k in starts}:
+            self._step_function(n, h)
+        setup = plant.build_s + time.perf_counter() - tic
+        tic = time.perf_counter()
+        xs = np.empty((x.size, grid.size))
+        xs[:, 0] = x
+        a_values = np.zeros((grid.size - 1, n_a))
+        p, v = (
+            np.array(c).ravel()
+            for c in plant.model.full_coordinates(x[: x.size // 2], x[x.size // 2 :])
+        )
+        a_prev = np.zeros(n_a)
+        for k in starts:
+            n = min(hold, grid.size - 1 - k)
+            a_prev = a_values[k : k + n] = self._forces(
+                feedback, float(grid[k]), p, v, U[:, k * stride], a_prev
+            )
+            step = self._steps[(n, h, self.substeps)]
+            X, p_end, v_end = step(x, a_prev, U[:, k * stride : (k + n) * stride + 1])
+            xs[:, k + 1 : k + n + 1] = X
+            x = X[:, -1]
+            p, v = p_end.ravel(), v_end.ravel()
+        wall = time.perf_counter() - tic
+        steps = (grid.size - 1) * self.substeps
+        stats = {"nsteps": steps, "nfevals": 4 * steps, "hlast": h, "qlast": 4}
+        a_grid = np.vstack([a_values[:1], a_values])
+        return plant.result(
+            grid, xs, np.zeros((0, grid.size)), a_grid, [stats], wall, setup, U[:, ::stride].T
+        )

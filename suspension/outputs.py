@@ -1,0 +1,70 @@
+"""Checks of the files and folders a run will write, made before any computing.
+
+A path that cannot be written is refused up front — its folder missing, a
+folder where a file should be (or the reverse), no permission — with a
+message that names it, instead of a traceback after minutes of work.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+#: File types a plot can be written as (matplotlib's raster and vector formats).
+PLOT_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".eps", ".tif", ".tiff", ".webp")
+
+
+class OutputPathError(ValueError):
+    """A file or folder that cannot be written, and why."""
+
+
+def check_output_file(
+    path: str | Path,
+    what: str = "output file",
+    suffix: str | None = None,
+    suffixes: tuple[str, ...] | None = None,
+) -> Path:
+    """``path`` as a Path if a file can be written there; else an OutputPathError.
+
+    ``suffix`` (e.g. ``".mat"``), or one of ``suffixes``, is required when given.
+    """
+    if not str(path).strip():
+        raise OutputPathError(f"{what}: an empty path cannot be written")
+    path = Path(path)
+    if suffix is not None and path.suffix.lower() != suffix:
+        raise OutputPathError(f"{what} {str(path)!r} must end in {suffix}")
+    if suffixes is not None and path.suffix.lower() not in suffixes:
+        raise OutputPathError(f"{what} {str(path)!r} must end in one of {', '.join(suffixes)}")
+    if path.is_dir():
+        raise OutputPathError(f"{what} {str(path)!r} is a folder, not a file")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        why = "is a file, not a folder" if folder.exists() else "does not exist"
+        raise OutputPathError(f"{what} {str(path)!r}: the folder {str(folder)!r} {why}")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise OutputPathError(f"{what} {str(path)!r} exists and is not writable")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OutputPathError(f"{what} {str(path)!r}: the folder {str(folder)!r} is not writable")
+    return path
+
+
+def check_output_folder(path: str | Path, what: str = "output folder") -> Path:
+    """``path`` as a Path if a folder can be written (or created) there; else an error."""
+    if not str(path).strip():
+        raise OutputPathError(f"{what}: an empty path cannot be written")
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputPathError(f"{what} {str(path)!r} is a file, not a folder")
+    existing = path
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise OutputPathError(f"{what} {str(path)!r}: {str(existing)!r} is a file, not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise OutputPathError(f"{what} {str(path)!r}: the folder {str(existing)!r} is not writable")
+    return path
+
+
+def check_plot_file(path: str | Path, what: str = "plot file") -> Path:
+    """:func:`check_output_file` for a figure: its suffix must be a plot format."""
+    return check_output_file(path, what, suffixes=PLOT_SUFFIXES)

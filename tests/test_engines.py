@@ -1,0 +1,79 @@
+"""The closed-loop engines: the fast fixed-step engine against the adaptive reference."""
+
+import numpy as np
+import pytest
+
+from controllers import make_controller
+from scenarios import run_closed_loop
+from suspension import FlatRoad, ISO8608Road
+from suspension.roads.base import Road
+
+
+@pytest.fixture(scope="module")
+def iso_c():
+    return ISO8608Road("C", speed=20.0, length=200.0, seed=3)
+
+
+@pytest.mark.parametrize("name", ["passive", "lqr", "hinf"])
+def test_fixed_step_engine_scores_within_1_percent_of_tight_sundials(model, iso_c, name):
+    c = make_controller(name, model, road=iso_c)
+    ref = run_closed_loop(
+        model, iso_c, c, 6.0, formulation="state-space", rtol=1e-8, atol=1e-10
+    ).scorecard
+    fast = run_closed_loop(model, iso_c, c, 6.0, engine="fixed-step").scorecard
+    for key in (
+        "a_w",
+        "tyre_load_rms_rear",
+        "tyre_load_rms_front",
+        "travel_peak_rear",
+        "travel_peak_front",
+        "actuator_rms",
+    ):
+        want, got = getattr(ref, key), getattr(fast, key)
+        assert got == pytest.approx(want, rel=1e-2, abs=1e-9), key
+
+
+@pytest.mark.parametrize("name", ["skyhook", "lqr", "lqg", "hinf"])
+def test_compiled_linear_loop_is_the_sampled_controller(model, iso_c, name):
+    # two routes: the controller's update() sampled from Python, and its linear form
+    # run inside the compiled sample function
+    c = make_controller(name, model, road=iso_c)
+    compiled = run_closed_loop(model, iso_c, c, 3.0, engine="fixed-step")
+    c.linear_form = lambda: None  # force the Python route
+    sampled = run_closed_loop(model, iso_c, c, 3.0, engine="fixed-step")
+    a1, a0 = compiled.result.actuator_forces, sampled.result.actuator_forces
+    assert np.max(np.abs(a0)) > 100.0  # the controller does act
+    assert np.max(np.abs(a1 - a0)) < 1e-6 * np.max(np.abs(a0))
+    assert compiled.saturated_fraction == sampled.saturated_fraction
+
+
+def test_fast_iso_road_heights_are_the_symbolic_profile():
+    road = ISO8608Road("D", length=300.0, seed=4)
+    for x in (np.linspace(-10.0, 320.0, 40002), 20.0 * (np.linspace(0, 20, 20001) - 0.225)):
+        z, dz = road.height(x)  # NumPy, rotations on an even grid
+        z0, dz0 = Road.height(road, x)  # the CasADi expression, sine by sine
+        assert np.max(np.abs(z - z0)) < 1e-12 * np.max(np.abs(z0))
+        assert np.max(np.abs(dz - dz0)) < 1e-11 * np.max(np.abs(dz0))
+
+
+def test_fixed_step_engine_needs_the_state_space_form(model, iso_c):
+    with pytest.raises(ValueError, match="state-space"):
+        run_closed_loop(
+            model,
+            iso_c,
+            make_controller("passive", model),
+            1.0,
+            engine="fixed-step",
+            formulation="ggl",
+        )
+    with pytest.raises(ValueError, match="engine must be one of"):
+        run_closed_loop(model, iso_c, make_controller("passive", model), 1.0, engine="euler")
+
+
+def test_fixed_step_engine_keeps_the_truck_at_rest_on_a_flat_road(model):
+    # the equilibrium is a fixed point of the fixed-step map too
+    run = run_closed_loop(
+        model, FlatRoad(20.0), make_controller("lqg", model), 2.0, engine="fixed-step"
+    )
+    assert np.max(np.abs(run.result.p)) < 1e-12
+    assert np.max(np.abs(run.result.actuator_forces)) < 1e-6
