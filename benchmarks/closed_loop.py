@@ -15,8 +15,8 @@ run (the warm-up builds what a study builds once per worker).
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
+
+from timing import median_time
 
 from controllers import make_controller
 from scenarios.closed_loop import run_closed_loop
@@ -24,16 +24,6 @@ from suspension import ISO8608Road, TruckModel
 from suspension.tables import Table
 
 SCORES = ("a_w", "tyre_load_rms_rear", "travel_peak_front")
-
-
-def timed(fn, repeats: int):
-    fn()  # warm-up: builds the compiled functions once, as a study worker does
-    times, out = [], None
-    for _ in range(repeats):
-        tic = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - tic)
-    return statistics.median(times), out
 
 
 def main() -> None:
@@ -44,7 +34,14 @@ def main() -> None:
     args = parser.parse_args()
     model, road = TruckModel(), ISO8608Road("C", speed=20.0)
     table = Table(
-        ["controller", "engine", "wall s", "× real time", "vs today", *(f"Δ{s} %" for s in SCORES)],
+        [
+            "controller",
+            "engine",
+            "wall s",
+            "× real time",
+            "vs adaptive",
+            *(f"Δ{s} %" for s in SCORES),
+        ],
         align_first_left=True,
     )
     for name in args.controllers.split(","):
@@ -55,8 +52,10 @@ def main() -> None:
         rows = {}
         for engine in ("adaptive", "fixed-step"):
             reps = 1 if (engine == "adaptive" or name.startswith("mpc")) else args.repeats
-            wall, run = timed(
-                lambda e=engine, c=c: run_closed_loop(model, road, c, args.t_end, engine=e), reps
+            wall, run = median_time(
+                lambda e=engine, c=c: run_closed_loop(model, road, c, args.t_end, engine=e),
+                reps,
+                warmup=True,
             )
             rows[engine] = (wall, run.scorecard)
         for engine, (wall, sc) in rows.items():

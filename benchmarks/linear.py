@@ -11,10 +11,10 @@ truck, with its real-time factor.
 from __future__ import annotations
 
 import argparse
-import statistics
 import time
 
 import control
+from timing import median_time
 from tqdm import tqdm
 
 from controllers import CONTROLLERS, LQG, LQR, HInfinity, make_controller
@@ -23,15 +23,6 @@ from scenarios.closed_loop import run_closed_loop
 from scenarios.roads import make_road
 from suspension import TruckModel
 from suspension.linear import linearize
-
-
-def median_time(fn, repeats):
-    times, out = [], None
-    for _ in range(repeats):
-        tic = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - tic)
-    return statistics.median(times), out
 
 
 def main() -> None:

@@ -8,7 +8,7 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from suspension import FORMULATIONS, defaults
+from suspension import ENGINES, FORMULATIONS, defaults
 
 from . import commands
 
@@ -149,6 +149,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=_positive,
         default=None,
         help=f"suspension travel limit in m (default {defaults.TRAVEL_LIMIT:g})",
+    )
+    cmp_.add_argument(
+        "--engine",
+        choices=sorted(ENGINES),
+        default="adaptive",
+        help="closed-loop engine: adaptive (SUNDIALS restarted every sample, the reference; "
+        "default) or fixed-step (RK4 on the state space, about 10x faster)",
     )
     cmp_.add_argument(
         "--out",

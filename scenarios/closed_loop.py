@@ -13,6 +13,7 @@ from suspension import SimulationResult, Simulator, TruckModel, defaults
 from suspension.buffered import BufferedFunction
 from suspension.ride import RideScorecard, scorecard
 from suspension.roads import Road
+from suspension.sampled import checked_forces
 from suspension.signals import signal_function
 from suspension.simulation import ENGINE_FORMULATIONS, output_grid
 
@@ -104,20 +105,9 @@ class _Loop:
         if self.measure is not None:
             y = self.measure(p, v, u, a_prev)[0].ravel()
         tic = time.perf_counter()
-        a = np.asarray(self.controller.update(t, y), dtype=float)
+        raw = self.controller.update(t, y)
         self.time += time.perf_counter() - tic
-        n_a = self.model.n_a
-        if a.size != n_a:
-            raise ValueError(
-                f"controller {self.controller.name!r} returned {a.size} force(s) "
-                f"at t = {t:.6g} s; the truck has {n_a} actuator(s)"
-            )
-        a = a.reshape(n_a)
-        if not np.all(np.isfinite(a)):
-            raise ValueError(
-                f"controller {self.controller.name!r} returned non-finite forces "
-                f"{a} at t = {t:.6g} s"
-            )
+        a = checked_forces(raw, self.model.n_a, t, f"controller {self.controller.name!r}")
         self.samples += 1
         clipped = np.clip(a, -self.force_limit, self.force_limit)
         self.controller.applied(clipped)

@@ -252,6 +252,9 @@ def compare(args: argparse.Namespace) -> int:
         check_output_folder(args.out, "--out")
     sc, plan = _plan(args)
     model = TruckModel(actuators=plan.actuators)
+    options = plan.run_options()
+    if args.engine != "adaptive":  # the fixed-step engine integrates the state-space form
+        options["formulation"] = None
     try:
         runs = compare_runs(
             plan.road,
@@ -259,7 +262,8 @@ def compare(args: argparse.Namespace) -> int:
             plan.duration,
             model=model,
             progress=not args.json,
-            **plan.run_options(),
+            engine=args.engine,
+            **options,
         )
     except SimulationError as exc:
         print(f"error: {exc}", file=sys.stderr)

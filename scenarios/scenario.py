@@ -67,7 +67,7 @@ ROAD_KEYS: dict[str, dict[str, tuple[str, type]]] = {
     },
     "flat": {"speed": ("speed", float)},
 }
-_ROAD_CLASSES = {
+ROAD_CLASSES = {
     "paper": PaperRoad,
     "iso": ISO8608Road,
     "bump": CosineBump,
@@ -167,7 +167,7 @@ class Scenario:
         """A scenario from the tables of a scenario file (every key and value checked)."""
         where = source.name if source else name
         _only(data, TOP_KEYS, where, "top level")
-        road = _road(data.get("road"), where)
+        road = road_from_table(data.get("road"), where)
         run = _run(data.get("run", {}), where)
         model = data.get("model", {})
         _only(model, ("actuators",), where, "[model]")
@@ -242,7 +242,8 @@ def _typed(value, kind: type, key: str, where: str):
     return value
 
 
-def _road(table, where: str) -> Road:
+def road_from_table(table, where: str) -> Road:
+    """The road of a scenario file's [road] table (``where`` names the file in errors)."""
     if not isinstance(table, dict) or "type" not in table:
         raise ScenarioError(
             f"{where}: a [road] table with a 'type' key is required (one of {sorted(ROAD_KEYS)})"
@@ -257,7 +258,7 @@ def _road(table, where: str) -> Road:
         allowed[k][0]: _typed(v, allowed[k][1], f"road.{k}", where) for k, v in options.items()
     }
     try:
-        return _ROAD_CLASSES[kind](**kwargs)
+        return ROAD_CLASSES[kind](**kwargs)
     except (ValueError, TypeError) as exc:
         raise ScenarioError(f"{where}: [road]: {exc}") from None
 

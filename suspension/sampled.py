@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .integration import PlantIntegration, SimulationError
+from .integration import PlantIntegration
 from .result import SimulationResult
 
 #: ``feedback(t, p, v, u, a_prev) -> forces``: the plant's coordinates and velocities
@@ -73,6 +73,19 @@ class LinearFeedback:
         return cls(measurements=tuple(measurements), **mats)
 
 
+def checked_forces(values, n_a: int, t: float, who: str) -> np.ndarray:
+    """``values`` as n_a finite forces, or a ValueError naming ``who`` and the time."""
+    a = np.asarray(values, dtype=float)
+    if a.size != n_a:
+        raise ValueError(
+            f"{who} returned {a.size} force(s) at t = {t:.6g} s; the truck has {n_a} actuator(s)"
+        )
+    a = a.reshape(n_a)
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{who} returned non-finite forces {a} at t = {t:.6g} s")
+    return a
+
+
 class ClosedLoopEngine(ABC):
     """A plant engine for sampled closed loops.
 
@@ -110,17 +123,7 @@ class ClosedLoopEngine(ABC):
         a_prev: np.ndarray,
     ) -> np.ndarray:
         """Call ``feedback`` at coordinates p, velocities v, road u; check what it returns."""
-        form, n_a = self.plant.formulation, self.plant.model.n_a
-        raw = np.asarray(feedback(t, p, v, u, a_prev), dtype=float)
-        if raw.size != n_a:
-            raise ValueError(
-                f"feedback at t = {t:.6g} s returned {raw.size} force(s), "
-                f"the truck has {n_a} actuator(s)"
-            )
-        a = raw.reshape(n_a)
-        if not np.all(np.isfinite(a)):
-            raise SimulationError(form.name, t, f"feedback returned non-finite forces {a}")
-        return a
+        return checked_forces(feedback(t, p, v, u, a_prev), self.plant.model.n_a, t, "feedback")
 
 
 class AdaptiveEngine(ClosedLoopEngine):

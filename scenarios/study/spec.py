@@ -233,9 +233,9 @@ def study_from_dict(data: dict, name: str = "study", where: str = "study") -> St
 
 
 def _road_type(road) -> str:
-    from ..scenario import _ROAD_CLASSES
+    from ..scenario import ROAD_CLASSES
 
-    return next(k for k, cls in _ROAD_CLASSES.items() if type(road) is cls)
+    return next(k for k, cls in ROAD_CLASSES.items() if type(road) is cls)
 
 
 def _run_table(table, where: str) -> dict:

@@ -18,7 +18,7 @@ from suspension import TruckModel, TruckParameters, defaults
 from suspension.ride import RideScorecard
 
 from ..closed_loop import run_closed_loop
-from ..scenario import Scenario, _road
+from ..scenario import Scenario, road_from_table
 
 #: The paper's loading area + load, whose radius of gyration ``truck.load_mass`` keeps.
 PAPER_LOAD = TruckParameters()
@@ -66,9 +66,10 @@ def build(task: dict):
     point, name = task["point"], task["controller"]
     base = task["scenario"]
     scenario = Scenario.from_dict(base["data"], name=base["name"])
-    road_table = dict(base["data"]["road"])
-    road_table.update({k.split(".", 1)[1]: v for k, v in point.items() if k.startswith("road.")})
-    road = _road(road_table, base["name"]) if len(road_table) > 1 else scenario.road
+    road_axes = {k.split(".", 1)[1]: v for k, v in point.items() if k.startswith("road.")}
+    road = scenario.road
+    if road_axes:  # the scenario's road with the point's values
+        road = road_from_table({**base["data"]["road"], **road_axes}, base["name"])
     model = _model(truck_parameters(point), scenario.actuators)
     weights = DEFAULT_WEIGHTS.get(name)
     changes = {k.split(".", 1)[1]: v for k, v in point.items() if k.startswith(name + ".")}
