@@ -14,8 +14,10 @@ import io
 import math
 import os
 import re
+import signal
 import sys
 import tempfile
+import threading
 import time
 import warnings
 from dataclasses import dataclass
@@ -150,6 +152,34 @@ def _captured_output(log: io.StringIO):
             log.write(tmp.read().decode(errors="replace"))
 
 
+class _InterruptMark:
+    """Notes a Ctrl-C while SUNDIALS runs (then interrupts as Python would).
+
+    A KeyboardInterrupt raised inside CasADi's callbacks makes the integrator
+    fail with IDA_RES_FAIL or similar; the mark lets the caller report it as
+    the interrupt it was.
+    """
+
+    def __init__(self) -> None:
+        self.seen = False
+        self._previous = None
+
+    def __enter__(self) -> _InterruptMark:
+        if threading.current_thread() is threading.main_thread():
+            current = signal.getsignal(signal.SIGINT)
+            if current is signal.default_int_handler:  # leave custom handlers alone
+                self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+
+    def _handle(self, signum, frame) -> None:
+        self.seen = True
+        raise KeyboardInterrupt
+
+
 class PlantIntegration:
     """One truck, one road, one formulation, and the SUNDIALS calls on them.
 
@@ -271,10 +301,13 @@ class PlantIntegration:
         if self.formulation.n_z == 0:
             args = {k: val for k, val in args.items() if k != "z0"}
         log = io.StringIO()
+        interrupted = _InterruptMark()
         try:
-            with _captured_output(log):
+            with interrupted, _captured_output(log):
                 return integrator(**args)
         except RuntimeError as exc:
+            if interrupted.seen:  # Ctrl-C inside SUNDIALS: an interrupt, not a failed solve
+                raise KeyboardInterrupt from None
             raise self._failure(str(exc), log.getvalue(), to_time) from None
 
     def _failure(self, error: str, log: str, to_time) -> SimulationError:

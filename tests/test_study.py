@@ -195,3 +195,31 @@ def test_a_study_resumed_after_ctrl_c_equals_an_uninterrupted_one(tmp_path, tiny
     cols = ["key", "controller", "road.seed", "a_w", "tyre_load_rms_front", "actuator_rms"]
     pd.testing.assert_frame_equal(resumed[cols], tiny_serial.results[cols])
     assert f'"skipped": {kept}' in again.stdout
+
+
+def test_study_report_summarises_every_swept_parameter(tmp_path):
+    from scenarios.study import write_study_report
+
+    spec = study_from_dict(
+        {
+            **TINY,
+            "controllers": ["passive", "skyhook"],
+            "run": {"duration": 1.0},
+            "axes": {"road.speed": [10.0, 20.0], "road.seed": [0, 1]},
+        },
+        "s",
+    )
+    done = Study(spec, tmp_path).run(executor="serial", progress=False)
+    files = write_study_report(done.results, done.out, "s")
+    summary = pd.read_csv(files["summary_csv"])
+    by_speed = summary[(summary["axis"] == "road.speed") & (summary["metric"] == "a_w")]
+    assert sorted(by_speed["value"].astype(float).unique()) == [10.0, 20.0]
+    # each per-speed mean is the mean of that speed's two seeds
+    rows = done.results[
+        (done.results["controller"] == "passive") & (done.results["road.speed"] == 20.0)
+    ]
+    mean20 = by_speed[
+        (by_speed["controller"] == "passive") & (by_speed["value"].astype(float) == 20.0)
+    ]["mean"].iloc[0]
+    assert mean20 == pytest.approx(rows["a_w"].mean())
+    assert "sensitivity" in files and "by road.speed" in files["summary_md"].read_text()

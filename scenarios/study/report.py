@@ -22,6 +22,13 @@ from .summary import METRICS, axis_columns, summarize
 SEED_AXES = ("road.seed",)
 
 
+def _mean_ci(row) -> str:
+    """ "mean [low, high]", or the mean alone where there is no interval (one run)."""
+    if np.isfinite(row["ci_low"]):
+        return f"{row['mean']:.4g} [{row['ci_low']:.4g}, {row['ci_high']:.4g}]"
+    return f"{row['mean']:.4g}"
+
+
 def summary_table(summary: pd.DataFrame, reference: str = "passive") -> Table:
     """Per controller: every metric's mean [95 % CI], and a_w against the reference."""
     metrics = list(METRICS)
@@ -33,12 +40,7 @@ def summary_table(summary: pd.DataFrame, reference: str = "passive") -> Table:
         cells = [name, str(int(part["n"].iloc[0]))]
         by = part.set_index("metric")
         for m in metrics:
-            r = by.loc[m]
-            cells.append(
-                f"{r['mean']:.4g} [{r['ci_low']:.4g}, {r['ci_high']:.4g}]"
-                if np.isfinite(r["ci_low"])
-                else f"{r['mean']:.4g}"
-            )
+            cells.append(_mean_ci(by.loc[m]))
         a = by.loc["a_w"]
         rel = a.get("rel_mean", np.nan)
         if name != reference and np.isfinite(rel):
@@ -97,52 +99,100 @@ def _pareto_front(points: np.ndarray) -> np.ndarray:
 
 
 def plot_sensitivity(results: pd.DataFrame, path=None, metric: str = "a_w"):
-    """Mean ± 95 % band of ``metric`` against every numeric, non-seed axis (or None)."""
+    """Mean and 95 % band of ``metric`` against every numeric swept parameter (or None).
+
+    One panel per parameter and per value of the other swept parameters
+    (up to four), so that a sweep over speed is not pooled across road
+    classes; seeds are what the band is taken over.
+    """
     ok = results[results["error"] == ""]
-    axes = [
-        a
-        for a in axis_columns(ok)
-        if a not in SEED_AXES and pd.api.types.is_numeric_dtype(ok[a]) and ok[a].nunique() > 1
-    ]
-    if not axes:
+    swept = swept_axes(ok)
+    panels = []
+    for axis in (a for a in swept if pd.api.types.is_numeric_dtype(ok[a])):
+        others = [a for a in swept if a != axis]
+        groups = list(ok.groupby(others, sort=True)) if others else [((), ok)]
+        if len(groups) > 4:
+            groups = [((), ok)]
+        for key, part in groups:
+            key = key if isinstance(key, tuple) else (key,)
+            where = ", ".join(f"{a} = {v}" for a, v in zip(others, key)) if key else ""
+            panels.append((axis, where, part))
+    if not panels:
         return None
-    fig, plots = new_figure(
-        path, nrows=1, ncols=len(axes), figsize=(5.5 * len(axes), 4.2), squeeze=False
+    cols = min(len(panels), 3)
+    rows = -(-len(panels) // cols)
+    fig, grid = new_figure(
+        path, nrows=rows, ncols=cols, figsize=(5.2 * cols, 4.0 * rows), squeeze=False
     )
-    for ax, axis in zip(plots[0], axes):
-        summary = summarize(ok, by=axis)
-        part = summary[summary["metric"] == metric]
-        for name, rows in part.groupby("controller", sort=False):
-            rows = rows.sort_values(axis)
-            ax.plot(rows[axis], rows["mean"], "o-", label=name)
-            ax.fill_between(rows[axis], rows["ci_low"], rows["ci_high"], alpha=0.2)
+    for ax, (axis, where, part) in zip(grid.ravel(), panels):
+        summary = summarize(part, by=axis)
+        for name, lines in summary[summary["metric"] == metric].groupby("controller", sort=False):
+            lines = lines.sort_values(axis)
+            ax.plot(lines[axis], lines["mean"], "o-", label=name)
+            ax.fill_between(lines[axis], lines["ci_low"], lines["ci_high"], alpha=0.2)
         ax.set_xlabel(axis)
         ax.set_ylabel(METRICS.get(metric, metric))
-        ax.set_title(f"{metric} against {axis} (95 % band)")
-    style_axes(*plots[0])
+        ax.set_title(f"{metric} against {axis}" + (f" ({where})" if where else ""), fontsize=9)
+    for ax in grid.ravel()[len(panels) :]:
+        ax.set_visible(False)
+    style_axes(*grid.ravel()[: len(panels)])
     return finish(fig, path)
+
+
+def swept_axes(results: pd.DataFrame) -> list[str]:
+    """The parameters a study varies, seeds aside."""
+    return [a for a in axis_columns(results) if a not in SEED_AXES and results[a].nunique() > 1]
+
+
+def per_axis_summary(results: pd.DataFrame, reference: str = "passive") -> pd.DataFrame:
+    """The overall summary (axis "all") and one per value of every swept parameter."""
+    frames = [summarize(results, reference).assign(axis="all", value="")]
+    for axis in swept_axes(results):
+        part = summarize(results, reference, by=axis).rename(columns={axis: "value"})
+        frames.append(part.assign(axis=axis))
+    out = pd.concat(frames, ignore_index=True)
+    return out[["axis", "value", *[c for c in out.columns if c not in ("axis", "value")]]]
+
+
+def axis_table(summary: pd.DataFrame, axis: str, metric: str = "a_w") -> Table:
+    """``metric`` mean [95 % CI] per controller (rows) and value of ``axis`` (columns)."""
+    part = summary[(summary["axis"] == axis) & (summary["metric"] == metric)]
+    values = list(dict.fromkeys(part["value"]))
+    table = Table(["controller", *(f"{axis} = {v}" for v in values)], align_first_left=True)
+    for name, rows in part.groupby("controller", sort=False):
+        by = rows.set_index("value")
+        table.add([name, *(_mean_ci(by.loc[v]) for v in values)])
+    return table
 
 
 def write_study_report(
     results: pd.DataFrame, out: Path, title: str = "", reference: str = "passive"
 ) -> dict[str, Path]:
-    """summary.csv, summary.md and the pictures, beside results.parquet in ``out``."""
-    summary = summarize(results, reference)
+    """summary.csv, summary.md and the pictures, beside results.parquet in ``out``.
+
+    summary.csv holds the overall summary (``axis`` = "all") and one per value
+    of every swept parameter; summary.md the overall table and, per swept
+    parameter, a_w by value.
+    """
+    full = per_axis_summary(results, reference)
     files = {
         "results": out / "results.parquet",
         "summary_csv": out / "summary.csv",
         "summary_md": out / "summary.md",
     }
-    summary.to_csv(files["summary_csv"], index=False)
+    full.to_csv(files["summary_csv"], index=False)
+    overall = full[full["axis"] == "all"]
     failed = results[results["error"] != ""] if "error" in results else results.iloc[:0]
-    lines = [
-        f"# {title}" if title else "# study",
-        "",
-        summary_table(summary, reference).markdown(),
-        "",
-    ]
+    lines = [f"# {title}" if title else "# study", "", summary_table(overall, reference).markdown()]
+    for axis in swept_axes(results):
+        lines += [
+            "",
+            f"a_w (m/s²) by {axis}, mean [95 % CI]:",
+            "",
+            axis_table(full, axis).markdown(),
+        ]
     if len(failed):
-        lines += [f"{len(failed)} run(s) failed:", ""]
+        lines += ["", f"{len(failed)} run(s) failed:", ""]
         lines += [f"- {r.controller} at {r.key}: {r.error}" for r in failed.itertuples()]
     files["summary_md"].write_text("\n".join(lines) + "\n")
     if len(results) > len(failed):
