@@ -171,20 +171,16 @@ class HInfinity(Controller):
         return u * self.weights.force_scale
 
     def linear_form(self) -> LinearFeedback:
-        return _hinf_linear_form(self)
-
-
-def _hinf_linear_form(c: HInfinity) -> LinearFeedback:
-    """y scaled by σ in, force scaled by force_scale out."""
-    fs, s = c.weights.force_scale, c._sigma
-    return LinearFeedback.build(
-        c.measurements,
-        c.model.n_a,
-        A=c._A,
-        B=c._B / s[None, :],
-        C=c._C * fs,
-        D=c._D / s[None, :] * fs,
-    )
+        # y scaled by σ in, force scaled by force_scale out, as update() does
+        fs, s = self.weights.force_scale, self._sigma
+        return LinearFeedback.build(
+            self.measurements,
+            self.model.n_a,
+            A=self._A,
+            B=self._B / s[None, :],
+            C=self._C * fs,
+            D=self._D / s[None, :] * fs,
+        )
 
 
 def verified_hinfsyn(

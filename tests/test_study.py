@@ -116,14 +116,14 @@ def test_dask_local_cluster_gives_the_serial_results(tmp_path, tiny_serial):
 
 
 def test_a_failing_run_is_recorded_and_the_study_goes_on(tmp_path):
+    # a load of 10⁶ t passes every check but makes the integration diverge
     spec = study_from_dict(
-        {**TINY, "axes": {"run.force_limit": [30000.0, -5.0]}, "controllers": ["passive"]},
-        "failing",
+        {**TINY, "axes": {"truck.load_mass": [11515.0, 1e9]}, "controllers": ["passive"]}, "failing"
     )
     done = Study(spec, tmp_path).run(executor="serial", progress=False)
     assert done.failed == 1 and len(done.results) == 2
     bad = done.results[done.results["error"] != ""].iloc[0]
-    assert "force_limit" in bad["error"] and np.isnan(bad["a_w"])
+    assert "SimulationError" in bad["error"] and np.isnan(bad["a_w"])
 
 
 def test_paired_differences_and_intervals():

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
+from suspension.outputs import OutputPathError
+
 from .report import summary_table, write_study_report
-from .runner import EXECUTORS, Study, StudyInterrupted
+from .runner import EXECUTORS, SchedulerError, Study, StudyInterrupted
 from .spec import available_studies, load_study
 from .summary import headline, summarize
 
@@ -65,7 +68,10 @@ def run(args: argparse.Namespace) -> int:
             "--workers sizes the embedded cluster; an existing cluster (--scheduler) has its own"
         )
     spec = load_study(args.study)
-    study = Study(spec, args.out or f"study-{spec.name}")
+    try:
+        study = Study(spec, args.out if args.out is not None else f"study-{spec.name}")
+    except OutputPathError as exc:
+        raise ValueError(f"--out: {exc}") from None
     try:
         done = study.run(
             executor=args.executor,
@@ -73,6 +79,8 @@ def run(args: argparse.Namespace) -> int:
             scheduler=args.scheduler,
             progress=not args.json,
         )
+    except SchedulerError as exc:
+        raise ValueError(f"--scheduler {args.scheduler}: {exc}") from None
     except StudyInterrupted as stop:
         print(
             f"interrupted: {stop.done} of {stop.total} runs kept in {stop.out}; run the "
@@ -82,6 +90,13 @@ def run(args: argparse.Namespace) -> int:
         return 130
     files = write_study_report(done.results, done.out, spec.description or spec.name)
     summary = summarize(done.results)
+    status = 1 if len(done.results) and done.failed == len(done.results) else 0
+    if status:
+        print(
+            f"every one of the {done.failed} runs failed; the errors are in "
+            f"{done.results_path} and {files['summary_md']}",
+            file=sys.stderr,
+        )
     if args.json:
         print(
             json.dumps(
@@ -94,16 +109,25 @@ def run(args: argparse.Namespace) -> int:
                     "workers": done.workers,
                     "results": str(done.results_path),
                     "files": {k: str(v) for k, v in files.items()},
-                    "summary": headline(summary),
+                    "summary": _json_safe(headline(summary)),
                 },
                 indent=2,
             )
         )
-        return 0
+        return status
     print(
         f"study {spec.name}: {len(done.results)} runs ({done.skipped} from before, "
         f"{done.failed} failed) in {done.wall_s:.1f} s on {done.workers} worker(s)"
     )
     print(summary_table(summary).text())
     print("report: " + ", ".join(str(p) for p in files.values()))
-    return 0
+    return status
+
+
+def _json_safe(value):
+    """NaN (no interval from one run) as null: strict JSON has no NaN."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value

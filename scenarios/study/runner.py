@@ -32,6 +32,10 @@ from .worker import run_task
 EXECUTORS = ("dask", "serial")
 
 
+class SchedulerError(ValueError):
+    """The Dask scheduler given cannot be reached."""
+
+
 class StudyInterrupted(KeyboardInterrupt):
     """Ctrl-C during a study; the finished runs are on disk (``done`` of ``total``)."""
 
@@ -104,7 +108,6 @@ class Study:
             raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
         if workers is not None and not (isinstance(workers, int) and workers >= 1):
             raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
-        self.parts.mkdir(parents=True, exist_ok=True)
         todo, skipped = self.pending()
         tic = time.perf_counter()
         bar = tqdm(
@@ -152,6 +155,7 @@ class Study:
 
     def _keep(self, row: dict, bar) -> None:
         """Write one finished run at once (atomically), and count it."""
+        self.parts.mkdir(parents=True, exist_ok=True)
         path = self.parts / f"{row['key']}.parquet"
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
         pd.DataFrame([row]).to_parquet(tmp, index=False)
@@ -167,6 +171,7 @@ class Study:
             if (self.parts / f"{k}.parquet").exists()
         ]
         results = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+        self.out.mkdir(parents=True, exist_ok=True)
         tmp = self.out / f".results.{os.getpid()}.tmp"
         results.to_parquet(tmp, index=False)
         os.replace(tmp, self.out / "results.parquet")
@@ -182,7 +187,11 @@ def _dask_client(client, scheduler: str | None, workers: int | None):
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        with Client(scheduler) as c:
+        try:
+            c = Client(scheduler)
+        except (OSError, ValueError, TypeError) as exc:  # unreachable, or not an address
+            raise SchedulerError(f"cannot connect: {exc}") from None
+        with c:
             yield c
         return
     n = workers or os.cpu_count() or 1

@@ -33,6 +33,7 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,7 +46,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from controllers import CONTROLLERS, DEFAULT_WEIGHTS, RideWeights
+from controllers import DEFAULT_WEIGHTS, RideWeights
 from suspension import TruckParameters
 
 from ..scenario import ROAD_KEYS, ScenarioError, load_scenario
@@ -180,56 +181,62 @@ def load_study(name_or_path: str | Path) -> StudySpec:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise StudyError(f"study file {str(path)!r} does not exist") from None
+    except IsADirectoryError:
+        raise StudyError(f"study file {str(path)!r} is a folder") from None
     except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise StudyError(f"{path.name}: not a UTF-8 TOML file: {exc}") from None
     return study_from_dict(data, path.stem, where=path.name)
 
 
 def study_from_dict(data: dict, name: str = "study", where: str = "study") -> StudySpec:
-    """A :class:`StudySpec` from the tables of a study file, every key checked."""
+    """A :class:`StudySpec` from the tables of a study file, every key and value checked.
+
+    Everything a run could trip over is checked here, before any run starts:
+    the run settings against the scenario's, every value of every axis with
+    the validators the runs would use, and the study's size.
+    """
+    from . import checks
+
     unknown = sorted(set(data) - set(_TOP_KEYS))
     if unknown:
         raise StudyError(f"{where}: unknown key(s) {unknown}; allowed are {list(_TOP_KEYS)}")
     scenario_name = data.get("scenario", "iso-c-20")
+    if not isinstance(scenario_name, str):
+        raise StudyError(
+            f"{where}: scenario must be a shipped scenario's name or a path to a "
+            f".toml file, got {scenario_name!r}"
+        )
     try:
         scenario = load_scenario(scenario_name)
     except ScenarioError as exc:
         raise StudyError(f"{where}: scenario: {exc}") from None
-    names = data.get("controllers", list(scenario.controllers))
-    if (
-        not isinstance(names, list)
-        or not names
-        or any(n not in CONTROLLERS for n in names)
-        or len(set(names)) != len(names)
-    ):
-        raise StudyError(
-            f"{where}: controllers must be a list of distinct names from "
-            f"{list(CONTROLLERS)}, got {names!r}"
-        )
-    run = _run_table(data.get("run", {}), where)
-    axes_table = data.get("axes", {})
-    if not isinstance(axes_table, dict) or not axes_table:
-        raise StudyError(f"{where}: an [axes] table with at least one axis is required")
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise StudyError(f"{where}: description must be a string, got {description!r}")
+    names = checks.controller_names(data.get("controllers", list(scenario.controllers)), where)
+    run = checks.run_table(data.get("run", {}), scenario, names, where)
+    axes_table = checks.axes_table(data.get("axes", {}), where)
     kind = _road_type(scenario.road)
     axes = tuple(_axis(path, spec, kind, names, where) for path, spec in axes_table.items())
-    method, samples, seed = _sampling(data.get("sampling", {}), axes, where)
-    spec = StudySpec(
+    method, samples, seed = checks.sampling(data.get("sampling", {}), axes, where)
+    n_points = math.prod(len(a.values) for a in axes) if method == "grid" else samples
+    if n_points * len(names) > MAX_RUNS:
+        raise StudyError(
+            f"{where}: {n_points * len(names)} runs is more than the {MAX_RUNS} a study may hold"
+        )
+    for axis in axes:
+        checks.axis_values(axis, scenario, where)
+    return StudySpec(
         name=name,
-        scenario=str(scenario_name),
-        controllers=tuple(names),
+        scenario=scenario_name,
+        controllers=names,
         axes=axes,
         run=run,
         method=method,
         samples=samples,
         seed=seed,
-        description=str(data.get("description", "")),
+        description=description,
     )
-    n_runs = (
-        len(list(itertools.product(*(a.values for a in axes)))) if method == "grid" else samples
-    ) * len(names)
-    if n_runs > MAX_RUNS:
-        raise StudyError(f"{where}: {n_runs} runs is more than the {MAX_RUNS} a study may hold")
-    return spec
 
 
 def _road_type(road) -> str:
@@ -238,30 +245,8 @@ def _road_type(road) -> str:
     return next(k for k, cls in ROAD_CLASSES.items() if type(road) is cls)
 
 
-def _run_table(table, where: str) -> dict:
-    if not isinstance(table, dict):
-        raise StudyError(f"{where}: [run] must be a table")
-    unknown = sorted(set(table) - set(RUN_KEYS))
-    if unknown:
-        raise StudyError(
-            f"{where}: unknown key(s) {unknown} in [run]; allowed are {list(RUN_KEYS)}"
-        )
-    run = {"engine": "fixed-step", **table}
-    if run["engine"] not in ENGINES:
-        raise StudyError(
-            f"{where}: run.engine must be one of {list(ENGINES)}, got {run['engine']!r}"
-        )
-    for key in ("duration", "force_limit", "travel_limit", "sample_time"):
-        v = run.get(key)
-        if v is not None and not (
-            isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v > 0
-        ):
-            raise StudyError(f"{where}: run.{key} must be a finite number > 0, got {v!r}")
-    return run
-
-
 def _axis(path: str, spec, road_type: str, names, where: str) -> Axis:
-    """One axis from its path and value specification, both checked."""
+    """One axis from its path and value specification (shape checked; values later)."""
     head, _, tail = path.partition(".")
     valid = (
         (head == "road" and tail in ROAD_KEYS[road_type])
@@ -282,52 +267,6 @@ def _axis(path: str, spec, road_type: str, names, where: str) -> Axis:
         return Axis(path, tuple(spec))
     if not isinstance(spec, dict):
         raise StudyError(f"{where}: axis {path!r} must be a list or a table, got {spec!r}")
-    if set(spec) == {"from", "to"}:
-        lo, hi = spec["from"], spec["to"]
-        if not (isinstance(lo, int) and isinstance(hi, int) and lo <= hi):
-            raise StudyError(f"{where}: axis {path!r}: from and to must be integers, from <= to")
-        return Axis(path, tuple(range(lo, hi + 1)), low=lo, high=hi + 1, integer=True)
-    keys = set(spec) - {"log"}
-    lo, hi = spec.get("low"), spec.get("high")
-    if not (
-        keys in ({"low", "high"}, {"low", "high", "n"})
-        and all(isinstance(v, (int, float)) and np.isfinite(v) for v in (lo, hi))
-        and lo < hi
-    ):
-        raise StudyError(
-            f"{where}: axis {path!r} must be a list, {{from, to}}, {{low, high}} or "
-            f"{{low, high, n}} with low < high, got {spec!r}"
-        )
-    if "n" not in spec:
-        return Axis(path, (), low=float(lo), high=float(hi))
-    n = spec["n"]
-    if not (isinstance(n, int) and n >= 2):
-        raise StudyError(f"{where}: axis {path!r}: n must be an integer >= 2, got {n!r}")
-    grid = np.geomspace(lo, hi, n) if spec.get("log") else np.linspace(lo, hi, n)
-    return Axis(path, tuple(float(g) for g in grid), low=float(lo), high=float(hi))
+    from .checks import axis_range
 
-
-def _sampling(table, axes, where: str) -> tuple[str, int, int]:
-    if not isinstance(table, dict):
-        raise StudyError(f"{where}: [sampling] must be a table")
-    method = table.get("method", "grid")
-    if method not in SAMPLING_METHODS:
-        raise StudyError(
-            f"{where}: sampling.method must be one of {list(SAMPLING_METHODS)}, got {method!r}"
-        )
-    samples, seed = table.get("samples", 0), table.get("seed", 0)
-    if method == "grid":
-        open_axes = [a.path for a in axes if a.sampled]
-        if open_axes:
-            raise StudyError(
-                f"{where}: a grid needs values on every axis; {open_axes} give only "
-                "a range (add n, or sample randomly)"
-            )
-    elif not (isinstance(samples, int) and samples >= 1):
-        raise StudyError(
-            f"{where}: sampling.samples must be an integer >= 1 for {method!r} "
-            f"sampling, got {samples!r}"
-        )
-    if not (isinstance(seed, int) and seed >= 0):
-        raise StudyError(f"{where}: sampling.seed must be an integer >= 0, got {seed!r}")
-    return method, samples, seed
+    return axis_range(path, spec, where, MAX_RUNS)

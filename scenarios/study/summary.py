@@ -22,6 +22,19 @@ METRICS = {
     "actuator_rms": "force rms N",
 }
 CONFIDENCE = 0.95
+SUMMARY_COLUMNS = (
+    "controller",
+    "metric",
+    "n",
+    "mean",
+    "std",
+    "ci_low",
+    "ci_high",
+    "diff_mean",
+    "diff_ci_low",
+    "diff_ci_high",
+    "rel_mean",
+)
 
 
 def interval(values) -> tuple[float, float, float, float, int]:
@@ -54,6 +67,8 @@ def summarize(
     rel_mean (the mean difference over the reference's mean, per cent).
     """
     ok = results[results["error"] == ""] if "error" in results else results
+    if ok.empty:  # every run failed: nothing to summarise
+        return pd.DataFrame(columns=[*([by] if by else []), *SUMMARY_COLUMNS])
     axes = axis_columns(ok)
     groups = [(None, ok)] if by is None else list(ok.groupby(by, sort=True))
     rows = []

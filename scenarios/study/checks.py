@@ -1,0 +1,222 @@
+"""The checks of a study file: everything a run could trip over, found before any run.
+
+Each check raises :class:`~scenarios.study.spec.StudyError` naming the file
+and the key (or axis and value) at fault, with the validators the runs
+themselves use — so a typo is reported at once, not as thousands of failed
+runs on a cluster.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controllers import CONTROLLERS, DEFAULT_WEIGHTS
+
+from ..plan import PlanError, check_run_plan
+from ..scenario import Scenario, ScenarioError, road_from_table
+from .spec import ENGINES, RUN_KEYS, SAMPLING_METHODS, Axis, StudyError
+from .worker import truck_parameters
+
+_SAMPLING_KEYS = ("method", "samples", "seed")
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def controller_names(names, where: str) -> tuple[str, ...]:
+    """The study's controllers: a non-empty list of distinct known names."""
+    if (
+        not isinstance(names, list)
+        or not names
+        or any(n not in CONTROLLERS for n in names)
+        or len(set(names)) != len(names)
+    ):
+        raise StudyError(
+            f"{where}: controllers must be a list of distinct names from "
+            f"{list(CONTROLLERS)}, got {names!r}"
+        )
+    return tuple(names)
+
+
+def run_table(table, scenario: Scenario, names, where: str) -> dict:
+    """The [run] table, typed and checked against the scenario it overrides."""
+    if not isinstance(table, dict):
+        raise StudyError(f"{where}: [run] must be a table")
+    unknown = sorted(set(table) - set(RUN_KEYS))
+    if unknown:
+        raise StudyError(
+            f"{where}: unknown key(s) {unknown} in [run]; allowed are {list(RUN_KEYS)}"
+        )
+    run = {"engine": "fixed-step", **table}
+    if run["engine"] not in ENGINES:
+        raise StudyError(
+            f"{where}: run.engine must be one of {list(ENGINES)}, got {run['engine']!r}"
+        )
+    for key in ("duration", "force_limit", "travel_limit", "sample_time"):
+        v = run.get(key)
+        if v is not None and not (_is_number(v) and v > 0):
+            raise StudyError(f"{where}: run.{key} must be a finite number > 0, got {v!r}")
+    duration = run.get("duration", scenario.duration)
+    skip = run.get("skip")
+    if skip is not None and not (_is_number(skip) and 0 <= skip < duration):
+        raise StudyError(
+            f"{where}: run.skip must be a number in [0, run.duration = "
+            f"{duration:g}) s, got {skip!r}"
+        )
+    try:
+        check_run_plan(
+            names,
+            duration,
+            run.get("sample_time", scenario.sample_time),
+            run.get("force_limit", scenario.force_limit),
+            run.get("travel_limit", scenario.travel_limit),
+        )
+    except PlanError as exc:
+        raise StudyError(f"{where}: run.{exc.parameter}: {exc}") from None
+    return run
+
+
+def axes_table(table, where: str) -> dict:
+    """The [axes] table: dotted parameter paths, written in quotes."""
+    if not isinstance(table, dict) or not table:
+        raise StudyError(f"{where}: an [axes] table with at least one axis is required")
+    for path, spec in table.items():
+        if (
+            "." not in path
+            and isinstance(spec, dict)
+            and spec
+            and not set(spec) & {"from", "to", "low", "high", "n", "log"}
+        ):
+            first = next(iter(spec))
+            raise StudyError(
+                f"{where}: axis {path}.{first}: write the parameter path in quotes, "
+                f'"{path}.{first}" = ..., or TOML reads it as a table {path!r}'
+            )
+    return table
+
+
+def axis_range(path: str, spec: dict, where: str, max_runs: int) -> Axis:
+    """An axis given as ``{from, to}``, ``{low, high}`` or ``{low, high, n[, log]}``."""
+    if set(spec) == {"from", "to"}:
+        lo, hi = spec["from"], spec["to"]
+        if not (
+            isinstance(lo, int)
+            and isinstance(hi, int)
+            and not isinstance(lo, bool)
+            and not isinstance(hi, bool)
+            and lo <= hi
+        ):
+            raise StudyError(
+                f"{where}: axis {path!r}: from and to must be integers, from <= to, got {spec!r}"
+            )
+        if hi - lo + 1 > max_runs:
+            raise StudyError(
+                f"{where}: axis {path!r} has {hi - lo + 1} values, more than the "
+                f"{max_runs} runs a study may hold"
+            )
+        return Axis(path, tuple(range(lo, hi + 1)), low=lo, high=hi + 1, integer=True)
+    keys = set(spec) - {"log"}
+    lo, hi, log = spec.get("low"), spec.get("high"), spec.get("log", False)
+    if not (
+        keys in ({"low", "high"}, {"low", "high", "n"})
+        and _is_number(lo)
+        and _is_number(hi)
+        and lo < hi
+    ):
+        raise StudyError(
+            f"{where}: axis {path!r} must be a list, {{from, to}}, {{low, high}} or "
+            f"{{low, high, n}} with finite low < high, got {spec!r}"
+        )
+    if not isinstance(log, bool) or (log and lo <= 0):
+        raise StudyError(
+            f"{where}: axis {path!r}: log must be true or false, and log spacing "
+            f"needs low > 0; got log = {log!r}, low = {lo!r}"
+        )
+    if "n" not in spec:
+        return Axis(path, (), low=float(lo), high=float(hi))
+    n = spec["n"]
+    if not (isinstance(n, int) and not isinstance(n, bool) and 2 <= n <= max_runs):
+        raise StudyError(
+            f"{where}: axis {path!r}: n must be an integer from 2 to {max_runs}, got {n!r}"
+        )
+    grid = np.geomspace(lo, hi, n) if log else np.linspace(lo, hi, n)
+    return Axis(path, tuple(float(g) for g in grid), low=float(lo), high=float(hi))
+
+
+def sampling(table, axes, where: str) -> tuple[str, int, int]:
+    """(method, samples, seed) of the [sampling] table."""
+    if not isinstance(table, dict):
+        raise StudyError(f"{where}: [sampling] must be a table")
+    unknown = sorted(set(table) - set(_SAMPLING_KEYS))
+    if unknown:
+        raise StudyError(
+            f"{where}: unknown key(s) {unknown} in [sampling]; allowed are {list(_SAMPLING_KEYS)}"
+        )
+    method = table.get("method", "grid")
+    if method not in SAMPLING_METHODS:
+        raise StudyError(
+            f"{where}: sampling.method must be one of {list(SAMPLING_METHODS)}, got {method!r}"
+        )
+    samples, seed = table.get("samples", 0), table.get("seed", 0)
+    if method == "grid":
+        if "samples" in table:
+            raise StudyError(
+                f"{where}: sampling.samples is for random or lhs sampling; a grid "
+                "runs every combination of the axes' values"
+            )
+        open_axes = [a.path for a in axes if a.sampled]
+        if open_axes:
+            raise StudyError(
+                f"{where}: a grid needs values on every axis; {open_axes} give only "
+                "a range (add n, or sample randomly)"
+            )
+    elif not (isinstance(samples, int) and not isinstance(samples, bool) and samples >= 1):
+        raise StudyError(
+            f"{where}: sampling.samples must be an integer >= 1 for {method!r} "
+            f"sampling, got {samples!r}"
+        )
+    if not (isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0):
+        raise StudyError(f"{where}: sampling.seed must be an integer >= 0, got {seed!r}")
+    return method, samples, seed
+
+
+def axis_values(axis: Axis, scenario: Scenario, where: str) -> None:
+    """Every value of ``axis`` checked by the validator a run would use.
+
+    For a range only its ends are checked (sampled values lie between them).
+    """
+    head, _, tail = axis.path.partition(".")
+    values = axis.values or (axis.low, axis.high - (1 if axis.integer else 0))
+    road_table = _road_table(scenario)
+    for value in values:
+        if isinstance(value, (list, dict)) or value is None:
+            raise StudyError(
+                f"{where}: axis {axis.path!r}: a value must be a number or a string, got {value!r}"
+            )
+        try:
+            if head == "road":
+                road_from_table({**road_table, tail: value}, where)
+            elif head == "truck":
+                truck_parameters({axis.path: value})
+            elif head in DEFAULT_WEIGHTS:
+                DEFAULT_WEIGHTS[head].replace(**{tail: value})
+            elif not (_is_number(value) and value > 0):  # run.force_limit, run.travel_limit
+                raise ValueError(f"must be a finite number > 0, got {value!r}")
+        except (ValueError, TypeError) as exc:
+            message = str(exc).replace(f"{where}: ", "")
+            raise StudyError(f"{where}: axis {axis.path!r} = {value!r}: {message}") from None
+
+
+def _road_table(scenario: Scenario) -> dict:
+    """The scenario file's [road] table (the one the study's road axes change)."""
+    import tomllib
+
+    if scenario.source is None:
+        raise StudyError(f"scenario {scenario.name!r} has no file to read its road from")
+    try:
+        return tomllib.loads(scenario.source.read_text(encoding="utf-8"))["road"]
+    except (OSError, KeyError, tomllib.TOMLDecodeError) as exc:  # pragma: no cover
+        raise ScenarioError(f"{scenario.source}: {exc}") from None
