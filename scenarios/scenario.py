@@ -166,16 +166,16 @@ class Scenario:
     def from_dict(cls, data: dict, name: str = "scenario", source: Path | None = None) -> Scenario:
         """A scenario from the tables of a scenario file (every key and value checked)."""
         where = source.name if source else name
-        _only(data, TOP_KEYS, where, "top level")
+        check_keys(data, TOP_KEYS, where, "top level")
         road = road_from_table(data.get("road"), where)
         run = _run(data.get("run", {}), where)
         model = data.get("model", {})
-        _only(model, ("actuators",), where, "[model]")
+        check_keys(model, ("actuators",), where, "[model]")
         from suspension.model import ELEMENTS
 
         actuators = _names(model, "actuators", ("13", "23"), ELEMENTS, where, "model")
         ctrl = data.get("controllers", {})
-        _only(ctrl, CONTROLLER_KEYS, where, "[controllers]")
+        check_keys(ctrl, CONTROLLER_KEYS, where, "[controllers]")
         from controllers import CONTROLLERS
 
         names = _names(ctrl, "names", cls.controllers, CONTROLLERS, where, "controllers")
@@ -206,14 +206,14 @@ class Scenario:
         )
 
 
-def _only(table, allowed, where: str, what: str) -> None:
+def check_keys(table, allowed, where: str, what: str, error: type | None = None) -> None:
+    """Refuse a non-table or unknown keys, naming ``where`` (the file) and ``what``."""
+    error = ScenarioError if error is None else error
     if not isinstance(table, dict):
-        raise ScenarioError(f"{where}: {what} must be a table, got {table!r}")
+        raise error(f"{where}: {what} must be a table, got {table!r}")
     unknown = sorted(set(table) - set(allowed))
     if unknown:
-        raise ScenarioError(
-            f"{where}: unknown key(s) {unknown} in {what}; allowed are {sorted(allowed)}"
-        )
+        raise error(f"{where}: unknown key(s) {unknown} in {what}; allowed are {sorted(allowed)}")
 
 
 def _number(value, key: str, where: str) -> float:
@@ -253,7 +253,7 @@ def road_from_table(table, where: str) -> Road:
         raise ScenarioError(f"{where}: road.type must be one of {sorted(ROAD_KEYS)}, got {kind!r}")
     allowed = ROAD_KEYS[kind]
     options = {k: v for k, v in table.items() if k != "type"}
-    _only(options, tuple(allowed), where, f"[road] of type {kind!r}")
+    check_keys(options, tuple(allowed), where, f"[road] of type {kind!r}")
     kwargs = {
         allowed[k][0]: _typed(v, allowed[k][1], f"road.{k}", where) for k, v in options.items()
     }
@@ -265,7 +265,7 @@ def road_from_table(table, where: str) -> Road:
 
 def _run(table, where: str) -> dict:
     """The [run] table's values, defaults filled in, as Scenario fields."""
-    _only(table, tuple(RUN_KEYS), where, "[run]")
+    check_keys(table, tuple(RUN_KEYS), where, "[run]")
     values = {**RUN_KEYS, **table}
     for key in ("duration", "force_limit", "travel_limit"):
         values[key] = _positive(values[key], f"run.{key}", where)

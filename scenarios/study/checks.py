@@ -15,7 +15,7 @@ import numpy as np
 from controllers import CONTROLLERS, DEFAULT_WEIGHTS
 
 from ..plan import PlanError, check_run_plan
-from ..scenario import Scenario, ScenarioError, road_from_table
+from ..scenario import Scenario, ScenarioError, check_keys, road_from_table
 from .spec import ENGINES, RUN_KEYS, SAMPLING_METHODS, Axis, StudyError
 from .worker import truck_parameters
 
@@ -43,13 +43,7 @@ def controller_names(names, where: str) -> tuple[str, ...]:
 
 def run_table(table, scenario: Scenario, names, where: str) -> dict:
     """The [run] table, typed and checked against the scenario it overrides."""
-    if not isinstance(table, dict):
-        raise StudyError(f"{where}: [run] must be a table")
-    unknown = sorted(set(table) - set(RUN_KEYS))
-    if unknown:
-        raise StudyError(
-            f"{where}: unknown key(s) {unknown} in [run]; allowed are {list(RUN_KEYS)}"
-        )
+    check_keys(table, RUN_KEYS, where, "[run]", StudyError)
     run = {"engine": "fixed-step", **table}
     if run["engine"] not in ENGINES:
         raise StudyError(
@@ -148,13 +142,7 @@ def axis_range(path: str, spec: dict, where: str, max_runs: int) -> Axis:
 
 def sampling(table, axes, where: str) -> tuple[str, int, int]:
     """(method, samples, seed) of the [sampling] table."""
-    if not isinstance(table, dict):
-        raise StudyError(f"{where}: [sampling] must be a table")
-    unknown = sorted(set(table) - set(_SAMPLING_KEYS))
-    if unknown:
-        raise StudyError(
-            f"{where}: unknown key(s) {unknown} in [sampling]; allowed are {list(_SAMPLING_KEYS)}"
-        )
+    check_keys(table, _SAMPLING_KEYS, where, "[sampling]", StudyError)
     method = table.get("method", "grid")
     if method not in SAMPLING_METHODS:
         raise StudyError(

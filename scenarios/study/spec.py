@@ -49,7 +49,7 @@ else:  # pragma: no cover
 from controllers import DEFAULT_WEIGHTS, RideWeights
 from suspension import TruckParameters
 
-from ..scenario import ROAD_KEYS, ScenarioError, load_scenario
+from ..scenario import ROAD_KEYS, ScenarioError, check_keys, load_scenario
 
 #: Where the shipped study files live.
 STUDY_LIBRARY = Path(__file__).resolve().parents[1] / "studies"
@@ -197,9 +197,7 @@ def study_from_dict(data: dict, name: str = "study", where: str = "study") -> St
     """
     from . import checks
 
-    unknown = sorted(set(data) - set(_TOP_KEYS))
-    if unknown:
-        raise StudyError(f"{where}: unknown key(s) {unknown}; allowed are {list(_TOP_KEYS)}")
+    check_keys(data, _TOP_KEYS, where, "top level", StudyError)
     scenario_name = data.get("scenario", "iso-c-20")
     if not isinstance(scenario_name, str):
         raise StudyError(
