@@ -135,8 +135,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--sample-time",
         type=_positive,
         default=None,
-        help="controller sample time in s (default per design: MPC "
-        f"{defaults.MPC_SAMPLE_TIME:g}, others {defaults.SAMPLE_TIME:g})",
+        help="controller sample time in s, a multiple of the "
+        f"{defaults.CLOSED_LOOP_OUTPUT_INTERVAL * 1e3:g} ms output interval (default per design: "
+        f"MPC {defaults.MPC_SAMPLE_TIME:g}, others {defaults.SAMPLE_TIME:g})",
     )
     cmp_.add_argument(
         "--force-limit",

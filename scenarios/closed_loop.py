@@ -66,7 +66,8 @@ def samples_per_period(
     if hold < 1 or abs(hold * dt_out - sample_time) > 1e-9:
         raise ValueError(
             f"sample_time = {sample_time:g} s must be a whole multiple of the "
-            f"output interval dt_out = {dt_out:g} s"
+            f"output interval dt_out = {dt_out:g} s (e.g. {2 * dt_out:g} or {5 * dt_out:g} s; or "
+            "pass a dt_out that divides it)"
         )
     if sample_time >= t_end:
         raise ValueError(

@@ -16,6 +16,7 @@ from pathlib import Path
 from suspension import FORMULATIONS, SimulationError, TruckModel, defaults, simulate
 from suspension.model import ELEMENTS
 from suspension.outputs import check_output_file, check_output_folder, check_plot_file
+from suspension.ride import result_implausible
 from suspension.tables import Table
 
 from .roads import make_road
@@ -101,6 +102,7 @@ def simulate_command(args: argparse.Namespace) -> int:
 def _print_simulation(args: argparse.Namespace, model, road, result) -> None:
     st = result.stats
     summary = result.ride_summary()
+    warnings = result_implausible(result)
     if args.json:
         print(
             json.dumps(
@@ -121,6 +123,7 @@ def _print_simulation(args: argparse.Namespace, model, road, result) -> None:
                     **summary,
                     "csv": args.save,
                     "plot": args.plot,
+                    "warnings": warnings,
                 },
                 indent=2,
             )
@@ -153,6 +156,8 @@ def _print_simulation(args: argparse.Namespace, model, road, result) -> None:
         print(f"time histories: {args.save}")
     if args.plot:
         print(f"plot: {args.plot}")
+    for line in warnings:
+        print(f"warning: {line}")
 
 
 def _names(text: str, flag: str) -> list[str]:

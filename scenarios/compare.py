@@ -8,6 +8,7 @@ from tqdm.auto import tqdm
 
 from controllers import make_controller
 from suspension import TruckModel
+from suspension.ride import implausible
 from suspension.roads import Road
 from suspension.tables import Table
 
@@ -124,20 +125,12 @@ def warnings_for(runs: dict[str, ClosedLoopResult]) -> list[str]:
     out = []
     for name, run in runs.items():
         sc = run.scorecard
-        for side, peak in (("rear", sc.travel_peak_rear), ("front", sc.travel_peak_front)):
-            if peak > sc.travel_limit:
-                out.append(
-                    f"{name}: {side} suspension travel {1e3 * peak:.1f} mm is beyond "
-                    f"the {1e3 * sc.travel_limit:g} mm limit (the springs would hit "
-                    "their stops)"
-                )
-        for side, low in (("rear", sc.tyre_load_min_rear), ("front", sc.tyre_load_min_front)):
-            if low < 0:
-                out.append(
-                    f"{name}: {side} tyre load falls to {low / 1e3:.1f} kN: the linear "
-                    "tyre pulls the wheel onto the road, so these scores are not "
-                    "physical"
-                )
+        lines = implausible(
+            (sc.travel_peak_rear, sc.travel_peak_front),
+            (sc.tyre_load_min_rear, sc.tyre_load_min_front),
+            sc.travel_limit,
+        )
+        out += [f"{name}: {line}" for line in lines]
     return out
 
 
@@ -158,7 +151,11 @@ def to_records(runs: dict[str, ClosedLoopResult]) -> list[dict]:
             "integrator_steps": run.result.stats.steps,
             "fallback_steps": len(run.events),
             "skip_s": run.skip,
-            **{f"solve_{k}_s": v for k, v in run.solve_times.items()},
+            **{
+                f"solve_{k}_s": v
+                for k, v in run.solve_times.items()
+                if k in ("median", "p95", "p99", "max")
+            },
         }
         for name, run in runs.items()
     ]

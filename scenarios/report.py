@@ -168,18 +168,22 @@ def _write_files(runs, folder: Path, title: str, reference: str, missing) -> Non
 
 @contextlib.contextmanager
 def _folder_lock(out: Path):
-    """An exclusive lock beside ``out`` (POSIX advisory lock; none elsewhere)."""
+    """An exclusive lock on the folder that holds ``out``: no lock file is left behind.
+
+    A POSIX advisory lock on the parent folder itself (Linux and macOS lock
+    directories too); no lock elsewhere.
+    """
     try:
         import fcntl
     except ImportError:  # pragma: no cover - not POSIX
         yield
         return
-    with open(out.parent / f".{out.name}.lock", "w") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
+    fd = os.open(out.parent, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing the descriptor releases the lock
 
 
 def _umask() -> int:

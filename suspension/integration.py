@@ -314,6 +314,7 @@ class PlantIntegration:
         flag = _SUNDIALS_FLAG.search(error)
         messages = _MESSAGE.findall(log)
         reason = messages[-1].strip() if messages else (flag.group(1) if flag else error)
+        reason = re.sub(r",\s*,", ",", reason)  # SUNDIALS leaves an empty field in some messages
         if flag and flag.group(1) not in reason:
             reason = f"{flag.group(1)}: {reason}"
         t_fail = h = None

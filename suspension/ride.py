@@ -159,6 +159,38 @@ class RideScorecard:
         return asdict(self)
 
 
+def implausible(
+    travel_peaks: tuple[float, float], tyre_minima: tuple[float, float], travel_limit: float
+) -> list[str]:
+    """A line for every part of a run that a real truck could not do.
+
+    Peak suspension travel (rear, front) beyond ``travel_limit`` (the springs
+    would hit their stops), and a minimum tyre load (rear, front) below zero
+    (the linear tyre pulls the wheel onto the road).
+    """
+    out = []
+    for side, peak in zip(("rear", "front"), travel_peaks):
+        if peak > travel_limit:
+            out.append(
+                f"{side} suspension travel {1e3 * peak:.1f} mm is beyond the "
+                f"{1e3 * travel_limit:g} mm limit (the springs would hit their stops)"
+            )
+    for side, low in zip(("rear", "front"), tyre_minima):
+        if low < 0:
+            out.append(
+                f"{side} tyre load falls to {low / 1e3:.1f} kN: the linear tyre pulls the "
+                "wheel onto the road, so these numbers are not physical"
+            )
+    return out
+
+
+def result_implausible(result: SimulationResult, travel_limit: float = TRAVEL_LIMIT) -> list[str]:
+    """:func:`implausible` of a whole simulation result."""
+    travel = np.max(np.abs(result.signals(["x13", "x23"])), axis=0)
+    tyres = np.min(result.tyre_loads, axis=0)
+    return implausible(tuple(travel), tuple(tyres), travel_limit)
+
+
 def weighted_seat_acceleration(result: SimulationResult) -> np.ndarray:
     """The ISO 2631-1 W_k-weighted seat acceleration of a run (m/s²), every output time."""
     dt = float(result.t[1] - result.t[0])

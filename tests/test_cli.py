@@ -224,3 +224,12 @@ def test_python_and_command_line_score_the_same_window(tmp_path, capsys):
         run = run_closed_loop(model, sc.road, make_controller(name, model, road=sc.road), 2.0)
         assert run.skip == defaults.scoring_skip(2.0) == cli[name]["skip_s"] > 0
         assert run.scorecard.a_w == pytest.approx(cli[name]["a_w"], rel=1e-9)
+
+
+def test_simulate_says_when_the_numbers_are_not_physical(capsys):
+    # a 50 mm bump at 20 m/s throws the passive truck's wheels: the linear tyres pull
+    assert main(["simulate", "--road", "bump", "--t-end", "3", "--plot", "", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert any("tyre load falls to" in w for w in out["warnings"])
+    assert main(["simulate", "--road", "paper", "--t-end", "2", "--plot", "", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["warnings"] == []

@@ -113,11 +113,8 @@ def test_two_comparisons_on_one_folder_leave_one_consistent_report(tmp_path):
         "comparison.png",
         "scorecard.png",
     }
-    # no staging folders are left behind
-    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".shared")) in (
-        [],
-        [".shared.lock"],
-    )
+    # no staging folders or lock files are left behind
+    assert not [p.name for p in tmp_path.iterdir() if p.name.startswith(".shared")]
 
 
 @pytest.mark.skipif(os.name != "posix", reason="SIGINT delivery is POSIX")

@@ -61,17 +61,7 @@ def _count(text: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.scheduler and args.executor == "serial":
-        raise ValueError("--scheduler runs on Dask; it cannot go with --executor serial")
-    if args.scheduler and args.workers:
-        raise ValueError(
-            "--workers sizes the embedded cluster; an existing cluster (--scheduler) has its own"
-        )
-    spec = load_study(args.study)
-    try:
-        study = Study(spec, args.out if args.out is not None else f"study-{spec.name}")
-    except OutputPathError as exc:
-        raise ValueError(f"--out: {exc}") from None
+    spec, study = _study(args)
     try:
         done = study.run(
             executor=args.executor,
@@ -131,3 +121,19 @@ def _json_safe(value):
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value
+
+
+def _study(args: argparse.Namespace):
+    """The study file's spec and the :class:`Study` the arguments ask for (checked)."""
+    if args.scheduler and args.executor == "serial":
+        raise ValueError("--scheduler runs on Dask; it cannot go with --executor serial")
+    if args.scheduler and args.workers:
+        raise ValueError(
+            "--workers sizes the embedded cluster; an existing cluster (--scheduler) has its own"
+        )
+    spec = load_study(args.study)
+    try:
+        study = Study(spec, args.out if args.out is not None else f"study-{spec.name}")
+    except OutputPathError as exc:
+        raise ValueError(f"--out: {exc}") from None
+    return spec, study

@@ -64,6 +64,14 @@ class StudyRun:
     def results_path(self) -> Path:
         return self.out / "results.parquet"
 
+    def write_report(self, title: str | None = None) -> dict[str, Path]:
+        """summary.csv, summary.md and the pictures in the study folder (as ``study`` does)."""
+        from .report import write_study_report
+
+        return write_study_report(
+            self.results, self.out, title or self.spec.description or self.spec.name
+        )
+
 
 class Study:
     """A study to run (see :mod:`scenarios.study.spec` for what it is).
