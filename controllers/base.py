@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -17,7 +18,7 @@ from suspension.sampled import LinearFeedback
 def check_sample_time(sample_time: float) -> float:
     """``sample_time`` as a float if it is a finite number > 0 s, else a ValueError."""
     if not (
-        isinstance(sample_time, (int, float))
+        isinstance(sample_time, numbers.Real)
         and not isinstance(sample_time, bool)
         and math.isfinite(sample_time)
         and sample_time > 0

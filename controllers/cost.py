@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,7 +68,7 @@ class RideWeights:
             v = getattr(self, f.name)
             strict = f.name in ("effort", "travel_scale", "force_scale")
             ok = (
-                isinstance(v, (int, float))
+                isinstance(v, numbers.Real)
                 and not isinstance(v, bool)
                 and math.isfinite(v)
                 and (v > 0 if strict else v >= 0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 
 import control
@@ -38,7 +39,7 @@ class HInfShaping:
 
     def __post_init__(self):
         for name, v in self.__dict__.items():
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+            if not (isinstance(v, numbers.Real) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
         if self.rolloff < 1:
             raise ValueError(f"rolloff must be >= 1, got {self.rolloff!r}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 import time
 from dataclasses import dataclass
 
@@ -50,7 +51,7 @@ def samples_per_period(
     """
     for name, value in (("t_end", t_end), ("sample_time", sample_time), ("dt_out", dt_out)):
         if not (
-            isinstance(value, (int, float))
+            isinstance(value, numbers.Real)
             and not isinstance(value, bool)
             and math.isfinite(value)
             and value > 0
@@ -68,6 +69,12 @@ def samples_per_period(
             f"sample_time = {sample_time:g} s must be a whole multiple of the "
             f"output interval dt_out = {dt_out:g} s (e.g. {2 * dt_out:g} or {5 * dt_out:g} s; or "
             "pass a dt_out that divides it)"
+        )
+    intervals = t_end / dt_out
+    if abs(intervals - round(intervals)) > 1e-6 * max(intervals, 1.0):
+        # a grid that does not fit would be stretched, and the controller sampled off beat
+        raise ValueError(
+            f"t_end = {t_end:g} s must be a whole number of dt_out = {dt_out:g} s output intervals"
         )
     if sample_time >= t_end:
         raise ValueError(

@@ -17,6 +17,7 @@ located: the slope jump costs one step's local accuracy.
 
 from __future__ import annotations
 
+import math
 import time
 import weakref
 
@@ -29,6 +30,8 @@ from .result import SimulationResult
 from .sampled import ClosedLoopEngine, Feedback, LinearFeedback
 from .signals import signal_function
 
+#: Longest Runge–Kutta step the engine takes unless told otherwise (s).
+MAX_STEP = 0.002
 #: Compiled sample steps per truck: {model: {(outputs per sample, h, substeps): function}}.
 _STEP_FUNCTIONS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -47,18 +50,35 @@ class FixedStepEngine(ClosedLoopEngine):
     name = "fixed-step"
     compiles_linear_loops = True
 
-    def __init__(self, plant: PlantIntegration, substeps: int = 1) -> None:
+    def __init__(self, plant: PlantIntegration, substeps: int | None = None) -> None:
         if plant.formulation.name != "state-space":
             raise ValueError(
                 f"the fixed-step engine integrates the state-space form; "
                 f"got formulation {plant.formulation.name!r}"
             )
-        if not (isinstance(substeps, int) and substeps >= 1):
-            raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+        if substeps is not None and not (isinstance(substeps, int) and substeps >= 1):
+            raise ValueError(f"substeps must be None or an integer >= 1, got {substeps!r}")
         super().__init__(plant)
-        self.substeps = substeps
-        # built once per truck and step layout, shared by every engine on that truck
+        self._requested = substeps
+        self.substeps = substeps or 1
+        # the functions are built once per truck and step layout and shared; the buffers
+        # they are called through are this engine's own (safe with threads)
         self._steps = _STEP_FUNCTIONS.setdefault(plant.model, {})
+        self._calls: dict[tuple, BufferedFunction] = {}
+
+    def _use_output_interval(self, dt: float) -> float:
+        """Set the Runge–Kutta steps per output interval for ``dt``; returns the step h.
+
+        Unless given, as many as keep h ≤ :data:`MAX_STEP` (the accuracy the
+        engine is tested at).
+        """
+        self.substeps = self._requested or max(1, math.ceil(dt / MAX_STEP - 1e-9))
+        return dt / self.substeps
+
+    def _call(self, key: tuple) -> BufferedFunction:
+        if key not in self._calls:
+            self._calls[key] = BufferedFunction(self._steps[key])
+        return self._calls[key]
 
     def _rk4(self, x: ca.SX, a: ca.SX, U: ca.SX, n_out: int, h: float):
         """RK4 over n_out output intervals under held forces a: (outputs, end state)."""
@@ -94,9 +114,8 @@ class FixedStepEngine(ClosedLoopEngine):
             U = ca.SX.sym("U", m.n_road, 2 * n_out * self.substeps + 1)
             X, x = self._rk4(x0, a, U, n_out, h)
             p, v = m.full_coordinates(x[:nq], x[nq:])
-            fn = ca.Function("rk4_sample", [x0, a, U], [X, p, v], {"cse": True})
-            self._steps[key] = BufferedFunction(fn)
-        return self._steps[key]
+            self._steps[key] = ca.Function("rk4_sample", [x0, a, U], [X, p, v], {"cse": True})
+        return self._call(key)
 
     def run_linear(
         self, grid: np.ndarray, hold: int, law: LinearFeedback, force_limit: float, p0=None, v0=None
@@ -114,7 +133,7 @@ class FixedStepEngine(ClosedLoopEngine):
                 f"run_linear needs a whole number of samples: {grid.size - 1} "
                 f"output intervals are not a multiple of {hold}"
             )
-        h = float(grid[1] - grid[0]) / self.substeps
+        h = self._use_output_interval(float(grid[1] - grid[0]))
         tic = time.perf_counter()
         x0, _ = plant.initial_state(p0, v0, float(grid[0]), np.zeros(m.n_a))
         stride = 2 * self.substeps * hold
@@ -162,7 +181,7 @@ class FixedStepEngine(ClosedLoopEngine):
         n_c, ny, n_a = law.A.shape[0], len(law.measurements), m.n_a
         key = ("linear", hold, h, self.substeps, law.measurements, n_c)
         if key in self._steps:
-            return self._steps[key]
+            return self._call(key)
         nq = len(m.state_space_indices)
         state = ca.SX.sym("state", 2 * nq + n_c + n_a)
         U = ca.SX.sym("U", m.n_road, 2 * hold * self.substeps + 1)
@@ -182,20 +201,19 @@ class FixedStepEngine(ClosedLoopEngine):
         xc_next = ca.mtimes(A, xc) + ca.mtimes(B, y) + ca.mtimes(E, a) + ca.mtimes(F, a_prev)
         X, x_next = self._rk4(x, a, U, hold, h)
         saturated = ca.mmax(ca.fabs(cmd)) > limit if n_a else ca.SX(0)
-        fn = ca.Function(
+        self._steps[key] = ca.Function(
             "closed_loop_sample",
             [state, U, P],
             [ca.vertcat(x_next, xc_next, a), X, a, saturated],
             {"cse": True},
         )
-        self._steps[key] = BufferedFunction(fn)
-        return self._steps[key]
+        return self._call(key)
 
     def run(self, grid, hold, feedback: Feedback, p0=None, v0=None) -> SimulationResult:
         plant, n_a = self.plant, self.plant.model.n_a
         if not (isinstance(hold, (int, np.integer)) and hold >= 1):
             raise ValueError(f"hold must be an integer >= 1, got {hold!r}")
-        h = float(grid[1] - grid[0]) / self.substeps
+        h = self._use_output_interval(float(grid[1] - grid[0]))
         tic = time.perf_counter()
         x, _ = plant.initial_state(p0, v0, float(grid[0]), np.zeros(n_a))
         stride = 2 * self.substeps
@@ -218,7 +236,7 @@ class FixedStepEngine(ClosedLoopEngine):
             a_prev = a_values[k : k + n] = self._forces(
                 feedback, float(grid[k]), p, v, U[:, k * stride], a_prev
             )
-            step = self._steps[(n, h, self.substeps)]
+            step = self._call((n, h, self.substeps))
             X, p_end, v_end = step(x, a_prev, U[:, k * stride : (k + n) * stride + 1])
             xs[:, k + 1 : k + n + 1] = X
             x = X[:, -1]

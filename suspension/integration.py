@@ -9,15 +9,10 @@ assemble a :class:`~suspension.result.SimulationResult`.
 
 from __future__ import annotations
 
-import contextlib
 import io
 import math
-import os
+import numbers
 import re
-import signal
-import sys
-import tempfile
-import threading
 import time
 import warnings
 from dataclasses import dataclass
@@ -29,6 +24,7 @@ from .formulations import Formulation, get_formulation
 from .model import TruckModel
 from .result import IntegratorStats, SimulationResult
 from .roads import FlatRoad, Road
+from .solver_io import InterruptMark, captured_output
 
 
 class SimulationError(RuntimeError):
@@ -86,7 +82,7 @@ class IntegratorSettings:
     def __post_init__(self) -> None:
         for name in ("rtol", "atol", "atol_lambda"):
             val = getattr(self, name)
-            if not (isinstance(val, (int, float)) and math.isfinite(val) and 0 < val < 1e3):
+            if not (isinstance(val, numbers.Real) and math.isfinite(val) and 0 < val < 1e3):
                 raise ValueError(f"{name} must be a finite number in (0, 1e3), got {val!r}")
         if self.rtol > LOOSE_RTOL:
             warnings.warn(
@@ -121,63 +117,6 @@ def sum_stats(all_stats: list[dict]) -> dict:
     total["hlast"] = last.get("hlast", float("nan"))
     total["qlast"] = last.get("qlast", 0)
     return total
-
-
-@contextlib.contextmanager
-def _captured_output(log: io.StringIO):
-    """Collect what SUNDIALS prints (C stderr/stdout) and CasADi prints (Python stdout).
-
-    The integrator's own messages say at what time and step size it failed;
-    they are kept for the error instead of being sprayed over the terminal.
-    """
-    saved = []
-    with tempfile.TemporaryFile(mode="w+b") as tmp:
-        try:
-            for fd in (1, 2):
-                try:
-                    saved.append((fd, os.dup(fd)))
-                    os.dup2(tmp.fileno(), fd)
-                except OSError:  # no such descriptor (embedded interpreters)
-                    pass
-            with contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
-                yield
-        finally:
-            for stream in (sys.stdout, sys.stderr):
-                with contextlib.suppress(Exception):
-                    stream.flush()
-            for fd, copy in saved:
-                os.dup2(copy, fd)
-                os.close(copy)
-            tmp.seek(0)
-            log.write(tmp.read().decode(errors="replace"))
-
-
-class _InterruptMark:
-    """Notes a Ctrl-C while SUNDIALS runs (then interrupts as Python would).
-
-    A KeyboardInterrupt raised inside CasADi's callbacks makes the integrator
-    fail with IDA_RES_FAIL or similar; the mark lets the caller report it as
-    the interrupt it was.
-    """
-
-    def __init__(self) -> None:
-        self.seen = False
-        self._previous = None
-
-    def __enter__(self) -> _InterruptMark:
-        if threading.current_thread() is threading.main_thread():
-            current = signal.getsignal(signal.SIGINT)
-            if current is signal.default_int_handler:  # leave custom handlers alone
-                self._previous = signal.signal(signal.SIGINT, self._handle)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-
-    def _handle(self, signum, frame) -> None:
-        self.seen = True
-        raise KeyboardInterrupt
 
 
 class PlantIntegration:
@@ -293,35 +232,44 @@ class PlantIntegration:
         z, xdot, zdot = (np.array(o).ravel() for o in self._restart_fn(x, t, a))
         return x, z, xdot, zdot
 
-    def call(self, integrator: ca.Function, args: dict, to_time) -> dict:
+    def call(self, integrator: ca.Function, args: dict, to_time, time_scale: float = 1.0) -> dict:
         """Run ``integrator``; a failure becomes a :class:`SimulationError`.
 
-        ``to_time`` maps the integrator's own time to the run's (for the error).
+        ``to_time`` maps the integrator's own time to the run's, and
+        ``time_scale`` its step sizes (for the error).
         """
         if self.formulation.n_z == 0:
             args = {k: val for k, val in args.items() if k != "z0"}
         log = io.StringIO()
-        interrupted = _InterruptMark()
+        interrupted = InterruptMark()
         try:
-            with interrupted, _captured_output(log):
+            with interrupted, captured_output(log):
                 return integrator(**args)
         except RuntimeError as exc:
             if interrupted.seen:  # Ctrl-C inside SUNDIALS: an interrupt, not a failed solve
                 raise KeyboardInterrupt from None
-            raise self._failure(str(exc), log.getvalue(), to_time) from None
+            raise self._failure(str(exc), log.getvalue(), to_time, time_scale) from None
 
-    def _failure(self, error: str, log: str, to_time) -> SimulationError:
+    def _failure(self, error: str, log: str, to_time, time_scale: float) -> SimulationError:
         flag = _SUNDIALS_FLAG.search(error)
         messages = _MESSAGE.findall(log)
         reason = messages[-1].strip() if messages else (flag.group(1) if flag else error)
         reason = re.sub(r",\s*,", ",", reason)  # SUNDIALS leaves an empty field in some messages
+        # SUNDIALS' own time and step are the integrator's: say them in the run's
+        reason = _AT_T.sub(
+            lambda m: (
+                f"At t = {to_time(float(m.group(1))):.6g}"
+                + (f" and h = {float(m.group(2)) * time_scale:.3g}" if m.group(2) else "")
+            ),
+            reason,
+        )
         if flag and flag.group(1) not in reason:
             reason = f"{flag.group(1)}: {reason}"
         t_fail = h = None
         hits = _AT_T.findall(log)
         if hits:
             t_fail = float(to_time(float(hits[-1][0])))
-            h = float(hits[-1][1]) if hits[-1][1] else None
+            h = float(hits[-1][1]) * time_scale if hits[-1][1] else None
         return SimulationError(self.formulation.name, t_fail, reason, h, log)
 
     # -- results -----------------------------------------------------------------

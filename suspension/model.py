@@ -316,7 +316,7 @@ class TruckModel:
             names + ["lam"],
             ["w"],
         )
-        self._maps: dict[tuple[str, int], ca.Function] = {}
+        self._maps: dict[tuple[int, int], tuple[ca.Function, ca.Function]] = {}
         self._build_result_functions(args, names, F, f, G, g, w, lam_kkt, lam)
         eq_res = f - G.T * self._lam_rest
         zeros = [ca.DM.zeros(s.shape) for s in args]
@@ -352,10 +352,12 @@ class TruckModel:
     def evaluate_many(self, fn: ca.Function, *args: np.ndarray) -> list[np.ndarray]:
         """Evaluate a model function at N points (arguments with N columns)."""
         n = int(np.shape(args[0])[1])
-        key = (fn.name(), n)
+        # keyed by the function object (kept alive beside its map, so its id stays its
+        # own), not by its name: two functions may share a name
+        key = (id(fn), n)
         if key not in self._maps:
-            self._maps[key] = fn.map(n)
-        out = self._maps[key](*args)
+            self._maps[key] = (fn, fn.map(n))
+        out = self._maps[key][1](*args)
         out = out if isinstance(out, (list, tuple)) else [out]
         return [np.array(o) for o in out]
 

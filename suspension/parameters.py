@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -124,7 +125,7 @@ class TruckParameters:
             lower, strict = f.metadata["lower"], f.metadata["strict"]
             relation = ">" if strict else ">="
             valid = (
-                isinstance(value, (int, float))
+                isinstance(value, numbers.Real)
                 and not isinstance(value, bool)
                 and math.isfinite(value)
                 and (value > lower if strict else value >= lower)

@@ -230,6 +230,7 @@ class AdaptiveEngine(ClosedLoopEngine):
                 "p": np.r_[ta, tb - ta, a, x, xdot, z, zdot],
             },
             lambda s: ta + s * (tb - ta),
+            tb - ta,
         )
         totals.append(step.stats())
         tau = times[1:] - ta

@@ -89,7 +89,16 @@ class Simulator:
     ) -> None:
         self.model = model
         self.settings = IntegratorSettings(**settings)
-        self.plant = PlantIntegration(model, road, formulation, self.settings)
+        if isinstance(engine, ClosedLoopEngine):  # an engine brings its own plant
+            plant = engine.plant
+            if plant.model is not model or (road is not None and plant.road is not road):
+                raise ValueError(
+                    "engine: an engine instance must be built on this model "
+                    "and road; pass its name instead"
+                )
+            self.plant = plant
+        else:
+            self.plant = PlantIntegration(model, road, formulation, self.settings)
         self.road = self.plant.road
         self.formulation = self.plant.formulation
         self.engine = get_engine(engine, self.plant)

@@ -143,6 +143,10 @@ class MPC(Controller):
         self._a = a
         return a
 
+    def applied(self, forces) -> None:
+        # the rate constraint and cost start from the force the plant really got
+        self._a = np.asarray(forces, dtype=float).copy()
+
     def timing(self) -> dict[str, float]:
         """Median, 95th percentile and maximum solve time (s), solves and fallbacks."""
         base = super().timing() or {"median": 0.0, "p95": 0.0, "max": 0.0}

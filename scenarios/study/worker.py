@@ -8,8 +8,8 @@ row with its error, never an exception that stops the study.
 
 from __future__ import annotations
 
-import functools
 import math
+import threading
 import time
 import traceback
 
@@ -41,12 +41,27 @@ def truck_parameters(point: dict) -> TruckParameters:
     return TruckParameters().replace(**changes)
 
 
-@functools.lru_cache(maxsize=32)
+#: Trucks and controllers a worker has built, per thread: controllers carry state
+#: (filters, estimates) and must not be shared by runs in different threads.
+_LOCAL = threading.local()
+_MAX_CACHED = 64
+
+
+def _cached(key: tuple, make):
+    cache = _LOCAL.__dict__.setdefault("cache", {})
+    if key not in cache:
+        if len(cache) >= _MAX_CACHED:
+            cache.clear()
+        cache[key] = make()
+    return cache[key]
+
+
 def _model(parameters: TruckParameters, actuators: tuple[str, ...]) -> TruckModel:
-    return TruckModel(parameters, actuators=actuators)
+    return _cached(
+        ("model", parameters, actuators), lambda: TruckModel(parameters, actuators=actuators)
+    )
 
 
-@functools.lru_cache(maxsize=128)
 def _linear_controller(
     model: TruckModel,
     name: str,
@@ -56,8 +71,16 @@ def _linear_controller(
     force_limit: float,
 ):
     # the road enters the linear designs only through its disturbance model
-    return make_controller(
-        name, model, sample_time, force_limit=force_limit, weights=weights, disturbance=disturbance
+    return _cached(
+        ("controller", id(model), name, sample_time, weights, disturbance, force_limit),
+        lambda: make_controller(
+            name,
+            model,
+            sample_time,
+            force_limit=force_limit,
+            weights=weights,
+            disturbance=disturbance,
+        ),
     )
 
 

@@ -15,6 +15,7 @@ numerically, and u̇ = v z'(x) comes from its exact derivative.
 from __future__ import annotations
 
 import math
+import numbers
 from abc import ABC, abstractmethod
 
 import casadi as ca
@@ -24,7 +25,7 @@ import numpy as np
 def check_positive(name: str, value: float, unit: str, *, allow_zero: bool = False) -> float:
     """``value`` as a float if it is a finite number > 0 (or >= 0), else a ValueError."""
     ok = (
-        isinstance(value, (int, float, np.floating))
+        isinstance(value, numbers.Real)
         and not isinstance(value, bool)
         and math.isfinite(value)
         and (value >= 0 if allow_zero else value > 0)
