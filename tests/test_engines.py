@@ -77,3 +77,17 @@ def test_fixed_step_engine_keeps_the_truck_at_rest_on_a_flat_road(model):
     )
     assert np.max(np.abs(run.result.p)) < 1e-12
     assert np.max(np.abs(run.result.actuator_forces)) < 1e-6
+
+
+def test_fixed_step_engine_keeps_its_step_small_on_a_coarse_output_grid(model, iso_c):
+    # at 10 ms output the engine takes 5 RK4 steps per interval: the plant stays accurate
+    c = make_controller("hinf", model, road=iso_c)
+    adaptive = run_closed_loop(
+        model, iso_c, c, 4.0, formulation="state-space", rtol=1e-9, atol=1e-11, dt_out=0.01
+    ).result
+    fast = run_closed_loop(model, iso_c, c, 4.0, engine="fixed-step", dt_out=0.01).result
+    assert fast.stats.steps == 5 * (fast.t.size - 1)
+    assert (
+        np.max(np.abs(fast.p[:, 8] - adaptive.p[:, 8]))
+        < 1e-6 * 1e3 * np.max(np.abs(adaptive.p[:, 8])) / 1e3 + 1e-7
+    )

@@ -219,3 +219,15 @@ def test_results_by_name_match_their_definitions(model, paper_road):
     assert res["x13"] is res["x13"]  # computed once
     with pytest.raises(ValueError, match="unknown signal"):
         res["x99"]
+
+
+def test_signals_with_similar_names_are_not_mixed_up(model, paper_road):
+    # two name lists that share a long prefix, on two results of the same length
+    a = simulate(model, paper_road, 1.0, "state-space")
+    b = simulate(model, paper_road, 1.0, "state-space", rtol=1e-6)
+    first = ["chassis_pitch_acc", "chassis_vel_front", "tyre_force_rear"]
+    second = ["chassis_pitch_acc", "chassis_vel_front", "tyre_force_front"]
+    a.signals(first)
+    got = b.signals(second)[:, 2]
+    rest = model.equilibrium.rest_forces["20"]
+    assert np.allclose(got, -(b.element_forces[:, 1] - rest))
