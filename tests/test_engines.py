@@ -87,7 +87,5 @@ def test_fixed_step_engine_keeps_its_step_small_on_a_coarse_output_grid(model, i
     ).result
     fast = run_closed_loop(model, iso_c, c, 4.0, engine="fixed-step", dt_out=0.01).result
     assert fast.stats.steps == 5 * (fast.t.size - 1)
-    assert (
-        np.max(np.abs(fast.p[:, 8] - adaptive.p[:, 8]))
-        < 1e-6 * 1e3 * np.max(np.abs(adaptive.p[:, 8])) / 1e3 + 1e-7
-    )
+    # 2 ms steps: ~1.6e-7 m here; one 10 ms step per interval would be ~1e-6 m
+    assert np.max(np.abs(fast.p[:, 8] - adaptive.p[:, 8])) < 5e-7
