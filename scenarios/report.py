@@ -115,16 +115,17 @@ def write_report(
 ) -> dict[str, Path]:
     """Write scorecard.csv, scorecard.md, comparison.png and scorecard.png to ``out_dir``.
 
-    The report is written into a fresh folder beside ``out_dir`` and swapped
-    in under a lock, so ``out_dir`` always holds one run's whole report, even
-    when two runs write there at once.  ``missing`` names controllers that
-    did not finish (an interrupted run): the report then says it is
-    incomplete, in ``scorecard.md`` and in a file ``INCOMPLETE``.
+    The report is written into a fresh folder inside ``out_dir``, then its
+    files replace the report's files in ``out_dir`` under a lock, each by an
+    atomic rename: once two runs writing there at once are done, the folder
+    holds one run's whole report.  Nothing else in ``out_dir`` is touched.
+    ``missing`` names controllers that did not finish (an interrupted run):
+    the report then says it is incomplete, in ``scorecard.md`` and in a file
+    ``INCOMPLETE``.
     """
     out = check_output_folder(out_dir, "report folder")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    staging.chmod(0o777 & ~_umask())  # mkdtemp makes it private; a report is not
+    out.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".report.", dir=out))
     try:
         _write_files(runs, staging, title, reference, missing)
         with _folder_lock(out):
@@ -168,17 +169,17 @@ def _write_files(runs, folder: Path, title: str, reference: str, missing) -> Non
 
 @contextlib.contextmanager
 def _folder_lock(out: Path):
-    """An exclusive lock on the folder that holds ``out``: no lock file is left behind.
+    """An exclusive lock on the report folder itself: no lock file is left behind.
 
-    A POSIX advisory lock on the parent folder itself (Linux and macOS lock
-    directories too); no lock elsewhere.
+    A POSIX advisory lock on the folder (Linux and macOS lock directories
+    too); no lock elsewhere.
     """
     try:
         import fcntl
     except ImportError:  # pragma: no cover - not POSIX
         yield
         return
-    fd = os.open(out.parent, os.O_RDONLY)
+    fd = os.open(out, os.O_RDONLY)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX)
         yield
@@ -193,12 +194,11 @@ def _umask() -> int:
 
 
 def _swap_in(staging: Path, out: Path) -> None:
-    """Replace the folder ``out`` by ``staging`` (renames on one file system)."""
-    old = None
-    if out.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
-        old.rmdir()
-        out.rename(old)
-    staging.rename(out)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+    """Move the report files of ``staging`` into ``out``; drop report files it lacks."""
+    for name in (*REPORT_FILES.values(), "INCOMPLETE"):
+        new = staging / name
+        if new.exists():
+            new.chmod(0o666 & ~_umask())
+            os.replace(new, out / name)
+        elif (out / name).exists():  # e.g. an old INCOMPLETE, or plots of an empty run
+            (out / name).unlink()

@@ -148,3 +148,23 @@ def test_ctrl_c_inside_the_integrator_is_an_interrupt_not_a_solver_failure(tmp_p
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
     assert err.strip() == "interrupted"
+
+
+def test_a_report_leaves_the_rest_of_its_folder_alone(tmp_path):
+    from scenarios.cli import main
+
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("keep me")
+    (out / "INCOMPLETE").write_text("from an earlier, interrupted run")
+    args = ["compare", "--controllers", "passive", "--t-end", "1", "--engine", "fixed-step"]
+    assert main([*args, "--out", str(out), "--json"]) == 0
+    assert (out / "notes.txt").read_text() == "keep me"
+    assert not (out / "INCOMPLETE").exists()  # the new report is whole
+    assert {p.name for p in out.iterdir()} == {
+        "notes.txt",
+        "scorecard.csv",
+        "scorecard.md",
+        "comparison.png",
+        "scorecard.png",
+    }
