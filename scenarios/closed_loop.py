@@ -16,7 +16,7 @@ from suspension.ride import RideScorecard, scorecard
 from suspension.roads import Road
 from suspension.sampled import checked_forces
 from suspension.signals import signal_function
-from suspension.simulation import ENGINE_FORMULATIONS, output_grid
+from suspension.simulation import ENGINE_FORMULATIONS, output_grid, warn_if_the_road_ends
 
 from .interrupts import InterruptGuard
 
@@ -200,6 +200,7 @@ def run_closed_loop(
         model, road, formulation, rtol=rtol, atol=atol, engine=engine, **simulator_options
     )
     grid = output_grid(0.0, t_end, dt_out)
+    warn_if_the_road_ends(road, t_end)
     start = time.perf_counter()
     law = controller.linear_form() if sim.engine.compiles_linear_loops else None
     if law is not None and (grid.size - 1) % hold == 0:

@@ -9,6 +9,8 @@ intervals (an array of values, or a feedback decided as the run goes).
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from . import defaults
@@ -18,7 +20,7 @@ from .integration import IntegratorSettings, PlantIntegration, SimulationError
 from .model import TruckModel
 from .open_loop import OpenLoopForces, OpenLoopSimulator
 from .result import SimulationResult
-from .roads import Road
+from .roads import ISO8608Road, Road
 from .sampled import AdaptiveEngine, ClosedLoopEngine, Feedback
 
 #: Closed-loop engines by name, and the plant formulation each integrates by default.
@@ -39,6 +41,18 @@ def get_engine(name: str | ClosedLoopEngine, plant: PlantIntegration) -> ClosedL
 
 
 __all__ = ["ENGINES", "SimulationError", "Simulator", "get_engine", "output_grid", "simulate"]
+
+
+def warn_if_the_road_ends(road: Road | None, t_end: float) -> None:
+    """Warn when a random road's profile ends before the run does (flat from there)."""
+    if isinstance(road, ISO8608Road) and road.speed * t_end > road.length:
+        warnings.warn(
+            f"the {road.road_class} road is {road.length:g} m long: at {road.speed:g} m/s the "
+            f"front wheel drives on flat road from t = {road.length / road.speed:g} s of the "
+            f"{t_end:g} s run; give the road a length of at least {road.speed * t_end:g} m",
+            RuntimeWarning,
+            stacklevel=3,
+        )
 
 
 def output_grid(t0: float, t_end: float, dt_out: float) -> np.ndarray:
@@ -146,6 +160,7 @@ class Simulator:
             If the integrator fails; the message says at what time and why.
         """
         grid = output_grid(t0, t_end, dt_out)
+        warn_if_the_road_ends(self.plant.road, t_end)
         if feedback is not None:
             if forces is not None or not callable(feedback):
                 raise ValueError("give either forces or a callable feedback, not both")

@@ -25,6 +25,11 @@ def captured_output(log: io.StringIO):
     The integrator's own messages say at what time and step size it failed;
     they are kept for the error instead of being sprayed over the terminal.
     """
+    if threading.current_thread() is not threading.main_thread():
+        # the descriptors are the process's: swapping them from a thread would take
+        # other threads' output; SUNDIALS' messages then go where they always go
+        yield
+        return
     saved = []
     with tempfile.TemporaryFile(mode="w+b") as tmp:
         try:

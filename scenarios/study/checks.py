@@ -200,7 +200,7 @@ def axis_values(axis: Axis, scenario: Scenario, where: str) -> None:
 
 def _road_table(scenario: Scenario) -> dict:
     """The scenario file's [road] table (the one the study's road axes change)."""
-    import tomllib
+    from .spec import tomllib
 
     if scenario.source is None:
         raise StudyError(f"scenario {scenario.name!r} has no file to read its road from")
