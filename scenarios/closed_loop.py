@@ -123,6 +123,16 @@ class _Loop:
         return clipped
 
 
+def _run_engine(engine, grid, hold: int, controller: Controller, loop: _Loop, force_limit: float):
+    """(result, saturated share): compiled when the engine and the controller allow it."""
+    law = controller.linear_form() if engine.compiles_linear_loops else None
+    if law is not None and (grid.size - 1) % hold == 0:
+        # the whole loop in compiled code: the same law, no Python per sample
+        return engine.run_linear(grid, hold, law, force_limit)
+    res = engine.run(grid, hold, loop)
+    return res, loop.saturated / max(loop.samples, 1)
+
+
 def run_closed_loop(
     model: TruckModel,
     road: Road,
@@ -202,13 +212,7 @@ def run_closed_loop(
     grid = output_grid(0.0, t_end, dt_out)
     warn_if_the_road_ends(road, t_end)
     start = time.perf_counter()
-    law = controller.linear_form() if sim.engine.compiles_linear_loops else None
-    if law is not None and (grid.size - 1) % hold == 0:
-        # the whole loop in compiled code: the same law, no Python per sample
-        res, saturated = sim.engine.run_linear(grid, hold, law, force_limit)
-    else:
-        res = sim.engine.run(grid, hold, loop)
-        saturated = loop.saturated / max(loop.samples, 1)
+    res, saturated = _run_engine(sim.engine, grid, hold, controller, loop, force_limit)
     wall = time.perf_counter() - start
     return ClosedLoopResult(
         controller.name,

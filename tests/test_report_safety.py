@@ -147,7 +147,8 @@ def test_ctrl_c_inside_the_integrator_is_an_interrupt_not_a_solver_failure(tmp_p
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
-    assert err.strip() == "interrupted"
+    assert err.strip().splitlines()[-1] == "interrupted"
+    assert "failed" not in err and "Traceback" not in err
 
 
 def test_a_report_leaves_the_rest_of_its_folder_alone(tmp_path):

@@ -223,3 +223,35 @@ def test_study_report_summarises_every_swept_parameter(tmp_path):
     ]["mean"].iloc[0]
     assert mean20 == pytest.approx(rows["a_w"].mean())
     assert "sensitivity" in files and "by road.speed" in files["summary_md"].read_text()
+
+
+def test_a_run_repeated_across_another_design_s_weights_counts_once():
+    # passive does not use lqr.comfort: its three roads ran at each of two comfort values
+    rows = []
+    for comfort in (1.0, 10.0):
+        for seed, base in enumerate((0.30, 0.22, 0.26)):
+            for c, a_w in (("passive", base), ("lqr", base * (0.8 if comfort == 1.0 else 0.6))):
+                rows.append(
+                    {
+                        "road.seed": seed,
+                        "lqr.comfort": comfort,
+                        "controller": c,
+                        "error": "",
+                        "a_w": a_w,
+                        **{
+                            m: 1.0
+                            for m in (
+                                "tyre_load_rms_rear",
+                                "tyre_load_rms_front",
+                                "travel_peak_rear",
+                                "travel_peak_front",
+                                "actuator_rms",
+                            )
+                        },
+                    }
+                )
+    s = summarize(pd.DataFrame(rows))
+    passive = s[(s["controller"] == "passive") & (s["metric"] == "a_w")].iloc[0]
+    assert passive["n"] == 3  # three distinct roads, not six rows
+    lqr = s[(s["controller"] == "lqr") & (s["metric"] == "a_w")].iloc[0]
+    assert lqr["n"] == 6 and lqr["ref_mean"] == pytest.approx(0.26)

@@ -130,7 +130,7 @@ def axis_range(path: str, spec: dict, where: str, max_runs: int) -> Axis:
             f"needs low > 0; got log = {log!r}, low = {lo!r}"
         )
     if "n" not in spec:
-        return Axis(path, (), low=float(lo), high=float(hi))
+        return Axis(path, (), low=float(lo), high=float(hi), log=log)
     n = spec["n"]
     if not (isinstance(n, int) and not isinstance(n, bool) and 2 <= n <= max_runs):
         raise StudyError(

@@ -125,6 +125,8 @@ def _json_safe(value):
 
 def _study(args: argparse.Namespace):
     """The study file's spec and the :class:`Study` the arguments ask for (checked)."""
+    if args.workers and args.executor == "serial":
+        raise ValueError("--workers sizes the Dask cluster; it cannot go with --executor serial")
     if args.scheduler and args.executor == "serial":
         raise ValueError("--scheduler runs on Dask; it cannot go with --executor serial")
     if args.scheduler and args.workers:

@@ -44,9 +44,7 @@ def summary_table(summary: pd.DataFrame, reference: str = "passive") -> Table:
         a = by.loc["a_w"]
         rel = a.get("rel_mean", np.nan)
         if name != reference and np.isfinite(rel):
-            lo, hi = (
-                100 * a[k] / (a["mean"] - a["diff_mean"]) for k in ("diff_ci_low", "diff_ci_high")
-            )
+            lo, hi = (100 * a[k] / a["ref_mean"] for k in ("diff_ci_low", "diff_ci_high"))
             cells.append(f"{rel:+.1f} % [{lo:+.1f}, {hi:+.1f}]")
         else:
             cells.append("")

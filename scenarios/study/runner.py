@@ -137,7 +137,8 @@ class Study:
                         n_workers = max(len(dask_client.scheduler_info()["workers"]), 1)
                         self._run_on_dask(dask_client, todo, bar, guard)
         except KeyboardInterrupt:
-            done = len(list(self.parts.glob("*.parquet")))
+            keys = {t["key"] for t in self.spec.tasks()}
+            done = sum((self.parts / f"{k}.parquet").exists() for k in keys)
             raise StudyInterrupted(done, len(todo) + skipped, self.out) from None
         finally:
             bar.close()

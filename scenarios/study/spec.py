@@ -75,6 +75,7 @@ class Axis:
     low: float | None = None
     high: float | None = None
     integer: bool = False
+    log: bool = False  # sample a range evenly in its logarithm
 
     @property
     def sampled(self) -> bool:
@@ -158,6 +159,8 @@ def _from_unit(axis: Axis, u: float):
     """The axis value at position u in [0, 1) of its range."""
     if axis.values:
         return axis.values[min(int(u * len(axis.values)), len(axis.values) - 1)]
+    if axis.log:
+        return float(np.exp(np.log(axis.low) + u * (np.log(axis.high) - np.log(axis.low))))
     value = axis.low + u * (axis.high - axis.low)
     return int(np.floor(value)) if axis.integer else float(value)
 

@@ -12,6 +12,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from controllers import DEFAULT_WEIGHTS
+
 #: Scores summarised, with their table headers.
 METRICS = {
     "a_w": "a_w m/s²",
@@ -33,6 +35,7 @@ SUMMARY_COLUMNS = (
     "diff_mean",
     "diff_ci_low",
     "diff_ci_high",
+    "ref_mean",
     "rel_mean",
 )
 
@@ -50,6 +53,13 @@ def interval(values) -> tuple[float, float, float, float, int]:
     sd = float(x.std(ddof=1))
     half = float(stats.t.ppf(0.5 + CONFIDENCE / 2, n - 1)) * sd / np.sqrt(n)
     return mean, sd, mean - half, mean + half, n
+
+
+def own_axes(axes: list[str], controller: str) -> list[str]:
+    """The axes that change a controller's run: all but the other designs' weights."""
+    return [
+        a for a in axes if a.split(".")[0] not in DEFAULT_WEIGHTS or a.split(".")[0] == controller
+    ]
 
 
 def axis_columns(results: pd.DataFrame) -> list[str]:
@@ -73,11 +83,17 @@ def summarize(
     groups = [(None, ok)] if by is None else list(ok.groupby(by, sort=True))
     rows = []
     for value, part in groups:
-        ref = part[part["controller"] == reference].set_index(axes)
+        ref_axes = own_axes(axes, reference)
+        ref = part[part["controller"] == reference].drop_duplicates(subset=ref_axes)
         for name, runs in part.groupby("controller", sort=False):
-            own = runs.set_index(axes)
+            mine = own_axes(axes, name)
+            # a controller that does not use an axis ran the same point at each of its
+            # values: count each distinct run once
+            runs = runs.drop_duplicates(subset=mine)
+            common = [a for a in mine if a in ref_axes]
+            paired = runs.merge(ref, on=common, suffixes=("", "_ref")) if len(ref) else None
             for metric in METRICS:
-                mean, sd, lo, hi, n = interval(own[metric])
+                mean, sd, lo, hi, n = interval(runs[metric])
                 row = {
                     "controller": name,
                     "metric": metric,
@@ -89,14 +105,15 @@ def summarize(
                 }
                 if by is not None:
                     row = {by: value, **row}
-                if len(ref) and name != reference:
-                    diff = (own[metric] - ref[metric].reindex(own.index)).dropna()
+                if paired is not None and name != reference:
+                    diff = (paired[metric] - paired[f"{metric}_ref"]).dropna()
                     d_mean, _, d_lo, d_hi, _ = interval(diff)
-                    ref_mean = float(ref[metric].mean())
+                    ref_mean = float(paired[f"{metric}_ref"].mean())
                     row.update(
                         diff_mean=d_mean,
                         diff_ci_low=d_lo,
                         diff_ci_high=d_hi,
+                        ref_mean=ref_mean,
                         rel_mean=100 * d_mean / ref_mean if ref_mean else np.nan,
                     )
                 rows.append(row)
