@@ -78,7 +78,7 @@ RUN_KEYS = {
     "duration": 20.0,
     "force_limit": defaults.FORCE_LIMIT,
     "travel_limit": defaults.TRAVEL_LIMIT,
-    "skip": defaults.SCORING_SKIP,
+    "skip": None,  # the toolkit's scoring rule (defaults.scoring_skip)
     "formulation": defaults.CLOSED_LOOP_FORMULATION,
 }
 CONTROLLER_KEYS = ("names", "sample_time")
@@ -101,7 +101,7 @@ class Scenario:
     duration: float = 20.0
     force_limit: float = defaults.FORCE_LIMIT
     travel_limit: float = defaults.TRAVEL_LIMIT
-    skip: float = defaults.SCORING_SKIP
+    skip: float | None = None  # None: the toolkit's scoring rule
     formulation: str = defaults.CLOSED_LOOP_FORMULATION
     actuators: tuple[str, ...] = ("13", "23")
     controllers: tuple[str, ...] = ("passive", "skyhook", "lqr", "lqg", "hinf", "mpc")
@@ -140,7 +140,7 @@ class Scenario:
             sample_time=sample_time,
             force_limit=float(force_limit),
             travel_limit=float(travel_limit),
-            skip=defaults.scoring_skip(duration, self.skip),
+            skip=_plan_skip(duration, self.skip),
             formulation=self.formulation,
             actuators=self.actuators,
         )
@@ -204,6 +204,17 @@ class Scenario:
             sample_time=sample_time,
             source=source,
         )
+
+
+def _plan_skip(duration: float, skip: float | None) -> float:
+    """The scoring window of a plan; a scenario's own skip must fit an overridden duration."""
+    try:
+        return defaults.scoring_skip(duration, skip)
+    except ValueError:
+        raise PlanError(
+            "duration",
+            f"duration = {duration:g} s is not longer than the scenario's skip = {skip:g} s",
+        ) from None
 
 
 def check_keys(table, allowed, where: str, what: str, error: type | None = None) -> None:
@@ -275,7 +286,8 @@ def _run(table, where: str) -> dict:
             f"the {MAX_DURATION:g} s a run may last (its time histories at "
             f"{1 / defaults.CLOSED_LOOP_OUTPUT_INTERVAL:g} Hz must fit in memory)"
         )
-    values["skip"] = _number(values["skip"], "run.skip", where)
+    if values["skip"] is not None:
+        values["skip"] = _number(values["skip"], "run.skip", where)
     # an explicit skip must leave something to score; the default follows the scoring rule
     if "skip" in table and not 0 <= values["skip"] < values["duration"]:
         raise ScenarioError(

@@ -35,11 +35,14 @@ CLOSED_LOOP_ATOL = 1e-7
 def scoring_skip(duration: float, skip: float | None = None) -> float:
     """Seconds left out of the scores of a run of ``duration`` seconds.
 
-    ``skip`` (default :data:`SCORING_SKIP`), but never more than
-    :data:`SCORING_SKIP_MAX_FRACTION` of the run, so short runs keep most
-    of their samples.
+    Without ``skip`` the toolkit's rule: :data:`SCORING_SKIP`, but never more
+    than :data:`SCORING_SKIP_MAX_FRACTION` of the run, so short runs keep
+    most of their samples.  A ``skip`` asked for is taken as it is, if it
+    leaves something to score.
     """
-    skip = SCORING_SKIP if skip is None else float(skip)
-    if not (skip >= 0):
-        raise ValueError(f"skip must be a number of seconds >= 0, got {skip!r}")
-    return min(skip, SCORING_SKIP_MAX_FRACTION * float(duration))
+    if skip is None:
+        return min(SCORING_SKIP, SCORING_SKIP_MAX_FRACTION * float(duration))
+    skip = float(skip)
+    if not (0 <= skip < duration):
+        raise ValueError(f"skip must be a number of seconds in [0, {duration:g}), got {skip!r}")
+    return skip

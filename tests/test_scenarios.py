@@ -84,3 +84,16 @@ def test_bad_scenarios_are_refused_clearly(tmp_path, text, fragment):
 def test_unknown_scenario_name():
     with pytest.raises(ScenarioError, match="unknown scenario 'iso-z-99'"):
         load_scenario("iso-z-99")
+
+
+def test_an_explicit_skip_is_kept_and_the_default_follows_the_rule():
+    from controllers import make_controller
+    from scenarios import run_closed_loop
+    from suspension import TruckModel, defaults
+
+    model, road = TruckModel(), ISO8608Road("C", speed=20.0, length=200.0)
+    c = make_controller("passive", model)
+    assert run_closed_loop(model, road, c, 6.0, engine="fixed-step", skip=4.0).skip == 4.0
+    assert run_closed_loop(model, road, c, 6.0, engine="fixed-step").skip == pytest.approx(
+        min(defaults.SCORING_SKIP, 0.2 * 6.0)
+    )
