@@ -91,7 +91,7 @@ class Study:
 
     def pending(self) -> tuple[list[dict], int]:
         """The tasks still to run, and how many already have a result."""
-        tasks = self.spec.tasks()
+        tasks = list({t["key"]: t for t in reversed(self.spec.tasks())}.values())[::-1]
         done = {p.stem for p in self.parts.glob("*.parquet")} if self.parts.exists() else set()
         todo = [t for t in tasks if t["key"] not in done]
         return todo, len(tasks) - len(todo)
@@ -172,13 +172,19 @@ class Study:
         bar.update()
 
     def gather(self) -> pd.DataFrame:
-        """The study's rows (in task order) from the per-run files; writes results.parquet."""
-        keys = [t["key"] for t in self.spec.tasks()]
-        frames = [
-            pd.read_parquet(self.parts / f"{k}.parquet")
-            for k in keys
-            if (self.parts / f"{k}.parquet").exists()
-        ]
+        """The study's rows (in task order) from the per-run files; writes results.parquet.
+
+        A run shared by several tasks (see :meth:`StudySpec.tasks`) gives each
+        of them a row, with that task's own point.
+        """
+        frames = []
+        for task in self.spec.tasks():
+            path = self.parts / f"{task['key']}.parquet"
+            if path.exists():
+                frame = pd.read_parquet(path)
+                for axis, value in task["point"].items():
+                    frame[axis] = value
+                frames.append(frame)
         results = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
         self.out.mkdir(parents=True, exist_ok=True)
         tmp = self.out / f".results.{os.getpid()}.tmp"

@@ -109,7 +109,12 @@ class StudySpec:
         return [{a.path: _from_unit(a, ui) for a, ui in zip(self.axes, row)} for row in u]
 
     def tasks(self) -> list[dict]:
-        """One task per point and controller, each with a key that identifies its result."""
+        """One task per point and controller, each with a key that identifies its result.
+
+        The key leaves out the axes a controller does not use (another design's
+        weights): tasks that would repeat the same run share their key, and the
+        run is made once.
+        """
         base = self.base_hash()
         # the scenario travels as data, so that remote workers need no file
         source = load_scenario(self.scenario).source
@@ -117,7 +122,12 @@ class StudySpec:
         out = []
         for point in self.points():
             for name in self.controllers:
-                key = run_key(base, point, name)
+                used = {
+                    a: v
+                    for a, v in point.items()
+                    if a.split(".")[0] not in DEFAULT_WEIGHTS or a.split(".")[0] == name
+                }
+                key = run_key(base, used, name)
                 out.append(
                     {
                         "key": key,
