@@ -15,7 +15,14 @@ import numpy as np
 import pandas as pd
 
 from controllers import make_controller
-from suspension import ISO8608Road, TruckModel, simulate
+from suspension import (
+    FixedStepEngine,
+    IntegratorSettings,
+    ISO8608Road,
+    PlantIntegration,
+    TruckModel,
+    simulate,
+)
 from suspension.plotting import finish, new_figure, style_axes
 
 from .closed_loop import run_closed_loop
@@ -74,9 +81,13 @@ def closed_loop(model: TruckModel, road, t_end: float, tolerances, steps) -> lis
         measure(
             "adaptive engine (CVODES)", rtol, formulation="state-space", rtol=rtol, atol=rtol * 1e-2
         )
-    run_closed_loop(model, road, c, t_end, engine="fixed-step")  # builds the sample function
+    plant = PlantIntegration(model, road, "state-space", IntegratorSettings())
     for h in steps:
-        measure("fixed-step engine (RK4)", h, engine="fixed-step", dt_out=h)
+        # one RK4 step per output interval, so that the step is h (the engine's own
+        # choice would keep it at 2 ms); a first run builds the sample function
+        engine = FixedStepEngine(plant, substeps=1)
+        run_closed_loop(model, road, c, t_end, engine=engine, dt_out=h)
+        measure("fixed-step engine (RK4)", h, engine=engine, dt_out=h)
     return rows
 
 

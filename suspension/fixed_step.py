@@ -133,11 +133,9 @@ class FixedStepEngine(ClosedLoopEngine):
                 f"run_linear needs a whole number of samples: {grid.size - 1} "
                 f"output intervals are not a multiple of {hold}"
             )
-        h = self._use_output_interval(float(grid[1] - grid[0]))
         tic = time.perf_counter()
-        x0, _ = plant.initial_state(p0, v0, float(grid[0]), np.zeros(m.n_a))
+        h, x0, U = self._start(grid, p0, v0)
         stride = 2 * self.substeps * hold
-        U = plant.road_numeric(grid[0] + 0.5 * h * np.arange(stride * n_samples + 1)).T
         sample = self._linear_sample(hold, h, law)
         params = np.concatenate(
             [M.ravel(order="F") for M in (law.A, law.B, law.C, law.D, law.E, law.F)]
@@ -156,19 +154,7 @@ class FixedStepEngine(ClosedLoopEngine):
             a_values[k * hold : (k + 1) * hold] = a.ravel()
             saturated += float(sat[0, 0])
         wall = time.perf_counter() - tic
-        steps = (grid.size - 1) * self.substeps
-        stats = {"nsteps": steps, "nfevals": 4 * steps, "hlast": h, "qlast": 4}
-        result = plant.result(
-            grid,
-            xs,
-            np.zeros((0, grid.size)),
-            np.vstack([a_values[:1], a_values]),
-            [stats],
-            wall,
-            setup,
-            U[:, :: 2 * self.substeps].T,
-        )
-        return result, saturated / n_samples
+        return self._finish(grid, xs, a_values, U, h, wall, setup), saturated / n_samples
 
     def _linear_sample(self, hold: int, h: float, law: LinearFeedback) -> BufferedFunction:
         """One sample of plant and controller: (state, road, law) -> (state⁺, X, a, saturated).
@@ -213,11 +199,9 @@ class FixedStepEngine(ClosedLoopEngine):
         plant, n_a = self.plant, self.plant.model.n_a
         if not (isinstance(hold, (int, np.integer)) and hold >= 1):
             raise ValueError(f"hold must be an integer >= 1, got {hold!r}")
-        h = self._use_output_interval(float(grid[1] - grid[0]))
         tic = time.perf_counter()
-        x, _ = plant.initial_state(p0, v0, float(grid[0]), np.zeros(n_a))
+        h, x, U = self._start(grid, p0, v0)
         stride = 2 * self.substeps
-        U = plant.road_numeric(grid[0] + 0.5 * h * np.arange(stride * (grid.size - 1) + 1)).T
         starts = list(range(0, grid.size - 1, hold))
         for n in {min(hold, grid.size - 1 - k) for k in starts}:
             self._step_function(n, h)
@@ -242,9 +226,29 @@ class FixedStepEngine(ClosedLoopEngine):
             x = X[:, -1]
             p, v = p_end.ravel(), v_end.ravel()
         wall = time.perf_counter() - tic
+        return self._finish(grid, xs, a_values, U, h, wall, setup)
+
+    def _start(self, grid: np.ndarray, p0, v0) -> tuple[float, np.ndarray, np.ndarray]:
+        """(h, x0, U): the step, the consistent start, the road inputs at every half step."""
+        h = self._use_output_interval(float(grid[1] - grid[0]))
+        x0, _ = self.plant.initial_state(p0, v0, float(grid[0]), np.zeros(self.plant.model.n_a))
+        half_steps = grid[0] + 0.5 * h * np.arange(2 * self.substeps * (grid.size - 1) + 1)
+        return h, x0, self.plant.road_numeric(half_steps).T
+
+    def _finish(
+        self, grid, xs, a_values, U, h: float, wall: float, setup: float
+    ) -> SimulationResult:
+        """The result of a run: the force on (t_{k-1}, t_k] at t_k, the road at the outputs."""
         steps = (grid.size - 1) * self.substeps
         stats = {"nsteps": steps, "nfevals": 4 * steps, "hlast": h, "qlast": 4}
         a_grid = np.vstack([a_values[:1], a_values])
-        return plant.result(
-            grid, xs, np.zeros((0, grid.size)), a_grid, [stats], wall, setup, U[:, ::stride].T
+        return self.plant.result(
+            grid,
+            xs,
+            np.zeros((0, grid.size)),
+            a_grid,
+            [stats],
+            wall,
+            setup,
+            U[:, :: 2 * self.substeps].T,
         )

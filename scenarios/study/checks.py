@@ -15,7 +15,7 @@ import numpy as np
 from controllers import CONTROLLERS, DEFAULT_WEIGHTS
 
 from ..plan import PlanError, check_run_plan
-from ..scenario import Scenario, ScenarioError, check_keys, road_from_table
+from ..scenario import Scenario, check_keys, road_from_table
 from .spec import ENGINES, RUN_KEYS, SAMPLING_METHODS, Axis, StudyError
 from .worker import truck_parameters
 
@@ -200,11 +200,6 @@ def axis_values(axis: Axis, scenario: Scenario, where: str) -> None:
 
 def _road_table(scenario: Scenario) -> dict:
     """The scenario file's [road] table (the one the study's road axes change)."""
-    from .spec import tomllib
+    from .spec import scenario_tables
 
-    if scenario.source is None:
-        raise StudyError(f"scenario {scenario.name!r} has no file to read its road from")
-    try:
-        return tomllib.loads(scenario.source.read_text(encoding="utf-8"))["road"]
-    except (OSError, KeyError, tomllib.TOMLDecodeError) as exc:  # pragma: no cover
-        raise ScenarioError(f"{scenario.source}: {exc}") from None
+    return scenario_tables(scenario)["road"]

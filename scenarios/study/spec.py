@@ -117,8 +117,8 @@ class StudySpec:
         """
         base = self.base_hash()
         # the scenario travels as data, so that remote workers need no file
-        source = load_scenario(self.scenario).source
-        scenario = {"name": source.stem, "data": tomllib.loads(source.read_text(encoding="utf-8"))}
+        base_scenario = load_scenario(self.scenario)
+        scenario = {"name": base_scenario.name, "data": scenario_tables(base_scenario)}
         out = []
         for point in self.points():
             for name in self.controllers:
@@ -147,6 +147,13 @@ class StudySpec:
             self.run, sort_keys=True
         )
         return hashlib.sha1(text.encode()).hexdigest()[:16]
+
+
+def scenario_tables(scenario) -> dict:
+    """The tables of a scenario's file, as read (what a study's runs are built from)."""
+    if scenario.source is None:
+        raise StudyError(f"scenario {scenario.name!r} has no file to read")
+    return tomllib.loads(scenario.source.read_text(encoding="utf-8"))
 
 
 def run_key(base: str, point: dict, controller: str) -> str:
