@@ -51,6 +51,23 @@ ROAD_INPUTS: tuple[str, ...] = ("u_rear", "u_front", "u_rear_dot", "u_front_dot"
 
 DEFAULT_ACTUATORS: tuple[str, ...] = ("13", "23")
 F11_ARMS = ("published", "consistent")
+#: Tyre contact laws: the paper's two-way linear spring, or one that lifts off the road.
+TYRE_CONTACTS = ("linear", "lift-off")
+#: Width ε (N) of the C¹ blend between contact and lift-off in the "lift-off" law.
+CONTACT_BLEND = 100.0
+TYRE_ELEMENTS: tuple[str, ...] = ("10", "20")
+
+
+def contact_load(load, blend: float = CONTACT_BLEND):
+    """Unilateral tyre load from the linear law's ``load`` (N): C¹, never negative.
+
+    ``load`` above ``blend`` is kept, below ``−blend`` gives 0, and between
+    the two a quadratic joins them with matching slope.
+    """
+    symbolic = isinstance(load, (ca.SX, ca.MX))
+    fmax, fmin = (ca.fmax, ca.fmin) if symbolic else (np.maximum, np.minimum)
+    q = fmin(fmax(load + blend, 0.0), 2 * blend)
+    return q**2 / (4 * blend) + fmax(load - blend, 0.0)
 
 
 @dataclass(frozen=True)
@@ -92,6 +109,12 @@ class TruckModel:
         Moment arm of F37 on the load pitch: the paper's ``e37 cos p11``
         (default, the benchmark) or the Newton–Euler-consistent
         ``e37 cos p11 − ez2 sin p11``.
+    tyre_contact : {"linear", "lift-off"}
+        The paper's two-way linear tyre (default, the benchmark), or a tyre
+        that pushes but never pulls: the load L of the linear law becomes
+        ``contact_load(L)``, exactly L above ε = :data:`CONTACT_BLEND`, exactly
+        zero below −ε and a C¹ quadratic blend between (at most ε/4 = 25 N
+        from max(L, 0)).  The equilibrium is unchanged (static loads ≫ ε).
 
     Attributes
     ----------
@@ -109,6 +132,7 @@ class TruckModel:
         parameters: TruckParameters | None = None,
         actuators: Sequence[str] = DEFAULT_ACTUATORS,
         f11_arm: str = "published",
+        tyre_contact: str = "linear",
     ) -> None:
         self.parameters = parameters if parameters is not None else TruckParameters()
         if not isinstance(self.parameters, TruckParameters):
@@ -125,8 +149,11 @@ class TruckModel:
             )
         if f11_arm not in F11_ARMS:
             raise ValueError(f"f11_arm must be one of {F11_ARMS}, got {f11_arm!r}")
+        if tyre_contact not in TYRE_CONTACTS:
+            raise ValueError(f"tyre_contact must be one of {TYRE_CONTACTS}, got {tyre_contact!r}")
         self.actuators = actuators
         self.f11_arm = f11_arm
+        self.tyre_contact = tyre_contact
         self.n_a = len(actuators)
         self.M = np.diag(self.parameters.masses)
         self._build()
@@ -244,7 +271,15 @@ class TruckModel:
                 F[e] = getattr(P, "k" + e) * x[e] + d * xdot - self.Feq[e]
             else:
                 F[e] = self.pneumatic_force(x[e], e) + d * xdot
+        if self.tyre_contact == "lift-off":
+            for e in TYRE_ELEMENTS:
+                F[e] = -contact_load(-F[e])  # F_i0 is tensile-positive: the load is −F_i0
         return F
+
+    @property
+    def lift_off_load(self) -> float:
+        """Tyre load (N) at or below which a wheel is off the road: where the linear law's is 0."""
+        return CONTACT_BLEND / 4 if self.tyre_contact == "lift-off" else 0.0
 
     def _build_result_functions(self, args, names, F, f, G, g, w, lam_kkt, lam) -> None:
         """Everything a simulation result reports, in one pass per time point."""
@@ -372,5 +407,6 @@ class TruckModel:
     def __repr__(self) -> str:
         return (
             f"TruckModel(actuators={self.actuators}, f11_arm={self.f11_arm!r}, "
+            f"tyre_contact={self.tyre_contact!r}, "
             f"lambda_rest={self.equilibrium.lam:.4f} N)"
         )

@@ -141,9 +141,12 @@ class RideScorecard:
     seat_acc_rms: float  # unweighted RMS seat acceleration (m/s²)
     tyre_load_rms_rear: float  # dynamic tyre load RMS / static load
     tyre_load_rms_front: float
-    tyre_load_min_rear: float  # minimum tyre load (N); < 0 means lift-off
+    tyre_load_min_rear: float  # minimum tyre load (N); < 0 means the linear tyre pulls
     tyre_load_min_front: float
-    lift_off: bool
+    lift_off: bool  # a wheel left the road (or the linear tyre pulled) in the scored window
+    lift_off_fraction: float  # share of scored time with a wheel off the road
+    lift_off_time: float  # scored time with a wheel off the road (s)
+    lift_off_count: int  # times a wheel left the road (either wheel)
     travel_rms_rear: float  # RMS of x13 (m)
     travel_rms_front: float  # RMS of x23 (m)
     travel_peak_rear: float  # max |x13| (m)
@@ -253,6 +256,8 @@ def scorecard(
     # power the actuators deliver to the truck: −a_j · ẋ_j for actuator j on element j
     power = -np.sum(a * sig[:, 6:], axis=1)
     peaks = np.max(np.abs(x), axis=0)
+    off = loads < model.lift_off_load
+    any_off = np.any(off, axis=1)
     return RideScorecard(
         a_w=a_w,
         vdv=float((np.sum(a_w_t**4) * dt) ** 0.25),
@@ -263,7 +268,10 @@ def scorecard(
         tyre_load_rms_front=float(np.sqrt(np.mean(dyn[:, 1] ** 2)) / static[1]),
         tyre_load_min_rear=float(loads[:, 0].min()),
         tyre_load_min_front=float(loads[:, 1].min()),
-        lift_off=bool(loads.min() < 0),
+        lift_off=bool(any_off.any()),
+        lift_off_fraction=float(np.mean(any_off)),
+        lift_off_time=float(np.sum(any_off) * dt),
+        lift_off_count=int(np.sum(off[1:] & ~off[:-1]) + np.sum(off[0])),
         travel_rms_rear=float(np.sqrt(np.mean(x[:, 0] ** 2))),
         travel_rms_front=float(np.sqrt(np.mean(x[:, 1] ** 2))),
         travel_peak_rear=float(peaks[0]),
