@@ -25,7 +25,7 @@ import time
 import casadi as ca
 import numpy as np
 
-from controllers import MPC, MPCSettings
+from controllers import MPC, ExactRoad, MPCSettings
 from controllers.base import Controller
 from controllers.design import ComfortFilter
 from controllers.mpc import OptimalControlProblem
@@ -46,7 +46,7 @@ class _SameProblem(Controller):
         super().__init__(mpc.model, mpc.measurements, mpc.sample_time)
         self.problem: OptimalControlProblem = mpc.problem
         self.settings = mpc.settings
-        self.road, self.preview = mpc.road, mpc.preview
+        self.road, self.preview = mpc.road_knowledge, mpc.preview
         self.comfort_filter = ComfortFilter(self.sample_time)
         self._a = np.zeros(self.model.n_a)
 
@@ -236,7 +236,7 @@ def main() -> None:
     args = parser.parse_args()
     model = TruckModel()
     road = make_road(args.road, args.speed)
-    ours = MPC(model, road)
+    ours = MPC(model, ExactRoad(road, model.wheelbase))
     h = ours.sample_time
     print(
         f"{road.describe()}; horizon {ours.settings.horizon} × {h:g} s "
@@ -251,7 +251,7 @@ def main() -> None:
         ("this toolkit (RTI, HPIPM)", lambda: ours, args.t_end),
         (
             "this toolkit (converged)",
-            lambda: MPC(model, road, MPCSettings(mode="converged")),
+            lambda: MPC(model, ExactRoad(road, model.wheelbase), MPCSettings(mode="converged")),
             args.t_end,
         ),
         # the same problem object as ours: only its transcription and solver differ

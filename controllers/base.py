@@ -12,7 +12,10 @@ from typing import ClassVar
 import numpy as np
 
 from suspension import TruckModel, defaults
+from suspension.preview import PreviewReading
 from suspension.sampled import LinearFeedback
+
+from .road_knowledge import RoadKnowledge
 
 
 def check_sample_time(sample_time: float) -> float:
@@ -58,9 +61,16 @@ class Controller(ABC):
         Samples of the present run where it fell back, and why.
     solve_times : list of float
         Wall time (s) of each optimisation, for controllers that solve one.
+    road_knowledge : RoadKnowledge or None
+        What it knows of the road ahead, if it uses it; the runner feeds it
+        the preview sensor's readings through :meth:`observe_road`.
+    estimator_name : str or None
+        The state estimator it runs on its measurements, if any.
     """
 
     name: str = "controller"
+    road_knowledge: RoadKnowledge | None = None
+    estimator_name: str | None = None
 
     def __init__(self, model: TruckModel, measurements: Sequence[str], sample_time: float) -> None:
         if not isinstance(model, TruckModel):
@@ -72,9 +82,11 @@ class Controller(ABC):
         self.solve_times: list[float] = []
 
     def reset(self) -> None:
-        """Forget the past run: events, timings and internal state."""
+        """Forget the past run: events, timings, road knowledge and internal state."""
         self.events = []
         self.solve_times = []
+        if self.road_knowledge is not None:
+            self.road_knowledge.reset()
         self.reset_state()
 
     def reset_state(self) -> None:
@@ -86,6 +98,19 @@ class Controller(ABC):
 
     def applied(self, forces: np.ndarray) -> None:
         """The forces actually applied after ``update`` (saturated); observers use them."""
+
+    def observe_road(self, reading: PreviewReading) -> None:
+        """Take in a preview-sensor reading, before :meth:`update` at the same sample."""
+        if self.road_knowledge is not None:
+            self.road_knowledge.observe(reading)
+
+    def estimate(self) -> dict[str, float] | None:
+        """Its present estimate of key states by signal name (p3, v3, …), or None.
+
+        The runner compares it with the plant's exact values to report the
+        estimation error.
+        """
+        return None
 
     def linear_form(self) -> LinearFeedback | None:
         """The controller as a discrete linear system, if it is one (else None).

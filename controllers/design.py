@@ -61,7 +61,8 @@ class DesignPlant:
     or the two white road velocities when the road is modelled), z the
     normalised performance outputs (:data:`~controllers.cost.PERFORMANCE_OUTPUTS`,
     the seat acceleration W_k-weighted) and y the sensors (SI units).
-    State order: truck (20), road (2, with a road model), W_k filter.
+    State order: truck (20), road (2, with a road model), actuator forces
+    (n_a, with an actuator lag; then a is the command), W_k filter.
     """
 
     A: np.ndarray
@@ -78,11 +79,12 @@ class DesignPlant:
     n_filter: int
     sensors: tuple[str, ...]
     linear: control.StateSpace
+    n_actuator: int = 0
 
     @property
     def n_measured(self) -> int:
-        """Truck and road states: what a gain acts on besides the filter."""
-        return self.n_truck + self.n_road
+        """Truck, road and actuator states: what a gain acts on besides the filter."""
+        return self.n_truck + self.n_road + self.n_actuator
 
     @property
     def disturbances(self) -> list[str]:
@@ -99,6 +101,7 @@ def design_plant(
     weights: RideWeights,
     road: RoadDisturbance | None = None,
     sensors: Sequence[str] = (),
+    actuator_tau: float = 0.0,
 ) -> DesignPlant:
     """The linearised truck for design (see :class:`DesignPlant`).
 
@@ -113,7 +116,12 @@ def design_plant(
         so that a gain or an estimator can act on the tyre deflection.
     sensors : sequence of str
         Signals measured, from :mod:`suspension.signals`.
+    actuator_tau : float
+        Time constant (s) of a first-order actuator lag, >= 0: its forces
+        become states and the input a is their command (0: ideal actuator).
     """
+    if not (np.isfinite(actuator_tau) and actuator_tau >= 0):
+        raise ValueError(f"actuator_tau must be a finite number >= 0 s, got {actuator_tau!r}")
     sensors = tuple(sensors)
     names = list(dict.fromkeys(PERFORMANCE_OUTPUTS + sensors))
     lin = linearize(model, outputs=names, road_inputs=True)
@@ -128,6 +136,10 @@ def design_plant(
         A, E, C, F = road.augment(A, E, C, F)
         Ba = np.vstack([Ba, np.zeros((2, n_a))])
         n_road = 2
+    n_actuator = 0
+    if actuator_tau > 0:
+        A, Ba, E, C, Da = _append_actuator_lag(A, Ba, E, C, Da, actuator_tau, weights.force_scale)
+        n_actuator = n_a
     n_filter = 0
     if weights.wk_shaping:
         A, Ba, E, C, Da, F, n_filter = _append_comfort_weight(A, Ba, E, C, Da, F)
@@ -146,7 +158,21 @@ def design_plant(
         n_filter,
         sensors,
         lin,
+        n_actuator,
     )
+
+
+def _append_actuator_lag(A, B, E, C, D, tau: float, scale: float):
+    """Forces f with ḟ = (a − f)/τ as states: the truck feels f, the input a commands it.
+
+    The states are f / ``scale`` (N), so that the Riccati equations stay well scaled.
+    """
+    n, n_a = A.shape[0], B.shape[1]
+    A = np.block([[A, B * scale], [np.zeros((n_a, n)), -np.eye(n_a) / tau]])
+    B = np.vstack([np.zeros((n, n_a)), np.eye(n_a) / (tau * scale)])
+    E = np.vstack([E, np.zeros((n_a, E.shape[1]))])
+    C = np.hstack([C, D * scale])
+    return A, B, E, C, np.zeros_like(D)
 
 
 def _append_comfort_weight(A, B, E, C, D, F):

@@ -37,13 +37,14 @@ def sensor_noise(sensors, noise: dict[str, float] | None = None) -> np.ndarray:
     return sigma
 
 
-def estimator_plant(model: TruckModel, sensors, road: RoadDisturbance):
+def estimator_plant(model: TruckModel, sensors, road: RoadDisturbance, actuator_tau: float = 0.0):
     """The linear truck with the two road displacements as extra states.
 
     Returns (A, B, G, C, D): ẋ = A x + B a + G w and y = C x + D a, with w
-    the two road velocities; x = (truck states, u_rear, u_front).
+    the two road velocities; x = (truck states, u_rear, u_front[, actuator
+    forces when ``actuator_tau`` > 0, a their command]).
     """
-    dp = design_plant(model, RideWeights(wk_shaping=False), road, sensors)
+    dp = design_plant(model, RideWeights(wk_shaping=False), road, sensors, actuator_tau)
     if np.max(np.abs(dp.Fy)) > 1e-9 * max(np.max(np.abs(dp.Cy)), 1.0):
         raise ValueError("a sensor sees the road velocity directly; choose other sensors")
     return dp.A, dp.B, dp.E, dp.Cy, dp.Dy
@@ -64,8 +65,15 @@ class DiscreteEstimator:
         noise: dict[str, float] | None,
         road: RoadDisturbance,
         sample_time: float,
+        latency: float = 0.0,
+        actuator_tau: float = 0.0,
     ) -> None:
-        A, B, G, C, D = estimator_plant(model, sensors, road)
+        if not (np.isfinite(latency) and 0 <= latency < sample_time):
+            raise ValueError(
+                f"latency must be a number of seconds in [0, sample_time = {sample_time:g}), "
+                f"got {latency!r}"
+            )
+        A, B, G, C, D = estimator_plant(model, sensors, road, actuator_tau)
         sigma = sensor_noise(sensors, noise)
         n_a = B.shape[1]
         d = control.c2d(
@@ -84,12 +92,27 @@ class DiscreteEstimator:
                 f"Kalman estimator is not stable: |poles| up to {np.max(np.abs(self.poles)):.4f}"
             )
         self.D = D
+        # with a latency L the old force acts for L, the new one for the rest of the sample
+        self.latency = float(latency)
+        self.B_new = self.Bd
+        self.Phi_ahead, self.B_ahead = np.eye(self.Ad.shape[0]), np.zeros_like(self.Bd)
+        if latency > 0:
+            sys = control.ss(A, B, np.eye(A.shape[0]), 0)
+            self.B_new = np.asarray(control.c2d(sys, sample_time - latency, method="zoh").B)
+            ahead = control.c2d(sys, latency, method="zoh")
+            self.Phi_ahead, self.B_ahead = np.asarray(ahead.A), np.asarray(ahead.B)
+        self.B_old = self.Bd - self.B_new
         self.reset()
 
     def reset(self) -> None:
         self.x = np.zeros(self.Ad.shape[0])
 
     def advance(self, a: np.ndarray, y: np.ndarray, a_measured: np.ndarray) -> None:
-        """One sample: y was measured under forces ``a_measured``; ``a`` is applied next."""
+        """One sample: y was measured under forces ``a_measured``, which act on for the
+        latency; ``a`` is applied next."""
         innovation = y - self.C @ self.x - self.D @ a_measured
-        self.x = self.Ad @ self.x + self.Bd @ a + self.L @ innovation
+        self.x = self.Ad @ self.x + self.B_new @ a + self.B_old @ a_measured + self.L @ innovation
+
+    def ahead(self, a_measured: np.ndarray) -> np.ndarray:
+        """The estimate at the end of the latency, when this sample's force acts."""
+        return self.Phi_ahead @ self.x + self.B_ahead @ a_measured

@@ -61,16 +61,18 @@ def generalized_plant(
     sensors=DEFAULT_SENSORS,
     noise: dict | None = None,
     road: RoadDisturbance = RoadDisturbance(),
+    actuator_tau: float = 0.0,
 ) -> control.StateSpace:
     """The generalised plant P: inputs [w; u], outputs [z; y].
 
     w = (road velocities / road_velocity, sensor noises / σ), u = forces /
     force_scale; z = (weighted normalised performance signals with a nonzero
     weight, W_u·u), y = sensors / σ.  Built on the shared design plant, so the
-    W_k weight, the scaling and the road model are those of every design.
+    W_k weight, the scaling and the road model are those of every design
+    (and the actuator lag, with ``actuator_tau``; u is then the command).
     """
     sensors = tuple(sensors)
-    dp = design_plant(model, weights, road, sensors)
+    dp = design_plant(model, weights, road, sensors, actuator_tau)
     n_a, ny = model.n_a, len(sensors)
     gains = weights.output_weights()
     keep = gains > 0
@@ -121,6 +123,12 @@ class HInfinity(Controller):
         linear plant, or the full one is kept.
     sample_time : float
         The controller is discretised (Tustin) at this interval.
+    actuator_tau : float
+        Time constant (s) of the actuator lag designed for (0: ideal actuator).
+    sampled : bool
+        Design for the sampled loop (the ZOH-discretised plant, synthesised in
+        the w-plane) instead of the continuous one; right where the sample
+        rate is not far above the loop's bandwidth.
 
     Attributes
     ----------
@@ -140,13 +148,21 @@ class HInfinity(Controller):
         road: RoadDisturbance = RoadDisturbance(),
         order: int | None = None,
         sample_time: float = defaults.SAMPLE_TIME,
+        actuator_tau: float = 0.0,
+        sampled: bool = False,
     ) -> None:
         sensors = tuple(sensors)
         super().__init__(model, sensors, sample_time)
         self.weights = weights
         self.shaping = shaping
         self.road = road
-        self.plant = generalized_plant(model, weights, shaping, sensors, noise, road)
+        self.sampled = bool(sampled)
+        P = generalized_plant(model, weights, shaping, sensors, noise, road, actuator_tau)
+        if self.sampled:
+            # the ZOH-sampled plant in the w-plane: an H∞ design there is the H∞
+            # design of the sampled loop, and Tustin maps it back exactly
+            P = inverse_tustin(control.c2d(P, sample_time, method="zoh"))
+        self.plant = P
         ny, nu = len(sensors), model.n_a
         K, gamma, norm = verified_hinfsyn(self.plant, ny, nu)
         self.gamma = gamma
@@ -242,6 +258,18 @@ def verified_hinfsyn(
         else:
             best, hi = trial, min(mid, trial[1] * (1 + 1e-6))
     return best[0], float(hi), float(best[1])
+
+
+def inverse_tustin(sys: control.StateSpace) -> control.StateSpace:
+    """The continuous system whose Tustin discretisation is ``sys`` (the w-plane).
+
+    With z = (1 + sT/2)/(1 − sT/2) and F = (I + A)⁻¹:
+    A_c = (2/T)(A − I)F, B_c = B, C_c = (4/T) C F², D_c = D − C F B.
+    """
+    T = float(sys.dt)
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
+    F = np.linalg.inv(np.eye(A.shape[0]) + A)
+    return control.ss(2 / T * (A - np.eye(A.shape[0])) @ F, B, 4 / T * C @ F @ F, D - C @ F @ B)
 
 
 def _stabilises(P: control.StateSpace, K: control.StateSpace, ny: int, nu: int) -> bool:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from suspension import TruckModel, defaults
+from suspension.linear import state_names
 from suspension.sampled import LinearFeedback
 
 from .base import Controller
@@ -33,6 +34,13 @@ class LQG(Controller):
         The road the estimator expects (class and speed).
     sample_time : float
         Sampling interval (s).
+    latency : float
+        Delay (s) from the sample to the force taking effect, < sample_time:
+        the gain acts on the estimate predicted across it, and the estimator
+        knows the old force acts until then.
+    actuator_tau : float
+        Time constant (s) of the actuator lag both the gain and the
+        estimator are designed with (0: an ideal force source).
     """
 
     name = "lqg"
@@ -49,6 +57,8 @@ class LQG(Controller):
         noise=None,
         road: RoadDisturbance = RoadDisturbance(),
         sample_time: float = defaults.SAMPLE_TIME,
+        latency: float = 0.0,
+        actuator_tau: float = 0.0,
     ) -> None:
         sensors = tuple(sensors)
         if weights.wk_shaping and "seat_acc" not in sensors:
@@ -57,9 +67,11 @@ class LQG(Controller):
         self.weights = weights
         self.road = road
         # the regulator acts on the estimated truck and road states and the W_k state
-        self.lqr = lqr_design(model, weights, road)
+        self.lqr = lqr_design(model, weights, road, actuator_tau)
         self.state_feedback = StateFeedback(self.lqr, self.sample_time)
-        self.estimator = DiscreteEstimator(model, sensors, noise, road, self.sample_time)
+        self.estimator = DiscreteEstimator(
+            model, sensors, noise, road, self.sample_time, latency, actuator_tau
+        )
         self._seat = sensors.index("seat_acc") if "seat_acc" in sensors else None
         self.reset()
 
@@ -71,13 +83,16 @@ class LQG(Controller):
 
     def update(self, t, y):
         self._y = np.asarray(y, dtype=float)
-        a = self.state_feedback.forces(self.estimator.x)
+        x = self.estimator.x if self.estimator.latency == 0 else self.estimator.ahead(self._a)
+        a = self.state_feedback.forces(x)
         if self._seat is not None:
             self.state_feedback.take_in(self._y[self._seat])
         return a
 
-    def linear_form(self) -> LinearFeedback:
+    def linear_form(self) -> LinearFeedback | None:
         est, K = self.estimator, self.lqr.K
+        if est.latency > 0:  # the prediction across the latency needs the force held
+            return None
         ne, ny, n_a = est.Ad.shape[0], len(self.measurements), self.model.n_a
         f = self.state_feedback.comfort_filter
         nw = 0 if f is None else f.n_states
@@ -91,6 +106,13 @@ class LQG(Controller):
         E = np.vstack([est.Bd, np.zeros((nw, n_a))])
         F = np.vstack([-est.L @ est.D, np.zeros((nw, n_a))])
         return LinearFeedback.build(self.measurements, n_a, A=A, B=B, C=-K, E=E, F=F)
+
+    estimator_name = "kalman"
+
+    def estimate(self) -> dict[str, float]:
+        """The Kalman estimate of the truck states (predicted to this sample), by name."""
+        names = state_names(self.model)
+        return dict(zip(names, self.estimator.x[: len(names)].tolist()))
 
     def applied(self, forces):
         # the estimator predicts with the force the plant really got

@@ -36,16 +36,20 @@ class LQRDesign:
 
 
 def lqr_design(
-    model: TruckModel, weights: RideWeights, road: RoadDisturbance | None = None
+    model: TruckModel,
+    weights: RideWeights,
+    road: RoadDisturbance | None = None,
+    actuator_tau: float = 0.0,
 ) -> LQRDesign:
-    """The LQR of the ride cost on the design plant (python-control ``lqr``).
+    """The LQR of the ride cost on the design plant (python-control ``lqr``);
+    with ``actuator_tau`` (s) the plant includes the actuator lag.
 
     Raises
     ------
     RuntimeError
         If the design does not stabilise the linear plant.
     """
-    dp = design_plant(model, weights, road)
+    dp = design_plant(model, weights, road, actuator_tau=actuator_tau)
     W = np.diag(weights.output_weights())
     Q = dp.Cz.T @ W @ dp.Cz
     R = dp.Dz.T @ W @ dp.Dz + weights.effort * np.eye(model.n_a) / weights.force_scale**2

@@ -9,6 +9,7 @@ import warnings
 from collections.abc import Sequence
 
 from suspension import ENGINES, FORMULATIONS, defaults
+from suspension.model import TYRE_CONTACTS
 
 from . import commands
 
@@ -20,6 +21,16 @@ def _positive(text: str) -> float:
         raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text}")
     return value
 
 
@@ -165,6 +176,28 @@ def build_parser() -> argparse.ArgumentParser:
         help="report folder: scorecard.csv, scorecard.md, comparison.png, "
         "scorecard.png (default report; '' for none)",
     )
+    cmp_.add_argument(
+        "--ideal",
+        action="store_true",
+        help="the ideal loop: exact state, the MPC reads the road itself, forces act at once "
+        "as commanded, two-way linear tyres (default: realistic — noisy sensors and "
+        "estimators, a 15 m preview sensor, 10 ms latency, 10 Hz actuators, tyres that "
+        "lift off, every controller at 50 Hz)",
+    )
+    cmp_.add_argument(
+        "--equal-effort",
+        metavar="KN",
+        type=_positive,
+        default=None,
+        help="tune every controller with an effort weight to this actuator RMS force (kN) "
+        "first, so a_w is compared at equal effort (several closed loops each)",
+    )
+    cmp_.add_argument(
+        "--seed",
+        type=_non_negative_int,
+        default=0,
+        help="seed of the sensor and preview noise (default 0)",
+    )
     cmp_.add_argument("--json", action="store_true", help="print one JSON object")
     cmp_.set_defaults(func=commands.compare)
 
@@ -174,6 +207,27 @@ def build_parser() -> argparse.ArgumentParser:
     from .study.command import add_parser as add_study_parser
 
     add_study_parser(sub)
+
+    cg = sub.add_parser(
+        "codegen",
+        help="the nonlinear truck as C source: state-space right-hand side, GGL residual, "
+        "their Jacobians, outputs, and an RK4 driver over the paper road",
+    )
+    cg.add_argument("dir", metavar="DIR", help="output folder (created if missing)")
+    cg.add_argument("--road", default="paper", help="road of the driver, as for simulate")
+    cg.add_argument(
+        "--speed", type=_positive, default=None, help="m/s (default 30 for paper, else 20)"
+    )
+    cg.add_argument("--compile", action="store_true", help="also build DIR/truck_driver")
+    _add_export_options(cg, "the generated files in DIR")
+    cg.set_defaults(func=commands.codegen)
+
+    fmu = sub.add_parser(
+        "fmu", help="the nonlinear truck as an FMI 2.0 Model-Exchange FMU (state-space form)"
+    )
+    fmu.add_argument("file", metavar="FILE.fmu", help="the FMU to write")
+    _add_export_options(fmu, "FILE.fmu")
+    fmu.set_defaults(func=commands.fmu)
 
     pap = sub.add_parser("paper", help="reproduce the paper's numerical findings")
     pap.add_argument(
@@ -185,6 +239,23 @@ def build_parser() -> argparse.ArgumentParser:
     pap.add_argument("--json", action="store_true", help="print one JSON object")
     pap.set_defaults(func=commands.paper)
     return parser
+
+
+def _add_export_options(parser: argparse.ArgumentParser, what: str) -> None:
+    """Options of the exported truck's structure, shared by codegen and fmu."""
+    parser.add_argument(
+        "--actuators",
+        default="13,23",
+        help="force elements with actuators, comma separated (default 13,23)",
+    )
+    parser.add_argument(
+        "--tyre-contact",
+        choices=TYRE_CONTACTS,
+        default="linear",
+        help="linear (the paper's, default) or lift-off (a tyre that never pulls)",
+    )
+    parser.add_argument("--force", action="store_true", help=f"overwrite {what}")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:

@@ -5,16 +5,20 @@ from __future__ import annotations
 import math
 import numbers
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from controllers.base import Controller, ControllerEvent
+from controllers.road_knowledge import MeasuredRoad
 from suspension import SimulationResult, Simulator, TruckModel, defaults
+from suspension.actuator import IDEAL_ACTUATION, Actuation
 from suspension.buffered import BufferedFunction
+from suspension.preview import PreviewSensor, PreviewSpec
 from suspension.ride import RideScorecard, scorecard
 from suspension.roads import Road
 from suspension.sampled import checked_forces
+from suspension.sensors import SensorReader, SensorSet
 from suspension.signals import signal_function
 from suspension.simulation import ENGINE_FORMULATIONS, output_grid, warn_if_the_road_ends
 
@@ -34,6 +38,8 @@ class ClosedLoopResult:
     events: list[ControllerEvent]  # samples where the controller fell back, and why
     solve_times: dict  # median / p95 / max solve time (s) of optimising controllers
     skip: float = 0.0  # seconds left out of the scores
+    conditions: dict = field(default_factory=dict)  # mode, latency, actuator, sensors, preview
+    estimation_error_rms: dict | None = None  # state -> RMS of estimate − truth over the scores
 
 
 def samples_per_period(
@@ -84,18 +90,30 @@ def samples_per_period(
     return hold
 
 
+#: States whose estimation error a run reports (when the controller estimates): the
+#: velocities; absolute heights drift with the road and no sensor fixes them.
+ESTIMATED_STATES = ("v1", "v2", "v3", "v4", "v9")
+
+
 class _Loop:
-    """The controller's side of one run: measure, decide, saturate, report back."""
+    """The controller's side of one run: sense, decide, saturate, report back.
+
+    With ``sensors`` the controller's measurements are noisy readings of
+    them; with a ``preview`` sensor its readings reach the controller's road
+    knowledge before every decision.  Nothing else of the plant reaches it.
+    """
 
     def __init__(
         self,
         model: TruckModel,
-        road: Road,
         controller: Controller,
         force_limit: float,
         interrupt: InterruptGuard | None,
+        sensors: SensorReader | None = None,
+        preview: PreviewSensor | None = None,
+        score_from: float = 0.0,
     ) -> None:
-        self.model, self.road, self.controller = model, road, controller
+        self.model, self.controller = model, controller
         self.force_limit = force_limit
         self.interrupt = interrupt
         self.measure = (
@@ -103,6 +121,9 @@ class _Loop:
             if controller.measurements
             else None
         )
+        self.sensors, self.preview = sensors, preview
+        self.score_from = score_from
+        self.errors: dict[str, list[float]] = {}
         self.saturated = self.samples = 0
         self.time = 0.0
 
@@ -112,9 +133,14 @@ class _Loop:
         y = np.zeros(0)
         if self.measure is not None:
             y = self.measure(p, v, u, a_prev)[0].ravel()
+            if self.sensors is not None:
+                y = self.sensors(y)
         tic = time.perf_counter()
+        if self.preview is not None:
+            self.controller.observe_road(self.preview.read(t))
         raw = self.controller.update(t, y)
         self.time += time.perf_counter() - tic
+        self._record_estimate(t, p, v)
         a = checked_forces(raw, self.model.n_a, t, f"controller {self.controller.name!r}")
         self.samples += 1
         clipped = np.clip(a, -self.force_limit, self.force_limit)
@@ -122,14 +148,32 @@ class _Loop:
         self.saturated += int(np.any(clipped != a))
         return clipped
 
+    def _record_estimate(self, t: float, p: np.ndarray, v: np.ndarray) -> None:
+        estimate = self.controller.estimate()
+        if estimate is None or t < self.score_from:
+            return
+        for name in ESTIMATED_STATES:
+            if name in estimate:
+                i = int(name[1:]) - 1
+                truth = p[i] if name[0] == "p" else v[i]
+                self.errors.setdefault(name, []).append(estimate[name] - truth)
 
-def _run_engine(engine, grid, hold: int, controller: Controller, loop: _Loop, force_limit: float):
+    def estimation_error_rms(self) -> dict[str, float] | None:
+        if not self.errors:
+            return None
+        return {k: float(np.sqrt(np.mean(np.square(e)))) for k, e in self.errors.items()}
+
+
+def _run_engine(
+    engine, grid, hold: int, controller: Controller, loop: _Loop, force_limit: float, actuation
+):
     """(result, saturated share): compiled when the engine and the controller allow it."""
-    law = controller.linear_form() if engine.compiles_linear_loops else None
+    ideal = actuation.ideal and loop.sensors is None and loop.preview is None
+    law = controller.linear_form() if engine.compiles_linear_loops and ideal else None
     if law is not None and (grid.size - 1) % hold == 0:
         # the whole loop in compiled code: the same law, no Python per sample
         return engine.run_linear(grid, hold, law, force_limit)
-    res = engine.run(grid, hold, loop)
+    res = engine.run(grid, hold, loop, actuation=actuation)
     return res, loop.saturated / max(loop.samples, 1)
 
 
@@ -148,6 +192,10 @@ def run_closed_loop(
     atol: float = defaults.CLOSED_LOOP_ATOL,
     engine: str = "adaptive",
     interrupt: InterruptGuard | None = None,
+    actuation: Actuation | None = None,
+    sensors: SensorSet | None = None,
+    preview: PreviewSpec | None = None,
+    seed: int = 0,
     **simulator_options,
 ) -> ClosedLoopResult:
     """Simulate ``controller`` on the nonlinear truck driven by ``road``.
@@ -186,33 +234,44 @@ def run_closed_loop(
         ``"fixed-step"`` (RK4, compiled per sample, many times faster).
     interrupt : InterruptGuard, optional
         Looked at once per sample: a Ctrl-C stops the run there.
+    actuation : Actuation, optional
+        Actuator dynamics and latency between the controller and the truck;
+        default ideal (the force acts at once, as commanded).
+    sensors : SensorSet, optional
+        The controller reads noisy sensors (it must read nothing else);
+        default exact signals (ideal).
+    preview : PreviewSpec, optional
+        The preview sensor that feeds the controller's road knowledge.
+    seed : int
+        Seed of the sensor and preview noise.
+
+    The plant's tyre law is the ``model``'s own (``tyre_contact``).
     """
-    if not isinstance(controller, Controller):
-        raise TypeError(
-            f"controller must be a controllers.Controller, got {type(controller).__name__}"
-        )
-    if controller.model.actuators != model.actuators:
-        raise ValueError(
-            f"controller {controller.name!r} drives actuators "
-            f"{controller.model.actuators}, the plant has {model.actuators}"
-        )
-    if not (np.isfinite(force_limit) and force_limit > 0):
-        raise ValueError(f"force_limit must be a finite number > 0 N, got {force_limit!r}")
+    _check_controller(model, controller, force_limit)
     hold = samples_per_period(
         t_end, controller.sample_time, dt_out, who=f"controller {controller.name!r}"
     )
     skip = defaults.scoring_skip(t_end, skip)
+    actuation = IDEAL_ACTUATION if actuation is None else actuation
+    actuation.delay_intervals(dt_out)  # refuses a latency off the output grid
     controller.reset()
-    loop = _Loop(model, road, controller, force_limit, interrupt)
-    if formulation is None:
-        formulation = ENGINE_FORMULATIONS.get(engine, defaults.CLOSED_LOOP_FORMULATION)
+    loop = _Loop(
+        model,
+        controller,
+        force_limit,
+        interrupt,
+        _sensor_reader(controller, sensors, seed),
+        _preview_sensor(controller, road, preview, seed),
+        skip,
+    )
+    formulation = formulation or ENGINE_FORMULATIONS.get(engine, defaults.CLOSED_LOOP_FORMULATION)
     sim = Simulator(
         model, road, formulation, rtol=rtol, atol=atol, engine=engine, **simulator_options
     )
     grid = output_grid(0.0, t_end, dt_out)
     warn_if_the_road_ends(road, t_end)
     start = time.perf_counter()
-    res, saturated = _run_engine(sim.engine, grid, hold, controller, loop, force_limit)
+    res, saturated = _run_engine(sim.engine, grid, hold, controller, loop, force_limit, actuation)
     wall = time.perf_counter() - start
     return ClosedLoopResult(
         controller.name,
@@ -224,4 +283,72 @@ def run_closed_loop(
         list(controller.events),
         controller.timing(),
         skip,
+        run_conditions(model, controller, actuation, sensors, preview),
+        loop.estimation_error_rms(),
     )
+
+
+def _check_controller(model: TruckModel, controller: Controller, force_limit: float) -> None:
+    if not isinstance(controller, Controller):
+        raise TypeError(
+            f"controller must be a controllers.Controller, got {type(controller).__name__}"
+        )
+    if controller.model.actuators != model.actuators:
+        raise ValueError(
+            f"controller {controller.name!r} drives actuators "
+            f"{controller.model.actuators}, the plant has {model.actuators}"
+        )
+    if not (np.isfinite(force_limit) and force_limit > 0):
+        raise ValueError(f"force_limit must be a finite number > 0 N, got {force_limit!r}")
+
+
+def _sensor_reader(controller: Controller, sensors: SensorSet | None, seed: int):
+    if sensors is None:
+        return None
+    if not isinstance(sensors, SensorSet):
+        raise TypeError(f"sensors must be a SensorSet, got {type(sensors).__name__}")
+    sensors.check(controller.measurements, f"controller {controller.name!r}")
+    return sensors.reader(controller.measurements, seed)
+
+
+def _preview_sensor(controller: Controller, road: Road, preview: PreviewSpec | None, seed: int):
+    if preview is None:
+        if isinstance(controller.road_knowledge, MeasuredRoad):
+            raise ValueError(
+                f"controller {controller.name!r} knows the road only from a preview sensor; "
+                "give run_closed_loop a preview=PreviewSpec(...)"
+            )
+        return None
+    return PreviewSensor(road, preview, seed)
+
+
+def run_conditions(
+    model: TruckModel,
+    controller: Controller,
+    actuation: Actuation,
+    sensors: SensorSet | None,
+    preview: PreviewSpec | None,
+) -> dict:
+    """What the controller knew and what stood between it and the truck, for reports."""
+    knowledge = controller.road_knowledge
+    realism = (
+        not actuation.ideal,
+        sensors is not None,
+        preview is not None,
+        model.tyre_contact == "lift-off",
+    )
+    if knowledge is None:
+        preview_m = 0.0
+    elif isinstance(knowledge, MeasuredRoad):
+        preview_m = knowledge.look_ahead
+    else:
+        preview_m = None  # exact knowledge of the whole road (ideal)
+    return {
+        "mode": "realistic" if all(realism) else "partly realistic" if any(realism) else "ideal",
+        "latency_s": None if actuation.measured_latency else actuation.latency,
+        "actuator_bandwidth_hz": actuation.actuator.bandwidth_hz,
+        "tyre_contact": model.tyre_contact,
+        "sensors": list(controller.measurements) if sensors is not None else None,
+        "estimator": controller.estimator_name,
+        "preview_m": preview_m,
+    }

@@ -251,6 +251,7 @@ def modes(args: argparse.Namespace) -> int:
 def compare(args: argparse.Namespace) -> int:
     from .compare import ComparisonInterrupted
     from .compare import compare as compare_runs
+    from .realism import IDEAL, REALISTIC
     from .report import write_report
 
     if args.out:
@@ -268,6 +269,9 @@ def compare(args: argparse.Namespace) -> int:
             model=model,
             progress=not args.json,
             engine=args.engine,
+            conditions=IDEAL if args.ideal else REALISTIC,
+            seed=args.seed,
+            equal_effort=None if args.equal_effort is None else 1e3 * args.equal_effort,
             **options,
         )
     except SimulationError as exc:
@@ -353,3 +357,37 @@ def paper(args: argparse.Namespace) -> int:
     if args.plot:
         check_plot_file(args.plot, "--plot")
     return paper_main(plot=args.plot, json_output=args.json)
+
+
+def _export(args: argparse.Namespace, build) -> int:
+    """Build an export of the truck (codegen, fmu); a C compiler's failure is one line, status 1."""
+    from suspension.codegen import CompilationFailed, CompilerNotFound
+
+    try:
+        with _flagged("--actuators"):
+            actuators = _names(args.actuators, "--actuators")
+            model = TruckModel(actuators=actuators, tyre_contact=args.tyre_contact)
+        made = build(model)
+    except (CompilerNotFound, CompilationFailed) as exc:
+        print(f"truck-suspension: error: {exc}", file=sys.stderr)
+        return 1
+    print(json.dumps(made.record(), indent=2) if args.json else "\n".join(made.lines()))
+    return 0
+
+
+def codegen(args: argparse.Namespace) -> int:
+    from suspension.codegen import generate_c
+    from suspension.codegen.c_model import C_FILES, check_target_folder
+
+    check_target_folder(args.dir, C_FILES, args.force, "DIR")
+    road = _road(args)
+    options = {"overwrite": args.force, "compile_driver": args.compile}
+    return _export(args, lambda model: generate_c(args.dir, model, road, **options))
+
+
+def fmu(args: argparse.Namespace) -> int:
+    from suspension.codegen import build_fmu
+    from suspension.codegen.fmu import check_fmu_path
+
+    check_fmu_path(args.file, args.force, "FILE.fmu")
+    return _export(args, lambda model: build_fmu(args.file, model, overwrite=args.force))

@@ -6,14 +6,16 @@ from collections.abc import Sequence
 
 from tqdm.auto import tqdm
 
-from controllers import make_controller
+from controllers import DEFAULT_WEIGHTS
 from suspension import TruckModel
 from suspension.ride import implausible
 from suspension.roads import Road
 from suspension.tables import Table
 
-from .closed_loop import ClosedLoopResult, run_closed_loop
+from .closed_loop import ClosedLoopResult
+from .equal_effort import tune_effort
 from .interrupts import InterruptGuard
+from .realism import REALISTIC, Conditions
 
 #: Scorecard columns of the comparison table: (key, header, scale, format).
 TABLE_COLUMNS = (
@@ -48,12 +50,21 @@ def compare(
     model: TruckModel | None = None,
     sample_time: float | None = None,
     progress: bool = True,
+    conditions: Conditions = REALISTIC,
+    seed: int = 0,
+    equal_effort: float | None = None,
     **run_options,
 ) -> dict[str, ClosedLoopResult]:
     """Run each named controller on ``road``; returns the runs by name.
 
-    Every controller is designed for this road (:func:`controllers.make_controller`);
-    ``run_options`` go to :func:`~scenarios.closed_loop.run_closed_loop`.
+    Every controller is designed for this road under the same ``conditions``
+    (:data:`~scenarios.realism.REALISTIC` by default,
+    :data:`~scenarios.realism.IDEAL` for the ideal loop); ``seed`` seeds the
+    sensor noise; ``run_options`` go to
+    :func:`~scenarios.closed_loop.run_closed_loop`.  With ``equal_effort``
+    (N) every controller with an effort weight is tuned to that actuator RMS
+    force first (:func:`~scenarios.equal_effort.tune_effort`); its run
+    records the scale in ``conditions["effort_scale"]``.
 
     Raises
     ------
@@ -68,18 +79,50 @@ def compare(
         try:
             for name in bar:
                 bar.set_postfix_str(name)
-                controller = make_controller(
-                    name, model, sample_time, road=road, force_limit=run_options.get("force_limit")
-                )
                 guard.check()
-                runs[name] = run_closed_loop(
-                    model, road, controller, t_end, interrupt=guard, **run_options
+                if equal_effort is not None and name in DEFAULT_WEIGHTS:
+                    runs[name] = _at_effort(
+                        name,
+                        equal_effort,
+                        road,
+                        t_end,
+                        model,
+                        conditions,
+                        seed,
+                        guard,
+                        {"sample_time": sample_time, **run_options},
+                    )
+                    continue
+                controller = conditions.controller(
+                    name, model, road, sample_time, force_limit=run_options.get("force_limit")
+                )
+                runs[name] = conditions.run(
+                    model, road, controller, t_end, seed, interrupt=guard, **run_options
                 )
         except KeyboardInterrupt:
             raise ComparisonInterrupted(runs, names) from None
         finally:
             bar.close()
     return runs
+
+
+def _at_effort(name, target, road, t_end, model, conditions, seed, guard, run_options):
+    """The run of ``name`` tuned to actuator RMS ``target`` (N), the scale recorded."""
+    tuned = tune_effort(
+        name,
+        target,
+        road,
+        t_end,
+        model=model,
+        conditions=conditions,
+        seed=seed,
+        interrupt=guard,
+        **run_options,
+    )
+    tuned.run.conditions.update(
+        effort_scale=tuned.scale, effort_target_n=target, effort_reached=tuned.reached
+    )
+    return tuned.run
 
 
 #: A weighted acceleration below this (m/s²) is numerical noise: no relative change of it.
@@ -113,7 +156,9 @@ def scorecard_table(runs: dict[str, ClosedLoopResult], reference: str | None = "
             beyond = k.startswith("travel_peak") and sc[k] > sc["travel_limit"]
             row.append(format(sc[k] * s, f) + (BEYOND_LIMIT if beyond else ""))
         row.append(relative_change(sc["a_w"], ref.scorecard.a_w) if ref else "")
-        row.append("yes" + BEYOND_LIMIT if sc["lift_off"] else "no")
+        row.append(
+            f"{100 * sc['lift_off_fraction']:.1f} %" + BEYOND_LIMIT if sc["lift_off"] else "no"
+        )
         row.append(f"{100 * run.saturated_fraction:.1f}")
         row.append(str(len(run.events)))
         table.add(row)
@@ -151,6 +196,8 @@ def to_records(runs: dict[str, ClosedLoopResult]) -> list[dict]:
             "integrator_steps": run.result.stats.steps,
             "fallback_steps": len(run.events),
             "skip_s": run.skip,
+            **run.conditions,
+            "estimation_error_rms": run.estimation_error_rms,
             **{
                 f"solve_{k}_s": v
                 for k, v in run.solve_times.items()

@@ -104,7 +104,7 @@ class Scenario:
     skip: float | None = None  # None: the toolkit's scoring rule
     formulation: str = defaults.CLOSED_LOOP_FORMULATION
     actuators: tuple[str, ...] = ("13", "23")
-    controllers: tuple[str, ...] = ("passive", "skyhook", "lqr", "lqg", "hinf", "mpc")
+    controllers: tuple[str, ...] = ("passive", "skyhook", "lqr", "lqg", "hinf", "lq-preview", "mpc")
     sample_time: float | None = None
     source: Path | None = field(default=None, repr=False)
 

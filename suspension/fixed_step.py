@@ -24,10 +24,11 @@ import weakref
 import casadi as ca
 import numpy as np
 
+from .actuator import IDEAL_ACTUATION, Actuation, Actuator
 from .buffered import BufferedFunction
 from .integration import PlantIntegration
 from .result import SimulationResult
-from .sampled import ClosedLoopEngine, Feedback, LinearFeedback
+from .sampled import ClosedLoopEngine, CommandSchedule, Feedback, LinearFeedback, check_hold
 from .signals import signal_function
 
 #: Longest Runge–Kutta step the engine takes unless told otherwise (s).
@@ -80,13 +81,23 @@ class FixedStepEngine(ClosedLoopEngine):
             self._calls[key] = BufferedFunction(self._steps[key])
         return self._calls[key]
 
-    def _rk4(self, x: ca.SX, a: ca.SX, U: ca.SX, n_out: int, h: float):
-        """RK4 over n_out output intervals under held forces a: (outputs, end state)."""
+    def _rk4(
+        self, x: ca.SX, a: ca.SX, U: ca.SX, n_out: int, h: float, actuator: Actuator | None = None
+    ):
+        """RK4 over n_out output intervals under held forces a: (outputs, end state).
+
+        With a dynamic ``actuator``, a is its command and x ends with its forces.
+        """
         m = self.plant.model
         nq = len(m.state_space_indices)
 
         def f(x, u):
-            return m.state_space_rhs(x[:nq], x[nq:], u, a)
+            if actuator is None:
+                return m.state_space_rhs(x[:nq], x[nq : 2 * nq], u, a)
+            force = x[2 * nq :]
+            return ca.vertcat(
+                m.state_space_rhs(x[:nq], x[nq : 2 * nq], u, force), actuator.rate(a, force)
+            )
 
         outputs = []
         for j in range(n_out * self.substeps):
@@ -100,20 +111,25 @@ class FixedStepEngine(ClosedLoopEngine):
                 outputs.append(x)
         return ca.horzcat(*outputs), x
 
-    def _step_function(self, n_out: int, h: float) -> BufferedFunction:
+    def _step_function(
+        self, n_out: int, h: float, actuator: Actuator | None = None
+    ) -> BufferedFunction:
         """(x, a, U) -> (x at the n_out output times, p and v at the end).
 
         U holds the road inputs at every half step: column 2j at t0 + j h.
+        With a dynamic ``actuator`` x ends with the actuator forces and a is
+        the command.
         """
-        key = (n_out, h, self.substeps)
+        actuator = actuator if actuator is not None and actuator.dynamic else None
+        key = (n_out, h, self.substeps, actuator)
         if key not in self._steps:
             m = self.plant.model
             nq = len(m.state_space_indices)
-            x0 = ca.SX.sym("x", 2 * nq)
+            x0 = ca.SX.sym("x", 2 * nq + (m.n_a if actuator is not None else 0))
             a = ca.SX.sym("a", m.n_a)
             U = ca.SX.sym("U", m.n_road, 2 * n_out * self.substeps + 1)
-            X, x = self._rk4(x0, a, U, n_out, h)
-            p, v = m.full_coordinates(x[:nq], x[nq:])
+            X, x = self._rk4(x0, a, U, n_out, h, actuator)
+            p, v = m.full_coordinates(x[:nq], x[nq : 2 * nq])
             self._steps[key] = ca.Function("rk4_sample", [x0, a, U], [X, p, v], {"cse": True})
         return self._call(key)
 
@@ -195,38 +211,44 @@ class FixedStepEngine(ClosedLoopEngine):
         )
         return self._call(key)
 
-    def run(self, grid, hold, feedback: Feedback, p0=None, v0=None) -> SimulationResult:
+    def run(
+        self, grid, hold, feedback: Feedback, p0=None, v0=None, actuation: Actuation | None = None
+    ) -> SimulationResult:
         plant, n_a = self.plant, self.plant.model.n_a
-        if not (isinstance(hold, (int, np.integer)) and hold >= 1):
-            raise ValueError(f"hold must be an integer >= 1, got {hold!r}")
+        check_hold(hold)
+        actuation = IDEAL_ACTUATION if actuation is None else actuation
+        actuator = actuation.actuator if actuation.actuator.dynamic else None
         tic = time.perf_counter()
         h, x, U = self._start(grid, p0, v0)
+        n_x = x.size
+        if actuator is not None:
+            x = np.r_[x, np.zeros(n_a)]
         stride = 2 * self.substeps
-        starts = list(range(0, grid.size - 1, hold))
-        for n in {min(hold, grid.size - 1 - k) for k in starts}:
-            self._step_function(n, h)
+        for n in {min(hold, grid.size - 1 - k) for k in range(0, grid.size - 1, hold)}:
+            self._step_function(n, h, actuator)
         setup = plant.build_s + time.perf_counter() - tic
         tic = time.perf_counter()
         xs = np.empty((x.size, grid.size))
         xs[:, 0] = x
-        a_values = np.zeros((grid.size - 1, n_a))
         p, v = (
             np.array(c).ravel()
-            for c in plant.model.full_coordinates(x[: x.size // 2], x[x.size // 2 :])
+            for c in plant.model.full_coordinates(x[: n_x // 2], x[n_x // 2 : n_x])
         )
-        a_prev = np.zeros(n_a)
-        for k in starts:
-            n = min(hold, grid.size - 1 - k)
-            a_prev = a_values[k : k + n] = self._forces(
-                feedback, float(grid[k]), p, v, U[:, k * stride], a_prev
-            )
-            step = self._call((n, h, self.substeps))
-            X, p_end, v_end = step(x, a_prev, U[:, k * stride : (k + n) * stride + 1])
-            xs[:, k + 1 : k + n + 1] = X
-            x = X[:, -1]
+        schedule = CommandSchedule(grid.size - 1, n_a)
+        for k in range(0, grid.size - 1, hold):
+            a_now = x[n_x:] if actuator is not None else schedule.in_effect(k)
+            command, compute = self._timed_forces(feedback, grid[k], p, v, U[:, k * stride], a_now)
+            schedule.take(k, command, actuation.delay_intervals(grid[1] - grid[0], compute))
+            for i, j, c in schedule.pieces(k, min(k + hold, grid.size - 1)):
+                step = self._step_function(j - i, h, actuator)
+                X, p_end, v_end = step(x, c, U[:, i * stride : j * stride + 1])
+                xs[:, i + 1 : j + 1] = X
+                x = X[:, -1]
             p, v = p_end.ravel(), v_end.ravel()
         wall = time.perf_counter() - tic
-        return self._finish(grid, xs, a_values, U, h, wall, setup)
+        if actuator is None:
+            return self._finish(grid, xs, schedule.commands, U, h, wall, setup)
+        return self._finish(grid, xs[:n_x], xs[n_x:].T[1:], U, h, wall, setup, forces=xs[n_x:].T)
 
     def _start(self, grid: np.ndarray, p0, v0) -> tuple[float, np.ndarray, np.ndarray]:
         """(h, x0, U): the step, the consistent start, the road inputs at every half step."""
@@ -236,12 +258,14 @@ class FixedStepEngine(ClosedLoopEngine):
         return h, x0, self.plant.road_numeric(half_steps).T
 
     def _finish(
-        self, grid, xs, a_values, U, h: float, wall: float, setup: float
+        self, grid, xs, a_values, U, h: float, wall: float, setup: float, forces=None
     ) -> SimulationResult:
-        """The result of a run: the force on (t_{k-1}, t_k] at t_k, the road at the outputs."""
+        """The result of a run: the force on (t_{k-1}, t_k] at t_k (or the actuator
+        ``forces`` at the output times, when they are states), the road at the outputs.
+        """
         steps = (grid.size - 1) * self.substeps
         stats = {"nsteps": steps, "nfevals": 4 * steps, "hlast": h, "qlast": 4}
-        a_grid = np.vstack([a_values[:1], a_values])
+        a_grid = np.vstack([a_values[:1], a_values]) if forces is None else forces
         return self.plant.result(
             grid,
             xs,

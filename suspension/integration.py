@@ -26,6 +26,9 @@ from .result import IntegratorStats, SimulationResult
 from .roads import FlatRoad, Road
 from .solver_io import InterruptMark, captured_output
 
+#: Absolute tolerance of actuator forces carried as states (N).
+FORCE_ATOL = 1e-3
+
 
 class SimulationError(RuntimeError):
     """The integrator failed; ``t_fail`` says when (s) and ``reason`` why."""
@@ -177,12 +180,14 @@ class PlantIntegration:
         return np.asarray(self.model.wheel_inputs(self.road, t), dtype=float).reshape(t.size, -1)
 
     # -- integrators -------------------------------------------------------------
-    def _options(self) -> dict:
+    def _options(self, n_forces: int = 0) -> dict:
         form, st = self.formulation, self.settings
         opts = {"reltol": st.rtol, "max_num_steps": st.max_num_steps}
         if self.solver == "idas":
             atol_z = np.where(form.multiplier_mask(), st.atol_lambda, st.atol)
-            opts["abstolv"] = np.r_[np.full(form.n_x, st.atol), atol_z].tolist()
+            # actuator forces (N) carried as states come after the truck's
+            atol_x = np.r_[np.full(form.n_x, st.atol), np.full(n_forces, FORCE_ATOL)]
+            opts["abstolv"] = np.r_[atol_x, atol_z].tolist()
             opts["calc_ic"] = False  # initial values are made consistent here
             opts["suppress_algebraic"] = self.suppress_algebraic
         else:
@@ -196,9 +201,13 @@ class PlantIntegration:
         times,
         xdot0: np.ndarray | None = None,
         max_step: float | None = None,
+        n_forces: int = 0,
     ) -> ca.Function:
-        """A CasADi integrator of ``dae`` from ``t_start`` with outputs at ``times``."""
-        opts = self._options()
+        """A CasADi integrator of ``dae`` from ``t_start`` with outputs at ``times``.
+
+        ``n_forces`` actuator forces follow the truck's states in ``dae["x"]``.
+        """
+        opts = self._options(n_forces)
         if max_step is not None:
             opts["max_step_size"] = max_step
         if self.formulation.n_z == 0:

@@ -2,7 +2,8 @@
 
 Every value defaults to the paper (restated in ``shared/truck-model.md``); a
 wrong value is refused when the object is built, with an error that names the
-parameter and the allowed range.
+parameter and the allowed range.  :class:`SymbolicParameters` is the same set
+as CasADi symbols (one SX vector), for the parametric model an FMU exports.
 """
 
 from __future__ import annotations
@@ -12,6 +13,9 @@ import math
 import numbers
 from dataclasses import dataclass, field
 from typing import Any
+
+import casadi as ca
+import numpy as np
 
 
 def _param(default: float, unit: str, doc: str, *, lower: float = 0.0, strict: bool = True) -> Any:
@@ -41,8 +45,39 @@ def _damping(default: float, doc: str) -> Any:
     return _param(default, "N s/m", doc, strict=False)
 
 
+class _Derived:
+    """Quantities derived from the parameters, for numbers and symbols alike."""
+
+    @property
+    def masses(self) -> tuple:
+        """Diagonal of the mass matrix M, in the order of p1..p11."""
+        return (
+            self.m1,
+            self.m2,
+            self.m3,
+            self.I3,
+            self.m4,
+            self.I4,
+            self.m5,
+            self.I5,
+            self.m6,
+            self.m7,
+            self.I7,
+        )
+
+    @property
+    def total_mass(self):
+        """Sum of the seven body masses (kg)."""
+        return self.m1 + self.m2 + self.m3 + self.m4 + self.m5 + self.m6 + self.m7
+
+    @property
+    def wheelbase(self):
+        """Distance between the axles, a13 + a23 (m)."""
+        return self.a13 + self.a23
+
+
 @dataclass(frozen=True)
-class TruckParameters:
+class TruckParameters(_Derived):
     """Masses, geometry and force-element constants of the planar truck.
 
     Parameters
@@ -157,29 +192,40 @@ class TruckParameters:
             for f in dataclasses.fields(TruckParameters)
         }
 
-    @property
-    def masses(self) -> tuple[float, ...]:
-        """Diagonal of the mass matrix M, in the order of p1..p11."""
-        return (
-            self.m1,
-            self.m2,
-            self.m3,
-            self.I3,
-            self.m4,
-            self.I4,
-            self.m5,
-            self.I5,
-            self.m6,
-            self.m7,
-            self.I7,
-        )
+    def as_vector(self) -> np.ndarray:
+        """The values in the order of :data:`PARAMETER_NAMES`, as a symbolic model takes them."""
+        return np.array([getattr(self, name) for name in PARAMETER_NAMES])
 
-    @property
-    def total_mass(self) -> float:
-        """Sum of the seven body masses (kg)."""
-        return self.m1 + self.m2 + self.m3 + self.m4 + self.m5 + self.m6 + self.m7
+    @staticmethod
+    def bounds() -> dict[str, tuple[float, bool]]:
+        """``{name: (lower, strict)}``: each value must be > lower (strict) or >= lower."""
+        return {
+            f.name: (f.metadata["lower"], f.metadata["strict"])
+            for f in dataclasses.fields(TruckParameters)
+        }
 
-    @property
-    def wheelbase(self) -> float:
-        """Distance between the axles, a13 + a23 (m)."""
-        return self.a13 + self.a23
+
+#: Every parameter's name, in the order of the dataclass fields.
+PARAMETER_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(TruckParameters))
+
+
+class SymbolicParameters(_Derived):
+    """The truck's parameters as CasADi symbols, read like a :class:`TruckParameters`.
+
+    ``P.k10`` is an element of the one SX vector :attr:`vector` (ordered as
+    :data:`PARAMETER_NAMES`), so a model built on it is a function of every
+    parameter; :meth:`TruckParameters.as_vector` gives the numbers to put in.
+
+    Parameters
+    ----------
+    name : str
+        Name of the SX vector.
+    """
+
+    def __init__(self, name: str = "P") -> None:
+        self.vector = ca.SX.sym(name, len(PARAMETER_NAMES))
+        for i, field_name in enumerate(PARAMETER_NAMES):
+            setattr(self, field_name, self.vector[i])
+
+    def __repr__(self) -> str:
+        return f"SymbolicParameters({self.vector.numel()} symbols)"

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .actuator import IDEAL_ACTUATION, Actuation, Actuator
 from .integration import PlantIntegration
 from .result import SimulationResult
 
@@ -73,6 +74,38 @@ class LinearFeedback:
         return cls(measurements=tuple(measurements), **mats)
 
 
+def check_hold(hold) -> int:
+    """``hold`` if it is an integer >= 1, else a ValueError."""
+    if not (isinstance(hold, (int, np.integer)) and hold >= 1):
+        raise ValueError(f"hold must be an integer >= 1, got {hold!r}")
+    return int(hold)
+
+
+class CommandSchedule:
+    """The command in effect on every output interval of a run.
+
+    A command computed at the sample of output index k with a delay of d
+    intervals acts from interval k + d on, until a later command takes over.
+    """
+
+    def __init__(self, n_intervals: int, n_a: int) -> None:
+        self.commands = np.zeros((n_intervals, n_a))
+
+    def take(self, k: int, command: np.ndarray, delay: int) -> None:
+        self.commands[k + delay :] = command
+
+    def in_effect(self, k: int) -> np.ndarray:
+        """The command acting just before output time k (zero before the first)."""
+        return self.commands[k - 1].copy() if k > 0 else np.zeros(self.commands.shape[1])
+
+    def pieces(self, k: int, kb: int) -> list[tuple[int, int, np.ndarray]]:
+        """Runs (i, j, command) of one command over the intervals k … kb − 1."""
+        block = self.commands[k:kb]
+        change = np.flatnonzero(np.any(block[1:] != block[:-1], axis=1)) + 1
+        edges = [0, *change.tolist(), kb - k]
+        return [(k + i, k + j, block[i].copy()) for i, j in zip(edges[:-1], edges[1:])]
+
+
 def checked_forces(values, n_a: int, t: float, who: str) -> np.ndarray:
     """``values`` as n_a finite forces, or a ValueError naming ``who`` and the time."""
     a = np.asarray(values, dtype=float)
@@ -109,9 +142,21 @@ class ClosedLoopEngine(ABC):
 
     @abstractmethod
     def run(
-        self, grid: np.ndarray, hold: int, feedback: Feedback, p0=None, v0=None
+        self,
+        grid: np.ndarray,
+        hold: int,
+        feedback: Feedback,
+        p0=None,
+        v0=None,
+        actuation: Actuation | None = None,
     ) -> SimulationResult:
-        """The closed-loop run over ``grid`` (output times, the first the start)."""
+        """The closed-loop run over ``grid`` (output times, the first the start).
+
+        ``actuation`` (default ideal: no lag, no latency) is how the commands
+        reach the truck: with a dynamic actuator its forces are plant states,
+        and ``SimulationResult.actuator_forces`` are those forces, not the
+        commands.
+        """
 
     def _forces(
         self,
@@ -125,6 +170,12 @@ class ClosedLoopEngine(ABC):
         """Call ``feedback`` at coordinates p, velocities v, road u; check what it returns."""
         return checked_forces(feedback(t, p, v, u, a_prev), self.plant.model.n_a, t, "feedback")
 
+    def _timed_forces(self, feedback, t, p, v, u, a_prev) -> tuple[np.ndarray, float]:
+        """:meth:`_forces` and the wall time it took (s): the measured latency."""
+        tic = time.perf_counter()
+        forces = self._forces(feedback, float(t), p, v, u, a_prev)
+        return forces, time.perf_counter() - tic
+
 
 class AdaptiveEngine(ClosedLoopEngine):
     """SUNDIALS restarted at every sample: the accurate reference engine."""
@@ -135,40 +186,43 @@ class AdaptiveEngine(ClosedLoopEngine):
         super().__init__(plant)
         self._steps: dict[int, ca.Function] = {}
 
-    def run(self, grid, hold, feedback, p0=None, v0=None):
+    def run(self, grid, hold, feedback, p0=None, v0=None, actuation=None):
         plant, form, n_a = self.plant, self.plant.formulation, self.plant.model.n_a
-        if not (isinstance(hold, (int, np.integer)) and hold >= 1):
-            raise ValueError(f"hold must be an integer >= 1, got {hold!r}")
-        a_values = np.zeros((grid.size - 1, n_a))
+        check_hold(hold)
+        actuation = IDEAL_ACTUATION if actuation is None else actuation
+        dynamic = actuation.actuator.dynamic
         road = plant.road_numeric(grid)
         x, z0 = plant.initial_state(p0, v0, float(grid[0]), np.zeros(n_a))
         xs = np.empty((form.n_x, grid.size))
         zs = np.empty((form.n_z, grid.size))
+        forces = np.zeros((grid.size, n_a))  # the force acting at each output time
         xs[:, 0], zs[:, 0] = x, z0
         totals: list[dict] = []
         tic = time.perf_counter()
-        self._step_integrator(hold)
+        self._actuator = actuation.actuator
+        self._step_integrator(hold, actuation.actuator)
         setup = plant.build_s + time.perf_counter() - tic
-        a_prev = np.zeros(n_a)
+        schedule = CommandSchedule(grid.size - 1, n_a)
+        f = np.zeros(n_a)  # the actuator forces (their state when dynamic)
         for k in range(0, grid.size - 1, hold):
             kb = min(k + hold, grid.size - 1)
             p, v, _ = form.unpack(x.reshape(-1, 1), zs[:, k : k + 1])
-            a_prev = a_values[k:kb] = self._forces(
-                feedback, float(grid[k]), p[0], v[0], road[k], a_prev
-            )
+            a_now = f if dynamic else schedule.in_effect(k)
+            command, compute = self._timed_forces(feedback, grid[k], p[0], v[0], road[k], a_now)
+            schedule.take(k, command, actuation.delay_intervals(grid[1] - grid[0], compute))
             if k == 0:  # at t0 the first force is in effect: z consistent with it
-                zs[:, 0] = plant.restart(x, float(grid[0]), a_prev)[1]
-            xs[:, k + 1 : kb + 1], zs[:, k + 1 : kb + 1] = self._advance(
-                x, grid[k : kb + 1], a_prev, totals
-            )
-            x = xs[:, kb]
+                f = f if dynamic else schedule.commands[0]
+                zs[:, 0] = plant.restart(x, float(grid[0]), f)[1]
+                forces[0] = f
+            for i, j, command in schedule.pieces(k, kb):
+                X, Z, F = self._advance(x, grid[i : j + 1], command, totals, f if dynamic else None)
+                xs[:, i + 1 : j + 1], zs[:, i + 1 : j + 1], forces[i + 1 : j + 1] = X, Z, F.T
+                x, f = xs[:, j], forces[j]
         wall = time.perf_counter() - tic - (setup - plant.build_s)
-        # the force in effect on (t_{k-1}, t_k]; at t0 the first interval's
-        a_grid = np.vstack([a_values[:1], a_values])
-        return plant.result(grid, xs, zs, a_grid, totals, wall, setup, road)
+        return plant.result(grid, xs, zs, forces, totals, wall, setup, road)
 
-    def _step_integrator(self, n_out: int = 1) -> ca.Function:
-        """Integrator over one held-force interval, built once per ``n_out``.
+    def _step_integrator(self, n_out: int = 1, actuator: Actuator | None = None) -> ca.Function:
+        """Integrator over one constant-command interval, built once per ``n_out``.
 
         Time is normalised, t = t_start + duration · s with s ∈ [0, 1] and
         outputs at s = 1/n_out, 2/n_out, …, 1; the unknowns are deviations
@@ -176,38 +230,49 @@ class AdaptiveEngine(ClosedLoopEngine):
         ζ = z − z₀ − (t − t₀) ż₀, so that ξ = ζ = 0 with zero derivatives is
         a consistent start for IDAS whatever the state (CasADi fixes IDAS's
         initial derivatives when the integrator is built).  Parameters
-        (t₀, duration, forces, x₀, ẋ₀, z₀, ż₀).
+        (t₀, duration, command, x₀, ẋ₀, z₀, ż₀[, f₀, ḟ₀]); with a dynamic
+        ``actuator`` its forces f are states too, in the same deviation form.
         """
-        if n_out not in self._steps:
+        dynamic = actuator is not None and actuator.dynamic
+        key = (n_out, actuator if dynamic else None)
+        if key not in self._steps:
             plant = self.plant
             form, n_a = plant.formulation, plant.model.n_a
             n_x, n_z = form.n_x, form.n_z
+            n_f = n_a if dynamic else 0
             s = ca.SX.sym("s")
-            par = ca.SX.sym("par", 2 + n_a + 2 * n_x + 2 * n_z)
-            t_start, duration, a = par[0], par[1], par[2 : 2 + n_a]
-            x0, xdot0, z0, zdot0 = ca.vertsplit(
-                par[2 + n_a :], np.cumsum([0, n_x, n_x, n_z, n_z]).tolist()
+            par = ca.SX.sym("par", 2 + n_a + 2 * n_x + 2 * n_z + 2 * n_f)
+            t_start, duration, command = par[0], par[1], par[2 : 2 + n_a]
+            x0, xdot0, z0, zdot0, f0, fdot0 = ca.vertsplit(
+                par[2 + n_a :], np.cumsum([0, n_x, n_x, n_z, n_z, n_f, n_f]).tolist()
             )
-            dae = form.dae(plant.road_inputs(t_start + duration * s), a)
-            xi, zeta = ca.SX.sym("xi", n_x), ca.SX.sym("zeta", n_z)
             tau = duration * s
+            phi = ca.SX.sym("phi", n_f)
+            force = f0 + tau * fdot0 + phi if dynamic else command
+            dae = form.dae(plant.road_inputs(t_start + duration * s), force)
+            xi, zeta = ca.SX.sym("xi", n_x), ca.SX.sym("zeta", n_z)
             ode, alg = ca.substitute(
                 [dae["ode"], dae["alg"]],
                 [dae["x"], dae["z"]],
                 [x0 + tau * xdot0 + xi, z0 + tau * zdot0 + zeta],
             )
-            self._steps[n_out] = plant.make_integrator(
-                {"x": xi, "z": zeta, "p": par, "t": s, "ode": duration * (ode - xdot0), "alg": alg},
+            ode = duration * (ode - xdot0)
+            if dynamic:
+                ode = ca.vertcat(ode, duration * (actuator.rate(command, force) - fdot0))
+            self._steps[key] = plant.make_integrator(
+                {"x": ca.vertcat(xi, phi), "z": zeta, "p": par, "t": s, "ode": ode, "alg": alg},
                 0.0,
                 np.linspace(0.0, 1.0, n_out + 1)[1:],
+                n_forces=n_f,
             )
-        return self._steps[n_out]
+        return self._steps[key]
 
     def _advance(
-        self, x: np.ndarray, times: np.ndarray, a: np.ndarray, totals: list
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """States x and algebraic unknowns z at times[1:], from x at times[0],
-        under constant forces a; restarts where a wheel passes a kink of the road.
+        self, x: np.ndarray, times: np.ndarray, command: np.ndarray, totals: list, f=None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """States x, algebraic unknowns z and forces at times[1:], from x (and the
+        actuator forces f, None for an ideal actuator) at times[0], under a
+        constant command; restarts where a wheel passes a kink of the road.
         """
         ta, tb = float(times[0]), float(times[-1])
         cut = next((b for b in self.plant.kink_times if ta < b < tb), None)
@@ -215,28 +280,33 @@ class AdaptiveEngine(ClosedLoopEngine):
             if len(times) > 2:  # split the block into single intervals
                 pieces = []
                 for t1, t2 in zip(times[:-1], times[1:]):
-                    pieces.append(self._advance(x, np.array([t1, t2]), a, totals))
-                    x = pieces[-1][0][:, -1]
+                    pieces.append(self._advance(x, np.array([t1, t2]), command, totals, f))
+                    x, f = pieces[-1][0][:, -1], None if f is None else pieces[-1][2][:, -1]
                 return tuple(np.hstack(part) for part in zip(*pieces))
-            x = self._advance(x, np.array([ta, cut]), a, totals)[0][:, -1]
-            return self._advance(x, np.array([cut, tb]), a, totals)
-        step = self._step_integrator(len(times) - 1)
-        x, z, xdot, zdot = self.plant.restart(x, ta, a)
+            x, _, fc = self._advance(x, np.array([ta, cut]), command, totals, f)
+            return self._advance(
+                x[:, -1], np.array([cut, tb]), command, totals, None if f is None else fc[:, -1]
+            )
+        actuator = self._actuator if f is not None else None
+        step = self._step_integrator(len(times) - 1, actuator)
+        x, z, xdot, zdot = self.plant.restart(x, ta, command if f is None else f)
+        extra = [] if f is None else [f, actuator.rate(command, f)]
         out = self.plant.call(
             step,
             {
-                "x0": np.zeros_like(x),
+                "x0": np.zeros(x.size + (0 if f is None else f.size)),
                 "z0": np.zeros_like(z),
-                "p": np.r_[ta, tb - ta, a, x, xdot, z, zdot],
+                "p": np.concatenate([[ta, tb - ta], command, x, xdot, z, zdot, *extra]),
             },
             lambda s: ta + s * (tb - ta),
             tb - ta,
         )
         totals.append(step.stats())
         tau = times[1:] - ta
-        xi = np.array(out["xf"]).reshape(x.size, -1)
+        xi = np.array(out["xf"]).reshape(-1, tau.size)
         zeta = np.array(out["zf"]).reshape(z.size, -1) if z.size else np.zeros((0, tau.size))
-        return (
-            x.reshape(-1, 1) + np.outer(xdot, tau) + xi,
-            z.reshape(-1, 1) + np.outer(zdot, tau) + zeta,
-        )
+        X = x.reshape(-1, 1) + np.outer(xdot, tau) + xi[: x.size]
+        Z = z.reshape(-1, 1) + np.outer(zdot, tau) + zeta
+        if f is None:
+            return X, Z, np.tile(np.reshape(command, (-1, 1)), (1, tau.size))
+        return X, Z, f.reshape(-1, 1) + np.outer(extra[1], tau) + xi[x.size :]

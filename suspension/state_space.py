@@ -26,14 +26,23 @@ class StateSpaceFunctions:
 
 
 def eliminate_constraint(
-    p: ca.SX, v: ca.SX, u: ca.SX, a: ca.SX, g: ca.SX, f: ca.SX, masses: np.ndarray
+    p: ca.SX,
+    v: ca.SX,
+    u: ca.SX,
+    a: ca.SX,
+    g: ca.SX,
+    f: ca.SX,
+    masses: np.ndarray | ca.SX,
+    parameters: ca.SX | None = None,
 ) -> StateSpaceFunctions:
     """Eliminate p10 through g = 0 and λ through the p10 equation (20 states).
 
     g is affine in p10 with a constant coefficient c, so p10 = φ(q) with q
     the other ten coordinates; then λ = (f10 − m7 p̈10)/c and the reduced
     mass matrix M_q + m7 ∇φ ∇φᵀ is diagonal plus rank one, inverted exactly
-    by the Sherman–Morrison formula.
+    by the Sherman–Morrison formula.  A model built on symbolic parameters
+    passes their vector as ``parameters`` (the masses may then be symbols):
+    it becomes the last input of every function.
     """
     i10 = 9
     n_p = p.shape[0]
@@ -56,7 +65,7 @@ def eliminate_constraint(
     v_of_q[i10] = ca.mtimes(grad, qd)
     curv = ca.jtimes(ca.mtimes(grad, qd), q, qd)  # p̈10 = ∇φ q̈ + curv
     f_red = ca.substitute(f, ca.vertcat(p, v), ca.vertcat(p_of_q, v_of_q))
-    m = np.asarray(masses, dtype=float)
+    m = masses if isinstance(masses, ca.SX) else np.asarray(masses, dtype=float)
     m7 = m[i10]
     Dinv = 1.0 / m[keep]
     rhs = f_red[keep] + grad.T * (f_red[i10] - m7 * curv)
@@ -64,15 +73,23 @@ def eliminate_constraint(
     zvec = Dinv * grad.T
     qdd = y - zvec * (m7 * ca.mtimes(grad, y)) / (1 + m7 * ca.mtimes(grad, zvec))
     lam = (f_red[i10] - m7 * (ca.mtimes(grad, qdd) + curv)) / c
-    sargs = [q, qd, u, a]
-    snames = ["q", "qd", "u", "a"]
-    Mq = ca.diag(ca.DM(m[keep])) + m7 * ca.mtimes(grad.T, grad)
+    extra, extra_names = ([], []) if parameters is None else ([parameters], ["P"])
+    sargs = [q, qd, u, a, *extra]
+    snames = ["q", "qd", "u", "a", *extra_names]
+    Mq = ca.diag(m[keep] if isinstance(m, ca.SX) else ca.DM(m[keep]))
+    Mq = Mq + m7 * ca.mtimes(grad.T, grad)
     return StateSpaceFunctions(
         indices=tuple(keep),
         rhs=ca.Function("state_space_rhs", sargs, [ca.vertcat(qd, qdd)], snames, ["xdot"]),
         multiplier=ca.Function("state_space_multiplier", sargs, [lam], snames, ["lam"]),
         full_coordinates=ca.Function(
-            "full_coordinates", [q, qd], [p_of_q, v_of_q], ["q", "qd"], ["p", "v"]
+            "full_coordinates",
+            [q, qd, *extra],
+            [p_of_q, v_of_q],
+            ["q", "qd", *extra_names],
+            ["p", "v"],
         ),
-        mass_matrix=ca.Function("state_space_mass_matrix", [q], [Mq], ["q"], ["M"]),
+        mass_matrix=ca.Function(
+            "state_space_mass_matrix", [q, *extra], [Mq], ["q", *extra_names], ["M"]
+        ),
     )

@@ -213,6 +213,7 @@ def test_python_and_command_line_score_the_same_window(tmp_path, capsys):
                 "2",
                 "--out",
                 "",
+                "--ideal",
                 "--json",
             ]
         )

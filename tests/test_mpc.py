@@ -2,7 +2,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from controllers import MPC, MPCSettings, RideWeights
+from controllers import MPC, ExactRoad, MPCSettings, RideWeights
 from controllers.mpc import MPC_WEIGHTS, OptimalControlProblem
 from scenarios.closed_loop import run_closed_loop
 from suspension.buffered import BufferedFunction
@@ -15,7 +15,7 @@ BUMP = CosineBump(height=0.08, length=3.0, start=5.0, speed=20.0)
 def bump_runs(model):
     runs = {}
     for preview in (True, False):
-        c = MPC(model, BUMP, preview=preview)
+        c = MPC(model, ExactRoad(BUMP, model.wheelbase), preview=preview)
         runs[preview] = (
             c,
             run_closed_loop(model, BUMP, c, 2.5, formulation="state-space", skip=0.0),
@@ -25,7 +25,7 @@ def bump_runs(model):
 
 @pytest.fixture(scope="module")
 def problem(model):
-    return MPC(model, BUMP).problem
+    return MPC(model, ExactRoad(BUMP, model.wheelbase)).problem
 
 
 def test_constraints_hold_in_closed_loop(bump_runs):
@@ -59,7 +59,7 @@ def test_solve_times_are_reported(bump_runs):
 
 
 def test_fallback_engages_on_an_injected_failure_and_the_run_completes(model):
-    c = MPC(model, BUMP)
+    c = MPC(model, ExactRoad(BUMP, model.wheelbase))
     real = c.sqp.solve
     calls = [0]
 
@@ -87,7 +87,7 @@ def test_rti_and_converged_modes_agree_on_a_smooth_road(model):
         mode: run_closed_loop(
             model,
             road,
-            MPC(model, road, MPCSettings(mode=mode)),
+            MPC(model, ExactRoad(road, model.wheelbase), MPCSettings(mode=mode)),
             3.0,
             formulation="state-space",
             skip=0.0,
@@ -201,14 +201,20 @@ def _ipopt_solution(problem: OptimalControlProblem, x0: np.ndarray, R: np.ndarra
 def test_converged_sqp_finds_the_optimum_of_the_stage_problem(model):
     # the whole chain (scaling, elimination, structured QP) against IPOPT on the same NLP,
     # with the bump in the horizon and the force limit active
-    c = MPC(model, BUMP, MPCSettings(mode="converged", max_iter=50, tol=1e-10))
+    c = MPC(
+        model,
+        ExactRoad(BUMP, model.wheelbase),
+        MPCSettings(mode="converged", max_iter=50, tol=1e-10),
+    )
     t, y = 0.2, np.zeros(len(c.measurements))  # at rest, the bump 0.05 s ahead
     a0 = c.update(t, y)
     assert not c.events and c.iterations[-1] < 50
     dm = c.problem.dims
     plan = c.iterate.forces(dm).T
     x0 = c.problem.stage_state(y[: 2 * dm.nq], np.zeros(dm.nw), np.zeros(dm.na))
-    reference = _ipopt_solution(c.problem, x0, c.problem.road_parameters(BUMP, t))
+    reference = _ipopt_solution(
+        c.problem, x0, c.problem.road_parameters(ExactRoad(BUMP, model.wheelbase), t)
+    )
     amax = c.settings.force_limit / c.settings.weights.force_scale
     assert np.max(np.abs(reference)) > 0.99 * amax  # the limit binds
     assert np.allclose(plan, reference, atol=1e-5 * amax)
@@ -225,7 +231,7 @@ def test_problem_object_matches_the_settings(problem):
     assert np.all(problem.terminal_cost[dm.nx :] == 0)  # no cost on the previous force
     assert problem.dynamics.size1_out(0) == dm.nx
     # without preview the present road is held flat over the horizon
-    R = problem.road_parameters(BUMP, 0.3, preview=False)
+    R = problem.road_parameters(ExactRoad(BUMP, problem.model.wheelbase), 0.3, preview=False)
     assert R.shape == (4, dm.N * (dm.d + 1))
     assert np.all(R == R[:, :1]) and np.all(R[2:] == 0)
     assert np.all(problem.road_parameters(None, 0.3, preview=False) == 0)

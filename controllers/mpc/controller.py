@@ -17,10 +17,11 @@ import numpy as np
 
 from suspension import TruckModel, defaults
 from suspension.linear import state_names
-from suspension.roads import Road
 
 from ..base import Controller
+from ..ekf import ExtendedKalmanFilter
 from ..lqr import StateFeedback, lqr_design
+from ..road_knowledge import RoadKnowledge
 from .ocp import OptimalControlProblem
 from .qp import GaussNewtonSQP, Iterate
 from .settings import MPCSettings
@@ -33,10 +34,11 @@ class MPC(Controller):
     ----------
     model : TruckModel
         The plant; its actuators are the decision variables.
-    road : Road or None
-        The road the truck drives on; with ``preview`` the controller reads
-        the road ahead of both wheels from it.  None means no road knowledge
-        beyond the present (flat road ahead).
+    road_knowledge : RoadKnowledge or None
+        What it knows of the road (:class:`~controllers.road_knowledge.ExactRoad`
+        in ideal mode, :class:`~controllers.road_knowledge.MeasuredRoad` from
+        the preview sensor otherwise); with ``preview`` it reads the road
+        ahead of both wheels from it.  None: no road knowledge (flat road).
     settings : MPCSettings
         Horizon, weights, limits, solver.
     preview : bool
@@ -44,6 +46,13 @@ class MPC(Controller):
         horizon.
     sample_time : float
         Sampling interval (s), also the collocation interval.
+    estimator : ExtendedKalmanFilter or None
+        Estimate the state from the filter's sensors; None reads the exact
+        state (ideal mode).
+    latency : float
+        Delay (s) from the sample to the force taking effect: the solve
+        starts from the estimate predicted across it, under the force still
+        in effect.
 
     Attributes
     ----------
@@ -64,18 +73,37 @@ class MPC(Controller):
     def __init__(
         self,
         model: TruckModel,
-        road: Road | None = None,
+        road_knowledge: RoadKnowledge | None = None,
         settings: MPCSettings = MPCSettings(),
         preview: bool = True,
         sample_time: float = defaults.MPC_SAMPLE_TIME,
+        estimator: ExtendedKalmanFilter | None = None,
+        latency: float = 0.0,
     ) -> None:
         if not isinstance(settings, MPCSettings):
             raise TypeError(f"settings must be MPCSettings, got {type(settings).__name__}")
-        super().__init__(model, state_names(model) + ["seat_acc"], sample_time)
-        self.road = road
+        if road_knowledge is not None and not isinstance(road_knowledge, RoadKnowledge):
+            raise TypeError(
+                "road_knowledge must be a RoadKnowledge (a preview sensor's MeasuredRoad, "
+                f"or ExactRoad in ideal mode), got {type(road_knowledge).__name__}"
+            )
+        if not (np.isfinite(latency) and 0 <= latency < sample_time):
+            raise ValueError(
+                f"latency must be a number of seconds in [0, sample_time = {sample_time:g}), "
+                f"got {latency!r}"
+            )
+        if estimator is not None and "seat_acc" not in estimator.sensors:
+            raise ValueError("the estimator's sensors must include 'seat_acc' (the W_k filter)")
+        names = estimator.sensors if estimator is not None else state_names(model) + ["seat_acc"]
+        super().__init__(model, names, sample_time)
+        self.road_knowledge = road_knowledge
+        self.estimator = estimator
+        self.estimator_name = None if estimator is None else estimator.name
+        self.latency = float(latency)
         self.settings = settings
-        self.preview = bool(preview) and road is not None
-        self.name = "mpc" if self.preview else "mpc-no-preview"
+        self.preview = bool(preview) and road_knowledge is not None
+        prefix = "linear-mpc" if settings.prediction == "linear" else "mpc"
+        self.name = prefix if self.preview else f"{prefix}-no-preview"
         self.design = lqr_design(model, settings.weights)
         self.fallback = StateFeedback(self.design, self.sample_time)
         self.problem = OptimalControlProblem(model, settings, self.sample_time, self.design)
@@ -83,6 +111,8 @@ class MPC(Controller):
         self.reset()
 
     def reset_state(self) -> None:
+        if self.estimator is not None:
+            self.estimator.reset()
         self.fallback.reset()
         self.iterate = Iterate.zeros(self.problem.dims)
         self._a = np.zeros(self.model.n_a)
@@ -105,7 +135,7 @@ class MPC(Controller):
 
     def _solve(self, t: float) -> str | None:
         """Solve at time ``t`` from the warm start; why it counts as failed, or None."""
-        R = self.problem.road_parameters(self.road, t, self.preview)
+        R = self.problem.road_parameters(self.road_knowledge, t, self.preview)
         tic = time.perf_counter()
         reason = None
         try:
@@ -120,14 +150,28 @@ class MPC(Controller):
             reason = f"solve took {elapsed * 1e3:.1f} ms > budget {budget * 1e3:.1f} ms"
         return reason
 
+    def _road_now(self, t: float) -> np.ndarray:
+        if self.road_knowledge is None:
+            return np.zeros(self.model.n_road)
+        return self.road_knowledge.wheel_inputs(np.array([t]))[0]
+
+    def _state(self, t: float, y: np.ndarray) -> tuple[np.ndarray, float]:
+        """(truck state the solve starts from, measured seat acceleration)."""
+        if self.estimator is None:
+            dm = self.problem.dims
+            return np.asarray(y[: 2 * dm.nq], dtype=float), float(y[2 * dm.nq])
+        u = self._road_now(t)
+        x = self.estimator.correct(y, self._a, u)
+        if self.latency > 0:  # where the truck will be when this sample's force acts
+            x = self.estimator.ahead(self._a, u, self.latency)
+        return x, float(y[self.measurements.index("seat_acc")])
+
     def update(self, t, y):
-        dm = self.problem.dims
-        x_truck = np.asarray(y[: 2 * dm.nq], dtype=float)
-        seat_acc = y[2 * dm.nq]
+        x_truck, seat_acc = self._state(t, np.asarray(y, dtype=float))
         self._warm_start(self.problem.stage_state(x_truck, self.fallback.filter_state, self._a))
-        reason = self._solve(t)
+        reason = self._solve(t + self.latency)
         if reason is None:
-            plan = self.iterate.forces(dm) * self.settings.weights.force_scale
+            plan = self.iterate.forces(self.problem.dims) * self.settings.weights.force_scale
             a, self._plan = plan[0], list(plan[1:])
             self._started = True
         elif self._plan:
@@ -140,12 +184,19 @@ class MPC(Controller):
         a = np.clip(a, -self.settings.force_limit, self.settings.force_limit)
         # the W_k filter state advances with the measured seat acceleration
         self.fallback.take_in(seat_acc)
-        self._a = a
+        self._t = float(t)
         return a
 
     def applied(self, forces) -> None:
         # the rate constraint and cost start from the force the plant really got
-        self._a = np.asarray(forces, dtype=float).copy()
+        forces = np.asarray(forces, dtype=float).copy()
+        if self.estimator is not None:
+            # across the latency the old force acts, then the new one
+            self.estimator.predict_split(self._a, forces, self.latency, self._road_now(self._t))
+        self._a = forces
+
+    def estimate(self) -> dict[str, float] | None:
+        return None if self.estimator is None else self.estimator.estimate()
 
     def timing(self) -> dict[str, float]:
         """Median, 95th percentile and maximum solve time (s), solves and fallbacks."""

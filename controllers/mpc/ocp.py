@@ -7,6 +7,9 @@ Prediction model
     ODE is the plant's nonlinear model exactly, with no algebraic constraint
     to drift from and the fewest unknowns; a DAE form would add 13 algebraic
     unknowns per collocation point for no gain in fidelity.
+    With ``settings.prediction == "linear"`` the same model is replaced by
+    its tangent at rest (the CasADi Jacobians of that one right-hand side at
+    x = 0, a = 0, road flat), everything else unchanged: the linear MPC.
 Transcription
     Direct collocation (Radau IIA, ``degree`` points per sample) over
     ``horizon`` samples; the road inputs at the start of every sample and at
@@ -36,12 +39,12 @@ import numpy as np
 
 from suspension import TruckModel
 from suspension.buffered import BufferedFunction
-from suspension.roads import Road
 from suspension.signals import signal_function
 
 from ..cost import PERFORMANCE_OUTPUTS, performance_scales
 from ..design import comfort_weight
 from ..lqr import LQRDesign, lqr_design
+from ..road_knowledge import RoadKnowledge
 from .settings import MPCSettings
 
 #: Outputs of :attr:`OptimalControlProblem.stage`.
@@ -178,6 +181,7 @@ class OptimalControlProblem:
         self.tau = np.r_[0.0, np.array(tau)]
         C, D, _ = (np.array(M) for M in ca.collocation_coeff(tau))
         self._C, self._D = C, D.ravel()
+        self._tangent = self._tangent_at_rest() if settings.prediction == "linear" else None
         self.stage, self.linearisation = self._stage_functions()
         self.dynamics = self._dynamics_function()
         self.stage_map = BufferedFunction(self.linearisation.map(settings.horizon))
@@ -188,6 +192,23 @@ class OptimalControlProblem:
     # ------------------------------------------------------------------ #
     def _rhs(self, xc: ca.SX, a_scaled: ca.SX, road: ca.SX) -> tuple[ca.SX, ca.SX]:
         """ẋ of the prediction model and the performance outputs (SI units)."""
+        if self._tangent is None:
+            return self._nonlinear_rhs(xc, a_scaled, road)
+        f0, y0, A, B, E, C, D, F = self._tangent
+        dx = f0 + ca.mtimes(A, xc) + ca.mtimes(B, a_scaled) + ca.mtimes(E, road)
+        return dx, y0 + ca.mtimes(C, xc) + ca.mtimes(D, a_scaled) + ca.mtimes(F, road)
+
+    def _tangent_at_rest(self) -> tuple[ca.DM, ...]:
+        """The nonlinear model's values and Jacobians at rest: (f0, y0, A, B, E, C, D, F)."""
+        x, a, r = ca.SX.sym("x", self.dims.nx), ca.SX.sym("a", self.dims.na), ca.SX.sym("r", 4)
+        dx, y = self._nonlinear_rhs(x, a, r)
+        parts = [dx, y] + [ca.jacobian(e, v) for e in (dx, y) for v in (x, a, r)]
+        f = ca.Function("mpc_tangent", [x, a, r], parts)
+        values = f(np.zeros(self.dims.nx), np.zeros(self.dims.na), np.zeros(4))
+        return tuple(ca.DM(v) for v in values)
+
+    def _nonlinear_rhs(self, xc: ca.SX, a_scaled: ca.SX, road: ca.SX) -> tuple[ca.SX, ca.SX]:
+        """ẋ of the nonlinear truck and its performance outputs (SI units)."""
         nq, m = self.dims.nq, self.model
         q, qd, xw = xc[:nq], xc[nq : 2 * nq], xc[2 * nq :]
         a = a_scaled * self.settings.weights.force_scale
@@ -311,17 +332,20 @@ class OptimalControlProblem:
     # ------------------------------------------------------------------ #
     # parameters and states
     # ------------------------------------------------------------------ #
-    def road_parameters(self, road: Road | None, t: float, preview: bool = True) -> np.ndarray:
+    def road_parameters(
+        self, road_knowledge: RoadKnowledge | None, t: float, preview: bool = True
+    ) -> np.ndarray:
         """The road parameters r of every stage for a solve at time ``t``.
 
         Parameters
         ----------
-        road : Road or None
-            The road; None is a flat road.
+        road_knowledge : RoadKnowledge or None
+            What the controller knows of the road (its only source); None is a
+            flat road.
         t : float
             Time of the solve (s), the start of stage 0.
         preview : bool
-            Read the road ahead at every stage's start and collocation points;
+            Use the road ahead at every stage's start and collocation points;
             without it the present road heights are held, flat (zero rates).
 
         Returns
@@ -330,14 +354,33 @@ class OptimalControlProblem:
             Road inputs (u_rear, u_front, u̇_rear, u̇_front), stage by stage.
         """
         dm, h = self.dims, self.sample_time
+        if road_knowledge is not None and not isinstance(road_knowledge, RoadKnowledge):
+            raise TypeError(
+                "road_knowledge must be a RoadKnowledge or None, "
+                f"got {type(road_knowledge).__name__}"
+            )
         if preview:
-            if road is None:
-                raise ValueError("preview needs a road")
+            if road_knowledge is None:
+                raise ValueError("preview needs road_knowledge (a RoadKnowledge), got None")
             times = (t + h * (np.arange(dm.N)[:, None] + self.tau[None, :])).ravel()
-            return np.asarray(self.model.wheel_inputs(road, times)).T
-        now = np.zeros(4) if road is None else np.asarray(self.model.wheel_inputs(road, [t]))[0]
+            return self._checked_road(road_knowledge.wheel_inputs(times), times.size).T
+        now = (
+            np.zeros(4)
+            if road_knowledge is None
+            else self._checked_road(road_knowledge.wheel_inputs(np.array([t])), 1)[0]
+        )
         now = np.r_[now[:2], 0.0, 0.0]  # the present road, held flat
         return np.tile(now[:, None], (1, dm.N * (dm.d + 1)))
+
+    @staticmethod
+    def _checked_road(values, n: int) -> np.ndarray:
+        """Road inputs from a road knowledge as an (n, 4) finite array, or a RuntimeError."""
+        r = np.asarray(values, dtype=float)
+        if r.shape != (n, 4) or not np.all(np.isfinite(r)):
+            raise RuntimeError(
+                f"road knowledge gave road inputs of shape {r.shape}, expected ({n}, 4) finite"
+            )
+        return r
 
     def stage_state(
         self, x_truck: np.ndarray, filter_state: np.ndarray, previous_force: np.ndarray

@@ -19,6 +19,8 @@ MPC_WEIGHTS = RideWeights(
 QP_SOLVERS = ("hpipm", "osqp", "qrqp")
 #: ``"rti"``: one SQP step per sample; ``"converged"``: SQP steps to convergence.
 MODES = ("rti", "converged")
+#: Prediction models: the nonlinear truck, or its linearisation at rest.
+PREDICTIONS = ("nonlinear", "linear")
 #: Radau collocation points per sample the transcription supports.
 DEGREES = (1, 2, 3, 4)
 
@@ -71,6 +73,10 @@ class MPCSettings:
         Compile the stage linearisation to C.
     time_budget : float or None
         A solve slower than this (s, > 0) counts as failed; None: no budget.
+    prediction : str
+        One of :data:`PREDICTIONS`: ``"nonlinear"``, the plant's own equations;
+        ``"linear"``, their linearisation at rest (the same OCP, solver, cost
+        and constraints otherwise: what nonlinear prediction adds).
     """
 
     horizon: int = 25
@@ -86,6 +92,7 @@ class MPCSettings:
     tol: float = 1e-6
     jit: bool = False
     time_budget: float | None = None
+    prediction: str = "nonlinear"
 
     def __post_init__(self) -> None:
         if not (_is_integer(self.horizon) and self.horizon >= 2):
@@ -104,7 +111,11 @@ class MPCSettings:
             value = getattr(self, name)
             if not _is_positive(value):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        for name, allowed in (("qp_solver", QP_SOLVERS), ("mode", MODES)):
+        for name, allowed in (
+            ("qp_solver", QP_SOLVERS),
+            ("mode", MODES),
+            ("prediction", PREDICTIONS),
+        ):
             value = getattr(self, name)
             if value not in allowed:
                 raise ValueError(

@@ -15,6 +15,7 @@ import numpy as np
 from controllers import CONTROLLERS, DEFAULT_WEIGHTS
 
 from ..plan import PlanError, check_run_plan
+from ..realism import MODES
 from ..scenario import Scenario, check_keys, road_from_table
 from .spec import ENGINES, RUN_KEYS, SAMPLING_METHODS, Axis, StudyError
 from .worker import truck_parameters
@@ -49,6 +50,8 @@ def run_table(table, scenario: Scenario, names, where: str) -> dict:
         raise StudyError(
             f"{where}: run.engine must be one of {list(ENGINES)}, got {run['engine']!r}"
         )
+    if run.get("mode", "realistic") not in MODES:
+        raise StudyError(f"{where}: run.mode must be one of {list(MODES)}, got {run['mode']!r}")
     for key in ("duration", "force_limit", "travel_limit", "sample_time"):
         v = run.get(key)
         if v is not None and not (_is_number(v) and v > 0):

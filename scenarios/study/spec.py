@@ -54,7 +54,7 @@ from ..scenario import ROAD_KEYS, ScenarioError, check_keys, load_scenario
 #: Where the shipped study files live.
 STUDY_LIBRARY = Path(__file__).resolve().parents[1] / "studies"
 SAMPLING_METHODS = ("grid", "random", "lhs")
-RUN_KEYS = ("duration", "skip", "engine", "force_limit", "travel_limit", "sample_time")
+RUN_KEYS = ("duration", "skip", "engine", "force_limit", "travel_limit", "sample_time", "mode")
 ENGINES = ("fixed-step", "adaptive")
 #: Most runs one study may hold.
 MAX_RUNS = 100_000

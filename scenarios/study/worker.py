@@ -13,11 +13,11 @@ import threading
 import time
 import traceback
 
-from controllers import DEFAULT_WEIGHTS, RoadDisturbance, make_controller
+from controllers import DEFAULT_WEIGHTS, RoadDisturbance
 from suspension import TruckModel, TruckParameters, defaults
 from suspension.ride import RideScorecard
 
-from ..closed_loop import run_closed_loop
+from ..realism import Conditions, conditions_for
 from ..scenario import Scenario, road_from_table
 
 #: The paper's loading area + load, whose radius of gyration ``truck.load_mass`` keeps.
@@ -63,6 +63,7 @@ def _model(parameters: TruckParameters, actuators: tuple[str, ...]) -> TruckMode
 
 
 def _linear_controller(
+    conditions: Conditions,
     model: TruckModel,
     name: str,
     sample_time,
@@ -71,11 +72,13 @@ def _linear_controller(
     force_limit: float,
 ):
     # the road enters the linear designs only through its disturbance model
+    key = ("controller", id(model), name, sample_time, weights, disturbance, force_limit)
     return _cached(
-        ("controller", id(model), name, sample_time, weights, disturbance, force_limit),
-        lambda: make_controller(
+        (*key, id(conditions)),
+        lambda: conditions.controller(
             name,
             model,
+            None,
             sample_time,
             force_limit=force_limit,
             weights=weights,
@@ -101,13 +104,20 @@ def build(task: dict):
     run = task["run"]
     force_limit = point.get("run.force_limit", run.get("force_limit", scenario.force_limit))
     sample_time = run.get("sample_time", scenario.sample_time)
-    if name.startswith("mpc"):  # previews the road object itself: built for this road
-        controller = make_controller(
-            name, model, sample_time, road=road, force_limit=force_limit, weights=weights
+    conditions = conditions_for(run.get("mode", "realistic"))
+    if name.startswith("mpc"):  # its own road knowledge and estimator: one per run
+        controller = conditions.controller(
+            name, model, road, sample_time, force_limit=force_limit, weights=weights
         )
     else:
         controller = _linear_controller(
-            model, name, sample_time, weights, RoadDisturbance.for_road(road), force_limit
+            conditions,
+            model,
+            name,
+            sample_time,
+            weights,
+            RoadDisturbance.for_road(road),
+            force_limit,
         )
     return scenario, road, model, controller
 
@@ -121,11 +131,13 @@ def run_task(task: dict) -> dict:
         run = task["run"]
         duration = run.get("duration", scenario.duration)
         point = task["point"]
-        result = run_closed_loop(
+        conditions = conditions_for(run.get("mode", "realistic"))
+        result = conditions.run(
             model,
             road,
             controller,
             duration,
+            seed=int(point.get("road.seed", 0)),
             engine=run.get("engine", "fixed-step"),
             force_limit=point.get("run.force_limit", run.get("force_limit", scenario.force_limit)),
             travel_limit=point.get(

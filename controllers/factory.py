@@ -1,0 +1,195 @@
+"""Controllers by name: the toolkit's default design of each, ideal or realistic."""
+
+from __future__ import annotations
+
+from suspension import TruckModel, defaults
+from suspension.actuator import Actuation
+from suspension.roads import Road
+from suspension.sensors import SensorSet
+
+from .base import Controller, Passive, Skyhook
+from .cost import RideWeights
+from .ekf import ExtendedKalmanFilter
+from .estimation import DEFAULT_SENSORS
+from .hinf import HINF_WEIGHTS, HInfinity
+from .lqg import LQG
+from .lqr import LQR
+from .mpc import MPC, MPC_WEIGHTS, MPCSettings
+from .preview_lq import PREVIEW_SENSORS, LQPreview
+from .road_knowledge import ExactRoad, MeasuredRoad, RoadKnowledge
+from .road_model import RoadDisturbance
+
+CONTROLLERS = (
+    "passive",
+    "skyhook",
+    "lqr",
+    "lqr-road",
+    "lqg",
+    "hinf",
+    "lq-preview",
+    "mpc",
+    "mpc-no-preview",
+    "linear-mpc",
+)
+#: Sensors of the road under each wheel: what "lqr-road" knows of the road.
+ROAD_SENSORS = ("u_rear", "u_front")
+#: Sample times of the default designs (s): the MPCs at 50 Hz, the others at 100 Hz.
+DEFAULT_SAMPLE_TIMES = {
+    "mpc": defaults.MPC_SAMPLE_TIME,
+    "mpc-no-preview": defaults.MPC_SAMPLE_TIME,
+    "linear-mpc": defaults.MPC_SAMPLE_TIME,
+}
+
+
+#: The ride-cost weights of each design by default (designs without weights are absent).
+DEFAULT_WEIGHTS = {
+    "lqr": RideWeights(),
+    "lqr-road": RideWeights(),
+    "lqg": LQG.DEFAULT_WEIGHTS,
+    "hinf": HINF_WEIGHTS,
+    "mpc": MPC_WEIGHTS,
+    "mpc-no-preview": MPC_WEIGHTS,
+    # the baselines of the MPC get its cost: what differs is only how they decide
+    "lq-preview": MPC_WEIGHTS,
+    "linear-mpc": MPC_WEIGHTS,
+}
+
+
+#: Sensors of the MPC's extended Kalman filter in realistic mode.
+EKF_SENSORS = (*DEFAULT_SENSORS, "cabin_acc", "a1", "a2")
+
+
+def make_controller(
+    name: str,
+    model: TruckModel,
+    sample_time: float | None = None,
+    road: Road | None = None,
+    force_limit: float | None = None,
+    weights: RideWeights | None = None,
+    disturbance: RoadDisturbance | None = None,
+    *,
+    sensors: SensorSet | None = None,
+    preview_m: float | None = None,
+    actuation: Actuation | None = None,
+) -> Controller:
+    """A controller by name, with the toolkit's default design for ``road``.
+
+    ``road`` is the road the run drives on: the LQG and H-infinity designs
+    take their road disturbance model from it (its ISO class and speed).
+    ``force_limit`` is the MPC's hard force bound (the runner saturates
+    every controller at its own limit).  Without ``sample_time`` each design
+    uses its default (MPC 0.02 s, others 0.01 s); without ``weights`` its
+    default ride cost (:data:`DEFAULT_WEIGHTS`).  ``disturbance`` overrides
+    the road model of LQG and H-infinity (default
+    :meth:`RoadDisturbance.for_road` of ``road``).
+
+    Without ``sensors`` the state-feedback designs read the exact state
+    (ideal); with a :class:`~suspension.sensors.SensorSet` every controller
+    reads only sensors — the LQR's gain acts on a Kalman estimate, the MPC
+    on an extended Kalman filter's.  Without ``preview_m`` the MPC previews
+    ``road`` itself (ideal); with it, it knows the road only from the
+    preview-sensor readings the runner feeds it, ``preview_m`` metres ahead
+    of the front wheel (``mpc-no-preview``: wheelbase preview only).  With
+    an ``actuation`` (the actuator and latency the loop will have) the MPC
+    and the Kalman-based designs (realistic ``lqr``, ``lqr-road``, ``lqg``)
+    predict across its latency, and the linear designs include the
+    actuator lag.  With ``sensors`` H-infinity is designed for the sampled
+    loop (in the w-plane), without them for the continuous one.
+    """
+    key = str(name).strip().lower()
+    if key not in CONTROLLERS:
+        raise ValueError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLERS)}")
+    if weights is not None and key not in DEFAULT_WEIGHTS:
+        raise ValueError(f"controller {key!r} has no ride-cost weights to set")
+    if sensors is not None and not isinstance(sensors, SensorSet):
+        raise TypeError(f"sensors must be a SensorSet or None, got {type(sensors).__name__}")
+    weights = DEFAULT_WEIGHTS.get(key) if weights is None else weights
+    if sample_time is None:
+        sample_time = DEFAULT_SAMPLE_TIMES.get(key, defaults.SAMPLE_TIME)
+    latency = 0.0 if actuation is None else actuation.latency
+    tau = 0.0 if actuation is None else actuation.actuator.time_constant
+    if key == "lq-preview":
+        knowledge = _road_knowledge(key, model, road, preview_m)[0]
+        noise = None if sensors is None else _noise(sensors, PREVIEW_SENSORS)
+        estimator = None if sensors is None else "kalman"
+        return LQPreview(
+            model,
+            weights,
+            knowledge,
+            sample_time,
+            estimator=estimator,
+            noise=noise,
+            latency=latency,
+        )
+    if key in ("mpc", "mpc-no-preview", "linear-mpc"):
+        return _make_mpc(
+            key, model, sample_time, road, force_limit, weights, sensors, preview_m, latency
+        )
+    if key == "passive":
+        return Passive(model, sample_time)
+    if key == "skyhook":
+        return Skyhook(model, sample_time=sample_time)
+    return _make_linear(key, model, weights, sample_time, road, disturbance, sensors, latency, tau)
+
+
+def _noise(sensors: SensorSet, names) -> dict[str, float]:
+    return dict(zip(names, sensors.sigma(names)))
+
+
+def _make_linear(key, model, weights, sample_time, road, disturbance, sensors, latency, tau):
+    """LQR, LQR with the road, LQG and H-infinity."""
+    if key == "lqr" and sensors is None:
+        return LQR(model, weights, sample_time=sample_time)
+    if disturbance is None:
+        disturbance = RoadDisturbance.for_road(road)
+    if key == "lqr-road" and sensors is None:  # the exact state and the road under the wheels
+        c = LQR(model, weights, sample_time=sample_time, road=disturbance)
+        c.name = key
+        return c
+    names = (*DEFAULT_SENSORS, *ROAD_SENSORS) if key == "lqr-road" else DEFAULT_SENSORS
+    noise = None if sensors is None else _noise(sensors, names)
+    if key in ("lqr", "lqr-road", "lqg"):
+        # realistic LQR: its own gain on a Kalman estimate from the sensors
+        c = LQG(model, weights, names, noise, disturbance, sample_time, latency, tau)
+        c.name = key
+        return c
+    return HInfinity(
+        model,
+        weights,
+        noise=noise,
+        road=disturbance,
+        sample_time=sample_time,
+        actuator_tau=tau,
+        sampled=sensors is not None,  # realistic: designed for the sampled loop
+    )
+
+
+def _road_knowledge(key, model, road, preview_m) -> tuple[RoadKnowledge | None, bool]:
+    """(what ``key`` knows of the road, whether it previews it)."""
+    look_ahead = key != "mpc-no-preview"
+    if preview_m is None:  # the road itself (ideal)
+        knowledge = None if road is None else ExactRoad(road, model.wheelbase)
+        return knowledge, look_ahead
+    # from the preview sensor; wheelbase preview at least: the rear meets what the front met
+    return MeasuredRoad(model.wheelbase, float(preview_m) if look_ahead else 0.0), True
+
+
+def _make_mpc(key, model, sample_time, road, force_limit, weights, sensors, preview_m, latency):
+    limit = {} if force_limit is None else {"force_limit": force_limit}
+    prediction = "linear" if key == "linear-mpc" else "nonlinear"
+    settings = MPCSettings(weights=weights, prediction=prediction, **limit)
+    ekf = None
+    if sensors is not None:
+        ekf = ExtendedKalmanFilter(model, EKF_SENSORS, sensors.sigma(EKF_SENSORS), sample_time)
+    knowledge, preview = _road_knowledge(key, model, road, preview_m)
+    mpc = MPC(
+        model,
+        knowledge,
+        settings,
+        preview=preview,
+        sample_time=sample_time,
+        estimator=ekf,
+        latency=latency,
+    )
+    mpc.name = key
+    return mpc

@@ -1,0 +1,121 @@
+"""What a controller knows of the road: exact (ideal mode) or measured.
+
+Controllers that use the road ahead ask a road knowledge for the road
+inputs (u_rear, u_front, u̇_rear, u̇_front) at future times.
+:class:`MeasuredRoad` builds them from preview-sensor readings alone; the
+rear wheel's road is the front wheel's, one wheelbase back, so even a
+sensor with no look-ahead (wheelbase preview) tells the rear axle what
+comes.  :class:`ExactRoad` is the ideal-mode knowledge: the road itself.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from suspension.preview import PreviewReading
+from suspension.roads import Road
+
+
+class RoadKnowledge(ABC):
+    """Road inputs at the wheels at given times, as far as the controller knows."""
+
+    #: How far ahead of the front wheel the knowledge reaches (m); inf: everywhere.
+    look_ahead: float = 0.0
+
+    def observe(self, reading: PreviewReading) -> None:
+        """Take in a preview reading (exact knowledge ignores it)."""
+
+    def reset(self) -> None:
+        """Forget the past run."""
+
+    @abstractmethod
+    def wheel_inputs(self, times: np.ndarray) -> np.ndarray:
+        """Road inputs, shape (len(times), 4): u_rear, u_front, u̇_rear, u̇_front."""
+
+
+class ExactRoad(RoadKnowledge):
+    """The road itself: exact preview of everything (ideal mode only)."""
+
+    look_ahead = np.inf
+
+    def __init__(self, road: Road, wheelbase: float) -> None:
+        self.road, self.wheelbase = road, float(wheelbase)
+
+    def wheel_inputs(self, times):
+        return np.asarray(self.road.wheel_inputs(np.atleast_1d(times), self.wheelbase))
+
+
+class MeasuredRoad(RoadKnowledge):
+    """The road as the preview sensor measured it, smoothed.
+
+    Heights are kept by odometry position; a query takes a moving average
+    over ``smoothing`` metres (the point noise would otherwise make the
+    slopes, and with them the tyre damper forces, useless) and the slope
+    across the same window.  Beyond what was measured the last height is
+    held, flat; before the start the road is flat at zero.
+
+    Parameters
+    ----------
+    wheelbase : float
+        The truck's wheelbase (m): where the rear wheel is.
+    look_ahead : float
+        How far ahead of the front wheel (m) it uses the readings; points
+        measured further ahead wait until they are within range (0:
+        wheelbase preview only, whatever the sensor's range).
+    smoothing : float
+        Length of the moving average (m), > 0.
+    """
+
+    def __init__(self, wheelbase: float, look_ahead: float, smoothing: float = 0.5) -> None:
+        if not (np.isfinite(smoothing) and smoothing > 0):
+            raise ValueError(f"smoothing must be a finite number > 0 m, got {smoothing!r}")
+        self.wheelbase, self.look_ahead, self.smoothing = (
+            float(wheelbase),
+            float(look_ahead),
+            float(smoothing),
+        )
+        self.reset()
+
+    def reset(self) -> None:
+        self._x = np.zeros(1)  # odometry positions (m), the start flat at 0
+        self._z = np.zeros(1)
+        self._reach = self._front = 0.0  # the furthest position it may use; the front wheel
+        self.speed: float | None = None
+
+    def observe(self, reading: PreviewReading) -> None:
+        self.speed = reading.speed
+        self._front = reading.speed * max(reading.taken, 0.0)
+        if reading.positions.size:
+            self._x = np.r_[self._x, reading.positions]
+            self._z = np.r_[self._z, reading.heights]
+            # keep a wheelbase and a smoothing window behind the oldest wheel
+            keep = self._x >= self._x[-1] - self.look_ahead - 2 * self.wheelbase - 20.0
+            keep[-2:] = True
+            self._x, self._z = self._x[keep], self._z[keep]
+        self._reach = min(float(self._x[-1]), self._front + self.look_ahead)
+
+    def _height(self, x: np.ndarray) -> np.ndarray:
+        """Moving average over the smoothing window of the piecewise-linear profile."""
+        half = self.smoothing / 2
+        offsets = np.linspace(-half, half, 9)
+        xs = np.clip(x[:, None] + offsets[None, :], None, self._reach)
+        z = np.interp(xs, self._x, self._z, left=0.0)
+        z = np.where(xs < 0, 0.0, z)
+        return z.mean(axis=1)
+
+    def wheel_inputs(self, times):
+        if self.speed is None:
+            raise RuntimeError("MeasuredRoad has had no preview reading yet")
+        t = np.atleast_1d(np.asarray(times, dtype=float))
+        front = self.speed * t
+        out = np.empty((t.size, 4))
+        half = self.smoothing / 2
+        for col, x in ((0, front - self.wheelbase), (1, front)):
+            out[:, col] = self._height(x)
+            slope = (self._height(x + half) - self._height(x - half)) / self.smoothing
+            # beyond what was measured the road is held flat
+            slope[x > self._reach] = 0.0
+            out[:, col + 2] = self.speed * slope
+        return out
