@@ -19,6 +19,8 @@ from suspension import TruckModel
 from suspension.linear import state_names
 from suspension.signals import signal_function
 
+from .base import check_sample_time
+
 #: Process noise σ per sample: coordinates (m, rad) and velocities (m/s, rad/s);
 #: the axles' velocities carry the road's unmodelled part and get more.
 PROCESS_NOISE = {"q": 1e-5, "v": 5e-3, "v_axle": 0.05}
@@ -47,7 +49,7 @@ class ExtendedKalmanFilter:
         self, model: TruckModel, sensors: Sequence[str], sigma, sample_time: float
     ) -> None:
         self.model, self.sensors = model, tuple(sensors)
-        self.sample_time = float(sample_time)
+        self.sample_time = check_sample_time(sample_time)
         sigma = np.asarray(sigma, dtype=float)
         if sigma.shape != (len(self.sensors),) or not np.all(np.isfinite(sigma) & (sigma > 0)):
             raise ValueError(f"sigma must be {len(self.sensors)} finite values > 0, got {sigma}")

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+import numbers
+
 from suspension import TruckModel, defaults
 from suspension.actuator import Actuation
 from suspension.roads import Road
@@ -103,6 +106,15 @@ def make_controller(
         raise ValueError(f"controller {key!r} has no ride-cost weights to set")
     if sensors is not None and not isinstance(sensors, SensorSet):
         raise TypeError(f"sensors must be a SensorSet or None, got {type(sensors).__name__}")
+    if actuation is not None and not isinstance(actuation, Actuation):
+        raise TypeError(f"actuation must be an Actuation or None, got {type(actuation).__name__}")
+    if preview_m is not None and not (
+        isinstance(preview_m, numbers.Real)
+        and not isinstance(preview_m, bool)
+        and math.isfinite(preview_m)
+        and preview_m >= 0
+    ):
+        raise ValueError(f"preview_m must be a finite number >= 0 m or None, got {preview_m!r}")
     weights = DEFAULT_WEIGHTS.get(key) if weights is None else weights
     if sample_time is None:
         sample_time = DEFAULT_SAMPLE_TIMES.get(key, defaults.SAMPLE_TIME)
@@ -110,7 +122,7 @@ def make_controller(
     tau = 0.0 if actuation is None else actuation.actuator.time_constant
     if key == "lq-preview":
         knowledge = _road_knowledge(key, model, road, preview_m)[0]
-        noise = None if sensors is None else _noise(sensors, PREVIEW_SENSORS)
+        noise = None if sensors is None else _noise(sensors, PREVIEW_SENSORS, key)
         estimator = None if sensors is None else "kalman"
         return LQPreview(
             model,
@@ -132,8 +144,9 @@ def make_controller(
     return _make_linear(key, model, weights, sample_time, road, disturbance, sensors, latency, tau)
 
 
-def _noise(sensors: SensorSet, names) -> dict[str, float]:
-    return dict(zip(names, sensors.sigma(names)))
+def _noise(sensors: SensorSet, names, key: str) -> dict[str, float]:
+    """The σ an estimator of controller ``key`` is designed with, by sensor."""
+    return dict(zip(names, sensors.design_sigma(names, f"controller {key!r}")))
 
 
 def _make_linear(key, model, weights, sample_time, road, disturbance, sensors, latency, tau):
@@ -147,7 +160,7 @@ def _make_linear(key, model, weights, sample_time, road, disturbance, sensors, l
         c.name = key
         return c
     names = (*DEFAULT_SENSORS, *ROAD_SENSORS) if key == "lqr-road" else DEFAULT_SENSORS
-    noise = None if sensors is None else _noise(sensors, names)
+    noise = None if sensors is None else _noise(sensors, names, key)
     if key in ("lqr", "lqr-road", "lqg"):
         # realistic LQR: its own gain on a Kalman estimate from the sensors
         c = LQG(model, weights, names, noise, disturbance, sample_time, latency, tau)
@@ -180,7 +193,8 @@ def _make_mpc(key, model, sample_time, road, force_limit, weights, sensors, prev
     settings = MPCSettings(weights=weights, prediction=prediction, **limit)
     ekf = None
     if sensors is not None:
-        ekf = ExtendedKalmanFilter(model, EKF_SENSORS, sensors.sigma(EKF_SENSORS), sample_time)
+        sigma = sensors.design_sigma(EKF_SENSORS, f"controller {key!r}")
+        ekf = ExtendedKalmanFilter(model, EKF_SENSORS, sigma, sample_time)
     knowledge, preview = _road_knowledge(key, model, road, preview_m)
     mpc = MPC(
         model,

@@ -10,12 +10,31 @@ comes.  :class:`ExactRoad` is the ideal-mode knowledge: the road itself.
 
 from __future__ import annotations
 
+import math
+import numbers
 from abc import ABC, abstractmethod
 
 import numpy as np
 
 from suspension.preview import PreviewReading
 from suspension.roads import Road
+
+#: Road kept behind the rear wheel (m) besides the smoothing window.
+KEEP_BEHIND = 20.0
+
+
+def _length(name: str, value, *, allow_zero: bool = False) -> float:
+    """``value`` as a float if a finite length > 0 m (>= 0 with ``allow_zero``)."""
+    ok = (
+        isinstance(value, numbers.Real)
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and (value >= 0 if allow_zero else value > 0)
+    )
+    if not ok:
+        relation = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be a finite number {relation} m, got {value!r}")
+    return float(value)
 
 
 class RoadKnowledge(ABC):
@@ -41,7 +60,9 @@ class ExactRoad(RoadKnowledge):
     look_ahead = np.inf
 
     def __init__(self, road: Road, wheelbase: float) -> None:
-        self.road, self.wheelbase = road, float(wheelbase)
+        if not isinstance(road, Road):
+            raise TypeError(f"road must be a Road, got {type(road).__name__}")
+        self.road, self.wheelbase = road, _length("wheelbase", wheelbase)
 
     def wheel_inputs(self, times):
         return np.asarray(self.road.wheel_inputs(np.atleast_1d(times), self.wheelbase))
@@ -69,13 +90,9 @@ class MeasuredRoad(RoadKnowledge):
     """
 
     def __init__(self, wheelbase: float, look_ahead: float, smoothing: float = 0.5) -> None:
-        if not (np.isfinite(smoothing) and smoothing > 0):
-            raise ValueError(f"smoothing must be a finite number > 0 m, got {smoothing!r}")
-        self.wheelbase, self.look_ahead, self.smoothing = (
-            float(wheelbase),
-            float(look_ahead),
-            float(smoothing),
-        )
+        self.wheelbase = _length("wheelbase", wheelbase)
+        self.look_ahead = _length("look_ahead", look_ahead, allow_zero=True)
+        self.smoothing = _length("smoothing", smoothing)
         self.reset()
 
     def reset(self) -> None:
@@ -85,13 +102,17 @@ class MeasuredRoad(RoadKnowledge):
         self.speed: float | None = None
 
     def observe(self, reading: PreviewReading) -> None:
+        if not isinstance(reading, PreviewReading):
+            raise TypeError(f"reading must be a PreviewReading, got {type(reading).__name__}")
         self.speed = reading.speed
         self._front = reading.speed * max(reading.taken, 0.0)
         if reading.positions.size:
             self._x = np.r_[self._x, reading.positions]
             self._z = np.r_[self._z, reading.heights]
-            # keep a wheelbase and a smoothing window behind the oldest wheel
-            keep = self._x >= self._x[-1] - self.look_ahead - 2 * self.wheelbase - 20.0
+            # keep a wheelbase and a smoothing window behind the rear wheel, counted from
+            # the front wheel: the sensor may see further ahead than this knowledge uses
+            behind = 2 * self.wheelbase + self.smoothing + KEEP_BEHIND
+            keep = self._x >= self._front - behind
             keep[-2:] = True
             self._x, self._z = self._x[keep], self._z[keep]
         self._reach = min(float(self._x[-1]), self._front + self.look_ahead)

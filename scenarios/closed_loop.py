@@ -252,8 +252,7 @@ def run_closed_loop(
         t_end, controller.sample_time, dt_out, who=f"controller {controller.name!r}"
     )
     skip = defaults.scoring_skip(t_end, skip)
-    actuation = IDEAL_ACTUATION if actuation is None else actuation
-    actuation.delay_intervals(dt_out)  # refuses a latency off the output grid
+    actuation = _checked_actuation(actuation, dt_out)
     controller.reset()
     loop = _Loop(
         model,
@@ -286,6 +285,14 @@ def run_closed_loop(
         run_conditions(model, controller, actuation, sensors, preview),
         loop.estimation_error_rms(),
     )
+
+
+def _checked_actuation(actuation: Actuation | None, dt_out: float) -> Actuation:
+    actuation = IDEAL_ACTUATION if actuation is None else actuation
+    if not isinstance(actuation, Actuation):
+        raise TypeError(f"actuation must be an Actuation or None, got {type(actuation).__name__}")
+    actuation.delay_intervals(dt_out)  # refuses a latency off the output grid
+    return actuation
 
 
 def _check_controller(model: TruckModel, controller: Controller, force_limit: float) -> None:

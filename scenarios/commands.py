@@ -178,6 +178,7 @@ PLAN_FLAGS = {
     "controllers": "--controllers",
     "force_limit": "--force-limit",
     "travel_limit": "--travel-limit",
+    "equal_effort": "--equal-effort",
 }
 
 
@@ -295,7 +296,8 @@ def compare(args: argparse.Namespace) -> int:
 
 def _plan(args: argparse.Namespace):
     """The scenario and the run plan of ``compare``'s arguments."""
-    from .plan import PlanError
+    from .plan import PlanError, check_conditions
+    from .realism import IDEAL, REALISTIC
     from .scenario import load_scenario
 
     sc = load_scenario(args.scenario)
@@ -313,6 +315,8 @@ def _plan(args: argparse.Namespace):
             travel_limit=args.travel_limit,
             label=f"--road {args.road}" if args.road else None,
         )
+        effort = None if args.equal_effort is None else 1e3 * args.equal_effort
+        check_conditions(plan, IDEAL if args.ideal else REALISTIC, effort)
     except PlanError as exc:
         raise ValueError(f"{PLAN_FLAGS.get(exc.parameter, exc.parameter)}: {exc}") from None
     return sc, plan

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 from tqdm.auto import tqdm
@@ -72,6 +73,15 @@ def compare(
         On Ctrl-C, at the next controller sample, with the runs finished so far.
     """
     model = TruckModel() if model is None else model
+    if not isinstance(conditions, Conditions):
+        raise TypeError(f"conditions must be Conditions, got {type(conditions).__name__}")
+    if equal_effort is not None and not (
+        isinstance(equal_effort, (int, float))
+        and not isinstance(equal_effort, bool)
+        and math.isfinite(equal_effort)
+        and equal_effort > 0
+    ):
+        raise ValueError(f"equal_effort must be None or a finite force > 0 N, got {equal_effort!r}")
     runs: dict[str, ClosedLoopResult] = {}
     names = list(controllers)
     bar = tqdm(names, desc="closed-loop runs", unit="controller", disable=not progress)
@@ -154,7 +164,8 @@ def scorecard_table(runs: dict[str, ClosedLoopResult], reference: str | None = "
         row = [name]
         for k, _, s, f in TABLE_COLUMNS:
             beyond = k.startswith("travel_peak") and sc[k] > sc["travel_limit"]
-            row.append(format(sc[k] * s, f) + (BEYOND_LIMIT if beyond else ""))
+            value = round(sc[k] * s, 9) + 0.0  # no "-0.00" for a rounding-level negative
+            row.append(format(value, f) + (BEYOND_LIMIT if beyond else ""))
         row.append(relative_change(sc["a_w"], ref.scorecard.a_w) if ref else "")
         row.append(
             f"{100 * sc['lift_off_fraction']:.1f} %" + BEYOND_LIMIT if sc["lift_off"] else "no"
@@ -176,6 +187,12 @@ def warnings_for(runs: dict[str, ClosedLoopResult]) -> list[str]:
             sc.travel_limit,
         )
         out += [f"{name}: {line}" for line in lines]
+        if run.conditions.get("effort_reached") is False:
+            target = run.conditions["effort_target_n"]
+            out.append(
+                f"{name}: equal effort not reached ({sc.actuator_rms / 1e3:.2f} kN RMS "
+                f"for {target / 1e3:.2f} kN)"
+            )
     return out
 
 

@@ -11,12 +11,13 @@ the scale; every evaluation is a closed loop on the nonlinear truck.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 from scipy.optimize import brentq
 
 from controllers import DEFAULT_WEIGHTS, RideWeights
-from suspension import TruckModel
+from suspension import TruckModel, defaults
 from suspension.roads import Road
 
 from .closed_loop import ClosedLoopResult
@@ -55,16 +56,12 @@ def tune_effort(
 ) -> EffortTuning:
     """Scale ``name``'s effort weight until its actuator RMS force is ``target_rms`` (N).
 
-    Raises ValueError for a controller without ride-cost weights or a
-    target that is not a finite force > 0.
+    Raises ValueError for a controller without ride-cost weights, a
+    target that is not a finite force > 0 below the force limit, or a seed
+    that is not an integer >= 0; TypeError for a ``road`` or ``conditions``
+    of the wrong type.  All of them before the first closed loop.
     """
-    if name not in DEFAULT_WEIGHTS:
-        raise ValueError(
-            f"controller {name!r} has no effort weight to tune; "
-            f"choose from {', '.join(DEFAULT_WEIGHTS)}"
-        )
-    if not (math.isfinite(target_rms) and target_rms > 0):
-        raise ValueError(f"target_rms must be a finite force > 0 N, got {target_rms!r}")
+    name = _check_inputs(name, target_rms, road, conditions, seed, run_options)
     model = TruckModel() if model is None else model
     base = DEFAULT_WEIGHTS[name]
     runs: dict[float, ClosedLoopResult] = {}
@@ -81,7 +78,9 @@ def tune_effort(
             force_limit=run_options.get("force_limit"),
         )
         runs[scale] = conditions.run(model, road, c, t_end, seed, **run_options)
-        return math.log(runs[scale].scorecard.actuator_rms / target_rms)
+        # a loop that uses no force at all (a flat road) is as far below as can be
+        rms = max(runs[scale].scorecard.actuator_rms, 1e-12 * target_rms)
+        return math.log(rms / target_rms)
 
     # too much force (miss > 0) wants a larger effort weight, and the other way round
     a, f_a = 0.0, miss(0.0)
@@ -105,3 +104,37 @@ def tune_effort(
     return EffortTuning(
         name, scale, base.replace(effort=base.effort * scale), run, reached, len(runs)
     )
+
+
+def _check_inputs(name, target_rms, road, conditions, seed, run_options) -> str:
+    """The controller's key; the errors of :func:`tune_effort`'s arguments."""
+    key = str(name).strip().lower()
+    if key not in DEFAULT_WEIGHTS:
+        raise ValueError(
+            f"controller {name!r} has no effort weight to tune; "
+            f"choose from {', '.join(DEFAULT_WEIGHTS)}"
+        )
+    if not (
+        isinstance(target_rms, numbers.Real)
+        and not isinstance(target_rms, bool)
+        and math.isfinite(target_rms)
+        and target_rms > 0
+    ):
+        raise ValueError(f"target_rms must be a finite force > 0 N, got {target_rms!r}")
+    limit = run_options.get("force_limit")
+    limit = defaults.FORCE_LIMIT if limit is None else limit
+    if isinstance(limit, numbers.Real) and target_rms >= limit:
+        raise ValueError(
+            f"target_rms = {target_rms:g} N can never be reached: every force is clipped "
+            f"at force_limit = {limit:g} N, so the RMS force stays below it"
+        )
+    if not isinstance(road, Road):
+        raise TypeError(f"road must be a Road, got {type(road).__name__}")
+    if not isinstance(conditions, Conditions):
+        raise TypeError(
+            "conditions must be a scenarios.realism.Conditions (REALISTIC or IDEAL), "
+            f"got {type(conditions).__name__}"
+        )
+    if not (isinstance(seed, numbers.Integral) and not isinstance(seed, bool) and seed >= 0):
+        raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+    return key

@@ -65,6 +65,31 @@ def check_run_plan(
     return tuple(names)
 
 
+def check_conditions(plan: RunPlan, conditions, equal_effort: float | None) -> None:
+    """A PlanError when ``plan`` cannot run under ``conditions`` (and ``equal_effort``, N)."""
+    from controllers import DEFAULT_WEIGHTS
+
+    if plan.sample_time is not None:
+        try:
+            conditions.check_latency_fits(plan.sample_time, "sample_time")
+        except ValueError as exc:
+            raise PlanError("sample_time", f"{exc} (--ideal)") from None
+    if equal_effort is None:
+        return
+    if not any(n in DEFAULT_WEIGHTS for n in plan.controllers):
+        raise PlanError(
+            "equal_effort",
+            f"none of the controllers {', '.join(plan.controllers)} has an effort weight to "
+            f"tune (choose from {', '.join(DEFAULT_WEIGHTS)})",
+        )
+    if equal_effort >= plan.force_limit:
+        raise PlanError(
+            "equal_effort",
+            f"{equal_effort / 1e3:g} kN must be below the force limit (--force-limit) of "
+            f"{plan.force_limit / 1e3:g} kN: an RMS force cannot reach the clip",
+        )
+
+
 @dataclass(frozen=True)
 class RunPlan:
     """A comparison to run: road, controllers and run settings, overrides applied."""

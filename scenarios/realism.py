@@ -16,8 +16,10 @@ import dataclasses
 from dataclasses import dataclass
 
 from controllers import Controller, make_controller
+from controllers.base import check_sample_time
 from suspension import TruckModel
 from suspension.actuator import IDEAL_ACTUATION, Actuation
+from suspension.model import TYRE_CONTACTS
 from suspension.preview import PreviewSpec
 from suspension.roads import Road
 from suspension.sensors import SensorSet
@@ -60,6 +62,40 @@ class Conditions:
     tyre_contact: str = "lift-off"
     sample_time: float | None = REALISTIC_SAMPLE_TIME
 
+    def __post_init__(self) -> None:
+        kinds = (("sensors", SensorSet), ("preview", PreviewSpec))
+        for name, kind in kinds:
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, kind):
+                raise TypeError(
+                    f"{name} must be a {kind.__name__} or None, got {type(value).__name__}"
+                )
+        if not isinstance(self.actuation, Actuation):
+            raise TypeError(
+                f"actuation must be an Actuation (IDEAL_ACTUATION for none), "
+                f"got {type(self.actuation).__name__}"
+            )
+        if self.tyre_contact not in TYRE_CONTACTS:
+            raise ValueError(
+                f"tyre_contact must be one of {TYRE_CONTACTS}, got {self.tyre_contact!r}"
+            )
+        if self.sample_time is not None:
+            check_sample_time(self.sample_time)
+            self.check_latency_fits(self.sample_time, "sample_time")
+
+    def check_latency_fits(self, sample_time: float, flag: str) -> None:
+        """A ValueError naming ``flag`` when ``sample_time`` is within the latency.
+
+        The estimators predict across the latency to the next sample, so it
+        must be shorter than a sample.
+        """
+        latency = self.actuation.latency
+        if self.sensors is not None and latency > 0 and sample_time <= latency:
+            raise ValueError(
+                f"{flag} = {sample_time:g} s must be longer than the {latency:g} s latency "
+                f"of the realistic loop; use {flag} = {2 * latency:g} or the ideal mode"
+            )
+
     def replace(self, **changes) -> Conditions:
         return dataclasses.replace(self, **changes)
 
@@ -73,6 +109,8 @@ class Conditions:
         self, name: str, model: TruckModel, road: Road, sample_time: float | None = None, **kw
     ) -> Controller:
         """Controller ``name`` designed for ``road`` under these conditions."""
+        if sample_time is not None:
+            self.check_latency_fits(sample_time, "sample_time")
         preview_m = None if self.preview is None else self.preview.look_ahead
         return make_controller(
             name,

@@ -128,8 +128,15 @@ class Actuation:
             )
 
     def delay_intervals(self, dt_out: float, compute_time: float = 0.0) -> int:
-        """Output intervals between a sample and its command taking effect."""
+        """Output intervals between a sample and its command taking effect.
+
+        ``dt_out`` is the closed loop's output interval (s), > 0;
+        ``compute_time`` the sample's measured compute time (s), >= 0, used
+        (rounded up to whole intervals) only with ``measured_latency``.
+        """
+        dt_out = _positive("dt_out", dt_out, "s")
         if self.measured_latency:
+            compute_time = _positive("compute_time", compute_time, "s", allow_zero=True)
             return int(math.ceil(compute_time / dt_out - 1e-9))
         n = round(self.latency / dt_out)
         if abs(n * dt_out - self.latency) > 1e-9:

@@ -23,16 +23,15 @@ import numpy as np
 from .roads import Road
 
 
-def _number(name: str, value: float, unit: str, low: float, high: float = math.inf) -> float:
-    ok = (
-        isinstance(value, numbers.Real)
-        and not isinstance(value, bool)
-        and math.isfinite(value)
-        and low <= value < high
-    )
-    if not ok:
-        upper = "" if high == math.inf else f" and < {high:g}"
-        raise ValueError(f"{name} must be a finite number >= {low:g}{upper} {unit}, got {value!r}")
+def _is_number(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _number(name: str, value: float, unit: str, low: float, *, open_low: bool = False) -> float:
+    """``value`` as a float if a finite number >= ``low`` (> with ``open_low``)."""
+    if not (_is_number(value) and (value > low if open_low else value >= low)):
+        relation = ">" if open_low else ">="
+        raise ValueError(f"{name} must be a finite number {relation} {low:g} {unit}, got {value!r}")
     return float(value)
 
 
@@ -64,9 +63,12 @@ class PreviewSpec:
         _number("look_ahead", self.look_ahead, "m", 0.0)
         _number("height_noise", self.height_noise, "m", 0.0)
         _number("latency", self.latency, "s", 0.0)
-        _number("speed_error", abs(self.speed_error), "(relative, absolute value)", 0.0, 0.5)
-        if _number("resolution", self.resolution, "m", 0.0) == 0:
-            raise ValueError(f"resolution must be > 0 m, got {self.resolution!r}")
+        if not (_is_number(self.speed_error) and abs(self.speed_error) < 0.5):
+            raise ValueError(
+                "speed_error must be a finite number with |speed_error| < 0.5 (relative "
+                f"odometry speed error, 0.01: 1 % fast), got {self.speed_error!r}"
+            )
+        _number("resolution", self.resolution, "m", 0.0, open_low=True)
 
 
 #: The wheelbase preview every truck has: the road met by the front wheel.
@@ -121,6 +123,8 @@ class PreviewSensor:
 
     def read(self, t: float) -> PreviewReading:
         """The reading that reaches the controller at time ``t`` (s)."""
+        if not _is_number(t):
+            raise ValueError(f"t must be a finite number of seconds, got {t!r}")
         spec, v = self.spec, self._road.speed
         taken = float(t) - spec.latency
         reach = v * taken + spec.look_ahead  # true distance the sensor sees to

@@ -280,7 +280,7 @@ def scorecard(
         travel_within_limit=bool(np.all(peaks <= travel_limit)),
         actuator_rms=float(np.max(np.sqrt(np.mean(a**2, axis=0)))) if model.n_a else 0.0,
         actuator_peak=float(np.max(np.abs(a))) if model.n_a else 0.0,
-        actuator_power_mean=float(np.mean(power)),
+        actuator_power_mean=float(np.mean(power)) + 0.0,  # + 0.0: no −0 for no force
         actuator_power_positive_mean=float(np.mean(np.maximum(power, 0.0))),
     )
 

@@ -234,7 +234,8 @@ def test_measured_road_gives_the_rear_wheel_what_the_front_met():
 
 # ---------------------------------------------------------------- the modes
 def _readme_row(name: str) -> float:
-    text = (ROOT / "README.md").read_text()
+    """a_w of ``name`` in the README's table of the ideal loop."""
+    text = (ROOT / "README.md").read_text().split("### The ideal loop (iso-c-20)", 1)[1]
     match = re.search(rf"^\| {re.escape(name)} \| ([0-9.]+) \|", text, re.MULTILINE)
     assert match, f"no README row for {name}"
     return float(match.group(1))
@@ -273,3 +274,57 @@ def test_decomposition_adds_one_realism_at_a_time():
     last = steps[-1][1]
     assert last.sensors is REALISTIC.sensors and last.preview == REALISTIC.preview
     assert last.actuation == REALISTIC.actuation and last.tyre_contact == REALISTIC.tyre_contact
+
+
+def test_measured_latency_is_the_controllers_own_compute_time():
+    import time as _time
+
+    model = TruckModel()
+    sim = Simulator(model, FlatRoad(20.0), "state-space", engine="fixed-step")
+    grid = output_grid(0.0, 0.1, 0.002)
+    step = _step_feedback(0.05)
+
+    def slow(t, p, v, u, a):
+        _time.sleep(0.0045)  # more than two output intervals of compute
+        return step(t, p, v, u, a)
+
+    ideal = Actuator(bandwidth_hz=None, rate_limit=None)
+    res = sim.engine.run(grid, 5, slow, actuation=Actuation(ideal, measured_latency=True))
+    k = int(np.searchsorted(grid, 0.05))
+    force = res.actuator_forces[:, 0]
+    assert np.all(force[k + 1 : k + 3] == 0.0)  # not before 4.5 ms have passed
+    assert force[k + 10] == 1000.0
+
+
+def test_equal_effort_tuning_reaches_the_target_force():
+    from scenarios.equal_effort import tune_effort
+
+    road = make_road("iso:C", speed=20.0, seed=3, length=100)
+    tuned = tune_effort("lqr", 2500.0, road, 3.0, engine="fixed-step")
+    assert tuned.reached and tuned.evaluations <= 8
+    assert tuned.run.scorecard.actuator_rms == pytest.approx(2500.0, rel=0.02)
+    assert tuned.scale > 1  # less force than the default design: a larger effort weight
+    with pytest.raises(ValueError, match="has no effort weight"):
+        tune_effort("passive", 2500.0, road, 3.0)
+
+
+def test_compare_json_says_what_each_controller_knew(capsys):
+    import json
+
+    from scenarios.cli import main
+
+    args = ["compare", "--controllers", "passive,lqg,mpc", "--t-end", "0.6", "--out", ""]
+    args += ["--engine", "fixed-step", "--json"]
+    assert main(args) == 0
+    runs = {r["controller"]: r for r in json.loads(capsys.readouterr().out)["runs"]}
+    lqg, mpc = runs["lqg"], runs["mpc"]
+    assert lqg["mode"] == mpc["mode"] == "realistic"
+    assert lqg["latency_s"] == 0.01 and lqg["actuator_bandwidth_hz"] == 10.0
+    assert lqg["estimator"] == "kalman" and mpc["estimator"] == "ekf"
+    assert "seat_acc" in lqg["sensors"] and mpc["preview_m"] == 15.0 and lqg["preview_m"] == 0.0
+    assert set(mpc["estimation_error_rms"]) >= {"v3", "v9"}
+    assert 0.0 <= runs["passive"]["lift_off_fraction"] <= 1.0
+    assert main([*args, "--ideal"]) == 0
+    ideal = {r["controller"]: r for r in json.loads(capsys.readouterr().out)["runs"]}
+    assert ideal["mpc"]["mode"] == "ideal" and ideal["mpc"]["sensors"] is None
+    assert ideal["mpc"]["preview_m"] is None and ideal["mpc"]["estimation_error_rms"] is None

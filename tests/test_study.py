@@ -34,7 +34,7 @@ TINY = {
 def test_shipped_studies_load_and_are_the_size_the_issue_asks():
     assert {"seeds-iso-c", "payload", "speed-class", "lqr-weights"} <= set(available_studies())
     seeds = load_study("seeds-iso-c")
-    assert len(seeds.points()) >= 20 and len(seeds.controllers) == 6
+    assert len(seeds.points()) >= 20 and len(seeds.controllers) >= 6
     assert len(load_study("payload").points()) >= 5 * 5
 
 

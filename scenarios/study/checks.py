@@ -15,7 +15,7 @@ import numpy as np
 from controllers import CONTROLLERS, DEFAULT_WEIGHTS
 
 from ..plan import PlanError, check_run_plan
-from ..realism import MODES
+from ..realism import MODES, conditions_for
 from ..scenario import Scenario, check_keys, road_from_table
 from .spec import ENGINES, RUN_KEYS, SAMPLING_METHODS, Axis, StudyError
 from .worker import truck_parameters
@@ -52,6 +52,13 @@ def run_table(table, scenario: Scenario, names, where: str) -> dict:
         )
     if run.get("mode", "realistic") not in MODES:
         raise StudyError(f"{where}: run.mode must be one of {list(MODES)}, got {run['mode']!r}")
+    if _is_number(run.get("sample_time")):
+        try:
+            conditions_for(run.get("mode", "realistic")).check_latency_fits(
+                run["sample_time"], "run.sample_time"
+            )
+        except ValueError as exc:
+            raise StudyError(f'{where}: {exc} (run.mode = "ideal")') from None
     for key in ("duration", "force_limit", "travel_limit", "sample_time"):
         v = run.get(key)
         if v is not None and not (_is_number(v) and v > 0):
