@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import math
-import numbers
-
 from suspension import TruckModel, defaults
 from suspension.actuator import Actuation
+from suspension.checks import check_number
 from suspension.roads import Road
 from suspension.sensors import SensorSet
 
@@ -108,13 +106,7 @@ def make_controller(
         raise TypeError(f"sensors must be a SensorSet or None, got {type(sensors).__name__}")
     if actuation is not None and not isinstance(actuation, Actuation):
         raise TypeError(f"actuation must be an Actuation or None, got {type(actuation).__name__}")
-    if preview_m is not None and not (
-        isinstance(preview_m, numbers.Real)
-        and not isinstance(preview_m, bool)
-        and math.isfinite(preview_m)
-        and preview_m >= 0
-    ):
-        raise ValueError(f"preview_m must be a finite number >= 0 m or None, got {preview_m!r}")
+    check_number("preview_m", preview_m, "m", low=0.0, allow_none=True)
     weights = DEFAULT_WEIGHTS.get(key) if weights is None else weights
     if sample_time is None:
         sample_time = DEFAULT_SAMPLE_TIMES.get(key, defaults.SAMPLE_TIME)

@@ -10,12 +10,11 @@ comes.  :class:`ExactRoad` is the ideal-mode knowledge: the road itself.
 
 from __future__ import annotations
 
-import math
-import numbers
 from abc import ABC, abstractmethod
 
 import numpy as np
 
+from suspension.checks import check_number
 from suspension.preview import PreviewReading
 from suspension.roads import Road
 
@@ -25,16 +24,7 @@ KEEP_BEHIND = 20.0
 
 def _length(name: str, value, *, allow_zero: bool = False) -> float:
     """``value`` as a float if a finite length > 0 m (>= 0 with ``allow_zero``)."""
-    ok = (
-        isinstance(value, numbers.Real)
-        and not isinstance(value, bool)
-        and math.isfinite(value)
-        and (value >= 0 if allow_zero else value > 0)
-    )
-    if not ok:
-        relation = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be a finite number {relation} m, got {value!r}")
-    return float(value)
+    return check_number(name, value, "m", low=0.0, open_low=not allow_zero)
 
 
 class RoadKnowledge(ABC):

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 from tqdm.auto import tqdm
 
 from controllers import DEFAULT_WEIGHTS
 from suspension import TruckModel
+from suspension.checks import check_number
 from suspension.ride import implausible
 from suspension.roads import Road
 from suspension.tables import Table
@@ -75,13 +75,7 @@ def compare(
     model = TruckModel() if model is None else model
     if not isinstance(conditions, Conditions):
         raise TypeError(f"conditions must be Conditions, got {type(conditions).__name__}")
-    if equal_effort is not None and not (
-        isinstance(equal_effort, (int, float))
-        and not isinstance(equal_effort, bool)
-        and math.isfinite(equal_effort)
-        and equal_effort > 0
-    ):
-        raise ValueError(f"equal_effort must be None or a finite force > 0 N, got {equal_effort!r}")
+    check_number("equal_effort", equal_effort, "N", low=0.0, open_low=True, allow_none=True)
     runs: dict[str, ClosedLoopResult] = {}
     names = list(controllers)
     bar = tqdm(names, desc="closed-loop runs", unit="controller", disable=not progress)

@@ -21,11 +21,12 @@ into it (Shen & Peng, IAVSD 2003), and 10 Hz covers the body modes
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+
+from .checks import check_number
 
 #: Default actuator force bandwidth (Hz); see the module docstring.
 ACTUATOR_BANDWIDTH = 10.0
@@ -36,19 +37,7 @@ LATENCY = 0.01
 
 
 def _positive(name: str, value, unit: str, *, allow_none: bool = False, allow_zero=False):
-    if value is None and allow_none:
-        return None
-    ok = (
-        isinstance(value, numbers.Real)
-        and not isinstance(value, bool)
-        and math.isfinite(value)
-        and (value >= 0 if allow_zero else value > 0)
-    )
-    if not ok:
-        rel = ">= 0" if allow_zero else "> 0"
-        extra = " or None" if allow_none else ""
-        raise ValueError(f"{name} must be a finite number {rel} {unit}{extra}, got {value!r}")
-    return float(value)
+    return check_number(name, value, unit, low=0.0, open_low=not allow_zero, allow_none=allow_none)
 
 
 @dataclass(frozen=True)

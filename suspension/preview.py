@@ -15,24 +15,17 @@ The sensor reads the plant's road; what it hands out is a
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
+from .checks import check_number, is_number
 from .roads import Road
-
-
-def _is_number(value) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def _number(name: str, value: float, unit: str, low: float, *, open_low: bool = False) -> float:
     """``value`` as a float if a finite number >= ``low`` (> with ``open_low``)."""
-    if not (_is_number(value) and (value > low if open_low else value >= low)):
-        relation = ">" if open_low else ">="
-        raise ValueError(f"{name} must be a finite number {relation} {low:g} {unit}, got {value!r}")
-    return float(value)
+    return check_number(name, value, unit, low=low, open_low=open_low)
 
 
 @dataclass(frozen=True)
@@ -63,7 +56,7 @@ class PreviewSpec:
         _number("look_ahead", self.look_ahead, "m", 0.0)
         _number("height_noise", self.height_noise, "m", 0.0)
         _number("latency", self.latency, "s", 0.0)
-        if not (_is_number(self.speed_error) and abs(self.speed_error) < 0.5):
+        if not (is_number(self.speed_error) and abs(self.speed_error) < 0.5):
             raise ValueError(
                 "speed_error must be a finite number with |speed_error| < 0.5 (relative "
                 f"odometry speed error, 0.01: 1 % fast), got {self.speed_error!r}"
@@ -123,7 +116,7 @@ class PreviewSensor:
 
     def read(self, t: float) -> PreviewReading:
         """The reading that reaches the controller at time ``t`` (s)."""
-        if not _is_number(t):
+        if not is_number(t):
             raise ValueError(f"t must be a finite number of seconds, got {t!r}")
         spec, v = self.spec, self._road.speed
         taken = float(t) - spec.latency

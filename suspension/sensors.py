@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import difflib
 import math
-import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from .checks import check_number
 from .model import COORDINATES, ELEMENTS, ROAD_INPUTS
 
 #: Every name a sensor may measure: the signal catalogue's names
@@ -46,17 +46,7 @@ KNOWN_SIGNALS: frozenset[str] = frozenset(
 
 
 def _finite(name: str, value: float, unit: str, *, positive: bool = False) -> float:
-    ok = (
-        isinstance(value, numbers.Real)
-        and not isinstance(value, bool)
-        and math.isfinite(value)
-        and (value >= 0 if positive else True)
-    )
-    if not ok:
-        relation = " >= 0" if positive else ""
-        unit = f" {unit}" if unit else ""
-        raise ValueError(f"{name} must be a finite number{relation}{unit}, got {value!r}")
-    return float(value)
+    return check_number(name, value, unit, low=0.0 if positive else None)
 
 
 def _measurement_names(measurements, who: str) -> list[str]:

@@ -188,15 +188,21 @@ class SpyRoad(Pothole):
         return super().wheel_inputs(t, wheelbase)
 
 
-def test_controllers_get_the_road_only_from_the_preview_sensor():
+@pytest.mark.parametrize("name", ["mpc", "lq-preview", "mpc-no-preview"])
+def test_controllers_get_the_road_only_from_the_preview_sensor(name):
     model = TruckModel()
     road = SpyRoad(speed=15.0, depth=0.04, length=0.8, start=10.0)
-    mpc = REALISTIC.controller("mpc", model, road)
-    assert isinstance(mpc.road_knowledge, MeasuredRoad)
-    assert not any(isinstance(v, type(road).__mro__[1]) for v in vars(mpc).values())
-    REALISTIC.run(model, road, mpc, 1.2, engine="fixed-step")
-    assert not any(name.startswith("controllers") for name in road.readers), road.readers
+    controller = REALISTIC.controller(name, model, road)
+    assert isinstance(controller.road_knowledge, MeasuredRoad)
+    assert not any(isinstance(v, type(road).__mro__[1]) for v in vars(controller).values())
+    REALISTIC.run(model, road, controller, 1.2, engine="fixed-step")
+    assert not any(n.startswith("controllers") for n in road.readers), road.readers
     assert "suspension.preview" in road.readers
+
+
+def test_the_spy_sees_a_controller_that_reads_the_road():
+    model = TruckModel()
+    road = SpyRoad(speed=15.0, depth=0.04, length=0.8, start=10.0)
     # the spy does see a controller that reads the road: the ideal MPC
     ideal = IDEAL.controller("mpc", model, road)
     assert isinstance(ideal.road_knowledge, ExactRoad)

@@ -15,25 +15,17 @@ numerically, and u̇ = v z'(x) comes from its exact derivative.
 from __future__ import annotations
 
 import math
-import numbers
 from abc import ABC, abstractmethod
 
 import casadi as ca
 import numpy as np
 
+from ..checks import check_number
+
 
 def check_positive(name: str, value: float, unit: str, *, allow_zero: bool = False) -> float:
     """``value`` as a float if it is a finite number > 0 (or >= 0), else a ValueError."""
-    ok = (
-        isinstance(value, numbers.Real)
-        and not isinstance(value, bool)
-        and math.isfinite(value)
-        and (value >= 0 if allow_zero else value > 0)
-    )
-    if not ok:
-        relation = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be a finite number {relation} {unit}, got {value!r}")
-    return float(value)
+    return check_number(name, value, unit, low=0.0, open_low=not allow_zero)
 
 
 class Road(ABC):
