@@ -19,6 +19,7 @@ from .mpc import MPC, MPC_WEIGHTS, MPCSettings
 from .preview_lq import PREVIEW_SENSORS, LQPreview
 from .road_knowledge import ExactRoad, MeasuredRoad, RoadKnowledge
 from .road_model import RoadDisturbance
+from .robust import PAYLOAD_CONTROLLERS, payload_controller
 
 CONTROLLERS = (
     "passive",
@@ -31,6 +32,7 @@ CONTROLLERS = (
     "mpc",
     "mpc-no-preview",
     "linear-mpc",
+    *PAYLOAD_CONTROLLERS,
 )
 #: Sensors of the road under each wheel: what "lqr-road" knows of the road.
 ROAD_SENSORS = ("u_rear", "u_front")
@@ -53,6 +55,8 @@ DEFAULT_WEIGHTS = {
     # the baselines of the MPC get its cost: what differs is only how they decide
     "lq-preview": MPC_WEIGHTS,
     "linear-mpc": MPC_WEIGHTS,
+    # the payload designs are the LQG with other gains: its weights
+    **{name: LQG.DEFAULT_WEIGHTS for name in PAYLOAD_CONTROLLERS},
 }
 
 
@@ -153,6 +157,9 @@ def _make_linear(key, model, weights, sample_time, road, disturbance, sensors, l
         return c
     names = (*DEFAULT_SENSORS, *ROAD_SENSORS) if key == "lqr-road" else DEFAULT_SENSORS
     noise = None if sensors is None else _noise(sensors, names, key)
+    if key in PAYLOAD_CONTROLLERS:  # nominal, multi-model or scheduled gain on the LQG
+        options = dict(road=disturbance, sample_time=sample_time, latency=latency)
+        return payload_controller(key, model, weights, noise=noise, actuator_tau=tau, **options)
     if key in ("lqr", "lqr-road", "lqg"):
         # realistic LQR: its own gain on a Kalman estimate from the sensors
         c = LQG(model, weights, names, noise, disturbance, sample_time, latency, tau)

@@ -208,6 +208,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_study_parser(sub)
 
+    from .tune.command import add_parser as add_tune_parser
+
+    add_tune_parser(sub)
+
     cg = sub.add_parser(
         "codegen",
         help="the nonlinear truck as C source: state-space right-hand side, GGL residual, "

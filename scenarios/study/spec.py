@@ -18,7 +18,9 @@ Parameter paths: ``road.<key>`` (any key of the scenario's road type:
 ``seed``, ``speed``, ``class`` …), ``truck.<parameter>`` (any
 :class:`~suspension.TruckParameters` field, and ``truck.load_mass``: the
 loading area + load mass m7 with its pitch inertia I7 scaled by the same
-radius of gyration as the paper's), ``<controller>.<weight>`` (a
+radius of gyration as the paper's; ``truck.payload``, the same in the
+payload range 2 500–11 515 kg, and ``truck.levelled``, true or false: see
+:mod:`suspension.payload`), ``<controller>.<weight>`` (a
 :class:`~controllers.RideWeights` field of one design, e.g. ``lqr.comfort``)
 and ``run.<key>`` (``force_limit``, ``travel_limit``).  An axis is a list of
 values, ``{from, to}`` (integers, inclusive), ``{low, high, n}`` (n evenly or,
@@ -50,6 +52,7 @@ from controllers import DEFAULT_WEIGHTS, RideWeights
 from suspension import TruckParameters
 
 from ..scenario import ROAD_KEYS, ScenarioError, check_keys, load_scenario
+from .worker import PAYLOAD_AXES
 
 #: Where the shipped study files live.
 STUDY_LIBRARY = Path(__file__).resolve().parents[1] / "studies"
@@ -268,7 +271,7 @@ def _axis(path: str, spec, road_type: str, names, where: str) -> Axis:
     head, _, tail = path.partition(".")
     valid = (
         (head == "road" and tail in ROAD_KEYS[road_type])
-        or (head == "truck" and (tail == "load_mass" or tail in TruckParameters.describe()))
+        or (head == "truck" and (tail in PAYLOAD_AXES or tail in TruckParameters.describe()))
         or (head in DEFAULT_WEIGHTS and tail in _WEIGHT_FIELDS and head in names)
         or (head == "run" and tail in ("force_limit", "travel_limit"))
     )
@@ -276,8 +279,9 @@ def _axis(path: str, spec, road_type: str, names, where: str) -> Axis:
         raise StudyError(
             f"{where}: axis {path!r} is not a parameter: use road.<key> (for a "
             f"{road_type!r} road: {sorted(ROAD_KEYS[road_type])}), truck.<parameter>"
-            f" or truck.load_mass, <controller>.<weight> for a controller of the "
-            f"study ({list(_WEIGHT_FIELDS)}), or run.force_limit/run.travel_limit"
+            f", truck.payload, truck.levelled or truck.load_mass, <controller>.<weight>"
+            f" for a controller of the study ({list(_WEIGHT_FIELDS)}), or "
+            "run.force_limit/run.travel_limit"
         )
     if isinstance(spec, list):
         if not spec:

@@ -15,30 +15,42 @@ import traceback
 
 from controllers import DEFAULT_WEIGHTS, RoadDisturbance
 from suspension import TruckModel, TruckParameters, defaults
+from suspension.payload import load_inertia, with_payload
 from suspension.ride import RideScorecard
 
 from ..realism import Conditions, conditions_for
 from ..scenario import Scenario, road_from_table
 
-#: The paper's loading area + load, whose radius of gyration ``truck.load_mass`` keeps.
-PAPER_LOAD = TruckParameters()
 #: Scorecard fields every row carries (NaN in a failed run's row).
 SCORE_FIELDS = tuple(RideScorecard.__dataclass_fields__)
+#: The payload axes besides the TruckParameters fields.
+PAYLOAD_AXES = ("load_mass", "payload", "levelled")
 
 
 def truck_parameters(point: dict) -> TruckParameters:
     """The truck's parameters at a point: ``truck.*`` axes over the paper's values.
 
-    ``truck.load_mass`` sets m7 and scales I7 with it (the same radius of
-    gyration as the paper's load); the equilibrium is re-solved for the new
-    mass, with the pneumatic springs carrying it at the design height.
+    The payload rule is :mod:`suspension.payload`'s.  ``truck.payload`` (kg, in
+    :data:`~suspension.payload.PAYLOAD_RANGE`) sets m7 and I7 (the same radius
+    of gyration as the paper's load); ``truck.levelled`` (default true) says
+    whether the pneumatic springs level it (the equilibrium re-solved at the
+    design height) or keep the empty truck's forces (the truck sinks).
+    ``truck.load_mass`` is the older axis: the same inertia rule, levelled,
+    any positive mass.  Other ``truck.*`` axes are applied first.
     """
     changes = {k.split(".", 1)[1]: v for k, v in point.items() if k.startswith("truck.")}
-    if "load_mass" in changes:
-        m7 = float(changes.pop("load_mass"))
+    load_mass, mass = changes.pop("load_mass", None), changes.pop("payload", None)
+    levelled = changes.pop("levelled", True)
+    if load_mass is not None and mass is not None:
+        raise ValueError("give truck.payload or truck.load_mass, not both")
+    if load_mass is not None:
+        m7 = float(load_mass)
         changes.setdefault("m7", m7)
-        changes.setdefault("I7", PAPER_LOAD.I7 * m7 / PAPER_LOAD.m7)
-    return TruckParameters().replace(**changes)
+        changes.setdefault("I7", load_inertia(m7))
+    base = TruckParameters().replace(**changes)
+    if mass is None and levelled is True:
+        return base
+    return with_payload(base, base.m7 if mass is None else mass, levelled=levelled)
 
 
 #: Trucks and controllers a worker has built, per thread: controllers carry state

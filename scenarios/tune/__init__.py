@@ -1,0 +1,16 @@
+"""Automated tuning of a controller's ride-cost weights against small studies."""
+
+from .core import TuneResult, constraint_values, plot_history, tune
+from .spec import TUNE_LIBRARY, TuneError, TuneSpec, load_tune, tune_from_dict
+
+__all__ = [
+    "TUNE_LIBRARY",
+    "TuneError",
+    "TuneResult",
+    "TuneSpec",
+    "constraint_values",
+    "load_tune",
+    "plot_history",
+    "tune",
+    "tune_from_dict",
+]

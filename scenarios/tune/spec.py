@@ -1,0 +1,202 @@
+"""What a tune is: a controller, the weights to search, the constraints, the seeds.
+
+A tune file (TOML), e.g. ``scenarios/tunes/lqr-iso-c.toml``::
+
+    description = "LQR weights on ISO C at 20 m/s, realistic loop"
+    scenario = "iso-c-20"
+    controller = "lqr"
+    mode = "realistic"          # or "ideal"
+    duration = 6.0              # s per closed loop (fixed-step engine)
+    train_seeds = [0, 1, 2]     # road and sensor seeds the tuner sees
+    test_seeds = [100, 101, 102, 103, 104]   # held out: the report only
+    trials = 24
+    seed = 0                    # of the TPE sampler: the same seed, the same tune
+    [search]                    # RideWeights fields: {low, high[, log]}
+    comfort = { low = 1.0, high = 100.0, log = true }
+    effort = { low = 0.05, high = 5.0, log = true }
+    [constraints]
+    tyre_load_increase = 0.10   # tyre-load RMS <= passive's x (1 + 0.10), each wheel
+    travel_limit = 0.1          # peak suspension travel <= 0.1 m
+    force_rms = 8000.0          # actuator RMS force <= 8 kN
+    lift_off = false            # no wheel may leave the road
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from controllers import DEFAULT_WEIGHTS, RideWeights
+
+from ..realism import MODES
+from ..scenario import ScenarioError, check_keys, load_scenario
+
+#: Where the shipped tune files live.
+TUNE_LIBRARY = Path(__file__).resolve().parents[1] / "tunes"
+_TOP_KEYS = (
+    "description",
+    "scenario",
+    "controller",
+    "mode",
+    "duration",
+    "train_seeds",
+    "test_seeds",
+    "trials",
+    "seed",
+    "search",
+    "constraints",
+)
+_CONSTRAINT_KEYS = ("tyre_load_increase", "travel_limit", "force_rms", "lift_off")
+_WEIGHTS = tuple(f.name for f in dataclasses.fields(RideWeights) if f.name != "wk_shaping")
+#: Most closed loops one tune may run.
+MAX_RUNS = 20_000
+
+
+class TuneError(ValueError):
+    """A tune file or specification that cannot be run, and why."""
+
+
+@dataclass(frozen=True)
+class Range:
+    """The range one weight is searched over."""
+
+    low: float
+    high: float
+    log: bool = False
+
+
+@dataclass
+class TuneSpec:
+    """A tune: see the module docstring for the meaning of each field."""
+
+    name: str
+    scenario: str = "iso-c-20"
+    controller: str = "lqr"
+    mode: str = "realistic"
+    duration: float = 6.0
+    train_seeds: tuple[int, ...] = (0, 1, 2)
+    test_seeds: tuple[int, ...] = (100, 101, 102, 103, 104)
+    trials: int = 24
+    seed: int = 0
+    search: dict[str, Range] = field(default_factory=dict)
+    constraints: dict = field(default_factory=dict)
+    description: str = ""
+
+
+def _number(value, key: str, where: str, *, positive: bool = True) -> float:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or (positive and value <= 0) or value < 0:
+        rel = "> 0" if positive else ">= 0"
+        raise TuneError(f"{where}: {key} must be a finite number {rel}, got {value!r}")
+    return float(value)
+
+
+def _seeds(value, key: str, where: str) -> tuple[int, ...]:
+    ok = isinstance(value, list) and value and len(set(value)) == len(value)
+    if not ok or any(not isinstance(s, int) or isinstance(s, bool) or s < 0 for s in value):
+        raise TuneError(f"{where}: {key} must be a list of distinct integers >= 0, got {value!r}")
+    return tuple(value)
+
+
+def _search(table, controller: str, where: str) -> dict[str, Range]:
+    if not isinstance(table, dict) or not table:
+        raise TuneError(f"{where}: a [search] table with at least one weight is required")
+    out = {}
+    for name, spec in table.items():
+        if name not in _WEIGHTS:
+            raise TuneError(f"{where}: search.{name} is not a weight; choose from {list(_WEIGHTS)}")
+        if not isinstance(spec, dict) or not {"low", "high"} <= set(spec) <= {"low", "high", "log"}:
+            raise TuneError(f"{where}: search.{name} must be {{low, high[, log]}}, got {spec!r}")
+        lo = _number(spec["low"], f"search.{name}.low", where, positive=False)
+        hi = _number(spec["high"], f"search.{name}.high", where)
+        log = spec.get("log", False)
+        if not isinstance(log, bool) or lo >= hi or (log and lo <= 0):
+            raise TuneError(
+                f"{where}: search.{name}: need low < high (low > 0 with log = true) and log "
+                f"true or false, got {spec!r}"
+            )
+        try:  # the ends must be weights the design accepts
+            DEFAULT_WEIGHTS[controller].replace(**{name: lo}).replace(**{name: hi})
+        except ValueError as exc:
+            raise TuneError(f"{where}: search.{name}: {exc}") from None
+        out[name] = Range(lo, hi, log)
+    return out
+
+
+def _constraints(table, where: str) -> dict:
+    check_keys(table, _CONSTRAINT_KEYS, where, "[constraints]", TuneError)
+    out = {}
+    for key in ("tyre_load_increase", "travel_limit", "force_rms"):
+        if key in table:
+            out[key] = _number(table[key], f"constraints.{key}", where, positive=False)
+    if "lift_off" in table:
+        if not isinstance(table["lift_off"], bool):
+            raise TuneError(f"{where}: constraints.lift_off must be true or false")
+        out["lift_off"] = table["lift_off"]
+    return out
+
+
+def tune_from_dict(data: dict, name: str = "tune", where: str = "tune") -> TuneSpec:
+    """A :class:`TuneSpec` from the tables of a tune file, every key and value checked."""
+    check_keys(data, _TOP_KEYS, where, "top level", TuneError)
+    scenario = data.get("scenario", "iso-c-20")
+    try:
+        load_scenario(scenario)
+    except (ScenarioError, TypeError) as exc:
+        raise TuneError(f"{where}: scenario: {exc}") from None
+    controller = data.get("controller", "lqr")
+    if controller not in DEFAULT_WEIGHTS or controller.startswith("mpc"):
+        tunable = [c for c in DEFAULT_WEIGHTS if not c.startswith("mpc")]
+        raise TuneError(f"{where}: controller must be one of {tunable}, got {controller!r}")
+    mode = data.get("mode", "realistic")
+    if mode not in MODES:
+        raise TuneError(f"{where}: mode must be one of {list(MODES)}, got {mode!r}")
+    trials, seed = data.get("trials", 24), data.get("seed", 0)
+    for key, value in (("trials", trials), ("seed", seed)):
+        if not isinstance(value, int) or isinstance(value, bool) or value < (key == "trials"):
+            raise TuneError(f"{where}: {key} must be an integer >= {int(key == 'trials')}")
+    train = _seeds(data.get("train_seeds", [0, 1, 2]), "train_seeds", where)
+    test = _seeds(data.get("test_seeds", [100, 101, 102, 103, 104]), "test_seeds", where)
+    if set(train) & set(test):
+        raise TuneError(f"{where}: test_seeds must be held out: {sorted(set(train) & set(test))}")
+    if trials * len(train) > MAX_RUNS:
+        raise TuneError(f"{where}: trials x train_seeds is more than {MAX_RUNS} closed loops")
+    return TuneSpec(
+        name=name,
+        scenario=scenario,
+        controller=controller,
+        mode=mode,
+        duration=_number(data.get("duration", 6.0), "duration", where),
+        train_seeds=train,
+        test_seeds=test,
+        trials=trials,
+        seed=seed,
+        search=_search(data.get("search"), controller, where),
+        constraints=_constraints(data.get("constraints", {}), where),
+        description=str(data.get("description", "")),
+    )
+
+
+def load_tune(name_or_path: str | Path) -> TuneSpec:
+    """A shipped tune by name (e.g. ``"lqr-iso-c"``) or any tune file by path."""
+    path = Path(name_or_path)
+    if path.suffix != ".toml" and not path.exists():
+        path = TUNE_LIBRARY / f"{name_or_path}.toml"
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (FileNotFoundError, IsADirectoryError):
+        shipped = sorted(p.stem for p in TUNE_LIBRARY.glob("*.toml"))
+        raise TuneError(
+            f"tune file {str(name_or_path)!r} does not exist; shipped are {shipped}"
+        ) from None
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise TuneError(f"{path.name}: not a UTF-8 TOML file: {exc}") from None
+    return tune_from_dict(data, path.stem, where=path.name)

@@ -1,0 +1,70 @@
+"""Multi-model LQR and gain scheduling over the payload: computed, not assumed."""
+
+import numpy as np
+import pytest
+
+from controllers import LQG, make_controller
+from controllers.robust import (
+    PAYLOAD_GRID,
+    ScheduledGain,
+    lq_cost,
+    multi_model_lqr,
+    payload_designs,
+)
+from suspension import TruckModel, TruckParameters
+from suspension.payload import with_payload
+
+WEIGHTS = LQG.DEFAULT_WEIGHTS
+
+
+@pytest.fixture(scope="module")
+def designs():
+    # the ideal LQR's plant (no road states, no actuator lag): small and quick
+    return payload_designs(TruckParameters(), ("13", "23"), WEIGHTS, None, 0.0)
+
+
+def test_cost_gradient_is_the_derivative(designs):
+    d, K = designs[0], designs[-1].K
+    J, g = lq_cost(d, K)
+    i, j = np.unravel_index(np.argmax(np.abs(g)), g.shape)
+    h = 1e-4 * max(abs(K[i, j]), 1.0)
+    E = np.zeros_like(K)
+    E[i, j] = h
+    fd = (lq_cost(d, K + E)[0] - lq_cost(d, K - E)[0]) / (2 * h)
+    assert fd == pytest.approx(g[i, j], rel=1e-4)
+    # each payload's own LQR is its own optimum
+    assert J > lq_cost(d, d.K)[0]
+
+
+@pytest.mark.parametrize("objective", ["worst", "mean"])
+def test_multi_model_gain_reduces_the_worst_case_cost(designs, objective):
+    result = multi_model_lqr(designs, PAYLOAD_GRID, objective=objective, max_iter=100)
+    nominal = np.array([lq_cost(d, designs[-1].K)[0] / lq_cost(d, d.K)[0] for d in designs])
+    np.testing.assert_allclose(result.nominal_ratios, nominal, rtol=1e-9)
+    assert nominal.max() > 1.01  # the full truck's gain is off on the empty one
+    robust = np.array([lq_cost(d, result.K)[0] / lq_cost(d, d.K)[0] for d in designs])
+    assert np.all(robust >= 1 - 1e-9)
+    assert robust.max() < nominal.max() - 0.3 * (nominal.max() - 1)
+    if objective == "mean":
+        assert robust.mean() < nominal.mean()
+
+
+def test_schedule_interpolates_between_designs(designs):
+    schedule = ScheduledGain(PAYLOAD_GRID, tuple(d.K for d in designs))
+    np.testing.assert_array_equal(schedule(PAYLOAD_GRID[1]), designs[1].K)
+    mid = 0.5 * (PAYLOAD_GRID[1] + PAYLOAD_GRID[2])
+    np.testing.assert_allclose(schedule(mid), 0.5 * (designs[1].K + designs[2].K))
+    with pytest.raises(ValueError, match="payload"):
+        schedule(20000.0)
+
+
+def test_payload_controllers_by_name_share_the_estimator_and_differ_in_gain():
+    model = TruckModel(with_payload(None, 4750.0))
+    nominal = make_controller("lqg-nominal", model)
+    scheduled = make_controller("lqg-scheduled", model)
+    own = make_controller("lqg", model)
+    assert nominal.name == "lqg-nominal" and scheduled.name == "lqg-scheduled"
+    np.testing.assert_allclose(nominal.estimator.L, own.estimator.L)
+    full = make_controller("lqg", TruckModel())
+    np.testing.assert_allclose(nominal.lqr.K, full.lqr.K)
+    assert not np.allclose(scheduled.lqr.K, nominal.lqr.K)
