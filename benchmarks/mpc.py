@@ -236,22 +236,38 @@ def main() -> None:
     args = parser.parse_args()
     model = TruckModel()
     road = make_road(args.road, args.speed)
-    ours = MPC(model, ExactRoad(road, model.wheelbase))
+    # no deadline here: the rows compare solvers, not fallbacks under load
+    ours = MPC(model, ExactRoad(road, model.wheelbase), MPCSettings(time_budget=None))
     h = ours.sample_time
     print(
         f"{road.describe()}; horizon {ours.settings.horizon} × {h:g} s "
         f"({ours.settings.horizon * h:g} s), collocation degree {ours.settings.degree}"
     )
     print(
-        f"{'solver':<28}{'run s':>6}{'steps':>6}{'median ms':>10}{'p95 ms':>9}{'max ms':>9}"
+        f"{'solver':<28}{'run s':>6}{'steps':>6}{'median ms':>10}{'p95 ms':>9}"
+        f"{'p99 ms':>9}{'max ms':>9}"
         f"{'× ours':>8}{'real time ×':>12}{'a_w':>8}{'fallbacks':>10}",
         flush=True,
     )
     rows = [
         ("this toolkit (RTI, HPIPM)", lambda: ours, args.t_end),
+        # the whole SQP step as compiled C (OSQP: CasADi's generated HPIPM does not converge)
+        (
+            "compiled RTI (C, OSQP)",
+            lambda: MPC(
+                model,
+                ExactRoad(road, model.wheelbase),
+                MPCSettings(backend="compiled", qp_solver="osqp", time_budget=None),
+            ),
+            args.t_end_ipopt,
+        ),
         (
             "this toolkit (converged)",
-            lambda: MPC(model, ExactRoad(road, model.wheelbase), MPCSettings(mode="converged")),
+            lambda: MPC(
+                model,
+                ExactRoad(road, model.wheelbase),
+                MPCSettings(mode="converged", time_budget=None),
+            ),
             args.t_end,
         ),
         # the same problem object as ours: only its transcription and solver differ
@@ -259,7 +275,7 @@ def main() -> None:
         ("do-mpc + IPOPT", lambda: DoMPC(ours), args.t_end_ipopt),
     ]
     if args.no_do_mpc:
-        rows = rows[:3]
+        rows = rows[:4]
     base = None
     for label, build, t_end in rows:
         try:
@@ -274,6 +290,7 @@ def main() -> None:
         print(
             f"{label:<28}{t_end:6.2g}{len(controller.solve_times):6d}"
             f"{timing['median'] * 1e3:10.2f}{timing['p95'] * 1e3:9.2f}"
+            f"{timing.get('p99', float('nan')) * 1e3:9.2f}"
             f"{timing['max'] * 1e3:9.2f}{timing['median'] / base:8.1f}"
             f"{t_end / run.wall_s:12.2f}{run.scorecard.a_w:8.4f}{len(run.events):10d}",
             flush=True,

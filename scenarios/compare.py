@@ -214,6 +214,8 @@ def to_records(runs: dict[str, ClosedLoopResult]) -> list[dict]:
                 for k, v in run.solve_times.items()
                 if k in ("median", "p95", "p99", "max")
             },
+            # updates over the sample time less the margin, for controllers that time them
+            "deadline_misses": run.solve_times.get("deadline_misses"),
         }
         for name, run in runs.items()
     ]

@@ -9,13 +9,15 @@ from suspension.buffered import BufferedFunction
 from suspension.roads import CosineBump, PaperRoad
 
 BUMP = CosineBump(height=0.08, length=3.0, start=5.0, speed=20.0)
+NO_DEADLINE = MPCSettings(time_budget=None)
 
 
 @pytest.fixture(scope="module")
 def bump_runs(model):
     runs = {}
     for preview in (True, False):
-        c = MPC(model, ExactRoad(BUMP, model.wheelbase), preview=preview)
+        # no deadline: on a loaded machine a late update would add fallback events
+        c = MPC(model, ExactRoad(BUMP, model.wheelbase), NO_DEADLINE, preview=preview)
         runs[preview] = (
             c,
             run_closed_loop(model, BUMP, c, 2.5, formulation="state-space", skip=0.0),
@@ -59,7 +61,7 @@ def test_solve_times_are_reported(bump_runs):
 
 
 def test_fallback_engages_on_an_injected_failure_and_the_run_completes(model):
-    c = MPC(model, ExactRoad(BUMP, model.wheelbase))
+    c = MPC(model, ExactRoad(BUMP, model.wheelbase), NO_DEADLINE)
     real = c.sqp.solve
     calls = [0]
 
@@ -87,7 +89,7 @@ def test_rti_and_converged_modes_agree_on_a_smooth_road(model):
         mode: run_closed_loop(
             model,
             road,
-            MPC(model, ExactRoad(road, model.wheelbase), MPCSettings(mode=mode)),
+            MPC(model, ExactRoad(road, model.wheelbase), MPCSettings(mode=mode, time_budget=None)),
             3.0,
             formulation="state-space",
             skip=0.0,
@@ -204,7 +206,7 @@ def test_converged_sqp_finds_the_optimum_of_the_stage_problem(model):
     c = MPC(
         model,
         ExactRoad(BUMP, model.wheelbase),
-        MPCSettings(mode="converged", max_iter=50, tol=1e-10),
+        MPCSettings(mode="converged", max_iter=50, tol=1e-10, time_budget=None),
     )
     t, y = 0.2, np.zeros(len(c.measurements))  # at rest, the bump 0.05 s ahead
     a0 = c.update(t, y)

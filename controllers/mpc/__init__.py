@@ -20,9 +20,11 @@ The package is split by responsibility:
 from .controller import MPC
 from .ocp import LINEARISATION_OUTPUTS, STAGE_OUTPUTS, OCPDims, OptimalControlProblem
 from .qp import GaussNewtonSQP, Iterate, QPFailure
-from .settings import MODES, MPC_WEIGHTS, QP_SOLVERS, MPCSettings
+from .settings import BACKENDS, DEADLINE_MARGIN, MODES, MPC_WEIGHTS, QP_SOLVERS, MPCSettings
 
 __all__ = [
+    "BACKENDS",
+    "DEADLINE_MARGIN",
     "LINEARISATION_OUTPUTS",
     "MODES",
     "MPC",

@@ -6,16 +6,21 @@ parameters, and the SQP (:class:`~controllers.mpc.qp.GaussNewtonSQP`) runs
 one step (real-time iteration) or to convergence.  A failed or late solve
 applies the shifted previous plan; when that plan is used up, the LQR of the
 same ride cost takes over until a solve succeeds.  Every such step is
-recorded in ``events``.
+recorded in ``events``.  The whole update (estimate, warm start, solve) is
+timed (``solve_times``) and counted in ``deadline_misses`` when it overruns
+the sample time less a margin; with ``settings.time_budget`` that deadline
+is enforced: an overrun is treated as a failed solve.
 """
 
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 
 from suspension import TruckModel, defaults
+from suspension.codegen.compiler import CompilerNotFound
 from suspension.linear import state_names
 
 from ..base import Controller
@@ -24,7 +29,7 @@ from ..lqr import StateFeedback, lqr_design
 from ..road_knowledge import RoadKnowledge
 from .ocp import OptimalControlProblem
 from .qp import GaussNewtonSQP, Iterate
-from .settings import MPCSettings
+from .settings import MPCSettings, nominal_deadline
 
 
 class MPC(Controller):
@@ -58,8 +63,19 @@ class MPC(Controller):
     ----------
     problem : OptimalControlProblem
         The optimal control problem solved every sample.
-    sqp : GaussNewtonSQP
-        Its solver.
+    sqp : GaussNewtonSQP or CompiledSQP
+        Its solver (``CompiledSQP`` with ``settings.backend == "compiled"``).
+    backend : str
+        The backend in use: ``"compiled"``, or ``"python"`` (asked for, or no C compiler).
+    build_info : BuildInfo or None
+        How the compiled library was obtained (path, cached, build time).
+    deadline : float or None
+        The enforced update deadline (s), None for none (the default).
+    nominal_deadline : float
+        The deadline misses are counted against: the enforced one, else the
+        sample time less the margin.
+    deadline_misses : int
+        Updates of this run that overran ``nominal_deadline``.
     design : LQRDesign
         The LQR of ``settings.weights``: terminal cost and fallback.
     fallback : StateFeedback
@@ -107,8 +123,34 @@ class MPC(Controller):
         self.design = lqr_design(model, settings.weights)
         self.fallback = StateFeedback(self.design, self.sample_time)
         self.problem = OptimalControlProblem(model, settings, self.sample_time, self.design)
+        self.deadline = settings.deadline(self.sample_time)
+        # what misses are counted against, enforced or not
+        self.nominal_deadline = self.deadline or nominal_deadline(self.sample_time)
         self.sqp = GaussNewtonSQP(self.problem)
+        self.backend, self.build_info = "python", None
+        if settings.backend == "compiled":
+            self._use_compiled()
+        self._warm_up()
         self.reset()
+
+    def _warm_up(self) -> None:
+        """One untimed solve at rest: first-call costs (allocation) are not a deadline miss."""
+        dm = self.problem.dims
+        try:
+            self.sqp.solve(Iterate.zeros(dm), np.zeros((4, dm.N * (dm.d + 1))))
+        except RuntimeError:
+            pass  # a real failure shows, and falls back, in the first update
+
+    def _use_compiled(self) -> None:
+        """Swap in the compiled SQP step; without a C compiler say so in one line."""
+        from .compiled import CompiledSQP  # codegen machinery only when asked for
+
+        try:
+            self.sqp = CompiledSQP(self.sqp)
+        except CompilerNotFound as exc:
+            warnings.warn(f"MPC: {exc.args[0]}; using the Python path", stacklevel=3)
+            return
+        self.backend, self.build_info = "compiled", self.sqp.info
 
     def reset_state(self) -> None:
         if self.estimator is not None:
@@ -118,6 +160,8 @@ class MPC(Controller):
         self._a = np.zeros(self.model.n_a)
         self._plan: list[np.ndarray] = []
         self.iterations: list[int] = []
+        self.qp_times: list[float] = []
+        self.deadline_misses = 0
         self._started = False
 
     def _warm_start(self, xt: np.ndarray) -> None:
@@ -133,8 +177,12 @@ class MPC(Controller):
             it.K = np.tile(np.tile(xt[: dm.nx], dm.d), (dm.N, 1))
         it.W[: dm.nxt] = xt
 
-    def _solve(self, t: float) -> str | None:
-        """Solve at time ``t`` from the warm start; why it counts as failed, or None."""
+    def _solve(self, t: float, start: float) -> str | None:
+        """Solve at time ``t`` from the warm start; why it counts as failed, or None.
+
+        ``start`` is when the update began (``time.perf_counter``): the deadline
+        holds for the whole update.
+        """
         R = self.problem.road_parameters(self.road_knowledge, t, self.preview)
         tic = time.perf_counter()
         reason = None
@@ -142,12 +190,13 @@ class MPC(Controller):
             iters = self.sqp.solve(self.iterate, R)
         except RuntimeError as exc:
             reason, iters = str(exc), 0
-        elapsed = time.perf_counter() - tic
-        self.solve_times.append(elapsed)
+        now = time.perf_counter()
+        self.qp_times.append(now - tic)
         self.iterations.append(iters)
-        budget = self.settings.time_budget
-        if reason is None and budget is not None and elapsed > budget:
-            reason = f"solve took {elapsed * 1e3:.1f} ms > budget {budget * 1e3:.1f} ms"
+        took = now - start
+        self.deadline_misses += int(took > self.nominal_deadline)
+        if self.deadline is not None and took > self.deadline and reason is None:
+            reason = f"deadline: update took {took * 1e3:.1f} ms > {self.deadline * 1e3:.1f} ms"
         return reason
 
     def _road_now(self, t: float) -> np.ndarray:
@@ -167,9 +216,10 @@ class MPC(Controller):
         return x, float(y[self.measurements.index("seat_acc")])
 
     def update(self, t, y):
+        start = time.perf_counter()
         x_truck, seat_acc = self._state(t, np.asarray(y, dtype=float))
         self._warm_start(self.problem.stage_state(x_truck, self.fallback.filter_state, self._a))
-        reason = self._solve(t + self.latency)
+        reason = self._solve(t + self.latency, start)
         if reason is None:
             plan = self.iterate.forces(self.problem.dims) * self.settings.weights.force_scale
             a, self._plan = plan[0], list(plan[1:])
@@ -185,6 +235,7 @@ class MPC(Controller):
         # the W_k filter state advances with the measured seat acceleration
         self.fallback.take_in(seat_acc)
         self._t = float(t)
+        self.solve_times.append(time.perf_counter() - start)
         return a
 
     def applied(self, forces) -> None:
@@ -199,6 +250,19 @@ class MPC(Controller):
         return None if self.estimator is None else self.estimator.estimate()
 
     def timing(self) -> dict[str, float]:
-        """Median, 95th percentile and maximum solve time (s), solves and fallbacks."""
-        base = super().timing() or {"median": 0.0, "p95": 0.0, "max": 0.0}
-        return {**base, "solves": len(self.solve_times), "fallbacks": len(self.events)}
+        """Whole-update wall times (s): median, p95, p99, max; solves, fallbacks, misses."""
+        t = np.asarray(self.solve_times)
+        stats = {"median": 0.0, "p95": 0.0, "p99": 0.0, "max": 0.0}
+        if t.size:
+            stats = {
+                "median": float(np.median(t)),
+                "p95": float(np.percentile(t, 95)),
+                "p99": float(np.percentile(t, 99)),
+                "max": float(t.max()),
+            }
+        return {
+            **stats,
+            "solves": len(self.solve_times),
+            "fallbacks": len(self.events),
+            "deadline_misses": self.deadline_misses,
+        }

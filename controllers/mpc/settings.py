@@ -21,6 +21,14 @@ QP_SOLVERS = ("hpipm", "osqp", "qrqp")
 MODES = ("rti", "converged")
 #: Prediction models: the nonlinear truck, or its linearisation at rest.
 PREDICTIONS = ("nonlinear", "linear")
+#: ``"python"``: NumPy elimination, HPIPM through CasADi; ``"compiled"``: the whole
+#: SQP step as compiled C (:mod:`~controllers.mpc.compiled`, experimental).
+BACKENDS = ("python", "compiled")
+#: QP solvers whose generated C works (CasADi 3.8.2's HPIPM C does not converge).
+COMPILED_QP_SOLVERS = ("osqp", "qrqp")
+#: Share of the sample time kept free of the controller update by the default
+#: deadline: the budget is (1 − margin) · sample time, 16 ms at 50 Hz.
+DEADLINE_MARGIN = 0.2
 #: Radau collocation points per sample the transcription supports.
 DEGREES = (1, 2, 3, 4)
 
@@ -71,8 +79,18 @@ class MPCSettings:
         Largest scaled step that counts as converged, > 0.
     jit : bool
         Compile the stage linearisation to C.
-    time_budget : float or None
-        A solve slower than this (s, > 0) counts as failed; None: no budget.
+    time_budget : float, None or "auto"
+        Enforced deadline (s, > 0) of the whole controller update (estimate,
+        warm start, solve): a slower update applies the fallback (the shifted
+        plan, then the LQR), as a failed solve does.  ``"auto"``: the sample
+        time less :data:`DEADLINE_MARGIN` of it.  None (default): nothing is
+        enforced, so closed loops do not depend on the machine's load; the
+        updates over the ``"auto"`` deadline are still counted in
+        ``MPC.timing()["deadline_misses"]`` either way.
+    backend : str
+        One of :data:`BACKENDS`; ``"compiled"`` needs a ``qp_solver`` in
+        :data:`COMPILED_QP_SOLVERS` and falls back to ``"python"``, with a
+        one-line warning, where no C compiler exists.
     prediction : str
         One of :data:`PREDICTIONS`: ``"nonlinear"``, the plant's own equations;
         ``"linear"``, their linearisation at rest (the same OCP, solver, cost
@@ -91,8 +109,9 @@ class MPCSettings:
     max_iter: int = 10
     tol: float = 1e-6
     jit: bool = False
-    time_budget: float | None = None
+    time_budget: float | str | None = None
     prediction: str = "nonlinear"
+    backend: str = "python"
 
     def __post_init__(self) -> None:
         if not (_is_integer(self.horizon) and self.horizon >= 2):
@@ -115,6 +134,7 @@ class MPCSettings:
             ("qp_solver", QP_SOLVERS),
             ("mode", MODES),
             ("prediction", PREDICTIONS),
+            ("backend", BACKENDS),
         ):
             value = getattr(self, name)
             if value not in allowed:
@@ -125,11 +145,28 @@ class MPCSettings:
             raise ValueError(f"max_iter must be an integer >= 1, got {self.max_iter!r}")
         if not isinstance(self.jit, bool):
             raise ValueError(f"jit must be True or False, got {self.jit!r}")
-        if self.time_budget is not None and not _is_positive(self.time_budget):
+        if self.time_budget not in (None, "auto") and not _is_positive(self.time_budget):
             raise ValueError(
-                f"time_budget must be None or a finite number > 0 s, got {self.time_budget!r}"
+                'time_budget must be None, "auto" or a finite number > 0 s, '
+                f"got {self.time_budget!r}"
             )
+        if self.backend == "compiled" and self.qp_solver not in COMPILED_QP_SOLVERS:
+            raise ValueError(
+                f"backend 'compiled' needs qp_solver in {COMPILED_QP_SOLVERS} (CasADi's "
+                f"generated HPIPM code does not converge on this QP), got {self.qp_solver!r}"
+            )
+
+    def deadline(self, sample_time: float) -> float | None:
+        """The enforced update deadline (s) at ``sample_time``, or None for none."""
+        if self.time_budget == "auto":
+            return nominal_deadline(sample_time)
+        return None if self.time_budget is None else float(self.time_budget)
 
     def replace(self, **changes: object) -> MPCSettings:
         """A copy with some settings changed (validated like the constructor)."""
         return dataclasses.replace(self, **changes)
+
+
+def nominal_deadline(sample_time: float) -> float:
+    """The sample time less :data:`DEADLINE_MARGIN` of it: what a real-time update must meet."""
+    return (1.0 - DEADLINE_MARGIN) * float(sample_time)

@@ -1,0 +1,110 @@
+"""The MPC's deadline and its compiled SQP step (built once into a tmp cache)."""
+
+import shutil
+import time
+
+import numpy as np
+import pytest
+
+from controllers import MPC, ExactRoad, MPCSettings
+from controllers.mpc import compiled
+from scenarios.closed_loop import run_closed_loop
+from suspension.roads import CosineBump
+
+BUMP = CosineBump(height=0.08, length=3.0, start=0.3, speed=20.0)
+HAS_CC = any(shutil.which(c) for c in ("cc", "gcc", "clang"))
+# osqp: CasADi's generated HPIPM does not converge; tolerances tight enough to compare
+COMPILED = MPCSettings(backend="compiled", qp_solver="osqp", time_budget=None)
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    path = tmp_path_factory.mktemp("mpc-cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv(compiled.CACHE_ENV, str(path))
+        yield path
+
+
+def test_default_deadline_is_the_sample_time_less_the_margin(model):
+    # counted by default, enforced when asked ("auto": the same deadline)
+    c = MPC(model, ExactRoad(BUMP, model.wheelbase))
+    assert c.deadline is None and c.nominal_deadline == pytest.approx(0.8 * c.sample_time)
+    auto = MPC(model, None, MPCSettings(time_budget="auto"))
+    assert auto.deadline == pytest.approx(0.8 * auto.sample_time) == auto.nominal_deadline
+
+
+def test_misses_are_counted_without_enforcing(model):
+    c = MPC(model, ExactRoad(BUMP, model.wheelbase))
+    real, calls = c.sqp.solve, [0]
+
+    def slow(it, R):
+        calls[0] += 1
+        if 5 < calls[0] <= 7:
+            time.sleep(c.nominal_deadline * 1.5)
+        return real(it, R)
+
+    c.sqp.solve = slow
+    run_closed_loop(model, BUMP, c, 0.4, formulation="state-space", skip=0.0)
+    assert c.timing()["deadline_misses"] >= 2 and not c.events
+
+
+def test_an_injected_slow_solve_trips_the_deadline_and_the_fallback(model):
+    c = MPC(model, ExactRoad(BUMP, model.wheelbase), MPCSettings(time_budget=0.05))
+    real, calls = c.sqp.solve, [0]
+
+    def slow(it, R):
+        calls[0] += 1
+        if 5 < calls[0] <= 8:
+            time.sleep(0.06)
+        return real(it, R)
+
+    c.sqp.solve = slow
+    run_closed_loop(model, BUMP, c, 0.4, formulation="state-space", skip=0.0)
+    timing = c.timing()
+    assert timing["deadline_misses"] == 3 == timing["fallbacks"]
+    assert [e.action for e in c.events] == ["shifted plan"] * 3
+    assert all(e.reason.startswith("deadline: update took") for e in c.events)
+    assert timing["max"] > 0.06 and timing["p99"] <= timing["max"]
+    assert set(timing) >= {"median", "p95", "p99", "max", "solves", "fallbacks"}
+
+
+@pytest.mark.skipif(not HAS_CC, reason="no C compiler")
+def test_compiled_and_python_give_the_same_forces_and_the_build_is_cached(model, cache):
+    road = ExactRoad(BUMP, model.wheelbase)
+    builds = compiled.BUILDS["count"]
+    fast = MPC(model, road, COMPILED)
+    assert fast.backend == "compiled" and compiled.BUILDS["count"] == builds + 1
+    assert fast.build_info.path.parent == cache and not fast.build_info.cached
+    again = MPC(model, road, COMPILED)  # same model and settings: no compilation
+    assert again.build_info.cached and compiled.BUILDS["count"] == builds + 1
+    assert again.build_info.path == fast.build_info.path
+    slow = MPC(model, road, COMPILED.replace(backend="python"))
+    runs = [
+        run_closed_loop(model, BUMP, c, 0.6, formulation="state-space", skip=0.0)
+        for c in (again, slow)
+    ]
+    a, b = (r.result.actuator_forces for r in runs)
+    assert np.max(np.abs(a)) > 1e3  # the bump is in the horizon
+    assert np.max(np.abs(a - b)) < 1e-3 * np.max(np.abs(b))
+    assert not again.events  # slow updates are counted as misses, not enforced
+
+
+def test_no_compiler_falls_back_with_one_line(model, tmp_path, monkeypatch):
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))
+    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "cache"))
+    with pytest.warns(UserWarning) as record:
+        c = MPC(model, ExactRoad(BUMP, model.wheelbase), COMPILED)
+    assert c.backend == "python" and c.build_info is None
+    (message,) = [str(w.message) for w in record]
+    assert "\n" not in message and "no C compiler found" in message
+    assert message.endswith("using the Python path")
+
+
+def test_bad_backend_settings_name_the_parameter():
+    with pytest.raises(ValueError, match="backend"):
+        MPCSettings(backend="fortran")
+    with pytest.raises(ValueError, match="backend 'compiled' needs qp_solver"):
+        MPCSettings(backend="compiled")
+    with pytest.raises(ValueError, match="time_budget"):
+        MPCSettings(time_budget="soon")
