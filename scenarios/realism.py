@@ -13,6 +13,7 @@ realism at a time, to show where a controller's advantage goes.
 from __future__ import annotations
 
 import dataclasses
+import weakref
 from dataclasses import dataclass
 
 from controllers import Controller, make_controller
@@ -31,6 +32,8 @@ REALISTIC_SAMPLE_TIME = 0.02
 #: Range of the default preview sensor ahead of the front wheel (m).
 PREVIEW_RANGE = 15.0
 MODES = ("realistic", "ideal")
+#: The plant of each design model under another tyre law: {model: {tyre_contact: plant}}.
+_PLANTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 #: The realistic defaults: every sensor of the catalogue, a 15 m preview sensor,
 #: the default actuator (10 Hz, rate-limited) with 10 ms latency.
 DEFAULT_SENSOR_SET = SensorSet()
@@ -100,10 +103,19 @@ class Conditions:
         return dataclasses.replace(self, **changes)
 
     def plant(self, model: TruckModel) -> TruckModel:
-        """``model`` with this tyre law (the same model if it has it already)."""
+        """``model`` with this tyre law (the same model if it has it already).
+
+        Built once per model and law, so the engines' compiled functions,
+        kept per plant, are built once too.
+        """
         if model.tyre_contact == self.tyre_contact:
             return model
-        return TruckModel(model.parameters, model.actuators, model.f11_arm, self.tyre_contact)
+        plants = _PLANTS.setdefault(model, {})
+        if self.tyre_contact not in plants:
+            plants[self.tyre_contact] = TruckModel(
+                model.parameters, model.actuators, model.f11_arm, self.tyre_contact
+            )
+        return plants[self.tyre_contact]
 
     def controller(
         self, name: str, model: TruckModel, road: Road, sample_time: float | None = None, **kw
