@@ -8,10 +8,12 @@ import sys
 import warnings
 from collections.abc import Sequence
 
+from controllers.factory import CONTROLLERS
 from suspension import ENGINES, FORMULATIONS, defaults
 from suspension.model import TYRE_CONTACTS
 
 from . import commands
+from .realism import REALISTIC_SAMPLE_TIME
 
 
 def _positive(text: str) -> float:
@@ -139,16 +141,17 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument(
         "--controllers",
         default=None,
-        help="comma separated: passive, skyhook, lqr, lqg, hinf, mpc, "
-        "mpc-no-preview (default: the scenario's)",
+        help=f"comma separated, from: {', '.join(CONTROLLERS)} (default: the scenario's)",
     )
     cmp_.add_argument(
         "--sample-time",
         type=_positive,
         default=None,
         help="controller sample time in s, a multiple of the "
-        f"{defaults.CLOSED_LOOP_OUTPUT_INTERVAL * 1e3:g} ms output interval (default per design: "
-        f"MPC {defaults.MPC_SAMPLE_TIME:g}, others {defaults.SAMPLE_TIME:g})",
+        f"{defaults.CLOSED_LOOP_OUTPUT_INTERVAL * 1e3:g} ms output interval and, in the "
+        "realistic loop, longer than its latency (default: every controller "
+        f"{REALISTIC_SAMPLE_TIME:g}; with --ideal each design's own: MPC "
+        f"{defaults.MPC_SAMPLE_TIME:g}, others {defaults.SAMPLE_TIME:g})",
     )
     cmp_.add_argument(
         "--force-limit",
@@ -167,7 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=sorted(ENGINES),
         default="adaptive",
         help="closed-loop engine: adaptive (SUNDIALS restarted every sample, the reference; "
-        "default) or fixed-step (RK4 on the state space, about 10x faster)",
+        "default) or fixed-step (RK4 on the state space, about 18x faster)",
     )
     cmp_.add_argument(
         "--out",
