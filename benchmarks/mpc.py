@@ -13,6 +13,9 @@ is only penalised.
 
     python benchmarks/mpc.py [--road bump] [--t-end 2.5] [--t-end-ipopt 0.3] [--no-do-mpc]
 
+The compiled rows build their C library once per machine (cached; see
+:mod:`controllers.mpc.compiled`): a first run spends 5–30 s building.
+
 do-mpc's IPOPT takes seconds per step once the bump is in the horizon: its row
 alone can run for many minutes.
 """
@@ -251,6 +254,16 @@ def main() -> None:
     )
     rows = [
         ("this toolkit (RTI, HPIPM)", lambda: ours, args.t_end),
+        # compiled linearisation, elimination and QP assembly; the same interpreted HPIPM
+        (
+            "mixed RTI (C QP, HPIPM)",
+            lambda: MPC(
+                model,
+                ExactRoad(road, model.wheelbase),
+                MPCSettings(backend="mixed", time_budget=None),
+            ),
+            args.t_end,
+        ),
         # the whole SQP step as compiled C (OSQP: CasADi's generated HPIPM does not converge)
         (
             "compiled RTI (C, OSQP)",
@@ -275,7 +288,7 @@ def main() -> None:
         ("do-mpc + IPOPT", lambda: DoMPC(ours), args.t_end_ipopt),
     ]
     if args.no_do_mpc:
-        rows = rows[:4]
+        rows = rows[:-1]
     base = None
     for label, build, t_end in rows:
         try:

@@ -1,4 +1,4 @@
-"""The MPC's deadline and its compiled SQP step (built once into a tmp cache)."""
+"""The MPC's deadline, its mixed and compiled SQP steps (built once into a tmp cache)."""
 
 import shutil
 import time
@@ -15,6 +15,8 @@ BUMP = CosineBump(height=0.08, length=3.0, start=0.3, speed=20.0)
 HAS_CC = any(shutil.which(c) for c in ("cc", "gcc", "clang"))
 # osqp: CasADi's generated HPIPM does not converge; tolerances tight enough to compare
 COMPILED = MPCSettings(backend="compiled", qp_solver="osqp", time_budget=None)
+# compiled QP assembly, the interpreted HPIPM of the default path
+MIXED = MPCSettings(backend="mixed", time_budget=None)
 
 
 @pytest.fixture(scope="module")
@@ -89,6 +91,28 @@ def test_compiled_and_python_give_the_same_forces_and_the_build_is_cached(model,
     assert not again.events  # slow updates are counted as misses, not enforced
 
 
+@pytest.mark.skipif(not HAS_CC, reason="no C compiler")
+def test_mixed_gives_the_python_paths_forces_and_its_build_is_cached(model, cache):
+    road = ExactRoad(BUMP, model.wheelbase)
+    builds = compiled.BUILDS["count"]
+    fast = MPC(model, road, MIXED)
+    assert fast.backend == "mixed" and compiled.BUILDS["count"] == builds + 1
+    assert fast.build_info.path.parent == cache and not fast.build_info.cached
+    again = MPC(model, road, MIXED)  # same model and settings: no compilation
+    assert again.build_info.cached and compiled.BUILDS["count"] == builds + 1
+    assert again.build_info.path == fast.build_info.path
+    slow = MPC(model, road, MIXED.replace(backend="python"))
+    runs = [
+        run_closed_loop(model, BUMP, c, 0.6, formulation="state-space", skip=0.0)
+        for c in (again, slow)
+    ]
+    a, b = (r.result.actuator_forces for r in runs)
+    assert np.max(np.abs(a)) > 1e3  # the bump is in the horizon
+    # the same Newton step and the same HPIPM: equal to rounding, not just to tolerance
+    assert np.max(np.abs(a - b)) < 1e-6 * np.max(np.abs(b))
+    assert not again.events and again.iterations == slow.iterations
+
+
 def test_no_compiler_falls_back_with_one_line(model, tmp_path, monkeypatch):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     monkeypatch.setenv("PATH", str(tmp_path / "empty"))
@@ -99,6 +123,8 @@ def test_no_compiler_falls_back_with_one_line(model, tmp_path, monkeypatch):
     (message,) = [str(w.message) for w in record]
     assert "\n" not in message and "no C compiler found" in message
     assert message.endswith("using the Python path")
+    with pytest.warns(UserWarning, match="no C compiler found"):
+        assert MPC(model, None, MIXED).backend == "python"
 
 
 def test_bad_backend_settings_name_the_parameter():

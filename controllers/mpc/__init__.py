@@ -12,6 +12,11 @@ The package is split by responsibility:
 :mod:`~controllers.mpc.qp`
     :class:`GaussNewtonSQP`: scaling, bounds, the structured QP and the SQP
     steps with the collocation states eliminated stage by stage.
+:mod:`~controllers.mpc.mixed`
+    :class:`~controllers.mpc.mixed.MixedSQP` (``backend="mixed"``): the
+    linearisation, elimination and QP assembly as one compiled C function,
+    the same HPIPM; :mod:`~controllers.mpc.compiled` the whole step in C and
+    the on-disk cache of the libraries.
 :mod:`~controllers.mpc.controller`
     :class:`MPC`: the sampled controller (warm start, road preview, fallback
     to the LQR, timing and events).

@@ -112,6 +112,47 @@ def _qp_matrices(sqp: GaussNewtonSQP, H, A_gap, gz) -> tuple[ca.MX, ca.MX]:
     return Hqp, ca.vertcat(*rows)
 
 
+def qp_data(sqp: GaussNewtonSQP, stage: ca.Function, W: ca.MX, K: ca.MX, R: ca.MX) -> dict:
+    """The scaled, block-structured QP of one SQP step at (W, K, R), as MX.
+
+    ``stage`` is a stage function like :func:`_stage_elimination`'s, mapped
+    here over the horizon.  Returns the ``conic`` inputs h, g, a, lba, uba,
+    lbx, ubx and the elimination k0, S (ΔK = k0 + S Δz, stages as columns).
+    """
+    dm = sqp.dims
+    N, nxt, nz = dm.N, dm.nxt, dm.nz
+    Ws = ca.reshape(W[: N * nz], nz, N)
+    Xs, Us = Ws[:nxt, :], Ws[nxt:, :]
+    X_next = ca.horzcat(Xs[:, 1:], W[N * nz :])
+    H, g, A_gap, gap, lincon, gz, k0, S = stage.map(N, "serial")(Xs, Us, K, R, X_next)
+    Hqp, Aqp = _qp_matrices(sqp, H, A_gap, gz)
+    sw = ca.DM(np.r_[np.tile(np.r_[sqp.sx, sqp.su], N), sqp.sx])
+    P = ca.DM(sqp.problem.terminal_cost)
+    gval = ca.vec(ca.vertcat(gap, lincon))
+    return {
+        "h": Hqp,
+        "g": sw * ca.vertcat(ca.vec(g), ca.mtimes(P, W[N * nz :])),
+        "a": Aqp,
+        "lba": sqp.lba - gval,
+        "uba": sqp.uba - gval,
+        "lbx": ca.vertcat(ca.DM.zeros(nxt), ((ca.DM(sqp.lbw) - W) / sw)[nxt:]),
+        "ubx": ca.vertcat(ca.DM.zeros(nxt), ((ca.DM(sqp.ubw) - W) / sw)[nxt:]),
+        "k0": k0,
+        "S": S,
+    }
+
+
+def iterate_update(sqp: GaussNewtonSQP, W: ca.MX, K: ca.MX, x: ca.MX, k0, S) -> list[ca.MX]:
+    """(W_next, K_next, largest scaled step) from the QP's scaled step ``x``."""
+    dm = sqp.dims
+    N, nz = dm.N, dm.nz
+    sw = ca.DM(np.r_[np.tile(np.r_[sqp.sx, sqp.su], N), sqp.sx])
+    step = sw * x
+    dZ = ca.reshape(step[: N * nz], nz, N)
+    dK = ca.horzcat(*[ca.mtimes(S[:, k * nz : (k + 1) * nz], dZ[:, k]) for k in range(N)])
+    return [W + step, K + k0 + dK, ca.mmax(ca.fabs(x))]
+
+
 def step_function(sqp: GaussNewtonSQP, error_on_fail: bool = True) -> ca.Function:
     """``mpc_step(W, K, R) -> (W_next, K_next, step, lam_x, lam_a, qp_cost)``.
 
@@ -120,41 +161,27 @@ def step_function(sqp: GaussNewtonSQP, error_on_fail: bool = True) -> ca.Functio
     the call raise (``error_on_fail``).
     """
     dm, st = sqp.dims, sqp.settings
-    N, nxt, nz, nK, d = dm.N, dm.nxt, dm.nz, dm.nK, dm.d
-    n_w = N * nz + nxt
-    W, K = ca.MX.sym("W", n_w), ca.MX.sym("K", nK, N)
+    N, nz, nK, d = dm.N, dm.nz, dm.nK, dm.d
+    W, K = ca.MX.sym("W", N * nz + dm.nxt), ca.MX.sym("K", nK, N)
     R = ca.MX.sym("R", 4, N * (d + 1))
-    stage = _stage_elimination(sqp).map(N, "serial")
-    Ws = ca.reshape(W[: N * nz], nz, N)
-    Xs, Us = Ws[:nxt, :], Ws[nxt:, :]
-    X_next = ca.horzcat(Xs[:, 1:], W[N * nz :])
-    H, g, A_gap, gap, lincon, gz, k0, S = stage(Xs, Us, K, R, X_next)
-    Hqp, Aqp = _qp_matrices(sqp, H, A_gap, gz)
-    sw = ca.DM(np.r_[np.tile(np.r_[sqp.sx, sqp.su], N), sqp.sx])
-    P = ca.DM(sqp.problem.terminal_cost)
-    grad = sw * ca.vertcat(ca.vec(g), ca.mtimes(P, W[N * nz :]))
-    gval = ca.vec(ca.vertcat(gap, lincon))
-    lbx = ca.vertcat(ca.DM.zeros(nxt), ((ca.DM(sqp.lbw) - W) / sw)[nxt:])
-    ubx = ca.vertcat(ca.DM.zeros(nxt), ((ca.DM(sqp.ubw) - W) / sw)[nxt:])
+    data = qp_data(sqp, _stage_elimination(sqp), W, K, R)
     opts = {**solver_options(dm, st), "error_on_fail": error_on_fail}
-    qp = ca.conic("mpc_qp", st.qp_solver, {"h": Hqp.sparsity(), "a": Aqp.sparsity()}, opts)
-    sol = qp(h=Hqp, g=grad, a=Aqp, lba=sqp.lba - gval, uba=sqp.uba - gval, lbx=lbx, ubx=ubx)
-    x = sol["x"]
-    step = sw * x
-    dZ = ca.reshape(step[: N * nz], nz, N)
-    K_new = (
-        K + k0 + ca.horzcat(*[ca.mtimes(S[:, k * nz : (k + 1) * nz], dZ[:, k]) for k in range(N)])
-    )
-    # every QP output is an output: HPIPM's generated code writes them all (a null
-    # pointer for an unused one crashes it)
+    sparsity = {"h": data["h"].sparsity(), "a": data["a"].sparsity()}
+    qp = ca.conic("mpc_qp", st.qp_solver, sparsity, opts)
+    sol = qp(**{k: data[k] for k in ("h", "g", "a", "lba", "uba", "lbx", "ubx")})
     # every QP output is an output: the generated conic writes them all (a null
     # pointer for an unused one crashes HPIPM's)
-    outputs = [W + step, K_new, ca.mmax(ca.fabs(x)), sol["lam_x"], sol["lam_a"], sol["cost"]]
+    outputs = [
+        *iterate_update(sqp, W, K, sol["x"], data["k0"], data["S"]),
+        sol["lam_x"],
+        sol["lam_a"],
+        sol["cost"],
+    ]
     names = ["W_next", "K_next", "step", "lam_x", "lam_a", "qp_cost"]
     return ca.Function("mpc_step", [W, K, R], outputs, ["W", "K", "R"], names)
 
 
-def _link_flags(qp_solver: str) -> list[str]:
+def link_flags(qp_solver: str) -> list[str]:
     """Include and link flags for the QP solver's library in the casadi wheel."""
     libs = {"hpipm": ["-lhpipm", "-lblasfeo"], "osqp": ["-losqp"], "qrqp": []}[qp_solver]
     return [
@@ -190,8 +217,14 @@ class BuildInfo:
     codegen_s: float
 
 
-def build(sqp: GaussNewtonSQP, directory: Path | None = None) -> tuple[ca.Function, BuildInfo]:
-    """The compiled ``mpc_step`` of ``sqp`` (from the cache if built before) and how.
+def build_library(
+    functions: list[ca.Function], stem: str, flags: list[str], directory: Path | None = None
+) -> BuildInfo:
+    """Generate C for ``functions``, compile it into a cached shared library; how it went.
+
+    The library is ``{stem}_{key}.so`` under ``directory`` (default
+    :func:`cache_dir`), ``key`` the SHA-256 of the source, CasADi's version,
+    the compiler and ``flags``: an existing one is reused, not rebuilt.
 
     Raises
     ------
@@ -202,20 +235,20 @@ def build(sqp: GaussNewtonSQP, directory: Path | None = None) -> tuple[ca.Functi
     """
     compiler = find_compiler()
     tic = time.perf_counter()
-    gen = ca.CodeGenerator("mpc_step_src.c", {"with_header": False})
-    gen.add(step_function(sqp))
+    gen = ca.CodeGenerator(f"{stem}_src.c", {"with_header": False})
+    for f in functions:
+        gen.add(f)
     source = gen.dump()
-    flags = _link_flags(sqp.settings.qp_solver)
     key_text = "\n".join([source, ca.__version__, " ".join(compiler), *flags])
     key = hashlib.sha256(key_text.encode()).hexdigest()[:20]
     folder = Path(directory) if directory is not None else cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
-    library = folder / f"mpc_step_{key}.so"
+    library = folder / f"{stem}_{key}.so"
     codegen_s = time.perf_counter() - tic
     cached = library.exists()
     if not cached:
-        stem = f"mpc_step_{key}.{os.getpid()}"
-        c_file, partial = folder / f"{stem}.c", folder / f"{stem}.so"
+        partial_stem = f"{stem}_{key}.{os.getpid()}"
+        c_file, partial = folder / f"{partial_stem}.c", folder / f"{partial_stem}.so"
         c_file.write_text(source)
         try:
             compile_c(
@@ -231,7 +264,20 @@ def build(sqp: GaussNewtonSQP, directory: Path | None = None) -> tuple[ca.Functi
             partial.unlink(missing_ok=True)
         BUILDS["count"] += 1
     build_s = 0.0 if cached else time.perf_counter() - tic
-    return ca.external("mpc_step", str(library)), BuildInfo(library, cached, build_s, codegen_s)
+    return BuildInfo(library, cached, build_s, codegen_s)
+
+
+def build(sqp: GaussNewtonSQP, directory: Path | None = None) -> tuple[ca.Function, BuildInfo]:
+    """The compiled ``mpc_step`` of ``sqp`` (from the cache if built before) and how.
+
+    Raises
+    ------
+    CompilerNotFound, CompilationFailed
+        See :func:`build_library`.
+    """
+    flags = link_flags(sqp.settings.qp_solver)
+    info = build_library([step_function(sqp)], "mpc_step", flags, directory)
+    return ca.external("mpc_step", str(info.path)), info
 
 
 class CompiledSQP:

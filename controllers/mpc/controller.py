@@ -63,10 +63,12 @@ class MPC(Controller):
     ----------
     problem : OptimalControlProblem
         The optimal control problem solved every sample.
-    sqp : GaussNewtonSQP or CompiledSQP
-        Its solver (``CompiledSQP`` with ``settings.backend == "compiled"``).
+    sqp : GaussNewtonSQP, MixedSQP or CompiledSQP
+        Its solver (``MixedSQP`` with ``settings.backend == "mixed"``,
+        ``CompiledSQP`` with ``"compiled"``).
     backend : str
-        The backend in use: ``"compiled"``, or ``"python"`` (asked for, or no C compiler).
+        The backend in use: ``"mixed"``, ``"compiled"``, or ``"python"`` (asked
+        for, or no C compiler).
     build_info : BuildInfo or None
         How the compiled library was obtained (path, cached, build time).
     deadline : float or None
@@ -128,8 +130,8 @@ class MPC(Controller):
         self.nominal_deadline = self.deadline or nominal_deadline(self.sample_time)
         self.sqp = GaussNewtonSQP(self.problem)
         self.backend, self.build_info = "python", None
-        if settings.backend == "compiled":
-            self._use_compiled()
+        if settings.backend != "python":
+            self._use_compiled(settings.backend)
         self._warm_up()
         self.reset()
 
@@ -141,16 +143,19 @@ class MPC(Controller):
         except RuntimeError:
             pass  # a real failure shows, and falls back, in the first update
 
-    def _use_compiled(self) -> None:
-        """Swap in the compiled SQP step; without a C compiler say so in one line."""
-        from .compiled import CompiledSQP  # codegen machinery only when asked for
-
+    def _use_compiled(self, backend: str) -> None:
+        """Swap in the ``backend``'s compiled SQP; without a C compiler say so in one line."""
+        # codegen machinery only when asked for
+        if backend == "mixed":
+            from .mixed import MixedSQP as Compiled
+        else:
+            from .compiled import CompiledSQP as Compiled
         try:
-            self.sqp = CompiledSQP(self.sqp)
+            self.sqp = Compiled(self.sqp)
         except CompilerNotFound as exc:
             warnings.warn(f"MPC: {exc.args[0]}; using the Python path", stacklevel=3)
             return
-        self.backend, self.build_info = "compiled", self.sqp.info
+        self.backend, self.build_info = backend, self.sqp.info
 
     def reset_state(self) -> None:
         if self.estimator is not None:

@@ -160,9 +160,17 @@ def solver_options(dims: OCPDims, settings: MPCSettings) -> dict:
                 "nx": [dims.nxt] * (dims.N + 1),
                 "nu": [dims.nu] * dims.N + [0],
                 "ng": [dims.ng] * dims.N + [0],
+                # mu0 100 (HPIPM's "speed" default 10): about 1 interior-point
+                # iteration fewer per RTI step on the bump and the paper road,
+                # 0.5 on ISO D/E (4.4 against 5.5, 3.3 against 4.2, 8.2 against
+                # 8.8 on average), forces within 2 N of mu0 10 (5e-5 of the limit);
+                # 1000 hit the iteration limit on the bump.  warm_start (1, 2), the
+                # modes "balance", "robust", "speed_abs" and looser residuals gave
+                # no more gain or larger force changes (README, Benchmarks).
                 "hpipm": {
                     "iter_max": 50,
                     "mode": "speed",
+                    "mu0": 100.0,
                     "res_g_max": 1e-6,
                     "res_b_max": 1e-6,
                     "res_d_max": 1e-6,

@@ -21,9 +21,11 @@ QP_SOLVERS = ("hpipm", "osqp", "qrqp")
 MODES = ("rti", "converged")
 #: Prediction models: the nonlinear truck, or its linearisation at rest.
 PREDICTIONS = ("nonlinear", "linear")
-#: ``"python"``: NumPy elimination, HPIPM through CasADi; ``"compiled"``: the whole
-#: SQP step as compiled C (:mod:`~controllers.mpc.compiled`, experimental).
-BACKENDS = ("python", "compiled")
+#: ``"python"``: NumPy elimination, HPIPM through CasADi; ``"mixed"``: the stage
+#: linearisation, elimination and QP assembly as compiled C, HPIPM through CasADi
+#: (:mod:`~controllers.mpc.mixed`); ``"compiled"``: the whole SQP step as compiled C
+#: (:mod:`~controllers.mpc.compiled`, experimental).
+BACKENDS = ("python", "mixed", "compiled")
 #: QP solvers whose generated C works (CasADi 3.8.2's HPIPM C does not converge).
 COMPILED_QP_SOLVERS = ("osqp", "qrqp")
 #: Share of the sample time kept free of the controller update by the default
@@ -89,8 +91,8 @@ class MPCSettings:
         ``MPC.timing()["deadline_misses"]`` either way.
     backend : str
         One of :data:`BACKENDS`; ``"compiled"`` needs a ``qp_solver`` in
-        :data:`COMPILED_QP_SOLVERS` and falls back to ``"python"``, with a
-        one-line warning, where no C compiler exists.
+        :data:`COMPILED_QP_SOLVERS`.  ``"mixed"`` and ``"compiled"`` fall back
+        to ``"python"``, with a one-line warning, where no C compiler exists.
     prediction : str
         One of :data:`PREDICTIONS`: ``"nonlinear"``, the plant's own equations;
         ``"linear"``, their linearisation at rest (the same OCP, solver, cost
