@@ -189,7 +189,8 @@ def _road_knowledge(key, model, road, preview_m) -> tuple[RoadKnowledge | None, 
 def _make_mpc(key, model, sample_time, road, force_limit, weights, sensors, preview_m, latency):
     limit = {} if force_limit is None else {"force_limit": force_limit}
     prediction = "linear" if key == "linear-mpc" else "nonlinear"
-    settings = MPCSettings(weights=weights, prediction=prediction, **limit)
+    # the compiled QP assembly where a C compiler exists (built once, cached on disk)
+    settings = MPCSettings(weights=weights, prediction=prediction, backend="mixed", **limit)
     ekf = None
     if sensors is not None:
         sigma = sensors.design_sigma(EKF_SENSORS, f"controller {key!r}")

@@ -59,15 +59,32 @@ def _fragments(fragments) -> tuple[str, ...]:
     return (fragments,) if isinstance(fragments, str) else tuple(fragments)
 
 
-def _loop(name: str = "lqr", *, design: dict | None = None, **run):
-    """A call that designs ``name`` (realistic by default) and runs it for 0.1 s."""
+class _loop:
+    """A call that designs ``name`` (realistic by default) and runs it for 0.1 s.
 
-    def call():
-        options = {"sensors": SensorSet(), "preview_m": 10.0} if design is None else design
-        c = make_controller(name, _model(), 0.02, road=_flat(), **options)
-        return run_closed_loop(_model(), _flat(), c, 0.1, engine="fixed-step", **run)
+    :meth:`design` builds the controller ahead of the timed refusal (an MPC's
+    first design compiles its QP assembly); a design that fails is left to
+    the call.
+    """
 
-    return call
+    def __init__(self, name: str = "lqr", *, design: dict | None = None, **run) -> None:
+        self.name, self.run = name, run
+        self.options = {"sensors": SensorSet(), "preview_m": 10.0} if design is None else design
+        self.controller = None
+
+    def design(self) -> None:
+        try:
+            self.controller = make_controller(
+                self.name, _model(), 0.02, road=_flat(), **self.options
+            )
+        except Exception:  # refused at design: the timed call shows it
+            self.controller = None
+
+    def __call__(self):
+        c = self.controller
+        if c is None:
+            c = make_controller(self.name, _model(), 0.02, road=_flat(), **self.options)
+        return run_closed_loop(_model(), _flat(), c, 0.1, engine="fixed-step", **self.run)
 
 
 def _tune(name="lqr", target=2000.0, **kwargs):
@@ -416,7 +433,9 @@ API_CASES = [
 
 @pytest.mark.parametrize("call, error, fragments", API_CASES)
 def test_api_refuses_bad_realism_input(call, error, fragments):
-    _model()  # built outside the timing
+    _model()  # built outside the timing, as is a controller to be run
+    if isinstance(call, _loop):
+        call.design()
     start = time.perf_counter()
     with pytest.raises(error) as exc:
         call()
