@@ -13,6 +13,7 @@ from suspension import ENGINES, FORMULATIONS, defaults
 from suspension.model import TYRE_CONTACTS
 
 from . import commands
+from .arguments import integer_at_least
 from .realism import REALISTIC_SAMPLE_TIME
 
 
@@ -23,16 +24,6 @@ def _positive(text: str) -> float:
         raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
-    return value
-
-
-def _non_negative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text}")
     return value
 
 
@@ -197,7 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cmp_.add_argument(
         "--seed",
-        type=_non_negative_int,
+        type=integer_at_least(0),
         default=0,
         help="seed of the sensor and preview noise (default 0)",
     )

@@ -61,16 +61,28 @@ def cache_dir() -> Path:
     return Path(base).expanduser() / "truck-suspension" / "mpc"
 
 
-def _stage_elimination(sqp: GaussNewtonSQP) -> ca.Function:
-    """One stage linearised at (x̃, u, K, r), collocation states eliminated, scaled for the QP."""
+def stage_qp_function(
+    sqp: GaussNewtonSQP,
+    name: str,
+    eliminate,
+    symbol: type = ca.MX,
+    sparse: bool = False,
+    options: dict | None = None,
+) -> ca.Function:
+    """One stage linearised at (x̃, u, K, r), collocation states eliminated, scaled for the QP.
+
+    ``eliminate(cK, B)`` returns X with cK X = −B (B = [c, cz]): the Newton
+    step on the collocation equations, ΔK = k0 + S Δz; ``sparse`` drops the
+    structural zeros of the linearisation first.
+    """
     p, dm = sqp.problem, sqp.dims
-    xt, u = ca.MX.sym("xt", dm.nxt), ca.MX.sym("u", dm.nu)
-    K, r = ca.MX.sym("K", dm.nK), ca.MX.sym("r", 4, dm.d + 1)
-    x_ref = ca.MX.sym("x_next", dm.nxt)
-    c, cK, cz, xn, xK, xz, g, gz, H, grad = p.linearisation(xt, u, K, r)
-    # ΔK = k0 + S Δz: a Newton step on the collocation equations
-    sol = -ca.solve(cK, ca.horzcat(c, cz), "qr")
-    k0, S = sol[:, 0], sol[:, 1:]
+    xt, u = symbol.sym("xt", dm.nxt), symbol.sym("u", dm.nu)
+    K, r = symbol.sym("K", dm.nK), symbol.sym("r", 4, dm.d + 1)
+    x_ref = symbol.sym("x_next", dm.nxt)
+    parts = p.linearisation(xt, u, K, r)
+    c, cK, cz, xn, xK, xz, g, gz, H, grad = (ca.sparsify(o) for o in parts) if sparse else parts
+    X = eliminate(cK, ca.horzcat(c, cz))
+    k0, S = X[:, 0], X[:, 1:]
     sx, sz = ca.DM(sqp.sx), ca.DM(np.r_[sqp.sx, sqp.su])
     A_gap = ca.mtimes(ca.diag(1 / sx), ca.mtimes(xz + ca.mtimes(xK, S), ca.diag(sz)))
     gap = (xn + ca.mtimes(xK, k0) - x_ref) / sx
@@ -85,12 +97,18 @@ def _stage_elimination(sqp: GaussNewtonSQP) -> ca.Function:
         S,
     ]
     return ca.Function(
-        "mpc_stage_qp",
+        name,
         [xt, u, K, r, x_ref],
         [ca.densify(o) for o in outputs],
         ["xt", "u", "K", "r", "x_next"],
         ["H", "g", "A_gap", "gap", "lincon", "lincon_z", "k0", "S"],
+        options or {},
     )
+
+
+def _stage_elimination(sqp: GaussNewtonSQP) -> ca.Function:
+    """The stage QP with CasADi's sparse QR doing the elimination (MX)."""
+    return stage_qp_function(sqp, "mpc_stage_qp", lambda cK, B: -ca.solve(cK, B, "qr"))
 
 
 def _qp_matrices(sqp: GaussNewtonSQP, H, A_gap, gz) -> tuple[ca.MX, ca.MX]:

@@ -28,7 +28,15 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .compiled import RTI_FLAGS, BuildInfo, build_library, iterate_update, link_flags, qp_data
+from .compiled import (
+    RTI_FLAGS,
+    BuildInfo,
+    build_library,
+    iterate_update,
+    link_flags,
+    qp_data,
+    stage_qp_function,
+)
 from .ocp import OCPDims
 from .qp import GaussNewtonSQP, Iterate, QPFailure, solver_options
 
@@ -120,33 +128,14 @@ def eliminate(cK: ca.SX, B: ca.SX, dims: OCPDims) -> ca.SX:
 
 def stage_function(sqp: GaussNewtonSQP) -> ca.Function:
     """One stage linearised, its collocation states eliminated, scaled for the QP (SX)."""
-    p, dm = sqp.problem, sqp.dims
-    xt, u = ca.SX.sym("xt", dm.nxt), ca.SX.sym("u", dm.nu)
-    K, r = ca.SX.sym("K", dm.nK), ca.SX.sym("r", 4, dm.d + 1)
-    x_ref = ca.SX.sym("x_next", dm.nxt)
-    c, cK, cz, xn, xK, xz, g, gz, H, grad = (ca.sparsify(o) for o in p.linearisation(xt, u, K, r))
-    X = eliminate(cK, ca.horzcat(c, cz), dm)
-    k0, S = X[:, 0], X[:, 1:]
-    sx, sz = ca.DM(sqp.sx), ca.DM(np.r_[sqp.sx, sqp.su])
-    A_gap = ca.mtimes(ca.diag(1 / sx), ca.mtimes(xz + ca.mtimes(xK, S), ca.diag(sz)))
-    gap = (xn + ca.mtimes(xK, k0) - x_ref) / sx
-    outputs = [
-        ca.mtimes(ca.diag(sz), ca.mtimes(H, ca.diag(sz))),
-        grad,
-        A_gap,
-        gap,
-        g,
-        ca.mtimes(gz, ca.diag(sz)),
-        k0,
-        S,
-    ]
-    return ca.Function(
+    dm = sqp.dims
+    return stage_qp_function(
+        sqp,
         "mpc_stage_qp_mixed",
-        [xt, u, K, r, x_ref],
-        [ca.densify(o) for o in outputs],
-        ["xt", "u", "K", "r", "x_next"],
-        ["H", "g", "A_gap", "gap", "lincon", "lincon_z", "k0", "S"],
-        {"cse": True},
+        lambda cK, B: eliminate(cK, B, dm),
+        symbol=ca.SX,
+        sparse=True,
+        options={"cse": True},
     )
 
 

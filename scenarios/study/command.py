@@ -9,6 +9,7 @@ import sys
 
 from suspension.outputs import OutputPathError
 
+from ..arguments import integer_at_least
 from .report import summary_table, write_study_report
 from .runner import EXECUTORS, SchedulerError, Study, StudyInterrupted
 from .spec import available_studies, load_study
@@ -36,7 +37,7 @@ def add_parser(sub) -> None:
     )
     st.add_argument(
         "--workers",
-        type=_count,
+        type=integer_at_least(1),
         default=None,
         help="worker processes of the embedded cluster (default: one per core)",
     )
@@ -48,16 +49,6 @@ def add_parser(sub) -> None:
     )
     st.add_argument("--json", action="store_true", help="print one JSON object")
     st.set_defaults(func=run)
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {text}")
-    return value
 
 
 def run(args: argparse.Namespace) -> int:

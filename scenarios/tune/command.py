@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from ..arguments import integer_at_least
 from .core import plot_history, tune
 from .spec import load_tune
 
@@ -22,19 +23,11 @@ def add_parser(sub) -> None:
         default=None,
         help="folder for tuned.toml, history.json, history.png (default tune-<name>)",
     )
-    tu.add_argument("--trials", type=_count, default=None, help="override the file's trials")
+    tu.add_argument(
+        "--trials", type=integer_at_least(1), default=None, help="override the file's trials"
+    )
     tu.add_argument("--json", action="store_true", help="print one JSON object")
     tu.set_defaults(func=run)
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {text}")
-    return value
 
 
 def _line(name: str, m: dict) -> str:
