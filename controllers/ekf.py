@@ -124,10 +124,6 @@ class ExtendedKalmanFilter:
         # the process noise grows with the time it acts over
         self.P = F @ self.P @ F.T + self.Q * (duration / self.sample_time)
 
-    def predict(self, a: np.ndarray, u: np.ndarray) -> None:
-        """Advance one sample under held forces ``a`` and road inputs ``u``."""
-        self._advance(a, u, self.sample_time)
-
     def predict_split(
         self, a_old: np.ndarray, a_new: np.ndarray, latency: float, u: np.ndarray
     ) -> None:

@@ -31,6 +31,13 @@ from .result import SimulationResult
 from .sampled import ClosedLoopEngine, CommandSchedule, Feedback, LinearFeedback, check_hold
 from .signals import signal_function
 
+
+def held_forces(per_interval: np.ndarray) -> np.ndarray:
+    """Forces at the output times from those held on each interval: at t_k the force
+    on (t_{k-1}, t_k], at t0 the first interval's."""
+    return np.vstack([per_interval[:1], per_interval])
+
+
 #: Longest Runge–Kutta step the engine takes unless told otherwise (s).
 MAX_STEP = 0.002
 #: Compiled sample steps per truck: {model: {(outputs per sample, h, substeps): function}}.
@@ -170,7 +177,9 @@ class FixedStepEngine(ClosedLoopEngine):
             a_values[k * hold : (k + 1) * hold] = a.ravel()
             saturated += float(sat[0, 0])
         wall = time.perf_counter() - tic
-        return self._finish(grid, xs, a_values, U, h, wall, setup), saturated / n_samples
+        return self._finish(
+            grid, xs, held_forces(a_values), U, h, wall, setup
+        ), saturated / n_samples
 
     def _linear_sample(self, hold: int, h: float, law: LinearFeedback) -> BufferedFunction:
         """One sample of plant and controller: (state, road, law) -> (state⁺, X, a, saturated).
@@ -234,11 +243,11 @@ class FixedStepEngine(ClosedLoopEngine):
             np.array(c).ravel()
             for c in plant.model.full_coordinates(x[: n_x // 2], x[n_x // 2 : n_x])
         )
-        schedule = CommandSchedule(grid.size - 1, n_a)
+        schedule = CommandSchedule(grid.size - 1, n_a, actuation, float(grid[1] - grid[0]))
         for k in range(0, grid.size - 1, hold):
             a_now = x[n_x:] if actuator is not None else schedule.in_effect(k)
             command, compute = self._timed_forces(feedback, grid[k], p, v, U[:, k * stride], a_now)
-            schedule.take(k, command, actuation.delay_intervals(grid[1] - grid[0], compute))
+            schedule.take(k, command, compute)
             for i, j, c in schedule.pieces(k, min(k + hold, grid.size - 1)):
                 step = self._step_function(j - i, h, actuator)
                 X, p_end, v_end = step(x, c, U[:, i * stride : j * stride + 1])
@@ -247,8 +256,8 @@ class FixedStepEngine(ClosedLoopEngine):
             p, v = p_end.ravel(), v_end.ravel()
         wall = time.perf_counter() - tic
         if actuator is None:
-            return self._finish(grid, xs, schedule.commands, U, h, wall, setup)
-        return self._finish(grid, xs[:n_x], xs[n_x:].T[1:], U, h, wall, setup, forces=xs[n_x:].T)
+            return self._finish(grid, xs, held_forces(schedule.commands), U, h, wall, setup)
+        return self._finish(grid, xs[:n_x], xs[n_x:].T, U, h, wall, setup)
 
     def _start(self, grid: np.ndarray, p0, v0) -> tuple[float, np.ndarray, np.ndarray]:
         """(h, x0, U): the step, the consistent start, the road inputs at every half step."""
@@ -257,15 +266,10 @@ class FixedStepEngine(ClosedLoopEngine):
         half_steps = grid[0] + 0.5 * h * np.arange(2 * self.substeps * (grid.size - 1) + 1)
         return h, x0, self.plant.road_numeric(half_steps).T
 
-    def _finish(
-        self, grid, xs, a_values, U, h: float, wall: float, setup: float, forces=None
-    ) -> SimulationResult:
-        """The result of a run: the force on (t_{k-1}, t_k] at t_k (or the actuator
-        ``forces`` at the output times, when they are states), the road at the outputs.
-        """
+    def _finish(self, grid, xs, a_grid, U, h: float, wall: float, setup: float) -> SimulationResult:
+        """The result of a run: states, the force at every output time, the road there."""
         steps = (grid.size - 1) * self.substeps
         stats = {"nsteps": steps, "nfevals": 4 * steps, "hlast": h, "qlast": 4}
-        a_grid = np.vstack([a_values[:1], a_values]) if forces is None else forces
         return self.plant.result(
             grid,
             xs,

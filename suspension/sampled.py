@@ -10,6 +10,7 @@ of the road.  A faster engine (fixed steps, compiled) plugs in beside it.
 
 from __future__ import annotations
 
+import bisect
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
@@ -84,26 +85,55 @@ def check_hold(hold) -> int:
 class CommandSchedule:
     """The command in effect on every output interval of a run.
 
-    A command computed at the sample of output index k with a delay of d
-    intervals acts from interval k + d on, until a later command takes over.
+    A command computed at the sample of output index k acts, after the
+    actuation's delay d (fixed, or from the measured compute time), from
+    interval k + d on until a later command takes over.  Kept as change
+    points, so a sample costs the same however long the run.
     """
 
-    def __init__(self, n_intervals: int, n_a: int) -> None:
-        self.commands = np.zeros((n_intervals, n_a))
+    def __init__(self, n_intervals: int, n_a: int, actuation: Actuation, dt_out: float) -> None:
+        self.n_intervals = n_intervals
+        self._actuation, self._dt = actuation, dt_out
+        self._fixed = None if actuation.measured_latency else actuation.delay_intervals(dt_out)
+        self._starts: list[int] = [0]
+        self._commands: list[np.ndarray] = [np.zeros(n_a)]
 
-    def take(self, k: int, command: np.ndarray, delay: int) -> None:
-        self.commands[k + delay :] = command
+    def take(self, k: int, command: np.ndarray, compute_time: float = 0.0) -> None:
+        """The command of the sample at output index k, computed in ``compute_time`` s."""
+        delay = self._fixed
+        if delay is None:
+            delay = self._actuation.delay_intervals(self._dt, compute_time)
+        start = min(k + delay, self.n_intervals)
+        # from its start on it replaces whatever was scheduled
+        while self._starts and self._starts[-1] >= start:
+            self._starts.pop()
+            self._commands.pop()
+        command = np.array(command, dtype=float)
+        if self._commands and np.array_equal(self._commands[-1], command):
+            return  # no change: the engines restart only where the command changes
+        self._starts.append(start)
+        self._commands.append(command)
+
+    def at(self, i: int) -> np.ndarray:
+        """The command acting on interval i."""
+        return self._commands[bisect.bisect_right(self._starts, i) - 1].copy()
 
     def in_effect(self, k: int) -> np.ndarray:
         """The command acting just before output time k (zero before the first)."""
-        return self.commands[k - 1].copy() if k > 0 else np.zeros(self.commands.shape[1])
+        return self.at(k - 1) if k > 0 else np.zeros_like(self._commands[0])
 
     def pieces(self, k: int, kb: int) -> list[tuple[int, int, np.ndarray]]:
         """Runs (i, j, command) of one command over the intervals k … kb − 1."""
-        block = self.commands[k:kb]
-        change = np.flatnonzero(np.any(block[1:] != block[:-1], axis=1)) + 1
-        edges = [0, *change.tolist(), kb - k]
-        return [(k + i, k + j, block[i].copy()) for i, j in zip(edges[:-1], edges[1:])]
+        first = bisect.bisect_right(self._starts, k) - 1
+        edges = [k, *(i for i in self._starts[first + 1 :] if i < kb), kb]
+        index = range(first, first + len(edges) - 1)
+        return [(i, j, self._commands[n].copy()) for i, j, n in zip(edges[:-1], edges[1:], index)]
+
+    @property
+    def commands(self) -> np.ndarray:
+        """The command of every interval, (n_intervals, n_a)."""
+        counts = np.diff(np.r_[self._starts, self.n_intervals])
+        return np.repeat(np.array(self._commands), counts, axis=0)
 
 
 def checked_forces(values, n_a: int, t: float, who: str) -> np.ndarray:
@@ -199,23 +229,23 @@ class AdaptiveEngine(ClosedLoopEngine):
         xs[:, 0], zs[:, 0] = x, z0
         totals: list[dict] = []
         tic = time.perf_counter()
-        self._actuator = actuation.actuator
         self._step_integrator(hold, actuation.actuator)
+        lag = actuation.actuator if dynamic else None
         setup = plant.build_s + time.perf_counter() - tic
-        schedule = CommandSchedule(grid.size - 1, n_a)
+        schedule = CommandSchedule(grid.size - 1, n_a, actuation, float(grid[1] - grid[0]))
         f = np.zeros(n_a)  # the actuator forces (their state when dynamic)
         for k in range(0, grid.size - 1, hold):
             kb = min(k + hold, grid.size - 1)
             p, v, _ = form.unpack(x.reshape(-1, 1), zs[:, k : k + 1])
             a_now = f if dynamic else schedule.in_effect(k)
             command, compute = self._timed_forces(feedback, grid[k], p[0], v[0], road[k], a_now)
-            schedule.take(k, command, actuation.delay_intervals(grid[1] - grid[0], compute))
+            schedule.take(k, command, compute)
             if k == 0:  # at t0 the first force is in effect: z consistent with it
-                f = f if dynamic else schedule.commands[0]
+                f = f if dynamic else schedule.at(0)
                 zs[:, 0] = plant.restart(x, float(grid[0]), f)[1]
                 forces[0] = f
             for i, j, command in schedule.pieces(k, kb):
-                X, Z, F = self._advance(x, grid[i : j + 1], command, totals, f if dynamic else None)
+                X, Z, F = self._advance(x, grid[i : j + 1], command, totals, f, lag)
                 xs[:, i + 1 : j + 1], zs[:, i + 1 : j + 1], forces[i + 1 : j + 1] = X, Z, F.T
                 x, f = xs[:, j], forces[j]
         wall = time.perf_counter() - tic - (setup - plant.build_s)
@@ -268,29 +298,34 @@ class AdaptiveEngine(ClosedLoopEngine):
         return self._steps[key]
 
     def _advance(
-        self, x: np.ndarray, times: np.ndarray, command: np.ndarray, totals: list, f=None
+        self,
+        x: np.ndarray,
+        times: np.ndarray,
+        command: np.ndarray,
+        totals: list,
+        f: np.ndarray | None = None,
+        lag: Actuator | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """States x, algebraic unknowns z and forces at times[1:], from x (and the
-        actuator forces f, None for an ideal actuator) at times[0], under a
-        constant command; restarts where a wheel passes a kink of the road.
+        """States x, algebraic unknowns z and forces at times[1:], from x at
+        times[0], under a constant command; restarts where a wheel passes a
+        kink of the road.  With a dynamic actuator ``lag`` its forces f (at
+        times[0]) are states too; without, the force is the command.
         """
+        f = None if lag is None else f
         ta, tb = float(times[0]), float(times[-1])
         cut = next((b for b in self.plant.kink_times if ta < b < tb), None)
         if cut is not None:
             if len(times) > 2:  # split the block into single intervals
                 pieces = []
                 for t1, t2 in zip(times[:-1], times[1:]):
-                    pieces.append(self._advance(x, np.array([t1, t2]), command, totals, f))
+                    pieces.append(self._advance(x, np.array([t1, t2]), command, totals, f, lag))
                     x, f = pieces[-1][0][:, -1], None if f is None else pieces[-1][2][:, -1]
                 return tuple(np.hstack(part) for part in zip(*pieces))
-            x, _, fc = self._advance(x, np.array([ta, cut]), command, totals, f)
-            return self._advance(
-                x[:, -1], np.array([cut, tb]), command, totals, None if f is None else fc[:, -1]
-            )
-        actuator = self._actuator if f is not None else None
-        step = self._step_integrator(len(times) - 1, actuator)
+            x, _, fc = self._advance(x, np.array([ta, cut]), command, totals, f, lag)
+            return self._advance(x[:, -1], np.array([cut, tb]), command, totals, fc[:, -1], lag)
+        step = self._step_integrator(len(times) - 1, lag)
         x, z, xdot, zdot = self.plant.restart(x, ta, command if f is None else f)
-        extra = [] if f is None else [f, actuator.rate(command, f)]
+        extra = [] if f is None else [f, lag.rate(command, f)]
         out = self.plant.call(
             step,
             {

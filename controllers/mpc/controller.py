@@ -214,7 +214,7 @@ class MPC(Controller):
         if self.estimator is None:
             dm = self.problem.dims
             return np.asarray(y[: 2 * dm.nq], dtype=float), float(y[2 * dm.nq])
-        u = self._road_now(t)
+        u = self._u = self._road_now(t)  # also the road of the estimator's prediction
         x = self.estimator.correct(y, self._a, u)
         if self.latency > 0:  # where the truck will be when this sample's force acts
             x = self.estimator.ahead(self._a, u, self.latency)
@@ -239,7 +239,6 @@ class MPC(Controller):
         a = np.clip(a, -self.settings.force_limit, self.settings.force_limit)
         # the W_k filter state advances with the measured seat acceleration
         self.fallback.take_in(seat_acc)
-        self._t = float(t)
         self.solve_times.append(time.perf_counter() - start)
         return a
 
@@ -248,7 +247,7 @@ class MPC(Controller):
         forces = np.asarray(forces, dtype=float).copy()
         if self.estimator is not None:
             # across the latency the old force acts, then the new one
-            self.estimator.predict_split(self._a, forces, self.latency, self._road_now(self._t))
+            self.estimator.predict_split(self._a, forces, self.latency, self._u)
         self._a = forces
 
     def estimate(self) -> dict[str, float] | None:
