@@ -26,7 +26,6 @@ Feedforward gains
 
 from __future__ import annotations
 
-import math
 import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -36,6 +35,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from suspension import TruckModel, defaults
+from suspension.checks import is_number
 from suspension.linear import state_names
 
 from .base import Controller, check_sample_time
@@ -235,8 +235,7 @@ class PreviewEstimator:
 
 def _preview_samples(preview_time: float, sample_time: float) -> int:
     """``preview_time`` in whole samples, or a ValueError naming it."""
-    real = isinstance(preview_time, numbers.Real) and not isinstance(preview_time, bool)
-    if not (real and math.isfinite(preview_time) and preview_time > 0):
+    if not (is_number(preview_time) and preview_time > 0):
         raise ValueError(f"preview_time must be a finite number > 0 s, got {preview_time!r}")
     n = int(round(preview_time / sample_time))
     if n < 1 or abs(n * sample_time - preview_time) > 1e-9 * max(1.0, preview_time):

@@ -43,13 +43,13 @@ limit |x*| earlier (:attr:`SunkEquilibrium.deflection` gives it).
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 from scipy.optimize import fsolve
 
+from .checks import is_number
 from .equations import DEFAULT_ACTUATORS, PNEUMATIC_ELEMENTS, TruckEquations
 from .parameters import TruckParameters
 from .state_space import eliminate_constraint
@@ -66,8 +66,7 @@ GYRATION_RADIUS = math.sqrt(TruckParameters().I7 / TruckParameters().m7)
 
 def _check_mass(mass, name: str) -> float:
     lo, hi = PAYLOAD_RANGE
-    ok = isinstance(mass, numbers.Real) and not isinstance(mass, bool) and math.isfinite(mass)
-    if not ok or not lo <= mass <= hi:
+    if not (is_number(mass) and lo <= mass <= hi):
         raise ValueError(
             f"{name} must be a payload in [{lo:g}, {hi:g}] kg (the empty loading area, "
             f"an assumption, to the paper's load), got {mass!r}"

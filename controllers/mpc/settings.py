@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
 from suspension import defaults
+from suspension.checks import is_number
 
 from ..cost import RideWeights
 
@@ -40,12 +40,7 @@ def _is_integer(value: object) -> bool:
 
 
 def _is_positive(value: object) -> bool:
-    return (
-        isinstance(value, (int, float))
-        and not isinstance(value, bool)
-        and math.isfinite(value)
-        and value > 0
-    )
+    return is_number(value) and value > 0
 
 
 @dataclass(frozen=True)

@@ -8,11 +8,10 @@ runs on a cluster.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from controllers import CONTROLLERS, DEFAULT_WEIGHTS
+from suspension.checks import is_number as _is_number
 
 from ..plan import PlanError, check_run_plan
 from ..realism import MODES, conditions_for
@@ -21,10 +20,6 @@ from .spec import ENGINES, RUN_KEYS, SAMPLING_METHODS, Axis, StudyError
 from .worker import truck_parameters
 
 _SAMPLING_KEYS = ("method", "samples", "seed")
-
-
-def _is_number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def controller_names(names, where: str) -> tuple[str, ...]:
