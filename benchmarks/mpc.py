@@ -14,7 +14,8 @@ is only penalised.
     python benchmarks/mpc.py [--road bump] [--t-end 2.5] [--t-end-ipopt 0.3] [--no-do-mpc]
 
 The compiled rows build their C library once per machine (cached; see
-:mod:`controllers.mpc.compiled`): a first run spends 5–30 s building.
+:mod:`controllers.mpc.build`): a first run spends about 8 s on each; the
+last lines say whether it was built or found in the cache.
 
 do-mpc's IPOPT takes seconds per step once the bump is in the horizon: its row
 alone can run for many minutes.
@@ -264,15 +265,15 @@ def main() -> None:
             ),
             args.t_end,
         ),
-        # the whole SQP step as compiled C (OSQP: CasADi's generated HPIPM does not converge)
+        # the whole RTI step as compiled C, HPIPM's solve included: what make_controller uses
         (
-            "compiled RTI (C, OSQP)",
+            "compiled RTI (C, HPIPM)",
             lambda: MPC(
                 model,
                 ExactRoad(road, model.wheelbase),
-                MPCSettings(backend="compiled", qp_solver="osqp", time_budget=None),
+                MPCSettings(backend="compiled", time_budget=None),
             ),
-            args.t_end_ipopt,
+            args.t_end,
         ),
         (
             "this toolkit (converged)",
@@ -289,13 +290,17 @@ def main() -> None:
     ]
     if args.no_do_mpc:
         rows = rows[:-1]
-    base = None
+    base, builds = None, []
     for label, build, t_end in rows:
         try:
             controller = build()
         except ImportError:
             print(f"{label:<28}  skipped: do-mpc is not installed (pip install do-mpc)")
             continue
+        info = getattr(controller, "build_info", None)
+        if info is not None:
+            how = "from the cache" if info.cached else f"built in {info.build_s:.1f} s"
+            builds.append(f"{label}: C library {how} ({info.path.name})")
         # a_w of the whole run (no lead-in skipped): the IPOPT rows are short
         run = run_closed_loop(model, road, controller, t_end, formulation="state-space", skip=0.0)
         timing = controller.timing()
@@ -309,6 +314,7 @@ def main() -> None:
             flush=True,
         )
     print("a_w compares only between rows of equal duration.")
+    print(*builds, sep="\n")
 
 
 if __name__ == "__main__":

@@ -100,6 +100,17 @@ class ExtendedKalmanFilter:
             self._steps[key] = ca.Function("ekf_step", [x, a, u], [xn, ca.jacobian(xn, x)])
         return self._steps[key]
 
+    def prepare(self, latency: float = 0.0) -> None:
+        """Build the prediction steps a loop with ``latency`` uses, before it starts.
+
+        They are built on first use otherwise, in the first sample (some
+        10 ms: a deadline miss that no real controller, set up before the
+        drive, would have).
+        """
+        for duration in {latency, self.sample_time - latency, self.sample_time}:
+            if duration > 0:
+                self._step(duration)
+
     def reset(self) -> None:
         """Start at rest with a small uncertainty (the truck starts at equilibrium)."""
         self.x = np.zeros(len(self.names))

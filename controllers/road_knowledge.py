@@ -83,6 +83,8 @@ class MeasuredRoad(RoadKnowledge):
         self.wheelbase = _length("wheelbase", wheelbase)
         self.look_ahead = _length("look_ahead", look_ahead, allow_zero=True)
         self.smoothing = _length("smoothing", smoothing)
+        # the moving average's sample points, relative to the query
+        self._offsets = np.linspace(-smoothing / 2, smoothing / 2, 9)
         self.reset()
 
     def reset(self) -> None:
@@ -109,9 +111,7 @@ class MeasuredRoad(RoadKnowledge):
 
     def _height(self, x: np.ndarray) -> np.ndarray:
         """Moving average over the smoothing window of the piecewise-linear profile."""
-        half = self.smoothing / 2
-        offsets = np.linspace(-half, half, 9)
-        xs = np.clip(x[:, None] + offsets[None, :], None, self._reach)
+        xs = np.clip(x[:, None] + self._offsets[None, :], None, self._reach)
         z = np.interp(xs, self._x, self._z, left=0.0)
         z = np.where(xs < 0, 0.0, z)
         return z.mean(axis=1)
@@ -123,10 +123,11 @@ class MeasuredRoad(RoadKnowledge):
         front = self.speed * t
         out = np.empty((t.size, 4))
         half = self.smoothing / 2
-        for col, x in ((0, front - self.wheelbase), (1, front)):
-            out[:, col] = self._height(x)
-            slope = (self._height(x + half) - self._height(x - half)) / self.smoothing
-            # beyond what was measured the road is held flat
-            slope[x > self._reach] = 0.0
-            out[:, col + 2] = self.speed * slope
+        x = np.stack([front - self.wheelbase, front])  # rear, front
+        # heights at the wheels and half a window either side, in one evaluation
+        z = self._height(np.concatenate([x, x + half, x - half]).ravel()).reshape(3, 2, -1)
+        slope = (z[1] - z[2]) / self.smoothing
+        slope[x > self._reach] = 0.0  # beyond what was measured the road is held flat
+        out[:, :2] = z[0].T
+        out[:, 2:] = self.speed * slope.T
         return out

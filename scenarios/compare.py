@@ -144,12 +144,13 @@ def relative_change(value: float, reference: float, noise: float = NOISE_A_W) ->
 
 def scorecard_table(runs: dict[str, ClosedLoopResult], reference: str | None = "passive") -> Table:
     """The scorecards as a :class:`~suspension.tables.Table`, with the a_w change
-    against ``reference``, tyre tension ("lift-off"), the saturated share and the
-    fallback count; a travel beyond its limit is marked with "!"."""
+    against ``reference``, tyre tension ("lift-off"), the saturated share, the
+    fallback count and the updates past the deadline ("late", for controllers
+    that time theirs); a travel beyond its limit is marked with "!"."""
     heads = (
         ["controller"]
         + [h for _, h, _, _ in TABLE_COLUMNS]
-        + ["Δa_w", "lift-off", "sat %", "fallback"]
+        + ["Δa_w", "lift-off", "sat %", "fallback", "late"]
     )
     table = Table(heads, align_first_left=True)
     ref = runs.get(reference) if reference else None
@@ -166,6 +167,8 @@ def scorecard_table(runs: dict[str, ClosedLoopResult], reference: str | None = "
         )
         row.append(f"{100 * run.saturated_fraction:.1f}")
         row.append(str(len(run.events)))
+        late = run.solve_times.get("deadline_misses")
+        row.append("—" if late is None else str(late))
         table.add(row)
     return table
 

@@ -7,14 +7,16 @@ import numpy as np
 import pytest
 
 from controllers import MPC, ExactRoad, MPCSettings
-from controllers.mpc import compiled
+from controllers.mpc import build
+from controllers.mpc.build import with_hpipm_defaults
 from scenarios.closed_loop import run_closed_loop
+from suspension.codegen.compiler import CompilationFailed
 from suspension.roads import CosineBump
 
 BUMP = CosineBump(height=0.08, length=3.0, start=0.3, speed=20.0)
 HAS_CC = any(shutil.which(c) for c in ("cc", "gcc", "clang"))
-# osqp: CasADi's generated HPIPM does not converge; tolerances tight enough to compare
-COMPILED = MPCSettings(backend="compiled", qp_solver="osqp", time_budget=None)
+# the whole step in C, HPIPM included (what make_controller uses)
+COMPILED = MPCSettings(backend="compiled", time_budget=None)
 # compiled QP assembly, the interpreted HPIPM of the default path
 MIXED = MPCSettings(backend="mixed", time_budget=None)
 
@@ -23,20 +25,20 @@ MIXED = MPCSettings(backend="mixed", time_budget=None)
 def cache(tmp_path_factory):
     path = tmp_path_factory.mktemp("mpc-cache")
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv(compiled.CACHE_ENV, str(path))
+        mp.setenv(build.CACHE_ENV, str(path))
         yield path
 
 
 def test_default_deadline_is_the_sample_time_less_the_margin(model):
-    # counted by default, enforced when asked ("auto": the same deadline)
+    # enforced by default; None counts misses against the same deadline without enforcing
     c = MPC(model, ExactRoad(BUMP, model.wheelbase))
-    assert c.deadline is None and c.nominal_deadline == pytest.approx(0.8 * c.sample_time)
-    auto = MPC(model, None, MPCSettings(time_budget="auto"))
-    assert auto.deadline == pytest.approx(0.8 * auto.sample_time) == auto.nominal_deadline
+    assert c.deadline == pytest.approx(0.8 * c.sample_time) == c.nominal_deadline
+    off = MPC(model, None, MPCSettings(time_budget=None))
+    assert off.deadline is None and off.nominal_deadline == pytest.approx(0.8 * off.sample_time)
 
 
 def test_misses_are_counted_without_enforcing(model):
-    c = MPC(model, ExactRoad(BUMP, model.wheelbase))
+    c = MPC(model, ExactRoad(BUMP, model.wheelbase), MPCSettings(time_budget=None))
     real, calls = c.sqp.solve, [0]
 
     def slow(it, R):
@@ -73,12 +75,12 @@ def test_an_injected_slow_solve_trips_the_deadline_and_the_fallback(model):
 @pytest.mark.skipif(not HAS_CC, reason="no C compiler")
 def test_compiled_and_python_give_the_same_forces_and_the_build_is_cached(model, cache):
     road = ExactRoad(BUMP, model.wheelbase)
-    builds = compiled.BUILDS["count"]
+    builds = build.BUILDS["count"]
     fast = MPC(model, road, COMPILED)
-    assert fast.backend == "compiled" and compiled.BUILDS["count"] == builds + 1
+    assert fast.backend == "compiled" and build.BUILDS["count"] == builds + 1
     assert fast.build_info.path.parent == cache and not fast.build_info.cached
     again = MPC(model, road, COMPILED)  # same model and settings: no compilation
-    assert again.build_info.cached and compiled.BUILDS["count"] == builds + 1
+    assert again.build_info.cached and build.BUILDS["count"] == builds + 1
     assert again.build_info.path == fast.build_info.path
     slow = MPC(model, road, COMPILED.replace(backend="python"))
     runs = [
@@ -87,19 +89,56 @@ def test_compiled_and_python_give_the_same_forces_and_the_build_is_cached(model,
     ]
     a, b = (r.result.actuator_forces for r in runs)
     assert np.max(np.abs(a)) > 1e3  # the bump is in the horizon
-    assert np.max(np.abs(a - b)) < 1e-3 * np.max(np.abs(b))
-    assert not again.events  # slow updates are counted as misses, not enforced
+    # the same Newton step and the same HPIPM (its generated C): equal to rounding
+    assert np.max(np.abs(a - b)) < 1e-6 * np.max(np.abs(b))
+    assert not again.events and again.iterations == slow.iterations
+
+
+@pytest.mark.skipif(not HAS_CC, reason="no C compiler")
+def test_a_failed_compiled_solve_falls_back(model, cache):
+    c = MPC(model, ExactRoad(BUMP, model.wheelbase), COMPILED)
+    real = c.problem.road_parameters
+
+    def broken(knowledge, t, preview):  # a road the QP cannot be solved for
+        R = real(knowledge, t, preview)
+        return R * np.nan if 0.1 <= t < 0.16 else R
+
+    c.problem.road_parameters = broken
+    run = run_closed_loop(model, BUMP, c, 0.4, formulation="state-space", skip=0.0)
+    assert [e.action for e in c.events] == ["shifted plan"] * 3
+    assert all("compiled" in e.reason for e in c.events)
+    assert np.all(np.isfinite(run.result.actuator_forces))
+
+
+def test_hpipm_defaults_are_set_before_casadis_options():
+    block = "  p.hpipm_options.mu0 = 100.;\n  p.hpipm_options.mode = 3;\n"
+    source = f"void f() {{\n{block}}}\nd_ocp_qp_ipm_solve(&qp, &sol, &arg, &ws);\n"
+    fixed = with_hpipm_defaults(source)
+    call = "d_ocp_qp_ipm_arg_set_default((enum hpipm_mode) 3, &p.hpipm_options);\n"
+    # the defaults of the block's own mode, then CasADi's assignments unchanged
+    assert fixed.index(call) < fixed.index(block) and fixed.count("set_default") == 1
+    assert (
+        "".join(
+            line
+            for line in fixed.splitlines(True)
+            if "set_default" not in line and "defaults first" not in line
+        )
+        == source
+    )
+    assert with_hpipm_defaults("no solver here") == "no solver here"
+    with pytest.raises(CompilationFailed, match="HPIPM"):
+        with_hpipm_defaults("d_ocp_qp_ipm_solve(&qp); /* options elsewhere */")
 
 
 @pytest.mark.skipif(not HAS_CC, reason="no C compiler")
 def test_mixed_gives_the_python_paths_forces_and_its_build_is_cached(model, cache):
     road = ExactRoad(BUMP, model.wheelbase)
-    builds = compiled.BUILDS["count"]
+    builds = build.BUILDS["count"]
     fast = MPC(model, road, MIXED)
-    assert fast.backend == "mixed" and compiled.BUILDS["count"] == builds + 1
+    assert fast.backend == "mixed" and build.BUILDS["count"] == builds + 1
     assert fast.build_info.path.parent == cache and not fast.build_info.cached
     again = MPC(model, road, MIXED)  # same model and settings: no compilation
-    assert again.build_info.cached and compiled.BUILDS["count"] == builds + 1
+    assert again.build_info.cached and build.BUILDS["count"] == builds + 1
     assert again.build_info.path == fast.build_info.path
     slow = MPC(model, road, MIXED.replace(backend="python"))
     runs = [
@@ -116,7 +155,7 @@ def test_mixed_gives_the_python_paths_forces_and_its_build_is_cached(model, cach
 def test_no_compiler_falls_back_with_one_line(model, tmp_path, monkeypatch):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     monkeypatch.setenv("PATH", str(tmp_path / "empty"))
-    monkeypatch.setenv(compiled.CACHE_ENV, str(tmp_path / "cache"))
+    monkeypatch.setenv(build.CACHE_ENV, str(tmp_path / "cache"))
     with pytest.warns(UserWarning) as record:
         c = MPC(model, ExactRoad(BUMP, model.wheelbase), COMPILED)
     assert c.backend == "python" and c.build_info is None
@@ -130,7 +169,5 @@ def test_no_compiler_falls_back_with_one_line(model, tmp_path, monkeypatch):
 def test_bad_backend_settings_name_the_parameter():
     with pytest.raises(ValueError, match="backend"):
         MPCSettings(backend="fortran")
-    with pytest.raises(ValueError, match="backend 'compiled' needs qp_solver"):
-        MPCSettings(backend="compiled")
     with pytest.raises(ValueError, match="time_budget"):
         MPCSettings(time_budget="soon")

@@ -12,11 +12,17 @@ The package is split by responsibility:
 :mod:`~controllers.mpc.qp`
     :class:`GaussNewtonSQP`: scaling, bounds, the structured QP and the SQP
     steps with the collocation states eliminated stage by stage.
-:mod:`~controllers.mpc.mixed`
-    :class:`~controllers.mpc.mixed.MixedSQP` (``backend="mixed"``): the
-    linearisation, elimination and QP assembly as one compiled C function,
-    the same HPIPM; :mod:`~controllers.mpc.compiled` the whole step in C and
-    the on-disk cache of the libraries.
+:mod:`~controllers.mpc.stage_qp`
+    The QP of one SQP step as one CasADi graph (stage linearisation, block
+    elimination of the collocation states, scaled QP assembly), for C.
+:mod:`~controllers.mpc.compiled`
+    :class:`~controllers.mpc.compiled.CompiledSQP` (``backend="compiled"``,
+    what :func:`~controllers.factory.make_controller` uses): the whole RTI
+    step, HPIPM's solve included, as one compiled C function;
+    :mod:`~controllers.mpc.mixed` (``backend="mixed"``) the same graph with
+    the QP solved by the interpreted HPIPM.
+:mod:`~controllers.mpc.build`
+    Generating, compiling and caching those libraries on disk.
 :mod:`~controllers.mpc.controller`
     :class:`MPC`: the sampled controller (warm start, road preview, fallback
     to the LQR, timing and events).

@@ -8,8 +8,10 @@ applies the shifted previous plan; when that plan is used up, the LQR of the
 same ride cost takes over until a solve succeeds.  Every such step is
 recorded in ``events``.  The whole update (estimate, warm start, solve) is
 timed (``solve_times``) and counted in ``deadline_misses`` when it overruns
-the sample time less a margin; with ``settings.time_budget`` that deadline
-is enforced: an overrun is treated as a failed solve.
+the sample time less a margin.  That deadline is enforced by default
+(``settings.time_budget="auto"``): a late update is treated as a failed
+solve, so the truck gets the fallback's force, as a real-time controller
+would apply it when its solver overran.
 """
 
 from __future__ import annotations
@@ -72,7 +74,7 @@ class MPC(Controller):
     build_info : BuildInfo or None
         How the compiled library was obtained (path, cached, build time).
     deadline : float or None
-        The enforced update deadline (s), None for none (the default).
+        The enforced update deadline (s); None when ``settings.time_budget`` is None.
     nominal_deadline : float
         The deadline misses are counted against: the enforced one, else the
         sample time less the margin.
@@ -137,6 +139,8 @@ class MPC(Controller):
 
     def _warm_up(self) -> None:
         """One untimed solve at rest: first-call costs (allocation) are not a deadline miss."""
+        if self.estimator is not None:
+            self.estimator.prepare(self.latency)
         dm = self.problem.dims
         try:
             self.sqp.solve(Iterate.zeros(dm), np.zeros((4, dm.N * (dm.d + 1))))

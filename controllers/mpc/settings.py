@@ -23,11 +23,12 @@ MODES = ("rti", "converged")
 PREDICTIONS = ("nonlinear", "linear")
 #: ``"python"``: NumPy elimination, HPIPM through CasADi; ``"mixed"``: the stage
 #: linearisation, elimination and QP assembly as compiled C, HPIPM through CasADi
-#: (:mod:`~controllers.mpc.mixed`); ``"compiled"``: the whole SQP step as compiled C
-#: (:mod:`~controllers.mpc.compiled`, experimental).
+#: (:mod:`~controllers.mpc.mixed`); ``"compiled"``: the whole SQP step, QP solve
+#: included, as compiled C (:mod:`~controllers.mpc.compiled`).
 BACKENDS = ("python", "mixed", "compiled")
-#: QP solvers whose generated C works (CasADi 3.8.2's HPIPM C does not converge).
-COMPILED_QP_SOLVERS = ("osqp", "qrqp")
+#: The backend :func:`~controllers.factory.make_controller` (and so ``compare`` and the
+#: studies) gives the MPC.
+FACTORY_BACKEND = "compiled"
 #: Share of the sample time kept free of the controller update by the default
 #: deadline: the budget is (1 − margin) · sample time, 16 ms at 50 Hz.
 DEADLINE_MARGIN = 0.2
@@ -78,16 +79,16 @@ class MPCSettings:
         Compile the stage linearisation to C.
     time_budget : float, None or "auto"
         Enforced deadline (s, > 0) of the whole controller update (estimate,
-        warm start, solve): a slower update applies the fallback (the shifted
-        plan, then the LQR), as a failed solve does.  ``"auto"``: the sample
-        time less :data:`DEADLINE_MARGIN` of it.  None (default): nothing is
-        enforced, so closed loops do not depend on the machine's load; the
-        updates over the ``"auto"`` deadline are still counted in
-        ``MPC.timing()["deadline_misses"]`` either way.
+        warm start, solve): a slower update is not used; the fallback (the
+        shifted plan, then the LQR) acts instead, as after a failed solve, and
+        the miss is counted (``MPC.timing()["deadline_misses"]``) and logged
+        as an event.  ``"auto"`` (default): the sample time less
+        :data:`DEADLINE_MARGIN` of it.  None: nothing is enforced (the
+        updates over the ``"auto"`` deadline are still counted), for runs
+        that must not depend on the machine's load, such as ideal mode.
     backend : str
-        One of :data:`BACKENDS`; ``"compiled"`` needs a ``qp_solver`` in
-        :data:`COMPILED_QP_SOLVERS`.  ``"mixed"`` and ``"compiled"`` fall back
-        to ``"python"``, with a one-line warning, where no C compiler exists.
+        One of :data:`BACKENDS`.  ``"mixed"`` and ``"compiled"`` fall back to
+        ``"python"``, with a one-line warning, where no C compiler exists.
     prediction : str
         One of :data:`PREDICTIONS`: ``"nonlinear"``, the plant's own equations;
         ``"linear"``, their linearisation at rest (the same OCP, solver, cost
@@ -106,7 +107,7 @@ class MPCSettings:
     max_iter: int = 10
     tol: float = 1e-6
     jit: bool = False
-    time_budget: float | str | None = None
+    time_budget: float | str | None = "auto"
     prediction: str = "nonlinear"
     backend: str = "python"
 
@@ -146,11 +147,6 @@ class MPCSettings:
             raise ValueError(
                 'time_budget must be None, "auto" or a finite number > 0 s, '
                 f"got {self.time_budget!r}"
-            )
-        if self.backend == "compiled" and self.qp_solver not in COMPILED_QP_SOLVERS:
-            raise ValueError(
-                f"backend 'compiled' needs qp_solver in {COMPILED_QP_SOLVERS} (CasADi's "
-                f"generated HPIPM code does not converge on this QP), got {self.qp_solver!r}"
             )
 
     def deadline(self, sample_time: float) -> float | None:
