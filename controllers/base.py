@@ -122,13 +122,14 @@ class Controller(ABC):
         return None
 
     def timing(self) -> dict[str, float]:
-        """Median, 95th percentile and maximum of ``solve_times`` (s); empty if none."""
+        """Median, 95th and 99th percentile and maximum of ``solve_times`` (s); empty if none."""
         t = np.asarray(self.solve_times)
         if t.size == 0:
             return {}
         return {
             "median": float(np.median(t)),
             "p95": float(np.percentile(t, 95)),
+            "p99": float(np.percentile(t, 99)),
             "max": float(t.max()),
         }
 

@@ -36,7 +36,7 @@ class ClosedLoopResult:
     controller_time_s: float  # total time spent in the controller's update
     wall_s: float  # the whole run
     events: list[ControllerEvent]  # samples where the controller fell back, and why
-    solve_times: dict  # median / p95 / max solve time (s) of optimising controllers
+    solve_times: dict  # median / p95 / p99 / max update time (s), deadline misses (MPC)
     skip: float = 0.0  # seconds left out of the scores
     conditions: dict = field(default_factory=dict)  # mode, latency, actuator, sensors, preview
     estimation_error_rms: dict | None = None  # state -> RMS of estimate − truth over the scores

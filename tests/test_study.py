@@ -96,6 +96,16 @@ def test_study_rows_are_the_closed_loops_they_describe(tiny_serial):
     assert row["a_w"] == pytest.approx(by_hand.a_w, rel=1e-9)
     assert res.groupby("road.seed")["a_w"].nunique().min() == 2  # two controllers per road
     assert res[res["controller"] == "passive"]["a_w"].nunique() == 3  # three roads
+    # only controllers that time their updates against a deadline report misses
+    assert res["deadline_misses"].isna().all()
+
+
+def test_an_mpc_row_reports_its_deadline_misses_and_p99(tmp_path):
+    spec = {**TINY, "controllers": ["mpc"], "run": {"duration": 0.6}, "axes": {"road.seed": [0]}}
+    res = Study(study_from_dict(spec, "mpc"), tmp_path).run(executor="serial", progress=False)
+    (row,) = res.results.to_dict("records")
+    assert row["error"] == "" and row["deadline_misses"] >= 0
+    assert 0 < row["solve_p99_s"] < 1.0  # seconds, of the whole update
 
 
 def test_dask_local_cluster_gives_the_serial_results(tmp_path, tiny_serial):

@@ -158,9 +158,13 @@ def run_task(task: dict) -> dict:
             skip=defaults.scoring_skip(duration, run.get("skip", scenario.skip)),
         )
         row.update(result.scorecard.as_dict())
+        misses = result.solve_times.get("deadline_misses")
         row.update(
             saturated_fraction=result.saturated_fraction,
             fallback_steps=len(result.events),
+            # updates past the deadline, for controllers that time theirs (NaN: none)
+            deadline_misses=math.nan if misses is None else float(misses),
+            solve_p99_s=result.solve_times.get("p99", math.nan),
             error="",
         )
     except Exception as exc:  # a failing run is recorded, the study goes on
@@ -168,6 +172,8 @@ def run_task(task: dict) -> dict:
         row.update(
             saturated_fraction=math.nan,
             fallback_steps=0,
+            deadline_misses=math.nan,
+            solve_p99_s=math.nan,
             error=f"{type(exc).__name__}: {exc}"[:2000],
         )
         row["traceback"] = traceback.format_exc(limit=5)[-4000:]
