@@ -16,10 +16,12 @@ from .hinf import HINF_WEIGHTS, HInfinity
 from .lqg import LQG
 from .lqr import LQR
 from .mpc import MPC, MPC_WEIGHTS, MPCSettings
+from .mpc.settings import FACTORY_BACKEND
 from .preview_lq import PREVIEW_SENSORS, LQPreview
 from .road_knowledge import ExactRoad, MeasuredRoad, RoadKnowledge
 from .road_model import RoadDisturbance
-from .robust import PAYLOAD_CONTROLLERS, payload_controller
+from .robust import PAYLOAD_CONTROLLERS, paper_truck, payload_controller
+from .robust_hinf import ROBUST_HINF_CONTROLLERS, robust_hinf_controller
 
 CONTROLLERS = (
     "passive",
@@ -33,7 +35,12 @@ CONTROLLERS = (
     "mpc-no-preview",
     "linear-mpc",
     *PAYLOAD_CONTROLLERS,
+    *ROBUST_HINF_CONTROLLERS,
+    "mpc-nominal",
+    "lq-preview-nominal",
 )
+#: Designs for the paper's full truck whatever the truck carries, by the design they are.
+NOMINAL_DESIGNS = {"mpc-nominal": "mpc", "lq-preview-nominal": "lq-preview"}
 #: Sensors of the road under each wheel: what "lqr-road" knows of the road.
 ROAD_SENSORS = ("u_rear", "u_front")
 #: Sample times of the default designs (s): the MPCs at 50 Hz, the others at 100 Hz.
@@ -41,6 +48,7 @@ DEFAULT_SAMPLE_TIMES = {
     "mpc": defaults.MPC_SAMPLE_TIME,
     "mpc-no-preview": defaults.MPC_SAMPLE_TIME,
     "linear-mpc": defaults.MPC_SAMPLE_TIME,
+    "mpc-nominal": defaults.MPC_SAMPLE_TIME,
 }
 
 
@@ -55,8 +63,12 @@ DEFAULT_WEIGHTS = {
     # the baselines of the MPC get its cost: what differs is only how they decide
     "lq-preview": MPC_WEIGHTS,
     "linear-mpc": MPC_WEIGHTS,
+    "mpc-nominal": MPC_WEIGHTS,
+    "lq-preview-nominal": MPC_WEIGHTS,
     # the payload designs are the LQG with other gains: its weights
     **{name: LQG.DEFAULT_WEIGHTS for name in PAYLOAD_CONTROLLERS},
+    # the payload H-infinity designs are H-infinity on other plants: its weights
+    **{name: HINF_WEIGHTS for name in ROBUST_HINF_CONTROLLERS},
 }
 
 
@@ -100,6 +112,20 @@ def make_controller(
     predict across its latency, and the linear designs include the
     actuator lag.  With ``sensors`` H-infinity is designed for the sampled
     loop (in the w-plane), without them for the continuous one.
+
+    The payload designs: ``lqg-nominal``, ``-robust``, ``-scheduled``
+    (:mod:`controllers.robust`); ``hinf-nominal``, the H-infinity design for
+    the paper's full truck whatever ``model`` carries (plain ``hinf`` designs
+    for ``model`` itself), and ``hinf-robust``, robustly stable over the
+    payload range (:mod:`controllers.robust_hinf`); ``mpc-nominal`` and
+    ``lq-preview-nominal``, those designs for the paper's full truck
+    whatever ``model`` carries (plain ``mpc`` and ``lq-preview`` design for
+    ``model``: the payload taken as known).
+
+    The MPC enforces its deadline (the sample time less a margin: a late
+    update gets the fallback's force) when it reads sensors; without them
+    (ideal) it only counts the misses, so ideal scores do not depend on the
+    machine's load.
     """
     key = str(name).strip().lower()
     if key not in CONTROLLERS:
@@ -111,6 +137,12 @@ def make_controller(
     if actuation is not None and not isinstance(actuation, Actuation):
         raise TypeError(f"actuation must be an Actuation or None, got {type(actuation).__name__}")
     check_number("preview_m", preview_m, "m", low=0.0, allow_none=True)
+    realism = dict(sensors=sensors, preview_m=preview_m, actuation=actuation)
+    if key in NOMINAL_DESIGNS:  # the same design, made for the full truck
+        args = (sample_time, road, force_limit, weights, disturbance)
+        c = make_controller(NOMINAL_DESIGNS[key], paper_truck(model), *args, **realism)
+        c.name = key
+        return c
     weights = DEFAULT_WEIGHTS.get(key) if weights is None else weights
     if sample_time is None:
         sample_time = DEFAULT_SAMPLE_TIMES.get(key, defaults.SAMPLE_TIME)
@@ -146,7 +178,7 @@ def _noise(sensors: SensorSet, names, key: str) -> dict[str, float]:
 
 
 def _make_linear(key, model, weights, sample_time, road, disturbance, sensors, latency, tau):
-    """LQR, LQR with the road, LQG and H-infinity."""
+    """LQR, LQR with the road, LQG, H-infinity and their payload designs."""
     if key == "lqr" and sensors is None:
         return LQR(model, weights, sample_time=sample_time)
     if disturbance is None:
@@ -165,15 +197,17 @@ def _make_linear(key, model, weights, sample_time, road, disturbance, sensors, l
         c = LQG(model, weights, names, noise, disturbance, sample_time, latency, tau)
         c.name = key
         return c
-    return HInfinity(
-        model,
-        weights,
+    options = dict(
+        weights=weights,
         noise=noise,
         road=disturbance,
         sample_time=sample_time,
         actuator_tau=tau,
         sampled=sensors is not None,  # realistic: designed for the sampled loop
     )
+    if key in ROBUST_HINF_CONTROLLERS:  # the full truck's design, or robust to the payload
+        return robust_hinf_controller(key, model, **options)
+    return HInfinity(model, **options)
 
 
 def _road_knowledge(key, model, road, preview_m) -> tuple[RoadKnowledge | None, bool]:
@@ -189,8 +223,15 @@ def _road_knowledge(key, model, road, preview_m) -> tuple[RoadKnowledge | None, 
 def _make_mpc(key, model, sample_time, road, force_limit, weights, sensors, preview_m, latency):
     limit = {} if force_limit is None else {"force_limit": force_limit}
     prediction = "linear" if key == "linear-mpc" else "nonlinear"
-    # the compiled QP assembly where a C compiler exists (built once, cached on disk)
-    settings = MPCSettings(weights=weights, prediction=prediction, backend="mixed", **limit)
+    # the compiled RTI step where a C compiler exists (built once, cached on disk)
+    settings = MPCSettings(
+        weights=weights,
+        prediction=prediction,
+        backend=FACTORY_BACKEND,
+        # realistic: a late update is not used; ideal: an ideal computer, misses only counted
+        time_budget="auto" if sensors is not None else None,
+        **limit,
+    )
     ekf = None
     if sensors is not None:
         sigma = sensors.design_sigma(EKF_SENSORS, f"controller {key!r}")

@@ -212,6 +212,20 @@ def _gains(parameters, actuators, weights, road, actuator_tau, kind: str) -> np.
     return multi_model_lqr(designs, PAYLOAD_GRID, objective=kind).K
 
 
+def paper_truck(model: TruckModel) -> TruckModel:
+    """``model``'s truck (actuators, F11 arm, tyre law) carrying the paper's 11 515 kg, levelled.
+
+    What a design "for the one nominal mass" is made on, whatever the truck
+    it then runs on carries.
+    """
+    return TruckModel(
+        with_payload(model.parameters, PAPER_PAYLOAD),
+        model.actuators,
+        f11_arm=model.f11_arm,
+        tyre_contact=model.tyre_contact,
+    )
+
+
 def with_gain(controller: LQG, K: np.ndarray, name: str) -> LQG:
     """``controller`` (an LQG) acting with gain ``K`` instead of its own, renamed."""
     controller.lqr = dataclasses.replace(controller.lqr, K=np.asarray(K, dtype=float))
@@ -252,8 +266,7 @@ def payload_controller(
     if key == "lqg-scheduled":
         gain = _gains(params, actuators, weights, road, tau, "schedule")(params.m7)
     elif key == "lqg-nominal":
-        full = TruckModel(with_payload(params, PAPER_PAYLOAD), actuators)
-        gain = lqr_design(full, weights, road, tau).K
+        gain = lqr_design(paper_truck(model), weights, road, tau).K
     else:
         gain = _gains(params, actuators, weights, road, tau, objective)
     return with_gain(controller, gain, key)

@@ -10,6 +10,7 @@ from controllers import MPC, ExactRoad, MPCSettings
 from controllers.mpc import build
 from controllers.mpc.build import with_hpipm_defaults
 from scenarios.closed_loop import run_closed_loop
+from scenarios.realism import IDEAL, REALISTIC
 from suspension.codegen.compiler import CompilationFailed
 from suspension.roads import CosineBump
 
@@ -35,6 +36,14 @@ def test_default_deadline_is_the_sample_time_less_the_margin(model):
     assert c.deadline == pytest.approx(0.8 * c.sample_time) == c.nominal_deadline
     off = MPC(model, None, MPCSettings(time_budget=None))
     assert off.deadline is None and off.nominal_deadline == pytest.approx(0.8 * off.sample_time)
+
+
+def test_realistic_mpc_enforces_the_deadline_and_ideal_only_counts(model):
+    # ideal mode assumes an ideal computer: its scores must not depend on the load
+    realistic = REALISTIC.controller("mpc", model, BUMP)
+    ideal = IDEAL.controller("mpc", model, BUMP)
+    assert realistic.deadline == pytest.approx(0.8 * realistic.sample_time)
+    assert ideal.deadline is None and ideal.nominal_deadline == realistic.deadline
 
 
 def test_misses_are_counted_without_enforcing(model):

@@ -11,8 +11,10 @@ from controllers.robust import (
     multi_model_lqr,
     payload_designs,
 )
+from scenarios.realism import REALISTIC
+from scenarios.roads import make_road
 from suspension import TruckModel, TruckParameters
-from suspension.payload import with_payload
+from suspension.payload import PAPER_PAYLOAD, with_payload
 
 WEIGHTS = LQG.DEFAULT_WEIGHTS
 
@@ -68,3 +70,16 @@ def test_payload_controllers_by_name_share_the_estimator_and_differ_in_gain():
     full = make_controller("lqg", TruckModel())
     np.testing.assert_allclose(nominal.lqr.K, full.lqr.K)
     assert not np.allclose(scheduled.lqr.K, nominal.lqr.K)
+
+
+@pytest.mark.parametrize("name", ["mpc-nominal", "lq-preview-nominal"])
+def test_nominal_preview_designs_are_made_for_the_full_truck(name):
+    empty = TruckModel(with_payload(None, 2500.0))
+    road = make_road("iso:C", speed=20.0, seed=0, length=300)
+    nominal = REALISTIC.controller(name, empty, road)
+    own = REALISTIC.controller(name.removesuffix("-nominal"), empty, road)
+    assert nominal.name == name and nominal.model.parameters.m7 == PAPER_PAYLOAD
+    assert own.model.parameters.m7 == 2500.0
+    # the same design otherwise: sensors and rate
+    assert nominal.measurements == own.measurements
+    assert nominal.sample_time == own.sample_time
