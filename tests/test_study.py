@@ -20,6 +20,7 @@ from scenarios.study import (
     study_from_dict,
     summarize,
 )
+from scenarios.study.report import _line_styles
 from scenarios.study.summary import interval
 from suspension import ISO8608Road, TruckModel
 
@@ -264,3 +265,9 @@ def test_a_run_repeated_across_another_design_s_weights_counts_once():
     assert passive["n"] == 3  # three distinct roads, not six rows
     lqr = s[(s["controller"] == "lqr") & (s["metric"] == "a_w")].iloc[0]
     assert lqr["n"] == 6 and lqr["ref_mean"] == pytest.approx(0.26)
+
+
+def test_every_controller_of_a_plot_gets_its_own_line():
+    # the default colour cycle repeats after ten: twelve controllers must still differ
+    styles = _line_styles([f"controller-{i}" for i in range(12)])
+    assert len(set(styles.values())) == 12

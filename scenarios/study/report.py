@@ -96,6 +96,20 @@ def _pareto_front(points: np.ndarray) -> np.ndarray:
     return np.array(front).reshape(-1, 2)
 
 
+def _line_styles(names: list[str]) -> dict[str, tuple[str, str, str]]:
+    """(colour, line style, marker) by controller: distinct for up to 40 controllers.
+
+    The ten default colours, then the same colours dashed with another
+    marker, and so on: the default cycle alone repeats after ten, and two
+    controllers would share a line.
+    """
+    colors = [f"C{i}" for i in range(10)]
+    variants = [("-", "o"), ("--", "s"), (":", "^"), ("-.", "D")]
+    return {
+        name: (colors[i % 10], *variants[(i // 10) % len(variants)]) for i, name in enumerate(names)
+    }
+
+
 def plot_sensitivity(results: pd.DataFrame, path=None, metric: str = "a_w"):
     """Mean and 95 % band of ``metric`` against every numeric swept parameter (or None).
 
@@ -122,12 +136,14 @@ def plot_sensitivity(results: pd.DataFrame, path=None, metric: str = "a_w"):
     fig, grid = new_figure(
         path, nrows=rows, ncols=cols, figsize=(5.2 * cols, 4.0 * rows), squeeze=False
     )
+    styles = _line_styles(list(dict.fromkeys(ok["controller"])))
     for ax, (axis, where, part) in zip(grid.ravel(), panels):
         summary = summarize(part, by=axis)
         for name, lines in summary[summary["metric"] == metric].groupby("controller", sort=False):
             lines = lines.sort_values(axis)
-            ax.plot(lines[axis], lines["mean"], "o-", label=name)
-            ax.fill_between(lines[axis], lines["ci_low"], lines["ci_high"], alpha=0.2)
+            color, line, marker = styles[name]
+            ax.plot(lines[axis], lines["mean"], ls=line, marker=marker, color=color, label=name)
+            ax.fill_between(lines[axis], lines["ci_low"], lines["ci_high"], color=color, alpha=0.15)
         ax.set_xlabel(axis)
         ax.set_ylabel(METRICS.get(metric, metric))
         ax.set_title(f"{metric} against {axis}" + (f" ({where})" if where else ""), fontsize=9)
