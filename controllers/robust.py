@@ -40,7 +40,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from scipy.optimize import minimize
 
 from suspension import TruckModel, TruckParameters
-from suspension.payload import PAPER_PAYLOAD, PAYLOAD_RANGE, with_payload
+from suspension.payload import PAPER_PAYLOAD, PAYLOAD_RANGE, levelled_parameters, with_payload
 
 from .cost import RideWeights
 from .lqg import LQG
@@ -180,8 +180,9 @@ def payload_designs(
     payloads: Sequence[float] = PAYLOAD_GRID,
 ) -> list[LQRDesign]:
     """Each payload's own LQR on ``parameters`` (levelled; the other values kept)."""
+    base = levelled_parameters(parameters)
     return [
-        lqr_design(TruckModel(with_payload(parameters, m), actuators), weights, road, actuator_tau)
+        lqr_design(TruckModel(with_payload(base, m), actuators), weights, road, actuator_tau)
         for m in payloads
     ]
 
@@ -216,10 +217,10 @@ def paper_truck(model: TruckModel) -> TruckModel:
     """``model``'s truck (actuators, F11 arm, tyre law) carrying the paper's 11 515 kg, levelled.
 
     What a design "for the one nominal mass" is made on, whatever the truck
-    it then runs on carries.
+    it then runs on carries, and whether or not it levels its load.
     """
     return TruckModel(
-        with_payload(model.parameters, PAPER_PAYLOAD),
+        with_payload(levelled_parameters(model.parameters), PAPER_PAYLOAD),
         model.actuators,
         f11_arm=model.f11_arm,
         tyre_contact=model.tyre_contact,
@@ -261,7 +262,9 @@ def payload_controller(
     road, tau = lqg_options.get("road"), lqg_options.get("actuator_tau", 0.0)
     design_model = model
     if estimator_payload is not None:
-        design_model = TruckModel(with_payload(params, estimator_payload), actuators)
+        design_model = TruckModel(
+            with_payload(levelled_parameters(params), estimator_payload), actuators
+        )
     controller = LQG(design_model, weights, **lqg_options)
     if key == "lqg-scheduled":
         gain = _gains(params, actuators, weights, road, tau, "schedule")(params.m7)

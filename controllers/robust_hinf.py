@@ -45,7 +45,7 @@ import numpy as np
 
 from suspension import TruckModel, defaults
 from suspension.checks import check_number, is_number
-from suspension.payload import PAPER_PAYLOAD, PAYLOAD_RANGE, with_payload
+from suspension.payload import PAPER_PAYLOAD, PAYLOAD_RANGE, levelled_parameters, with_payload
 
 from .cost import RideWeights
 from .estimation import DEFAULT_SENSORS, sensor_noise
@@ -223,10 +223,13 @@ def _loop_plant(model: TruckModel, options: dict) -> control.StateSpace:
 
 
 @functools.lru_cache(maxsize=8)
-def _design(parameters, actuators, payloads, nominal, order, **options):
+def _design(parameters, actuators, f11_arm, tyre_contact, payloads, nominal, order, **options):
     """(cover, design, the cover's plants): built once per truck and options (all hashable)."""
     plants = tuple(
-        _loop_plant(TruckModel(with_payload(parameters, m), actuators), options) for m in payloads
+        _loop_plant(
+            TruckModel(with_payload(parameters, m), actuators, f11_arm, tyre_contact), options
+        )
+        for m in payloads
     )
     nmeas, ncon = len(options["sensors"]), len(actuators)
     cover = payload_cover(plants, list(payloads), nmeas, ncon, order, nominal)
@@ -237,7 +240,8 @@ def _design(parameters, actuators, payloads, nominal, order, **options):
 def check_payloads(payloads, nominal=None) -> tuple[float, ...]:
     """``payloads`` as a sorted tuple of two or more distinct masses in PAYLOAD_RANGE (kg)."""
     lo, hi = PAYLOAD_RANGE
-    values = tuple(payloads) if isinstance(payloads, (list, tuple, np.ndarray)) else ()
+    iterable = not isinstance(payloads, (str, bytes)) and hasattr(payloads, "__iter__")
+    values = tuple(payloads) if iterable else ()
     if len(values) < 2 or not all(is_number(m) and lo <= m <= hi for m in values):
         raise ValueError(
             f"payloads must be two or more masses in [{lo:g}, {hi:g}] kg, got {payloads!r}"
@@ -299,15 +303,26 @@ class RobustHInfinity(HInfinity):
         weight_order: int = 2,
     ) -> None:
         payloads = check_payloads(payloads, nominal)
-        if weight_order not in WEIGHT_ORDERS:
-            raise ValueError(f"weight_order must be one of {WEIGHT_ORDERS}, got {weight_order!r}")
+        if not (isinstance(weight_order, int) and not isinstance(weight_order, bool)) or (
+            weight_order not in WEIGHT_ORDERS
+        ):
+            raise ValueError(
+                f"weight_order must be an integer in {WEIGHT_ORDERS}, got {weight_order!r}"
+            )
         actuator_tau = check_number("actuator_tau", actuator_tau, "s", low=0.0)
+        if isinstance(sensors, str) or not sensors:
+            raise ValueError(
+                f"sensors must be a sequence of one or more signal names, got {sensors!r}"
+            )
         sensors = tuple(sensors)
         super(HInfinity, self).__init__(model, sensors, sample_time)
         self.weights, self.shaping, self.road, self.sampled = weights, shaping, road, bool(sampled)
         self.cover, self.design, self.cover_plants = _design(
-            with_payload(model.parameters, PAPER_PAYLOAD),  # one key whatever the truck carries
+            # one key whatever the truck carries, levelled or not
+            with_payload(levelled_parameters(model.parameters), PAPER_PAYLOAD),
             model.actuators,
+            model.f11_arm,
+            model.tyre_contact,
             payloads,
             None if nominal is None else float(nominal),
             int(weight_order),

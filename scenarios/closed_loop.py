@@ -358,4 +358,7 @@ def run_conditions(
         "sensors": list(controller.measurements) if sensors is not None else None,
         "estimator": controller.estimator_name,
         "preview_m": preview_m,
+        # the MPC's: how its update ran and the deadline it was held to (None: not enforced)
+        "backend": getattr(controller, "backend", None),
+        "deadline_s": getattr(controller, "deadline", None),
     }

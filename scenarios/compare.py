@@ -212,11 +212,8 @@ def to_records(runs: dict[str, ClosedLoopResult]) -> list[dict]:
             "skip_s": run.skip,
             **run.conditions,
             "estimation_error_rms": run.estimation_error_rms,
-            **{
-                f"solve_{k}_s": v
-                for k, v in run.solve_times.items()
-                if k in ("median", "p95", "p99", "max")
-            },
+            # null for controllers that do not time their updates
+            **{f"solve_{k}_s": run.solve_times.get(k) for k in ("median", "p95", "p99", "max")},
             # updates over the sample time less the margin, for controllers that time them
             "deadline_misses": run.solve_times.get("deadline_misses"),
         }

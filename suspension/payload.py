@@ -227,6 +227,19 @@ class Payload:
         )
 
 
+def levelled_parameters(parameters: TruckParameters) -> TruckParameters:
+    """``parameters`` with the paper's pneumatic reference lengths: the truck levelled again.
+
+    A not-levelled payload is represented by shorter reference lengths of the
+    pneumatic springs (:meth:`Payload.parameters`); designs over the payload
+    range start from the levelled truck, so they are the same whether or not
+    the truck they run on levels its load.  (Custom reference lengths are
+    replaced by the paper's too.)
+    """
+    paper = TruckParameters()
+    return parameters.replace(**{f"l{e}": getattr(paper, f"l{e}") for e in PNEUMATIC_ELEMENTS})
+
+
 def with_payload(
     parameters: TruckParameters | None,
     mass: float,

@@ -196,7 +196,7 @@ def test_header_documents_the_order_and_units(built):
 def test_a_missing_compiler_is_one_clear_line(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     monkeypatch.setenv("PATH", str(tmp_path / "empty"))
-    with pytest.raises(CompilerNotFound, match=r"no C compiler found \(looked for \$CC="):
+    with pytest.raises(CompilerNotFound, match=r"\$CC=.*no-such-cc is not an executable"):
         find_compiler()
     out = tmp_path / "c"
     assert main(["codegen", str(out), "--compile"]) == 1

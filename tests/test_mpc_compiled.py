@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from controllers import MPC, ExactRoad, MPCSettings
-from controllers.mpc import build
+from controllers.mpc import build, compiled
 from controllers.mpc.build import with_hpipm_defaults
 from scenarios.closed_loop import run_closed_loop
 from scenarios.realism import IDEAL, REALISTIC
@@ -62,13 +62,13 @@ def test_misses_are_counted_without_enforcing(model):
 
 
 def test_an_injected_slow_solve_trips_the_deadline_and_the_fallback(model):
-    c = MPC(model, ExactRoad(BUMP, model.wheelbase), MPCSettings(time_budget=0.05))
+    c = MPC(model, ExactRoad(BUMP, model.wheelbase))  # the default: 16 ms enforced
     real, calls = c.sqp.solve, [0]
 
     def slow(it, R):
         calls[0] += 1
         if 5 < calls[0] <= 8:
-            time.sleep(0.06)
+            time.sleep(0.03)
         return real(it, R)
 
     c.sqp.solve = slow
@@ -77,7 +77,7 @@ def test_an_injected_slow_solve_trips_the_deadline_and_the_fallback(model):
     assert timing["deadline_misses"] == 3 == timing["fallbacks"]
     assert [e.action for e in c.events] == ["shifted plan"] * 3
     assert all(e.reason.startswith("deadline: update took") for e in c.events)
-    assert timing["max"] > 0.06 and timing["p99"] <= timing["max"]
+    assert timing["max"] > 0.03 and timing["p99"] <= timing["max"]
     assert set(timing) >= {"median", "p95", "p99", "max", "solves", "fallbacks"}
 
 
@@ -175,8 +175,38 @@ def test_no_compiler_falls_back_with_one_line(model, tmp_path, monkeypatch):
         assert MPC(model, None, MIXED).backend == "python"
 
 
+def test_a_budget_beyond_the_sample_time_is_refused(model):
+    with pytest.raises(ValueError, match=r"time_budget must be at most the sample time"):
+        MPC(model, None, MPCSettings(time_budget=0.05))  # 20 ms samples
+
+
 def test_bad_backend_settings_name_the_parameter():
     with pytest.raises(ValueError, match="backend"):
         MPCSettings(backend="fortran")
     with pytest.raises(ValueError, match="time_budget"):
         MPCSettings(time_budget="soon")
+
+
+def test_an_unwritable_cache_falls_back_with_one_line_naming_it(model, tmp_path, monkeypatch):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv(build.CACHE_ENV, str(blocker / "mpc"))
+    with pytest.warns(UserWarning) as record:
+        c = MPC(model, None, COMPILED.replace(horizon=3))
+    assert c.backend == "python"
+    (message,) = [str(w.message) for w in record]
+    assert "\n" not in message and build.CACHE_ENV in message and str(blocker) in message
+
+
+@pytest.mark.skipif(not HAS_CC, reason="no C compiler")
+def test_a_damaged_cached_library_is_built_again(model, cache):
+    settings = COMPILED.replace(horizon=3, degree=1)  # small: a quick build
+    sqp = MPC(model, None, settings.replace(backend="python")).sqp
+    # built, not loaded (a loaded library must not be truncated under the process)
+    flags = build.link_flags(settings.qp_solver, compiled.COMPILED_FLAG)
+    info = build.build_library([compiled.step_function(sqp)], "mpc_step", flags)
+    info.path.write_bytes(b"")  # truncated, as an interrupted copy leaves it
+    builds = build.BUILDS["count"]
+    again = MPC(model, None, settings)
+    assert again.backend == "compiled" and build.BUILDS["count"] == builds + 1
+    assert again.build_info.path == info.path and info.path.stat().st_size > 0

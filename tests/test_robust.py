@@ -9,6 +9,7 @@ from controllers.robust import (
     ScheduledGain,
     lq_cost,
     multi_model_lqr,
+    paper_truck,
     payload_designs,
 )
 from scenarios.realism import REALISTIC
@@ -83,3 +84,15 @@ def test_nominal_preview_designs_are_made_for_the_full_truck(name):
     # the same design otherwise: sensors and rate
     assert nominal.measurements == own.measurements
     assert nominal.sample_time == own.sample_time
+
+
+def test_designs_for_the_full_truck_ignore_whether_the_truck_levels_its_load():
+    # a not-levelled payload shortens the springs' reference lengths; the full truck's
+    # design is the levelled paper truck's whatever the truck it runs on does
+    road = make_road("iso:C", speed=20.0, seed=0, length=300)
+    sunk = TruckModel(with_payload(None, 7000.0, levelled=False))
+    level = TruckModel(with_payload(None, 7000.0))
+    assert sunk.parameters.l13 < level.parameters.l13  # the premise: the truck differs
+    assert paper_truck(sunk).parameters == paper_truck(level).parameters
+    a, b = (REALISTIC.controller("lqg-nominal", m, road) for m in (sunk, level))
+    assert np.array_equal(a.lqr.K, b.lqr.K)

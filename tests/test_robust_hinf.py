@@ -152,8 +152,12 @@ def test_names_are_registered():
         (lambda m: RobustHInfinity(m, nominal=3000.0), "nominal must be None or one of"),
         (
             lambda m: RobustHInfinity(m, weight_order=7),
-            r"weight_order must be one of \(0, 1, 2, 3\)",
+            r"weight_order must be an integer in \(0, 1, 2, 3\)",
         ),
+        (lambda m: RobustHInfinity(m, weight_order=True), "weight_order must be an integer"),
+        (lambda m: RobustHInfinity(m, weight_order=2.0), "weight_order must be an integer"),
+        (lambda m: RobustHInfinity(m, sensors="seat_acc"), "sensors must be a sequence"),
+        (lambda m: RobustHInfinity(m, sensors=[]), "sensors must be a sequence"),
         (lambda m: RobustHInfinity(m, actuator_tau=-0.1), "actuator_tau must be .* >= 0 s"),
         (lambda m: robust_hinf_controller("hinf-best", m), "unknown robust H-infinity"),
         (lambda m: check_payloads([2500.0, float("nan")]), "payloads must be"),
@@ -166,3 +170,8 @@ def test_names_are_registered():
 def test_bad_input_raises_naming_the_parameter(make, match):
     with pytest.raises(ValueError, match=match):
         make(TruckModel())
+
+
+def test_payloads_may_be_any_iterable_of_masses():
+    assert check_payloads(range(2500, 11516, 4500)) == (2500.0, 7000.0, 11500.0)
+    assert check_payloads(m for m in (4000.0, 3000.0)) == (3000.0, 4000.0)

@@ -45,6 +45,10 @@ _HPIPM_FIRST = re.compile(r"^(?P<indent>[ \t]*)(?P<var>[\w.>-]+)\.hpipm_options\
 _HPIPM_MODE = r"{var}\.hpipm_options\.mode = (\d+);"
 
 
+class CacheUnavailable(OSError):
+    """The cache folder cannot be made or written (the caller falls back to the Python path)."""
+
+
 def cache_dir() -> Path:
     """The folder of compiled MPC libraries.
 
@@ -152,15 +156,40 @@ def build_library(
     key_text = "\n".join([source, ca.__version__, " ".join(compiler), *flags])
     key = hashlib.sha256(key_text.encode()).hexdigest()[:20]
     folder = Path(directory) if directory is not None else cache_dir()
-    folder.mkdir(parents=True, exist_ok=True)
     library = folder / f"{stem}_{key}.so"
     codegen_s = time.perf_counter() - tic
     cached = library.exists()
     if not cached:
-        _compile(source, folder, f"{stem}_{key}.{os.getpid()}", library, flags)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            _compile(source, folder, f"{stem}_{key}.{os.getpid()}", library, flags)
+        except OSError as exc:
+            raise CacheUnavailable(
+                f"cannot write the compiled-MPC cache {folder} ({exc.strerror or exc}); "
+                f"set ${CACHE_ENV} to a writable folder"
+            ) from None
         BUILDS["count"] += 1
     build_s = 0.0 if cached else time.perf_counter() - tic
     return BuildInfo(library, cached, build_s, codegen_s)
+
+
+def build_and_load(
+    functions: list[ca.Function], stem: str, flags: list[str], directory: Path | None = None
+) -> tuple[BuildInfo, list[ca.Function]]:
+    """:func:`build_library`, then the compiled ``functions`` loaded from it.
+
+    A cached library that does not load (a damaged or truncated file) is
+    removed and built again, once.
+    """
+    info = build_library(functions, stem, flags, directory)
+    try:
+        return info, [ca.external(f.name(), str(info.path)) for f in functions]
+    except RuntimeError:
+        if not info.cached:
+            raise
+    info.path.unlink(missing_ok=True)
+    info = build_library(functions, stem, flags, directory)
+    return info, [ca.external(f.name(), str(info.path)) for f in functions]
 
 
 def _compile(source: str, folder: Path, stem: str, library: Path, flags: list[str]) -> None:

@@ -26,7 +26,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .build import BuildInfo, build_library, link_flags
+from .build import BuildInfo, build_and_load, link_flags
 from .qp import GaussNewtonSQP, Iterate, QPFailure, solver_options
 from .stage_qp import iterate_update, pack, qp_data, stacked_input
 
@@ -72,15 +72,17 @@ class CompiledSQP:
 
     Raises
     ------
-    CompilerNotFound, CompilationFailed
+    CompilerNotFound, CompilationFailed, CacheUnavailable
         From :func:`~controllers.mpc.build.build_library`.
     """
 
     def __init__(self, sqp: GaussNewtonSQP, directory: Path | None = None) -> None:
         self.settings, self.dims = sqp.settings, sqp.dims
         flags = link_flags(self.settings.qp_solver, COMPILED_FLAG)
-        self.info: BuildInfo = build_library([step_function(sqp)], "mpc_step", flags, directory)
-        self.function = ca.external("mpc_step", str(self.info.path))
+        self.info: BuildInfo
+        self.info, (self.function,) = build_and_load(
+            [step_function(sqp)], "mpc_step", flags, directory
+        )
         # CasADi's function buffer reads and writes these arrays in place: no
         # conversion to and from DM (about 0.2 ms a step)
         self._v = np.zeros(self.function.nnz_in(0))

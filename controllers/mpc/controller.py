@@ -22,7 +22,7 @@ import warnings
 import numpy as np
 
 from suspension import TruckModel, defaults
-from suspension.codegen.compiler import CompilerNotFound
+from suspension.codegen.compiler import CompilationFailed, CompilerNotFound
 from suspension.linear import state_names
 
 from ..base import Controller
@@ -128,6 +128,11 @@ class MPC(Controller):
         self.fallback = StateFeedback(self.design, self.sample_time)
         self.problem = OptimalControlProblem(model, settings, self.sample_time, self.design)
         self.deadline = settings.deadline(self.sample_time)
+        if self.deadline is not None and self.deadline > self.sample_time:
+            raise ValueError(
+                f"time_budget must be at most the sample time ({self.sample_time:g} s): an "
+                f"update that takes longer misses the next sample; got {self.deadline:g} s"
+            )
         # what misses are counted against, enforced or not
         self.nominal_deadline = self.deadline or nominal_deadline(self.sample_time)
         self.sqp = GaussNewtonSQP(self.problem)
@@ -148,16 +153,20 @@ class MPC(Controller):
             pass  # a real failure shows, and falls back, in the first update
 
     def _use_compiled(self, backend: str) -> None:
-        """Swap in the ``backend``'s compiled SQP; without a C compiler say so in one line."""
+        """Swap in the ``backend``'s compiled SQP; where it cannot be built, say why in one line."""
         # codegen machinery only when asked for
+        from .build import CacheUnavailable
+
         if backend == "mixed":
             from .mixed import MixedSQP as Compiled
         else:
             from .compiled import CompiledSQP as Compiled
         try:
             self.sqp = Compiled(self.sqp)
-        except CompilerNotFound as exc:
-            warnings.warn(f"MPC: {exc.args[0]}; using the Python path", stacklevel=3)
+        except (CompilerNotFound, CompilationFailed, CacheUnavailable) as exc:
+            message = str(exc.args[0]) if exc.args else ""
+            reason = f"{type(exc).__name__}: {(message.splitlines() or [''])[0]}"
+            warnings.warn(f"MPC: {reason}; using the Python path", stacklevel=3)
             return
         self.backend, self.build_info = backend, self.sqp.info
 
@@ -203,7 +212,6 @@ class MPC(Controller):
         self.qp_times.append(now - tic)
         self.iterations.append(iters)
         took = now - start
-        self.deadline_misses += int(took > self.nominal_deadline)
         if self.deadline is not None and took > self.deadline and reason is None:
             reason = f"deadline: update took {took * 1e3:.1f} ms > {self.deadline * 1e3:.1f} ms"
         return reason
@@ -243,7 +251,10 @@ class MPC(Controller):
         a = np.clip(a, -self.settings.force_limit, self.settings.force_limit)
         # the W_k filter state advances with the measured seat acceleration
         self.fallback.take_in(seat_acc)
-        self.solve_times.append(time.perf_counter() - start)
+        took = time.perf_counter() - start
+        self.solve_times.append(took)
+        # counted on the whole update, as timed (a solve just in time can still be late)
+        self.deadline_misses += int(took > self.nominal_deadline)
         return a
 
     def applied(self, forces) -> None:

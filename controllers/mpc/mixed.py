@@ -19,7 +19,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .build import BuildInfo, build_library, link_flags
+from .build import BuildInfo, build_and_load, link_flags
 from .compiled import COMPILED_FLAG, QP_INPUTS
 from .qp import GaussNewtonSQP, Iterate, QPFailure, solver_options
 from .stage_qp import iterate_update, pack, qp_data, stacked_input
@@ -59,19 +59,17 @@ class MixedSQP:
 
     Raises
     ------
-    CompilerNotFound, CompilationFailed
-        From :func:`~controllers.mpc.compiled.build_library`.
+    CompilerNotFound, CompilationFailed, CacheUnavailable
+        From :func:`~controllers.mpc.build.build_library`.
     """
 
     def __init__(self, sqp: GaussNewtonSQP, directory: Path | None = None) -> None:
         self.settings, self.dims = sqp.settings, sqp.dims
         flags = link_flags(None, COMPILED_FLAG)
-        self.info: BuildInfo = build_library(
+        self.info: BuildInfo
+        self.info, (self.assemble, self.update) = build_and_load(
             list(qp_function(sqp)), "mpc_qp_mixed", flags, directory
         )
-        path = str(self.info.path)
-        self.assemble = ca.external("mpc_qp_data", path)
-        self.update = ca.external("mpc_qp_update", path)
         sparsity = {"h": self.assemble.sparsity_out("h"), "a": self.assemble.sparsity_out("a")}
         # called from Python, not from inside one CasADi graph: its stats (success)
         # are only readable so, and a failing conic inside a graph (error_on_fail)

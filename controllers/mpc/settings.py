@@ -143,7 +143,9 @@ class MPCSettings:
             raise ValueError(f"max_iter must be an integer >= 1, got {self.max_iter!r}")
         if not isinstance(self.jit, bool):
             raise ValueError(f"jit must be True or False, got {self.jit!r}")
-        if self.time_budget not in (None, "auto") and not _is_positive(self.time_budget):
+        budget = self.time_budget
+        named = budget is None or (isinstance(budget, str) and budget == "auto")
+        if not (named or (not isinstance(budget, str) and _is_positive(budget))):
             raise ValueError(
                 'time_budget must be None, "auto" or a finite number > 0 s, '
                 f"got {self.time_budget!r}"

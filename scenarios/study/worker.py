@@ -158,6 +158,7 @@ def run_task(task: dict) -> dict:
             skip=defaults.scoring_skip(duration, run.get("skip", scenario.skip)),
         )
         row.update(result.scorecard.as_dict())
+        row["mode"] = result.conditions.get("mode", "")
         misses = result.solve_times.get("deadline_misses")
         row.update(
             saturated_fraction=result.saturated_fraction,
@@ -174,6 +175,7 @@ def run_task(task: dict) -> dict:
             fallback_steps=0,
             deadline_misses=math.nan,
             solve_p99_s=math.nan,
+            mode="",
             error=f"{type(exc).__name__}: {exc}"[:2000],
         )
         row["traceback"] = traceback.format_exc(limit=5)[-4000:]

@@ -42,17 +42,21 @@ def find_compiler() -> list[str]:
     Raises
     ------
     CompilerNotFound
-        When neither ``$CC`` nor any of :data:`CANDIDATES` is an executable.
+        When ``$CC`` is set but not an executable, or, without ``$CC``, when
+        none of :data:`CANDIDATES` is.
     """
     tried = []
     cc = os.environ.get("CC", "").strip()
     if cc:
         words = shlex.split(cc)
-        tried.append(f"$CC={cc}")
         if shutil.which(words[0]):
             return words
-    else:
-        tried.append("$CC (unset)")
+        # a compiler asked for by name is not silently replaced by another
+        raise CompilerNotFound(
+            f"no C compiler found: $CC={cc} is not an executable; set CC to a C "
+            f"compiler's path, or unset it to use the first of {', '.join(CANDIDATES)}"
+        )
+    tried.append("$CC (unset)")
     for name in CANDIDATES:
         tried.append(name)
         if shutil.which(name):
