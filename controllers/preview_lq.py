@@ -58,6 +58,9 @@ PREVIEW_NOISE = {"a1": 0.1, "a2": 0.1}
 #: height (m) and rate (m/s) standard deviations.
 ROAD_ERROR = (0.005, 0.05)
 
+#: How far ahead the LQ preview controller looks by default (s): the MPC's horizon.
+PREVIEW_TIME = 0.5
+
 
 def ramp_hold(A, B_held, E_road, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Exact discretisation with held inputs and road heights moving with their slopes.
@@ -233,7 +236,7 @@ class PreviewEstimator:
         self.x = x + self.Gamma_d @ d + self.L @ innovation
 
 
-def _preview_samples(preview_time: float, sample_time: float) -> int:
+def preview_samples(preview_time: float, sample_time: float) -> int:
     """``preview_time`` in whole samples, or a ValueError naming it."""
     if not (is_number(preview_time) and preview_time > 0):
         raise ValueError(f"preview_time must be a finite number > 0 s, got {preview_time!r}")
@@ -290,7 +293,7 @@ class LQPreview(Controller):
         weights: RideWeights = RideWeights(),
         road_knowledge: RoadKnowledge | None = None,
         sample_time: float = defaults.SAMPLE_TIME,
-        preview_time: float = 0.5,
+        preview_time: float = PREVIEW_TIME,
         estimator: str | None = None,
         sensors: Sequence[str] = PREVIEW_SENSORS,
         noise: dict[str, float] | None = None,
@@ -307,7 +310,7 @@ class LQPreview(Controller):
         if not isinstance(weights, RideWeights):
             raise TypeError(f"weights must be a RideWeights, got {type(weights).__name__}")
         T = check_sample_time(sample_time)
-        self.preview_samples = _preview_samples(preview_time, T)
+        self.preview_samples = preview_samples(preview_time, T)
         if not (isinstance(latency, numbers.Real) and 0 <= latency <= T):
             raise ValueError(f"latency must be a number of seconds in [0, {T:g}], got {latency!r}")
         self.latency = float(latency)

@@ -37,6 +37,7 @@ def check_run_plan(
     than the run; the limits finite and positive.
     """
     from controllers import CONTROLLERS, DEFAULT_SAMPLE_TIMES
+    from controllers.preview_lq import PREVIEW_TIME, preview_samples
 
     if isinstance(controllers, str):
         controllers = [controllers]
@@ -62,6 +63,11 @@ def check_run_plan(
         except ValueError as exc:
             key = "duration" if str(exc).startswith("t_end") else "sample_time"
             raise PlanError(key, str(exc).replace("t_end", "duration")) from None
+        if name.startswith("lq-preview"):
+            try:
+                preview_samples(PREVIEW_TIME, period)
+            except ValueError as exc:
+                raise PlanError("sample_time", f"{name} previews whole samples: {exc}") from None
     return tuple(names)
 
 

@@ -69,6 +69,10 @@ def test_simulate_other_roads(road, capsys):
         (["simulate", "--road", "iso:Q"], "road_class must be one of"),
         (["simulate", "--speed", "-3"], "--speed: must be a finite number > 0"),
         (["simulate", "--formulation", "index9"], "invalid choice"),
+        (
+            ["compare", "--controllers", "lq-preview", "--sample-time", "0.012", "--t-end", "1"],
+            "--sample-time: lq-preview previews whole samples",
+        ),
     ],
 )
 def test_bad_arguments_exit_with_a_clear_message(argv, fragment, capsys):
