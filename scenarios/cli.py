@@ -257,7 +257,10 @@ def _add_export_options(parser: argparse.ArgumentParser, what: str) -> None:
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    print(f"truck-suspension: warning: {message}", file=sys.stderr)
+    # through tqdm: a progress bar on the line is moved below the warning, not run into
+    from tqdm import tqdm
+
+    tqdm.write(f"truck-suspension: warning: {message}", file=sys.stderr)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
