@@ -41,7 +41,8 @@ def check_run_plan(
 
     if isinstance(controllers, str):
         controllers = [controllers]
-    names = list(controllers)
+    # spelled as make_controller takes them: case and surrounding blanks do not matter
+    names = [n.strip().lower() if isinstance(n, str) else n for n in controllers]
     if not names or any(not isinstance(n, str) or n not in CONTROLLERS for n in names):
         raise PlanError(
             "controllers", f"controllers must be some of {', '.join(CONTROLLERS)}, got {names}"

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from scenarios.cli import main
+from scenarios.plan import check_run_plan
 
 
 def test_equilibrium_json(capsys):
@@ -238,3 +239,8 @@ def test_simulate_says_when_the_numbers_are_not_physical(capsys):
     assert any("tyre load falls to" in w for w in out["warnings"])
     assert main(["simulate", "--road", "paper", "--t-end", "2", "--plot", "", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["warnings"] == []
+
+
+def test_controller_names_are_taken_in_any_case():
+    names = check_run_plan([" Passive", "SKYHOOK"], 1.0, None, 3e4, 0.1)
+    assert names == ("passive", "skyhook")
