@@ -253,37 +253,20 @@ def main() -> None:
         f"{'× ours':>8}{'real time ×':>12}{'a_w':>8}{'fallbacks':>10}",
         flush=True,
     )
+
+    def mpc(**settings):
+        """Our MPC with other settings, on the same road knowledge, without deadline."""
+        return lambda: MPC(
+            model, ExactRoad(road, model.wheelbase), MPCSettings(time_budget=None, **settings)
+        )
+
     rows = [
         ("this toolkit (RTI, HPIPM)", lambda: ours, args.t_end),
         # compiled linearisation, elimination and QP assembly; the same interpreted HPIPM
-        (
-            "mixed RTI (C QP, HPIPM)",
-            lambda: MPC(
-                model,
-                ExactRoad(road, model.wheelbase),
-                MPCSettings(backend="mixed", time_budget=None),
-            ),
-            args.t_end,
-        ),
+        ("mixed RTI (C QP, HPIPM)", mpc(backend="mixed"), args.t_end),
         # the whole RTI step as compiled C, HPIPM's solve included: what make_controller uses
-        (
-            "compiled RTI (C, HPIPM)",
-            lambda: MPC(
-                model,
-                ExactRoad(road, model.wheelbase),
-                MPCSettings(backend="compiled", time_budget=None),
-            ),
-            args.t_end,
-        ),
-        (
-            "this toolkit (converged)",
-            lambda: MPC(
-                model,
-                ExactRoad(road, model.wheelbase),
-                MPCSettings(mode="converged", time_budget=None),
-            ),
-            args.t_end,
-        ),
+        ("compiled RTI (C, HPIPM)", mpc(backend="compiled"), args.t_end),
+        ("this toolkit (converged)", mpc(mode="converged"), args.t_end),
         # the same problem object as ours: only its transcription and solver differ
         ("casadi.Opti + IPOPT", lambda: OptiMPC(ours), args.t_end_ipopt),
         ("do-mpc + IPOPT", lambda: DoMPC(ours), args.t_end_ipopt),

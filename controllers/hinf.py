@@ -157,12 +157,9 @@ class HInfinity(Controller):
         self.shaping = shaping
         self.road = road
         self.sampled = bool(sampled)
-        P = generalized_plant(model, weights, shaping, sensors, noise, road, actuator_tau)
-        if self.sampled:
-            # the ZOH-sampled plant in the w-plane: an H∞ design there is the H∞
-            # design of the sampled loop, and Tustin maps it back exactly
-            P = inverse_tustin(control.c2d(P, sample_time, method="zoh"))
-        self.plant = P
+        self.plant = loop_plant(
+            model, weights, shaping, sensors, noise, road, actuator_tau, self.sampled, sample_time
+        )
         ny, nu = len(sensors), model.n_a
         K, gamma, norm = verified_hinfsyn(self.plant, ny, nu)
         self.gamma = gamma
@@ -172,9 +169,13 @@ class HInfinity(Controller):
             Kr = control.balred(K, order)
             if _stabilises(self.plant, Kr, ny, nu):
                 K = Kr
+        self._use(K, noise)
+
+    def _use(self, K: control.StateSpace, noise) -> None:
+        """Act with ``K`` (scaled sensors in, scaled forces out), discretised by Tustin."""
         self.K = K
-        self._sigma = sensor_noise(sensors, noise)
-        Kd = control.c2d(K, sample_time, method="tustin")
+        self._sigma = sensor_noise(self.measurements, noise)
+        Kd = control.c2d(K, self.sample_time, method="tustin")
         self._A, self._B, self._C, self._D = (np.asarray(M) for M in (Kd.A, Kd.B, Kd.C, Kd.D))
         self.reset()
 
@@ -198,6 +199,28 @@ class HInfinity(Controller):
             C=self._C * fs,
             D=self._D / s[None, :] * fs,
         )
+
+
+def loop_plant(
+    model: TruckModel,
+    weights: RideWeights,
+    shaping: HInfShaping,
+    sensors: tuple[str, ...],
+    noise,
+    road: RoadDisturbance,
+    actuator_tau: float,
+    sampled: bool,
+    sample_time: float,
+) -> control.StateSpace:
+    """The generalised plant the design is synthesised on, continuous or sampled.
+
+    Sampled: the ZOH-sampled plant in the w-plane; an H∞ design there is the
+    H∞ design of the sampled loop, and Tustin maps it back exactly.
+    """
+    P = generalized_plant(model, weights, shaping, sensors, noise, road, actuator_tau)
+    if sampled:
+        P = inverse_tustin(control.c2d(P, sample_time, method="zoh"))
+    return P
 
 
 def verified_hinfsyn(

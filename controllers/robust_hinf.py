@@ -48,15 +48,8 @@ from suspension.checks import check_number, is_number
 from suspension.payload import PAPER_PAYLOAD, PAYLOAD_RANGE, levelled_parameters, with_payload
 
 from .cost import RideWeights
-from .estimation import DEFAULT_SENSORS, sensor_noise
-from .hinf import (
-    HINF_WEIGHTS,
-    HInfinity,
-    HInfShaping,
-    generalized_plant,
-    inverse_tustin,
-    verified_hinfsyn,
-)
+from .estimation import DEFAULT_SENSORS
+from .hinf import HINF_WEIGHTS, HInfinity, HInfShaping, loop_plant, verified_hinfsyn
 from .payload_cover import WEIGHT_ORDERS, payload_cover
 from .road_model import RoadDisturbance
 from .robust import paper_truck
@@ -208,18 +201,18 @@ def _nominal_gamma(P, nmeas, ncon) -> float:
 
 def _loop_plant(model: TruckModel, options: dict) -> control.StateSpace:
     """The generalised plant :class:`~controllers.hinf.HInfinity` designs on, for ``model``."""
-    P = generalized_plant(
+    noise = None if options["noise"] is None else dict(options["noise"])
+    return loop_plant(
         model,
         options["weights"],
         options["shaping"],
         options["sensors"],
-        None if options["noise"] is None else dict(options["noise"]),
+        noise,
         options["road"],
         options["actuator_tau"],
+        options["sampled"],
+        options["sample_time"],
     )
-    if options["sampled"]:  # the ZOH-sampled plant in the w-plane, as HInfinity does
-        P = inverse_tustin(control.c2d(P, options["sample_time"], method="zoh"))
-    return P
 
 
 @functools.lru_cache(maxsize=8)
@@ -337,14 +330,10 @@ class RobustHInfinity(HInfinity):
         )
         self.nominal_payload = self.cover.nominal
         self.plant = self.cover_plants[self.cover.payloads.index(self.nominal_payload)]
-        self.K = self.design.K
         self.gamma = 1.0 / self.design.performance_scale
         self.closed_loop_norm = self.design.nominal_norm
-        self.full_order = self.K.nstates
-        self._sigma = sensor_noise(sensors, noise)
-        Kd = control.c2d(self.K, self.sample_time, method="tustin")
-        self._A, self._B, self._C, self._D = (np.asarray(M) for M in (Kd.A, Kd.B, Kd.C, Kd.D))
-        self.reset()
+        self.full_order = self.design.K.nstates
+        self._use(self.design.K, noise)
 
 
 def robust_hinf_controller(key: str, model: TruckModel, **options) -> HInfinity:

@@ -28,6 +28,7 @@ import time
 
 import numpy as np
 import pytest
+from cli_run import run_cli
 
 import controllers
 import suspension
@@ -66,18 +67,6 @@ def _make_paths(tmp_path) -> None:
     (tmp_path / "a_file").write_text("not a folder\n")
     for name in ("a_folder", "folder.mat", "folder.png", "folder.csv"):
         (tmp_path / name).mkdir()
-
-
-def _run_cli(argv) -> tuple[object, str, float]:
-    """(exit code, what it raised if not SystemExit, seconds)."""
-    start = time.perf_counter()
-    try:
-        code = main(argv)
-    except SystemExit as exc:
-        code = exc.code
-    except Exception as exc:  # a traceback: the case fails with what was raised
-        return None, f"{type(exc).__name__}: {exc}", time.perf_counter() - start
-    return code, "", time.perf_counter() - start
 
 
 # --------------------------------------------------------------------------------------
@@ -282,7 +271,7 @@ def test_cli_refuses_bad_arguments(argv, fragments, tmp_path, monkeypatch, capsy
     monkeypatch.chdir(tmp_path)  # default outputs (report/, *.png, *.mat) land here
     _make_paths(tmp_path)
     argv = [a.format(tmp=tmp_path) for a in argv]
-    code, raised, seconds = _run_cli(argv)
+    code, raised, seconds = run_cli(argv)
     err = capsys.readouterr().err
     assert not raised, f"traceback instead of exit 2: {raised}"
     assert code == 2, f"exit status {code!r}, stderr: {err!r}"
@@ -307,7 +296,7 @@ def test_cli_refuses_a_folder_it_cannot_write(argv, tmp_path, capsys):
     locked.mkdir()
     locked.chmod(0o500)
     try:
-        code, raised, _ = _run_cli([a.format(tmp=tmp_path) for a in argv])
+        code, raised, _ = run_cli([a.format(tmp=tmp_path) for a in argv])
     finally:
         locked.chmod(0o700)
     err = capsys.readouterr().err
@@ -495,7 +484,7 @@ def test_scenario_file_refused_by_compare(contents, fragments, tmp_path, monkeyp
         pass
     else:  # running the whole comparison would take minutes: fail here instead
         pytest.fail(f"load_scenario accepted {path.name}; compare would run it")
-    code, raised, seconds = _run_cli(["compare", "--out", "", "--scenario", str(path)])
+    code, raised, seconds = run_cli(["compare", "--out", "", "--scenario", str(path)])
     err = capsys.readouterr().err
     assert not raised, f"traceback instead of exit 2: {raised}"
     assert code == 2, f"exit status {code!r}, stderr: {err!r}"

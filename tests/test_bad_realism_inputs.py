@@ -28,10 +28,10 @@ import time
 
 import numpy as np
 import pytest
+from cli_run import error_lines, run_cli
 
 from controllers import make_controller
 from controllers.road_knowledge import ExactRoad, MeasuredRoad
-from scenarios.cli import main
 from scenarios.closed_loop import run_closed_loop
 from scenarios.equal_effort import tune_effort
 from scenarios.realism import Conditions, conditions_for
@@ -479,43 +479,15 @@ CLI_CASES = [
 ]
 
 
-def _run_cli(argv) -> tuple[object, str, float]:
-    """(exit code, what it raised if not SystemExit, seconds)."""
-    start = time.perf_counter()
-    try:
-        code = main(argv)
-    except SystemExit as exc:
-        code = exc.code
-    except Exception as exc:  # a traceback: the case fails with what was raised
-        return None, f"{type(exc).__name__}: {exc}", time.perf_counter() - start
-    return code, "", time.perf_counter() - start
-
-
-def _error_lines(err: str) -> list[str]:
-    """The lines of stderr besides argparse's usage block and progress bars."""
-    lines, in_usage = [], False
-    for line in err.splitlines():
-        if line.startswith("usage:"):
-            in_usage = True
-            continue
-        if in_usage and line.startswith(" "):
-            continue
-        in_usage = False
-        line = line.rsplit("\r", 1)[-1]  # what a terminal shows after the progress bar
-        if line.strip() and "closed-loop runs" not in line:
-            lines.append(line)
-    return lines
-
-
 @pytest.mark.parametrize("argv, fragments", CLI_CASES)
 def test_cli_refuses_bad_realism_options(argv, fragments, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    code, raised, seconds = _run_cli(argv)
+    code, raised, seconds = run_cli(argv)
     err = capsys.readouterr().err
     assert not raised, f"traceback instead of exit 2: {raised}"
     assert code == 2, f"exit status {code!r}, stderr: {err!r}"
     assert "Traceback" not in err
-    lines = _error_lines(err)
+    lines = error_lines(err)
     assert len(lines) == 1, f"expected one error line, got {lines!r}"
     for fragment in _fragments(fragments):
         assert fragment in lines[0], f"{fragment!r} not named in {lines[0]!r}"
@@ -723,8 +695,8 @@ def _known(where: str, what: str):
 
 def test_equal_effort_without_a_tunable_controller_is_refused(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    code, raised, _ = _run_cli([*_CMP, "--controllers", "passive,skyhook", "--equal-effort", "2"])
-    lines = _error_lines(capsys.readouterr().err)
+    code, raised, _ = run_cli([*_CMP, "--controllers", "passive,skyhook", "--equal-effort", "2"])
+    lines = error_lines(capsys.readouterr().err)
     assert not raised and code == 2
     assert len(lines) == 1 and "--equal-effort" in lines[0] and "lqr" in lines[0]
 
@@ -732,16 +704,16 @@ def test_equal_effort_without_a_tunable_controller_is_refused(tmp_path, monkeypa
 def test_equal_effort_above_the_force_limit_names_the_flags(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     argv = [*_CMP, "--controllers", "lqr", "--equal-effort", "20", "--force-limit", "10000"]
-    code, raised, _ = _run_cli(argv)
-    lines = _error_lines(capsys.readouterr().err)
+    code, raised, _ = run_cli(argv)
+    lines = error_lines(capsys.readouterr().err)
     assert not raised and code == 2 and len(lines) == 1
     assert "--equal-effort" in lines[0] and "--force-limit" in lines[0]
 
 
 def test_realistic_sample_time_within_the_latency_names_the_flag(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    code, _, _ = _run_cli([*_CMP, "--controllers", "lqr", "--sample-time", "0.01"])
-    lines = _error_lines(capsys.readouterr().err)
+    code, _, _ = run_cli([*_CMP, "--controllers", "lqr", "--sample-time", "0.01"])
+    lines = error_lines(capsys.readouterr().err)
     assert code == 2 and "--sample-time" in lines[0] and "--ideal" in lines[0]
 
 

@@ -38,10 +38,10 @@ import sys
 import time
 
 import pytest
+from cli_run import error_lines, run_cli
 
 import controllers
 from scenarios import run_closed_loop
-from scenarios.cli import main
 from scenarios.study import Study, StudyError, StudySpec, load_study
 from scenarios.study.spec import Axis
 from suspension import FixedStepEngine, FlatRoad, Simulator, TruckModel
@@ -78,39 +78,12 @@ def _fragments(fragments) -> tuple[str, ...]:
     return (fragments,) if isinstance(fragments, str) else tuple(fragments)
 
 
-def _run_cli(argv) -> tuple[object, str, float]:
-    """(exit code, what it raised if not SystemExit, seconds)."""
-    start = time.perf_counter()
-    try:
-        code = main(argv)
-    except SystemExit as exc:
-        code = exc.code
-    except Exception as exc:  # a traceback: the case fails with what was raised
-        return None, f"{type(exc).__name__}: {exc}", time.perf_counter() - start
-    return code, "", time.perf_counter() - start
-
-
-def _error_lines(err: str) -> list[str]:
-    """The lines of stderr besides argparse's usage block."""
-    lines, in_usage = [], False
-    for line in err.splitlines():
-        if line.startswith("usage:"):
-            in_usage = True
-            continue
-        if in_usage and line.startswith(" "):
-            continue
-        in_usage = False
-        if line.strip():
-            lines.append(line)
-    return lines
-
-
 def _assert_refused(code, raised, seconds, err, fragments, tmp_path) -> None:
     """Exit 2, one error line naming every fragment, no traceback, quickly."""
     assert not raised, f"traceback instead of exit 2: {raised}\nstderr: {err!r}"
     assert code == 2, f"exit status {code!r}, stderr: {err!r}"
     assert "Traceback" not in err
-    lines = _error_lines(err)
+    lines = error_lines(err)
     assert len(lines) == 1, f"expected one error line on stderr, got {lines!r}"
     for fragment in _fragments(fragments):
         fragment = fragment.replace("{tmp}", str(tmp_path))
@@ -395,7 +368,7 @@ def test_study_file_refused_by_the_command(contents, fragments, tmp_path, monkey
     path = _write(tmp_path, contents)
     out = tmp_path / "out"
     argv = ["study", str(path), "--executor", "serial", "--out", str(out), "--json"]
-    code, raised, seconds = _run_cli(argv)
+    code, raised, seconds = run_cli(argv)
     err = capsys.readouterr().err
     _assert_refused(code, raised, seconds, err, (*_fragments(fragments), "bad.toml"), tmp_path)
     assert not (out / "runs").exists(), "runs were started before the study was refused"
@@ -535,7 +508,7 @@ def _make_paths(tmp_path) -> None:
 def test_cli_refuses_bad_options(argv, fragments, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     _make_paths(tmp_path)
-    code, raised, seconds = _run_cli([a.replace("{tmp}", str(tmp_path)) for a in argv])
+    code, raised, seconds = run_cli([a.replace("{tmp}", str(tmp_path)) for a in argv])
     err = capsys.readouterr().err
     _assert_refused(code, raised, seconds, err, fragments, tmp_path)
     assert not list(tmp_path.glob("**/runs")), "runs were started before the refusal"
@@ -548,7 +521,7 @@ def test_unreachable_scheduler_is_one_clear_line(tmp_path, monkeypatch, capsys):
     _make_paths(tmp_path)
     argv = ["study", str(tmp_path / "ok.toml"), "--scheduler", "tcp://127.0.0.1:1", "--json"]
     with dask.config.set({"distributed.comm.timeouts.connect": "1s"}):
-        code, raised, seconds = _run_cli(argv)
+        code, raised, seconds = run_cli(argv)
     err = capsys.readouterr().err
     _assert_refused(code, raised, seconds, err, ("--scheduler", "tcp://127.0.0.1:1"), tmp_path)
 
@@ -558,7 +531,7 @@ def test_out_under_missing_folders_is_created(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     _make_paths(tmp_path)
     out = tmp_path / "not" / "yet" / "there"
-    code, raised, _ = _run_cli(["study", str(tmp_path / "ok.toml"), *_SERIAL, "--out", str(out)])
+    code, raised, _ = run_cli(["study", str(tmp_path / "ok.toml"), *_SERIAL, "--out", str(out)])
     assert not raised and code == 0, (raised, capsys.readouterr().err)
     assert (out / "results.parquet").is_file()
 
@@ -567,7 +540,7 @@ def test_json_of_a_one_point_study_is_strict_json(tmp_path, monkeypatch, capsys)
     """One point has no confidence interval: --json must still be valid JSON (no NaN)."""
     monkeypatch.chdir(tmp_path)
     _make_paths(tmp_path)
-    code, raised, _ = _run_cli(["study", "ok.toml", *_SERIAL, "--out", "out"])
+    code, raised, _ = run_cli(["study", "ok.toml", *_SERIAL, "--out", "out"])
     text = capsys.readouterr().out
     assert not raised and code == 0, raised
 
@@ -687,7 +660,7 @@ def test_a_run_that_diverges_is_a_failed_row_and_the_study_goes_on(tmp_path):
 def test_the_command_reports_a_partly_failed_study(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     path = _write(tmp_path, _HEAVY)
-    code, raised, _ = _run_cli(["study", str(path), "--executor", "serial", "--out", "out"])
+    code, raised, _ = run_cli(["study", str(path), "--executor", "serial", "--out", "out"])
     captured = capsys.readouterr()
     assert not raised and code == 0, (raised, captured.err)
     assert "1 failed" in captured.out, captured.out
@@ -696,7 +669,7 @@ def test_the_command_reports_a_partly_failed_study(tmp_path, monkeypatch, capsys
 def test_a_study_whose_every_run_failed_says_so_and_exits_non_zero(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     path = _write(tmp_path, _study(axes='"truck.load_mass" = [1e9]'))
-    code, raised, _ = _run_cli(["study", str(path), "--executor", "serial", "--out", "out"])
+    code, raised, _ = run_cli(["study", str(path), "--executor", "serial", "--out", "out"])
     captured = capsys.readouterr()
     assert not raised, f"traceback instead of a message: {raised}"
     assert code not in (0, None), f"exit status {code!r} though every run failed"

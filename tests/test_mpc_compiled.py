@@ -82,23 +82,25 @@ def test_an_injected_slow_solve_trips_the_deadline_and_the_fallback(model):
 
 
 @pytest.mark.skipif(not HAS_CC, reason="no C compiler")
-def test_compiled_and_python_give_the_same_forces_and_the_build_is_cached(model, cache):
+@pytest.mark.parametrize("settings", [COMPILED, MIXED], ids=["compiled", "mixed"])
+def test_compiled_backends_give_the_python_paths_forces_and_are_cached(model, cache, settings):
     road = ExactRoad(BUMP, model.wheelbase)
     builds = build.BUILDS["count"]
-    fast = MPC(model, road, COMPILED)
-    assert fast.backend == "compiled" and build.BUILDS["count"] == builds + 1
+    fast = MPC(model, road, settings)
+    assert fast.backend == settings.backend and build.BUILDS["count"] == builds + 1
     assert fast.build_info.path.parent == cache and not fast.build_info.cached
-    again = MPC(model, road, COMPILED)  # same model and settings: no compilation
+    again = MPC(model, road, settings)  # same model and settings: no compilation
     assert again.build_info.cached and build.BUILDS["count"] == builds + 1
     assert again.build_info.path == fast.build_info.path
-    slow = MPC(model, road, COMPILED.replace(backend="python"))
+    slow = MPC(model, road, settings.replace(backend="python"))
     runs = [
         run_closed_loop(model, BUMP, c, 0.6, formulation="state-space", skip=0.0)
         for c in (again, slow)
     ]
     a, b = (r.result.actuator_forces for r in runs)
     assert np.max(np.abs(a)) > 1e3  # the bump is in the horizon
-    # the same Newton step and the same HPIPM (its generated C): equal to rounding
+    # the same Newton step and the same HPIPM (interpreted or its generated C): equal
+    # to rounding, not just to tolerance
     assert np.max(np.abs(a - b)) < 1e-6 * np.max(np.abs(b))
     assert not again.events and again.iterations == slow.iterations
 
@@ -137,28 +139,6 @@ def test_hpipm_defaults_are_set_before_casadis_options():
     assert with_hpipm_defaults("no solver here") == "no solver here"
     with pytest.raises(CompilationFailed, match="HPIPM"):
         with_hpipm_defaults("d_ocp_qp_ipm_solve(&qp); /* options elsewhere */")
-
-
-@pytest.mark.skipif(not HAS_CC, reason="no C compiler")
-def test_mixed_gives_the_python_paths_forces_and_its_build_is_cached(model, cache):
-    road = ExactRoad(BUMP, model.wheelbase)
-    builds = build.BUILDS["count"]
-    fast = MPC(model, road, MIXED)
-    assert fast.backend == "mixed" and build.BUILDS["count"] == builds + 1
-    assert fast.build_info.path.parent == cache and not fast.build_info.cached
-    again = MPC(model, road, MIXED)  # same model and settings: no compilation
-    assert again.build_info.cached and build.BUILDS["count"] == builds + 1
-    assert again.build_info.path == fast.build_info.path
-    slow = MPC(model, road, MIXED.replace(backend="python"))
-    runs = [
-        run_closed_loop(model, BUMP, c, 0.6, formulation="state-space", skip=0.0)
-        for c in (again, slow)
-    ]
-    a, b = (r.result.actuator_forces for r in runs)
-    assert np.max(np.abs(a)) > 1e3  # the bump is in the horizon
-    # the same Newton step and the same HPIPM: equal to rounding, not just to tolerance
-    assert np.max(np.abs(a - b)) < 1e-6 * np.max(np.abs(b))
-    assert not again.events and again.iterations == slow.iterations
 
 
 def test_no_compiler_falls_back_with_one_line(model, tmp_path, monkeypatch):

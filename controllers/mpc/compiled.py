@@ -27,8 +27,8 @@ import casadi as ca
 import numpy as np
 
 from .build import BuildInfo, build_and_load, link_flags
-from .qp import GaussNewtonSQP, Iterate, QPFailure, solver_options
-from .stage_qp import iterate_update, pack, qp_data, stacked_input
+from .qp import GaussNewtonSQP, Iterate, QPFailure, solver_options, take_steps
+from .stage_qp import iterate_update, pack, qp_data, stacked_input, unpack
 
 #: Optimisation of the library: -O1 builds in about 7 s against 15–20 s for -O2/-O3,
 #: for about 0.06 ms more per step.
@@ -95,17 +95,11 @@ class CompiledSQP:
 
     def solve(self, it: Iterate, R: np.ndarray) -> int:
         """SQP steps from ``it`` (updated in place); see :meth:`GaussNewtonSQP.solve`."""
-        st = self.settings
-        iters = 1 if st.mode == "rti" else st.max_iter
-        for i in range(iters):
-            if self.step(it, R) < st.tol:
-                return i + 1
-        return iters
+        return take_steps(self.step, self.settings, it, R)
 
     def step(self, it: Iterate, R: np.ndarray) -> float:
         """One SQP step on ``it`` (in place); returns the largest scaled step."""
-        st = self.settings
-        n_w = it.W.size
+        solver = f"QP solver {self.settings.qp_solver} (compiled)"
         pack(it, R, self._v)
         try:
             self._evaluate()
@@ -113,9 +107,5 @@ class CompiledSQP:
         except RuntimeError:
             failed = True
         if failed:
-            raise QPFailure(f"QP solver {st.qp_solver} (compiled): failed")
-        nxt = self._next.copy()
-        if not np.all(np.isfinite(nxt)):
-            raise QPFailure(f"QP solver {st.qp_solver} (compiled): step not finite")
-        it.W, it.K = nxt[:n_w], nxt[n_w:-1].reshape(it.K.shape)
-        return float(nxt[-1])
+            raise QPFailure(f"{solver}: failed")
+        return unpack(self._next, it, solver)

@@ -21,8 +21,8 @@ import numpy as np
 
 from .build import BuildInfo, build_and_load, link_flags
 from .compiled import COMPILED_FLAG, QP_INPUTS
-from .qp import GaussNewtonSQP, Iterate, QPFailure, solver_options
-from .stage_qp import iterate_update, pack, qp_data, stacked_input
+from .qp import GaussNewtonSQP, Iterate, QPFailure, solver_options, take_steps
+from .stage_qp import iterate_update, pack, qp_data, stacked_input, unpack
 
 
 def qp_function(sqp: GaussNewtonSQP) -> tuple[ca.Function, ca.Function]:
@@ -83,16 +83,10 @@ class MixedSQP:
 
     def solve(self, it: Iterate, R: np.ndarray) -> int:
         """SQP steps from ``it`` (updated in place); see :meth:`GaussNewtonSQP.solve`."""
-        st = self.settings
-        iters = 1 if st.mode == "rti" else st.max_iter
-        for i in range(iters):
-            if self.step(it, R) < st.tol:
-                return i + 1
-        return iters
+        return take_steps(self.step, self.settings, it, R)
 
     def step(self, it: Iterate, R: np.ndarray) -> float:
         """One SQP step on ``it`` (in place); returns the largest scaled step."""
-        n_w = it.W.size
         v = ca.DM(pack(it, R, np.empty(self.assemble.nnz_in(0))))
         out = self.assemble.call([v])
         sol = self.qp.call(dict(zip(QP_INPUTS, out[: len(QP_INPUTS)])))
@@ -101,8 +95,4 @@ class MixedSQP:
             status = stats.get("return_status", "failed")
             raise QPFailure(f"QP solver {self.settings.qp_solver}: {status}")
         (nxt,) = self.update.call([v, sol["x"], *out[len(QP_INPUTS) :]])
-        nxt = nxt.full().ravel()
-        if not np.all(np.isfinite(nxt)):
-            raise QPFailure(f"QP solver {self.settings.qp_solver}: step not finite")
-        it.W, it.K = nxt[:n_w], nxt[n_w:-1].reshape(it.K.shape)
-        return float(nxt[-1])
+        return unpack(nxt.full().ravel(), it, f"QP solver {self.settings.qp_solver}")

@@ -209,6 +209,17 @@ class _Linearisation:
     S: np.ndarray  # N × nK × nz: ∂ΔK/∂Δz
 
 
+def take_steps(step, settings: MPCSettings, it: Iterate, R: np.ndarray) -> int:
+    """SQP steps ``step(it, R)`` (each returns its largest scaled step): one in RTI
+    mode, else until the step is below ``settings.tol`` or ``max_iter`` are done.
+    Returns the steps taken."""
+    iters = 1 if settings.mode == "rti" else settings.max_iter
+    for i in range(iters):
+        if step(it, R) < settings.tol:
+            return i + 1
+    return iters
+
+
 class GaussNewtonSQP:
     """Gauss–Newton SQP on the lifted collocation problem with a structured QP.
 
@@ -260,12 +271,7 @@ class GaussNewtonSQP:
         QPFailure
             If a QP fails; ``it`` then holds the steps before it.
         """
-        st = self.settings
-        iters = 1 if st.mode == "rti" else st.max_iter
-        for i in range(iters):
-            if self.step(it, R) < st.tol:
-                return i + 1
-        return iters
+        return take_steps(self.step, self.settings, it, R)
 
     def step(self, it: Iterate, R: np.ndarray) -> float:
         """One SQP step on ``it`` (in place); returns the largest scaled step."""

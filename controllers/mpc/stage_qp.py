@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from .ocp import OCPDims
-from .qp import GaussNewtonSQP, Iterate
+from .qp import GaussNewtonSQP, Iterate, QPFailure
 
 #: Entries of a constant block smaller than this share of its largest are
 #: rounding noise of the inverse and dropped (structural zeros in the C).
@@ -228,3 +228,19 @@ def pack(it: Iterate, R: np.ndarray, out: np.ndarray) -> np.ndarray:
     out[n_w : n_w + n_k] = it.K.ravel()
     out[n_w + n_k :] = np.asarray(R).ravel(order="F")
     return out
+
+
+def unpack(next_: np.ndarray, it: Iterate, solver: str) -> float:
+    """Take [W_next; vec K_next; step] into ``it``; return the step.
+
+    Raises
+    ------
+    QPFailure
+        If any of it is not finite (``solver`` names who produced it).
+    """
+    if not np.all(np.isfinite(next_)):
+        raise QPFailure(f"{solver}: step not finite")
+    n_w = it.W.size
+    # copies: ``next_`` may be a buffer the next step overwrites
+    it.W, it.K = next_[:n_w].copy(), next_[n_w:-1].reshape(it.K.shape).copy()
+    return float(next_[-1])
