@@ -19,8 +19,9 @@ import argparse
 from timing import median_time
 
 from controllers import make_controller
-from scenarios.closed_loop import run_closed_loop
+from scenarios.loop.runner import run_closed_loop
 from suspension import ISO8608Road, TruckModel
+from suspension.hardware.conditions import IDEAL
 from suspension.tables import Table
 
 SCORES = ("a_w", "tyre_load_rms_rear", "travel_peak_front")
@@ -45,15 +46,24 @@ def main() -> None:
         align_first_left=True,
     )
     for name in args.controllers.split(","):
-        c = make_controller(name, model, road=road)
+        c = make_controller(name, model, road, conditions=IDEAL)
         ref = run_closed_loop(
-            model, road, c, args.t_end, formulation="state-space", rtol=1e-8, atol=1e-10
+            model,
+            road,
+            c,
+            args.t_end,
+            formulation="state-space",
+            rtol=1e-8,
+            atol=1e-10,
+            conditions=IDEAL,
         ).scorecard
         rows = {}
         for engine in ("adaptive", "fixed-step"):
             reps = 1 if (engine == "adaptive" or name.startswith("mpc")) else args.repeats
             wall, run = median_time(
-                lambda e=engine, c=c: run_closed_loop(model, road, c, args.t_end, engine=e),
+                lambda e=engine, c=c: run_closed_loop(
+                    model, road, c, args.t_end, engine=e, conditions=IDEAL
+                ),
                 reps,
                 warmup=True,
             )

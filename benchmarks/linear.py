@@ -18,11 +18,12 @@ from timing import median_time
 from tqdm import tqdm
 
 from controllers import CONTROLLERS, LQG, LQR, HInfinity, make_controller
-from controllers.estimation import DEFAULT_SENSORS
-from scenarios.closed_loop import run_closed_loop
-from scenarios.roads import make_road
+from controllers.estimation.kalman import DEFAULT_SENSORS
+from scenarios.experiments.road_names import make_road
+from scenarios.loop.runner import run_closed_loop
 from suspension import TruckModel
-from suspension.linear import linearize
+from suspension.analysis.linearization import linearize
+from suspension.hardware.conditions import IDEAL
 
 
 def main() -> None:
@@ -59,10 +60,10 @@ def main() -> None:
     road = make_road(args.road, args.speed)
     runs = []
     for name in tqdm(CONTROLLERS, desc="closed-loop runs", unit="controller"):
-        c = make_controller(name, model)
+        c = make_controller(name, model, conditions=IDEAL)
         for form in ("ggl", "state-space"):
             tic = time.perf_counter()
-            run = run_closed_loop(model, road, c, args.t_end, formulation=form)
+            run = run_closed_loop(model, road, c, args.t_end, formulation=form, conditions=IDEAL)
             wall = time.perf_counter() - tic
             runs.append(
                 (name, form, wall, run.result.stats.steps, run.controller_time_s, run.scorecard.a_w)

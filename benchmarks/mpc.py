@@ -14,7 +14,7 @@ is only penalised.
     python benchmarks/mpc.py [--road bump] [--t-end 2.5] [--t-end-ipopt 0.3] [--no-do-mpc]
 
 The compiled rows build their C library once per machine (cached; see
-:mod:`controllers.mpc.build`): a first run spends about 8 s on each; the
+:mod:`controllers.mpc.c_library`): a first run spends about 8 s on each; the
 last lines say whether it was built or found in the cache.
 
 do-mpc's IPOPT takes seconds per step once the bump is in the horizon: its row
@@ -30,12 +30,13 @@ import casadi as ca
 import numpy as np
 
 from controllers import MPC, ExactRoad, MPCSettings
-from controllers.base import Controller
-from controllers.design import ComfortFilter
+from controllers.design.plant import ComfortFilter
+from controllers.interface import Controller
 from controllers.mpc import OptimalControlProblem
-from scenarios.closed_loop import run_closed_loop
-from scenarios.roads import make_road
+from scenarios.experiments.road_names import make_road
+from scenarios.loop.runner import run_closed_loop
 from suspension import TruckModel
+from suspension.hardware.conditions import IDEAL
 
 
 class _SameProblem(Controller):
@@ -285,7 +286,9 @@ def main() -> None:
             how = "from the cache" if info.cached else f"built in {info.build_s:.1f} s"
             builds.append(f"{label}: C library {how} ({info.path.name})")
         # a_w of the whole run (no lead-in skipped): the IPOPT rows are short
-        run = run_closed_loop(model, road, controller, t_end, formulation="state-space", skip=0.0)
+        run = run_closed_loop(
+            model, road, controller, t_end, formulation="state-space", skip=0.0, conditions=IDEAL
+        )
         timing = controller.timing()
         base = base or timing["median"]
         print(

@@ -17,7 +17,8 @@ import argparse
 
 from timing import median_time
 
-from scenarios.realism import IDEAL, REALISTIC
+from controllers import make_controller
+from scenarios.loop import IDEAL, REALISTIC, run_closed_loop
 from suspension import ISO8608Road, TruckModel
 from suspension.tables import Table
 
@@ -42,11 +43,11 @@ def main() -> None:
     for name in args.controllers.split(","):
         walls = {}
         for mode, conditions, engine in CASES:
-            c = conditions.controller(name, model, road)
+            c = make_controller(name, model, road, conditions=conditions)
             reps = 1 if (engine == "adaptive" or "mpc" in name) else args.repeats
             wall, run = median_time(
-                lambda c=c, conditions=conditions, engine=engine: conditions.run(
-                    model, road, c, args.t_end, engine=engine
+                lambda c=c, conditions=conditions, engine=engine: run_closed_loop(
+                    model, road, c, args.t_end, engine=engine, conditions=conditions
                 ),
                 reps,
                 warmup=True,

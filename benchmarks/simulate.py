@@ -1,7 +1,7 @@
 """Benchmark: the 20 s paper-road run, CasADi/SUNDIALS against SciPy ``solve_ivp``.
 
 Every formulation is integrated with CasADi's IDAS/CVODES, and the same
-state-space ODE with a plain-NumPy right-hand side (:mod:`suspension.reference`)
+state-space ODE with a plain-NumPy right-hand side (``tests/oracle.py``, the test suite's oracle)
 with SciPy's Radau and BDF, all at the same tolerances in one run.  Each
 method is repeated and the median wall time is reported, with its ratio to
 SciPy Radau, the integrator statistics and the error in p9 against a tight
@@ -14,16 +14,21 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.integrate import solve_ivp
 from tqdm import tqdm
 
-from scenarios.paper_study import ODASSL_STATS
-from scenarios.roads import PaperRoad
+from scenarios.experiments.paper import ODASSL_STATS
+from scenarios.experiments.road_names import PaperRoad
 from suspension import TruckModel, simulate
-from suspension.reference import Q_INDICES, NumpyStateSpace
+
+# the plain-NumPy oracle lives with the tests, not in the package
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from oracle import Q_INDICES, NumpyStateSpace
 
 
 def numpy_paper_road(road: PaperRoad, wheelbase: float):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-from scenarios.work_precision import plot_work_precision, work_precision
+from scenarios.experiments.work_precision import plot_work_precision, work_precision
 
 
 def main() -> None:

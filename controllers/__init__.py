@@ -1,59 +1,63 @@
-"""Active suspension controllers for the truck.
+"""Active suspension controllers for the truck, and the registry of designs.
 
-Every controller implements :class:`~controllers.base.Controller` (reset,
-sample time, measured signals in, actuator forces out, events and timing),
-so the closed-loop runner in ``scenarios`` treats all alike.  Controllers
-use the plant in ``suspension``; the runs in ``scenarios`` use them.
+Where they sit in the loop::
+
+    road ──► truck (suspension) ──► sensors ──► estimator ─┐
+      │                 ▲                                   ▼
+      └─► preview ──────┼──────────────────────────► Controller.update(t, y)
+          sensor        └──── actuator ◄── latency ◄── forces
+
+Every controller implements :class:`Controller` (sample time, measured
+signals in, actuator forces out, events and timing), so the closed-loop
+runner in :mod:`scenarios.loop` treats all alike.  :data:`DESIGNS` holds
+every design by name (:func:`register_design` adds yours);
+:func:`make_controller` designs one under
+:class:`~suspension.hardware.Conditions`, realistic by default.  The
+families: :class:`Passive` and :class:`Skyhook`, :class:`LQR`, :class:`LQG`,
+:class:`HInfinity`, :class:`LQPreview`, :class:`MPC`; the synthesis helpers
+are in :mod:`controllers.design`, the estimators in
+:mod:`controllers.estimation`.
 """
 
 from __future__ import annotations
 
-from .base import Controller, ControllerEvent, Passive, Skyhook
-from .cost import PERFORMANCE_OUTPUTS, RideWeights
-from .design import ComfortFilter, DesignPlant, design_plant
-from .ekf import ExtendedKalmanFilter
-from .estimation import DEFAULT_NOISE, DEFAULT_SENSORS
-from .factory import (
-    CONTROLLERS,
-    DEFAULT_SAMPLE_TIMES,
-    DEFAULT_WEIGHTS,
-    EKF_SENSORS,
-    ROAD_SENSORS,
+from controllers.baselines import Passive, Skyhook
+from controllers.design.ride_cost import RideWeights
+from controllers.design.road_model import RoadDisturbance
+from controllers.estimation.ekf import ExtendedKalmanFilter
+from controllers.hinf import HInfinity
+from controllers.interface import Controller, ControllerEvent
+from controllers.lq_preview import LQPreview
+from controllers.lqg import LQG
+from controllers.lqr import LQR
+from controllers.mpc import MPC, MPCSettings
+from controllers.registry import (
+    DESIGNS,
+    ROAD_KNOWLEDGE,
+    Design,
+    DesignRequest,
+    design_names,
+    get_design,
     make_controller,
+    register_design,
+    unregister_design,
 )
-from .hinf import HINF_WEIGHTS, HInfinity, HInfShaping
-from .lqg import LQG
-from .lqr import LQR, LQRDesign, StateFeedback, lqr_design
-from .mpc import MPC, MPC_WEIGHTS, MPCSettings
-from .preview_lq import PREVIEW_SENSORS, LQPreview, preview_lq_design
-from .road_knowledge import ExactRoad, MeasuredRoad, RoadKnowledge
-from .road_model import RoadDisturbance
+from controllers.road_knowledge import ExactRoad, MeasuredRoad, RoadKnowledge
 
 __all__ = [
-    "CONTROLLERS",
-    "DEFAULT_NOISE",
-    "DEFAULT_SAMPLE_TIMES",
-    "DEFAULT_SENSORS",
-    "DEFAULT_WEIGHTS",
-    "EKF_SENSORS",
-    "HINF_WEIGHTS",
+    "DESIGNS",
     "LQG",
     "LQR",
     "MPC",
-    "MPC_WEIGHTS",
-    "PERFORMANCE_OUTPUTS",
-    "PREVIEW_SENSORS",
-    "ROAD_SENSORS",
-    "ComfortFilter",
+    "ROAD_KNOWLEDGE",
     "Controller",
     "ControllerEvent",
-    "DesignPlant",
+    "Design",
+    "DesignRequest",
     "ExactRoad",
     "ExtendedKalmanFilter",
-    "HInfShaping",
     "HInfinity",
     "LQPreview",
-    "LQRDesign",
     "MPCSettings",
     "MeasuredRoad",
     "Passive",
@@ -61,9 +65,9 @@ __all__ = [
     "RoadDisturbance",
     "RoadKnowledge",
     "Skyhook",
-    "StateFeedback",
-    "design_plant",
-    "lqr_design",
+    "design_names",
+    "get_design",
     "make_controller",
-    "preview_lq_design",
+    "register_design",
+    "unregister_design",
 ]

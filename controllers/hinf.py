@@ -8,14 +8,13 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from controllers.design.plant import design_plant
+from controllers.design.ride_cost import RideWeights
+from controllers.design.road_model import RoadDisturbance
+from controllers.estimation.kalman import DEFAULT_SENSORS, sensor_noise
+from controllers.interface import Controller
 from suspension import TruckModel, defaults
-from suspension.sampled import LinearFeedback
-
-from .base import Controller
-from .cost import RideWeights
-from .design import design_plant
-from .estimation import DEFAULT_SENSORS, sensor_noise
-from .road_model import RoadDisturbance
+from suspension.simulation.engine import LinearFeedback
 
 
 @dataclass(frozen=True)

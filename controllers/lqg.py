@@ -4,15 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from controllers.design.ride_cost import RideWeights
+from controllers.design.road_model import RoadDisturbance
+from controllers.estimation.kalman import DEFAULT_SENSORS, DiscreteEstimator
+from controllers.interface import Controller
+from controllers.lqr import StateFeedback, lqr_design
 from suspension import TruckModel, defaults
-from suspension.linear import state_names
-from suspension.sampled import LinearFeedback
-
-from .base import Controller
-from .cost import RideWeights
-from .estimation import DEFAULT_SENSORS, DiscreteEstimator
-from .lqr import StateFeedback, lqr_design
-from .road_model import RoadDisturbance
+from suspension.analysis.linearization import state_names
+from suspension.simulation.engine import LinearFeedback
 
 
 class LQG(Controller):
@@ -29,7 +28,7 @@ class LQG(Controller):
         ``wk_shaping`` it must include ``seat_acc``.
     noise : dict
         Noise standard deviation of each sensor (SI units), over
-        :data:`~controllers.estimation.DEFAULT_NOISE`.
+        :data:`~controllers.estimation.kalman.DEFAULT_NOISE`.
     road : RoadDisturbance
         The road the estimator expects (class and speed).
     sample_time : float

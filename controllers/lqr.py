@@ -7,14 +7,13 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
+from controllers.design.plant import ComfortFilter, DesignPlant, design_plant
+from controllers.design.ride_cost import PERFORMANCE_OUTPUTS, RideWeights
+from controllers.design.road_model import RoadDisturbance
+from controllers.interface import Controller
 from suspension import TruckModel, defaults
-from suspension.linear import state_names
-from suspension.sampled import LinearFeedback
-
-from .base import Controller
-from .cost import PERFORMANCE_OUTPUTS, RideWeights
-from .design import ComfortFilter, DesignPlant, design_plant
-from .road_model import RoadDisturbance
+from suspension.analysis.linearization import state_names
+from suspension.simulation.engine import LinearFeedback
 
 #: Signals an LQR with a road model reads for the road states: the road under each wheel.
 ROAD_STATE_SIGNALS = ("u_rear", "u_front")

@@ -14,9 +14,9 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from suspension.checks import check_number
-from suspension.preview import PreviewReading
+from suspension.hardware.preview_sensor import PreviewReading
 from suspension.roads import Road
+from suspension.validation import check_number
 
 #: Road kept behind the rear wheel (m) besides the smoothing window.
 KEEP_BEHIND = 20.0

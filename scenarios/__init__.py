@@ -1,10 +1,8 @@
 """Scenarios: what drives the truck and runs it — roads by name, scenario files,
 closed loops, comparisons, reports, the paper study and the command line."""
 
-from .closed_loop import ClosedLoopResult, run_closed_loop
-from .compare import compare
-from .plan import RunPlan
-from .roads import (
+from scenarios.experiments.compare import compare
+from scenarios.experiments.road_names import (
     ISO8608_CLASSES,
     CosineBump,
     FlatRoad,
@@ -15,7 +13,9 @@ from .roads import (
     Road,
     make_road,
 )
-from .scenario import Scenario, load_scenario
+from scenarios.experiments.run_plan import RunPlan
+from scenarios.experiments.scenario_file import Scenario, load_scenario
+from scenarios.loop.runner import ClosedLoopResult, run_closed_loop
 
 __all__ = [
     "ISO8608_CLASSES",

@@ -1,26 +1,48 @@
-"""The nonlinear truck of Simeon, Grupp, Führer and Rentrop (1994) and its numerics."""
+"""The nonlinear truck of Simeon, Grupp, Führer and Rentrop (1994) and its numerics.
 
-from . import defaults
-from .export import export_mat, load_mat
-from .fixed_step import FixedStepEngine
-from .formulations import (
-    FORMULATIONS,
-    Formulation,
-    Index1,
-    Index3,
-    StabilizedIndex2,
-    StateSpace,
-    get_formulation,
+Where it sits in the loop::
+
+    road (suspension.roads) ──► TruckModel (suspension.truck) ──► simulate()
+                                    ▲      │                  (suspension.simulation)
+      actuators, sensors,           │      └─► linearize(), modes(), export_mat()
+      preview sensor ───────────────┘          (suspension.analysis)
+      (suspension.hardware: Conditions, REALISTIC, IDEAL)
+
+Scores come from :mod:`suspension.metrics` (ISO 2631-1), generated C and the
+FMU from :mod:`suspension.codegen`.
+"""
+
+from suspension import defaults
+from suspension.analysis.linearization import linearize
+from suspension.analysis.mat_export import export_mat, load_mat
+from suspension.analysis.modes import modes
+from suspension.hardware.actuator import IDEAL_ACTUATION, Actuation, Actuator
+from suspension.hardware.conditions import IDEAL, REALISTIC, Conditions
+from suspension.hardware.preview_sensor import PreviewSpec
+from suspension.hardware.sensors import Sensor, SensorSet
+from suspension.metrics import ISO2631Weighting, RideScorecard, scorecard
+from suspension.roads import (
+    CosineBump,
+    FlatRoad,
+    FourierRoad,
+    ISO8608Road,
+    PaperRoad,
+    Pothole,
+    Road,
 )
-from .integration import IntegratorSettings, PlantIntegration, SimulationError
-from .linear import linearize, modes
-from .model import COORDINATE_NAMES, COORDINATES, ELEMENTS, ROAD_INPUTS, Equilibrium, TruckModel
-from .parameters import TruckParameters
-from .result import IntegratorStats, SimulationResult
-from .ride import ISO2631Weighting, RideScorecard, scorecard
-from .roads import CosineBump, FlatRoad, FourierRoad, ISO8608Road, PaperRoad, Pothole, Road
-from .sampled import AdaptiveEngine, ClosedLoopEngine
-from .simulation import ENGINES, Simulator, simulate
+from suspension.simulation.result import SimulationResult
+from suspension.simulation.simulator import ENGINES, Simulator, simulate
+from suspension.simulation.sundials import IntegratorSettings, SimulationError
+from suspension.truck.formulations import FORMULATIONS, get_formulation
+from suspension.truck.model import (
+    COORDINATE_NAMES,
+    COORDINATES,
+    ELEMENTS,
+    ROAD_INPUTS,
+    Equilibrium,
+    TruckModel,
+)
+from suspension.truck.parameters import TruckParameters
 
 __all__ = [
     "COORDINATES",
@@ -28,31 +50,30 @@ __all__ = [
     "ELEMENTS",
     "ENGINES",
     "FORMULATIONS",
+    "IDEAL",
+    "IDEAL_ACTUATION",
+    "REALISTIC",
     "ROAD_INPUTS",
-    "AdaptiveEngine",
-    "ClosedLoopEngine",
+    "Actuation",
+    "Actuator",
+    "Conditions",
     "CosineBump",
     "Equilibrium",
-    "FixedStepEngine",
     "FlatRoad",
-    "Formulation",
     "FourierRoad",
     "ISO2631Weighting",
     "ISO8608Road",
-    "Index1",
-    "Index3",
     "IntegratorSettings",
-    "IntegratorStats",
     "PaperRoad",
-    "PlantIntegration",
     "Pothole",
+    "PreviewSpec",
     "RideScorecard",
     "Road",
+    "Sensor",
+    "SensorSet",
     "SimulationError",
     "SimulationResult",
     "Simulator",
-    "StabilizedIndex2",
-    "StateSpace",
     "TruckModel",
     "TruckParameters",
     "defaults",

@@ -13,8 +13,8 @@ MAX_MODULE_LINES = 400
 MAX_FUNCTION_LINES = 60
 #: Functions allowed to be longer, and why.
 LONG_FUNCTIONS = {
-    "scenarios/cli.py:build_parser": "one argparse declaration per option of every command",
-    "suspension/reference.py:__call__": "the independent NumPy transcription, one line per "
+    "scenarios/cli/parser.py:build_parser": "one argparse declaration per option of every command",
+    "tests/oracle.py:__call__": "the independent NumPy transcription, one line per "
     "equation of the reference page",
 }
 

@@ -2,7 +2,7 @@
 
 Three tables, each a list of ``pytest.param`` rows with a readable id:
 
-* ``CLI_CASES``: ``(argv, fragments)`` for ``scenarios.cli.main``; every row must end
+* ``CLI_CASES``: ``(argv, fragments)`` for ``scenarios.cli.parser.main``; every row must end
   with exit status 2 (``SystemExit``) and a stderr message that names the offending
   flag or path, without a traceback.
 * ``TOML_CASES``: ``(file contents, fragments)`` for a scenario file ``bad.toml``;
@@ -32,12 +32,13 @@ from cli_run import run_cli
 
 import controllers
 import suspension
-from controllers.base import Controller
+from controllers.interface import Controller
 from scenarios import run_closed_loop
 from scenarios.cli import main
-from scenarios.roads import make_road
-from scenarios.scenario import Scenario, ScenarioError, load_scenario
+from scenarios.experiments.road_names import make_road
+from scenarios.experiments.scenario_file import Scenario, ScenarioError, load_scenario
 from suspension import roads
+from suspension.hardware.conditions import IDEAL
 
 #: Seconds within which a bad input must be refused (no long computation first).
 FAST = 5.0
@@ -788,19 +789,21 @@ API_CASES = [
         id="mpc-weights-without-wk",
     ),
     pytest.param(
-        lambda: controllers.make_controller("pid", _model()),
+        lambda: controllers.make_controller("pid", _model(), conditions=IDEAL),
         ValueError,
         "pid",
         id="make-controller-pid",
     ),
     pytest.param(
-        lambda: controllers.make_controller("lqr", _model(), sample_time=0),
+        lambda: controllers.make_controller("lqr", _model(), sample_time=0, conditions=IDEAL),
         ValueError,
         "sample_time",
         id="make-controller-sample-time-0",
     ),
     pytest.param(
-        lambda: controllers.make_controller("passive", _model(), sample_time=-1.0),
+        lambda: controllers.make_controller(
+            "passive", _model(), sample_time=-1.0, conditions=IDEAL
+        ),
         ValueError,
         "sample_time",
         id="make-controller-sample-time-negative",
@@ -873,7 +876,7 @@ def test_closed_loop_refuses_bad_controller_output(bad):
     controller = _Scripted(_model(), "broken-ctrl", bad)
     start = time.perf_counter()
     with pytest.raises(ValueError) as exc:
-        run_closed_loop(_model(), _flat(), controller, 0.2)
+        run_closed_loop(_model(), _flat(), controller, 0.2, conditions=IDEAL)
     message = str(exc.value)
     assert "broken-ctrl" in message and "t = 0.05" in message, message
     assert time.perf_counter() - start < FAST

@@ -32,13 +32,13 @@ from cli_run import error_lines, run_cli
 
 from controllers import make_controller
 from controllers.road_knowledge import ExactRoad, MeasuredRoad
-from scenarios.closed_loop import run_closed_loop
-from scenarios.equal_effort import tune_effort
-from scenarios.realism import Conditions, conditions_for
+from scenarios.experiments.equal_effort import tune_effort
+from scenarios.loop import Conditions, conditions_for
+from scenarios.loop.runner import run_closed_loop
 from suspension import TruckModel, roads
-from suspension.actuator import Actuation, Actuator
-from suspension.preview import PreviewReading, PreviewSensor, PreviewSpec
-from suspension.sensors import KNOWN_SIGNALS, SENSOR_CATALOGUE, Sensor, SensorSet
+from suspension.hardware.actuator import Actuation, Actuator
+from suspension.hardware.preview_sensor import PreviewReading, PreviewSensor, PreviewSpec
+from suspension.hardware.sensors import KNOWN_SIGNALS, SENSOR_CATALOGUE, Sensor, SensorSet
 
 #: Seconds within which a bad input must be refused (no long computation first).
 FAST = 5.0
@@ -532,7 +532,7 @@ def test_noise_scale_zero_gives_the_exact_value_plus_bias():
 
 
 def test_the_sensor_catalogue_knows_every_signal_and_only_those():
-    from suspension.signals import signal_names
+    from suspension.truck.signals import signal_names
 
     model = TruckModel(actuators=("13", "23"))
     names = set(signal_names(model))
@@ -773,7 +773,7 @@ def test_conditions_refuse_bad_fields(changes):
 
 
 def test_compare_checks_equal_effort_even_for_passive():
-    from scenarios.compare import compare
+    from scenarios.experiments.compare import compare
 
     with pytest.raises(ValueError, match="equal_effort"):
         compare(_flat(), ["passive"], 0.1, equal_effort=-1.0, progress=False, engine="fixed-step")

@@ -44,7 +44,8 @@ import controllers
 from scenarios import run_closed_loop
 from scenarios.study import Study, StudyError, StudySpec, load_study
 from scenarios.study.spec import Axis
-from suspension import FixedStepEngine, FlatRoad, Simulator, TruckModel
+from suspension import FlatRoad, Simulator, TruckModel
+from suspension.simulation.fixed_step import FixedStepEngine
 
 #: Every bad input must be refused within this many seconds.
 FAST = 3.0

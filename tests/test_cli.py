@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from scenarios.cli import main
-from scenarios.plan import check_run_plan
+from scenarios.experiments.run_plan import check_run_plan
+from suspension.hardware.conditions import IDEAL
 
 
 def test_equilibrium_json(capsys):
@@ -101,7 +102,7 @@ def test_module_entry_point_runs_as_a_program(tmp_path):
 
 
 def test_linearize_writes_a_mat_file(tmp_path, capsys):
-    from suspension.export import load_mat
+    from suspension.analysis.mat_export import load_mat
 
     path = tmp_path / "lin.mat"
     assert (
@@ -227,7 +228,13 @@ def test_python_and_command_line_score_the_same_window(tmp_path, capsys):
     cli = {r["controller"]: r for r in json.loads(capsys.readouterr().out)["runs"]}
     model = TruckModel()
     for name in ("passive", "skyhook"):
-        run = run_closed_loop(model, sc.road, make_controller(name, model, road=sc.road), 2.0)
+        run = run_closed_loop(
+            model,
+            sc.road,
+            make_controller(name, model, sc.road, conditions=IDEAL),
+            2.0,
+            conditions=IDEAL,
+        )
         assert run.skip == defaults.scoring_skip(2.0) == cli[name]["skip_s"] > 0
         assert run.scorecard.a_w == pytest.approx(cli[name]["a_w"], rel=1e-9)
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from scenarios.cli import main
-from suspension import PaperRoad, StabilizedIndex2, TruckModel, simulate
+from suspension import PaperRoad, TruckModel, simulate
 from suspension.codegen import (
     CompilerNotFound,
     build_driver,
@@ -18,7 +18,8 @@ from suspension.codegen import (
     generate_c,
     run_driver,
 )
-from suspension.signals import signal_function
+from suspension.truck.formulations import StabilizedIndex2
+from suspension.truck.signals import signal_function
 
 pytestmark = pytest.mark.skipif(
     not any(shutil.which(c) for c in ("cc", "gcc", "clang")), reason="no C compiler"

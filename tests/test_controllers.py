@@ -12,11 +12,12 @@ from controllers import (
     Skyhook,
     make_controller,
 )
-from controllers.estimation import DEFAULT_SENSORS, estimator_plant
+from controllers.estimation.kalman import DEFAULT_SENSORS, estimator_plant
 from controllers.hinf import generalized_plant
-from scenarios.closed_loop import run_closed_loop
+from scenarios.loop.runner import run_closed_loop
 from suspension import TruckModel, simulate
-from suspension.linear import linearize
+from suspension.analysis.linearization import linearize
+from suspension.hardware.conditions import IDEAL
 from suspension.roads import CosineBump, ISO8608Road
 
 
@@ -73,7 +74,14 @@ def test_kalman_estimator_tracks_the_linear_plant(model):
 def test_passive_controller_equals_the_open_loop_run(model):
     road = CosineBump(height=0.02, length=1.0, start=3.0, speed=15.0)
     run = run_closed_loop(
-        model, road, Passive(model), 2.0, formulation="state-space", rtol=1e-8, atol=1e-10
+        model,
+        road,
+        Passive(model),
+        2.0,
+        formulation="state-space",
+        rtol=1e-8,
+        atol=1e-10,
+        conditions=IDEAL,
     )
     open_loop = simulate(model, road, 2.0, "state-space", rtol=1e-8, atol=1e-10, dt_out=0.002)
     # two integration routes (restarted every sample vs one long run) at rtol 1e-8;
@@ -86,7 +94,9 @@ def test_skyhook_damps_the_chassis(model):
     road = CosineBump(height=0.03, length=2.0, start=2.0, speed=15.0)
     rms = {}
     for c in (Passive(model), Skyhook(model, 30e3)):
-        res = run_closed_loop(model, road, c, 3.0, formulation="state-space").result
+        res = run_closed_loop(
+            model, road, c, 3.0, formulation="state-space", conditions=IDEAL
+        ).result
         rms[c.name] = np.sqrt(np.mean(res.v[:, 2] ** 2))
         # a positive skyhook force pulls the chassis down when it moves up
     assert rms["skyhook"] < 0.8 * rms["passive"]
@@ -95,7 +105,7 @@ def test_skyhook_damps_the_chassis(model):
 def test_saturation_is_enforced_and_counted(model):
     road = CosineBump(height=0.05, length=1.0, start=2.0, speed=15.0)
     run = run_closed_loop(
-        model, road, LQR(model), 2.0, formulation="state-space", force_limit=500.0
+        model, road, LQR(model), 2.0, formulation="state-space", force_limit=500.0, conditions=IDEAL
     )
     assert np.max(np.abs(run.result.actuator_forces)) <= 500.0
     assert run.saturated_fraction > 0
@@ -104,7 +114,9 @@ def test_saturation_is_enforced_and_counted(model):
 def test_ggl_and_state_space_plants_give_the_same_closed_loop(model):
     road = CosineBump(height=0.02, length=1.0, start=2.0, speed=15.0)
     runs = [
-        run_closed_loop(model, road, LQR(model), 1.5, formulation=f, rtol=1e-8, atol=1e-10)
+        run_closed_loop(
+            model, road, LQR(model), 1.5, formulation=f, rtol=1e-8, atol=1e-10, conditions=IDEAL
+        )
         for f in ("ggl", "state-space")
     ]
     assert np.max(np.abs(runs[0].result.p[:, 8] - runs[1].result.p[:, 8])) < 1e-6
@@ -116,7 +128,13 @@ def test_designs_improve_comfort_on_a_class_c_road(model):
     road = ISO8608Road("C", speed=20.0)
     score = {
         name: run_closed_loop(
-            model, road, make_controller(name, model), 6.0, formulation="state-space", skip=1.0
+            model,
+            road,
+            make_controller(name, model, conditions=IDEAL),
+            6.0,
+            formulation="state-space",
+            skip=1.0,
+            conditions=IDEAL,
         ).scorecard
         for name in ("passive", "lqr", "hinf")
     }
@@ -128,7 +146,7 @@ def test_designs_improve_comfort_on_a_class_c_road(model):
 
 def test_controller_inputs_are_validated(model):
     with pytest.raises(ValueError, match="unknown controller"):
-        make_controller("pid", model)
+        make_controller("pid", model, conditions=IDEAL)
     with pytest.raises(ValueError, match="sample_time"):
         Passive(model, sample_time=0.0)
     with pytest.raises(ValueError, match="skyhook needs actuators"):
@@ -136,9 +154,13 @@ def test_controller_inputs_are_validated(model):
     with pytest.raises(ValueError, match="effort"):
         RideWeights(effort=0.0)
     with pytest.raises(ValueError, match="drives actuators"):
-        run_closed_loop(model, CosineBump(), Passive(TruckModel(actuators=("13",))), 1.0)
+        run_closed_loop(
+            model, CosineBump(), Passive(TruckModel(actuators=("13",))), 1.0, conditions=IDEAL
+        )
     with pytest.raises(ValueError, match="whole multiple"):
-        run_closed_loop(model, CosineBump(), Passive(model, 0.01), 1.0, dt_out=0.003)
+        run_closed_loop(
+            model, CosineBump(), Passive(model, 0.01), 1.0, dt_out=0.003, conditions=IDEAL
+        )
 
 
 def test_generalized_plant_has_the_expected_channels(model):
@@ -157,13 +179,13 @@ def test_make_controller_designs_lqg_and_hinf_for_the_road_given(model):
     # bug: LQG and H-infinity used to design for class C at 20 m/s whatever the road
     rough_slow = ISO8608Road("D", speed=10.0)
     for name in ("lqg", "hinf"):
-        c = make_controller(name, model, road=rough_slow)
+        c = make_controller(name, model, rough_slow, conditions=IDEAL)
         assert c.road == RoadDisturbance.for_road(rough_slow)
         assert c.road.gd0 == pytest.approx(4 * RoadDisturbance().gd0)  # class D = 4 × class C
         assert c.road.speed == 10.0
     # and the design really depends on it: the Kalman gain differs from the class C design
-    lqg_d = make_controller("lqg", model, road=rough_slow)
-    lqg_c = make_controller("lqg", model, road=ISO8608Road("C", speed=20.0))
+    lqg_d = make_controller("lqg", model, rough_slow, conditions=IDEAL)
+    lqg_c = make_controller("lqg", model, ISO8608Road("C", speed=20.0), conditions=IDEAL)
     assert np.max(np.abs(lqg_d.estimator.L - lqg_c.estimator.L)) > 0.1 * np.max(
         np.abs(lqg_c.estimator.L)
     )
@@ -176,7 +198,7 @@ def test_lqr_with_a_road_model_runs_and_uses_the_road(model):
     assert informed.measurements[-3:] == ("u_rear", "u_front", "seat_acc")
     runs = {
         c.name + str(i): run_closed_loop(
-            model, road, c, 4.0, formulation="state-space", skip=1.0
+            model, road, c, 4.0, formulation="state-space", skip=1.0, conditions=IDEAL
         ).scorecard
         for i, c in enumerate((LQR(model), informed))
     }

@@ -6,6 +6,7 @@ import pytest
 from controllers import make_controller
 from scenarios import run_closed_loop
 from suspension import FlatRoad, ISO8608Road
+from suspension.hardware.conditions import IDEAL
 from suspension.roads.base import Road
 
 
@@ -16,11 +17,11 @@ def iso_c():
 
 @pytest.mark.parametrize("name", ["passive", "lqr", "hinf"])
 def test_fixed_step_engine_scores_within_1_percent_of_tight_sundials(model, iso_c, name):
-    c = make_controller(name, model, road=iso_c)
+    c = make_controller(name, model, iso_c, conditions=IDEAL)
     ref = run_closed_loop(
-        model, iso_c, c, 6.0, formulation="state-space", rtol=1e-8, atol=1e-10
+        model, iso_c, c, 6.0, formulation="state-space", rtol=1e-8, atol=1e-10, conditions=IDEAL
     ).scorecard
-    fast = run_closed_loop(model, iso_c, c, 6.0, engine="fixed-step").scorecard
+    fast = run_closed_loop(model, iso_c, c, 6.0, engine="fixed-step", conditions=IDEAL).scorecard
     for key in (
         "a_w",
         "tyre_load_rms_rear",
@@ -37,10 +38,10 @@ def test_fixed_step_engine_scores_within_1_percent_of_tight_sundials(model, iso_
 def test_compiled_linear_loop_is_the_sampled_controller(model, iso_c, name):
     # two routes: the controller's update() sampled from Python, and its linear form
     # run inside the compiled sample function
-    c = make_controller(name, model, road=iso_c)
-    compiled = run_closed_loop(model, iso_c, c, 3.0, engine="fixed-step")
+    c = make_controller(name, model, iso_c, conditions=IDEAL)
+    compiled = run_closed_loop(model, iso_c, c, 3.0, engine="fixed-step", conditions=IDEAL)
     c.linear_form = lambda: None  # force the Python route
-    sampled = run_closed_loop(model, iso_c, c, 3.0, engine="fixed-step")
+    sampled = run_closed_loop(model, iso_c, c, 3.0, engine="fixed-step", conditions=IDEAL)
     a1, a0 = compiled.result.actuator_forces, sampled.result.actuator_forces
     assert np.max(np.abs(a0)) > 100.0  # the controller does act
     assert np.max(np.abs(a1 - a0)) < 1e-6 * np.max(np.abs(a0))
@@ -61,19 +62,32 @@ def test_fixed_step_engine_needs_the_state_space_form(model, iso_c):
         run_closed_loop(
             model,
             iso_c,
-            make_controller("passive", model),
+            make_controller("passive", model, conditions=IDEAL),
             1.0,
             engine="fixed-step",
             formulation="ggl",
+            conditions=IDEAL,
         )
     with pytest.raises(ValueError, match="engine must be one of"):
-        run_closed_loop(model, iso_c, make_controller("passive", model), 1.0, engine="euler")
+        run_closed_loop(
+            model,
+            iso_c,
+            make_controller("passive", model, conditions=IDEAL),
+            1.0,
+            engine="euler",
+            conditions=IDEAL,
+        )
 
 
 def test_fixed_step_engine_keeps_the_truck_at_rest_on_a_flat_road(model):
     # the equilibrium is a fixed point of the fixed-step map too
     run = run_closed_loop(
-        model, FlatRoad(20.0), make_controller("lqg", model), 2.0, engine="fixed-step"
+        model,
+        FlatRoad(20.0),
+        make_controller("lqg", model, conditions=IDEAL),
+        2.0,
+        engine="fixed-step",
+        conditions=IDEAL,
     )
     assert np.max(np.abs(run.result.p)) < 1e-12
     assert np.max(np.abs(run.result.actuator_forces)) < 1e-6
@@ -81,11 +95,21 @@ def test_fixed_step_engine_keeps_the_truck_at_rest_on_a_flat_road(model):
 
 def test_fixed_step_engine_keeps_its_step_small_on_a_coarse_output_grid(model, iso_c):
     # at 10 ms output the engine takes 5 RK4 steps per interval: the plant stays accurate
-    c = make_controller("hinf", model, road=iso_c)
+    c = make_controller("hinf", model, iso_c, conditions=IDEAL)
     adaptive = run_closed_loop(
-        model, iso_c, c, 4.0, formulation="state-space", rtol=1e-9, atol=1e-11, dt_out=0.01
+        model,
+        iso_c,
+        c,
+        4.0,
+        formulation="state-space",
+        rtol=1e-9,
+        atol=1e-11,
+        dt_out=0.01,
+        conditions=IDEAL,
     ).result
-    fast = run_closed_loop(model, iso_c, c, 4.0, engine="fixed-step", dt_out=0.01).result
+    fast = run_closed_loop(
+        model, iso_c, c, 4.0, engine="fixed-step", dt_out=0.01, conditions=IDEAL
+    ).result
     assert fast.stats.steps == 5 * (fast.t.size - 1)
     # 2 ms steps: ~1.6e-7 m here; one 10 ms step per interval would be ~1e-6 m
     assert np.max(np.abs(fast.p[:, 8] - adaptive.p[:, 8])) < 5e-7

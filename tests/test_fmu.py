@@ -19,9 +19,9 @@ import pytest
 from scenarios.cli import main
 from suspension import PaperRoad, TruckModel, TruckParameters, simulate
 from suspension.codegen import OUTPUTS, build_fmu, compile_c
-from suspension.equations import TruckEquations
-from suspension.parameters import PARAMETER_NAMES, SymbolicParameters
-from suspension.signals import signal_function
+from suspension.truck.equations import TruckEquations
+from suspension.truck.parameters import PARAMETER_NAMES, SymbolicParameters
+from suspension.truck.signals import signal_function
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy import read_model_description, simulate_fmu  # noqa: E402

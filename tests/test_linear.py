@@ -4,19 +4,15 @@ import subprocess
 import control
 import numpy as np
 import pytest
+from oracle import NumpyStateSpace
 
 from suspension import TruckModel, simulate
-from suspension.export import export_mat, load_mat
-from suspension.linear import (
-    linearize,
-    modes,
-    nonlinear_frequency_response,
-    plot_bode_check,
-    plot_modes,
-)
-from suspension.reference import NumpyStateSpace
+from suspension.analysis.frequency_response import nonlinear_frequency_response, plot_bode_check
+from suspension.analysis.linearization import linearize
+from suspension.analysis.mat_export import export_mat, load_mat
+from suspension.analysis.modes import modes, plot_modes
 from suspension.roads import CosineBump
-from suspension.signals import signal_function
+from suspension.truck.signals import signal_function
 
 
 @pytest.fixture(scope="module")

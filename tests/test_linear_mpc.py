@@ -5,7 +5,7 @@ import pytest
 
 from controllers.mpc import GaussNewtonSQP, Iterate, MPCSettings, OptimalControlProblem
 from controllers.road_knowledge import ExactRoad, RoadKnowledge
-from suspension.linear import linearize
+from suspension.analysis.linearization import linearize
 from suspension.roads import CosineBump
 
 H = 0.02  # the MPC's sample time

@@ -1,9 +1,9 @@
 import casadi as ca
 import numpy as np
 import pytest
+from oracle import NumpyStateSpace
 
 from suspension import ELEMENTS, TruckModel
-from suspension.reference import NumpyStateSpace
 
 rng = np.random.default_rng(20261214)
 

@@ -4,9 +4,10 @@ import pytest
 
 from controllers import MPC, ExactRoad, MPCSettings, RideWeights
 from controllers.mpc import MPC_WEIGHTS, OptimalControlProblem
-from scenarios.closed_loop import run_closed_loop
-from suspension.buffered import BufferedFunction
+from scenarios.loop.runner import run_closed_loop
+from suspension.hardware.conditions import IDEAL
 from suspension.roads import CosineBump, PaperRoad
+from suspension.simulation.buffered_function import BufferedFunction
 
 BUMP = CosineBump(height=0.08, length=3.0, start=5.0, speed=20.0)
 NO_DEADLINE = MPCSettings(time_budget=None)
@@ -20,7 +21,9 @@ def bump_runs(model):
         c = MPC(model, ExactRoad(BUMP, model.wheelbase), NO_DEADLINE, preview=preview)
         runs[preview] = (
             c,
-            run_closed_loop(model, BUMP, c, 2.5, formulation="state-space", skip=0.0),
+            run_closed_loop(
+                model, BUMP, c, 2.5, formulation="state-space", skip=0.0, conditions=IDEAL
+            ),
         )
     return runs
 
@@ -72,7 +75,9 @@ def test_fallback_engages_on_an_injected_failure_and_the_run_completes(model):
         return real(it, R)
 
     c.sqp.solve = failing
-    run = run_closed_loop(model, BUMP, c, 1.5, formulation="state-space", skip=0.0)
+    run = run_closed_loop(
+        model, BUMP, c, 1.5, formulation="state-space", skip=0.0, conditions=IDEAL
+    )
     actions = [e.action for e in run.events]
     assert run.result.t[-1] == pytest.approx(1.5)
     assert actions[0] == "shifted plan" and "LQR fallback" in actions
@@ -93,6 +98,7 @@ def test_rti_and_converged_modes_agree_on_a_smooth_road(model):
             3.0,
             formulation="state-space",
             skip=0.0,
+            conditions=IDEAL,
         )
         for mode in ("rti", "converged")
     }

@@ -6,11 +6,11 @@ import time
 import numpy as np
 import pytest
 
-from controllers import MPC, ExactRoad, MPCSettings
-from controllers.mpc import build, compiled
-from controllers.mpc.build import with_hpipm_defaults
-from scenarios.closed_loop import run_closed_loop
-from scenarios.realism import IDEAL, REALISTIC
+from controllers import MPC, ExactRoad, MPCSettings, make_controller
+from controllers.mpc import c_library, compiled_step
+from controllers.mpc.c_library import with_hpipm_defaults
+from scenarios.loop import IDEAL, REALISTIC
+from scenarios.loop.runner import run_closed_loop
 from suspension.codegen.compiler import CompilationFailed
 from suspension.roads import CosineBump
 
@@ -26,7 +26,7 @@ MIXED = MPCSettings(backend="mixed", time_budget=None)
 def cache(tmp_path_factory):
     path = tmp_path_factory.mktemp("mpc-cache")
     with pytest.MonkeyPatch.context() as mp:
-        mp.setenv(build.CACHE_ENV, str(path))
+        mp.setenv(c_library.CACHE_ENV, str(path))
         yield path
 
 
@@ -40,8 +40,8 @@ def test_default_deadline_is_the_sample_time_less_the_margin(model):
 
 def test_realistic_mpc_enforces_the_deadline_and_ideal_only_counts(model):
     # ideal mode assumes an ideal computer: its scores must not depend on the load
-    realistic = REALISTIC.controller("mpc", model, BUMP)
-    ideal = IDEAL.controller("mpc", model, BUMP)
+    realistic = make_controller("mpc", model, BUMP, conditions=REALISTIC)
+    ideal = make_controller("mpc", model, BUMP, conditions=IDEAL)
     assert realistic.deadline == pytest.approx(0.8 * realistic.sample_time)
     assert ideal.deadline is None and ideal.nominal_deadline == realistic.deadline
 
@@ -57,7 +57,7 @@ def test_misses_are_counted_without_enforcing(model):
         return real(it, R)
 
     c.sqp.solve = slow
-    run_closed_loop(model, BUMP, c, 0.4, formulation="state-space", skip=0.0)
+    run_closed_loop(model, BUMP, c, 0.4, formulation="state-space", skip=0.0, conditions=IDEAL)
     assert c.timing()["deadline_misses"] >= 2 and not c.events
 
 
@@ -72,7 +72,7 @@ def test_an_injected_slow_solve_trips_the_deadline_and_the_fallback(model):
         return real(it, R)
 
     c.sqp.solve = slow
-    run_closed_loop(model, BUMP, c, 0.4, formulation="state-space", skip=0.0)
+    run_closed_loop(model, BUMP, c, 0.4, formulation="state-space", skip=0.0, conditions=IDEAL)
     timing = c.timing()
     assert timing["deadline_misses"] == 3 == timing["fallbacks"]
     assert [e.action for e in c.events] == ["shifted plan"] * 3
@@ -85,16 +85,16 @@ def test_an_injected_slow_solve_trips_the_deadline_and_the_fallback(model):
 @pytest.mark.parametrize("settings", [COMPILED, MIXED], ids=["compiled", "mixed"])
 def test_compiled_backends_give_the_python_paths_forces_and_are_cached(model, cache, settings):
     road = ExactRoad(BUMP, model.wheelbase)
-    builds = build.BUILDS["count"]
+    builds = c_library.BUILDS["count"]
     fast = MPC(model, road, settings)
-    assert fast.backend == settings.backend and build.BUILDS["count"] == builds + 1
+    assert fast.backend == settings.backend and c_library.BUILDS["count"] == builds + 1
     assert fast.build_info.path.parent == cache and not fast.build_info.cached
     again = MPC(model, road, settings)  # same model and settings: no compilation
-    assert again.build_info.cached and build.BUILDS["count"] == builds + 1
+    assert again.build_info.cached and c_library.BUILDS["count"] == builds + 1
     assert again.build_info.path == fast.build_info.path
     slow = MPC(model, road, settings.replace(backend="python"))
     runs = [
-        run_closed_loop(model, BUMP, c, 0.6, formulation="state-space", skip=0.0)
+        run_closed_loop(model, BUMP, c, 0.6, formulation="state-space", skip=0.0, conditions=IDEAL)
         for c in (again, slow)
     ]
     a, b = (r.result.actuator_forces for r in runs)
@@ -115,7 +115,9 @@ def test_a_failed_compiled_solve_falls_back(model, cache):
         return R * np.nan if 0.1 <= t < 0.16 else R
 
     c.problem.road_parameters = broken
-    run = run_closed_loop(model, BUMP, c, 0.4, formulation="state-space", skip=0.0)
+    run = run_closed_loop(
+        model, BUMP, c, 0.4, formulation="state-space", skip=0.0, conditions=IDEAL
+    )
     assert [e.action for e in c.events] == ["shifted plan"] * 3
     assert all("compiled" in e.reason for e in c.events)
     assert np.all(np.isfinite(run.result.actuator_forces))
@@ -144,7 +146,7 @@ def test_hpipm_defaults_are_set_before_casadis_options():
 def test_no_compiler_falls_back_with_one_line(model, tmp_path, monkeypatch):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     monkeypatch.setenv("PATH", str(tmp_path / "empty"))
-    monkeypatch.setenv(build.CACHE_ENV, str(tmp_path / "cache"))
+    monkeypatch.setenv(c_library.CACHE_ENV, str(tmp_path / "cache"))
     with pytest.warns(UserWarning) as record:
         c = MPC(model, ExactRoad(BUMP, model.wheelbase), COMPILED)
     assert c.backend == "python" and c.build_info is None
@@ -170,12 +172,12 @@ def test_bad_backend_settings_name_the_parameter():
 def test_an_unwritable_cache_falls_back_with_one_line_naming_it(model, tmp_path, monkeypatch):
     blocker = tmp_path / "a-file"
     blocker.write_text("not a folder")
-    monkeypatch.setenv(build.CACHE_ENV, str(blocker / "mpc"))
+    monkeypatch.setenv(c_library.CACHE_ENV, str(blocker / "mpc"))
     with pytest.warns(UserWarning) as record:
         c = MPC(model, None, COMPILED.replace(horizon=3))
     assert c.backend == "python"
     (message,) = [str(w.message) for w in record]
-    assert "\n" not in message and build.CACHE_ENV in message and str(blocker) in message
+    assert "\n" not in message and c_library.CACHE_ENV in message and str(blocker) in message
 
 
 @pytest.mark.skipif(not HAS_CC, reason="no C compiler")
@@ -183,10 +185,10 @@ def test_a_damaged_cached_library_is_built_again(model, cache):
     settings = COMPILED.replace(horizon=3, degree=1)  # small: a quick build
     sqp = MPC(model, None, settings.replace(backend="python")).sqp
     # built, not loaded (a loaded library must not be truncated under the process)
-    flags = build.link_flags(settings.qp_solver, compiled.COMPILED_FLAG)
-    info = build.build_library([compiled.step_function(sqp)], "mpc_step", flags)
+    flags = c_library.link_flags(settings.qp_solver, compiled_step.COMPILED_FLAG)
+    info = c_library.build_library([compiled_step.step_function(sqp)], "mpc_step", flags)
     info.path.write_bytes(b"")  # truncated, as an interrupted copy leaves it
-    builds = build.BUILDS["count"]
+    builds = c_library.BUILDS["count"]
     again = MPC(model, None, settings)
-    assert again.backend == "compiled" and build.BUILDS["count"] == builds + 1
+    assert again.backend == "compiled" and c_library.BUILDS["count"] == builds + 1
     assert again.build_info.path == info.path and info.path.stat().st_size > 0

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from scenarios.paper_study import (
+from scenarios.experiments.paper import (
     INDEX3_TOLERANCES,
     ODASSL_TOLERANCES,
     condition_numbers,

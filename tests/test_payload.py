@@ -3,11 +3,12 @@
 import numpy as np
 import pytest
 
-from scenarios.study.spec import StudyError, study_from_dict
+from scenarios.study.spec import StudyError
+from scenarios.study.study_file import study_from_dict
 from scenarios.study.worker import truck_parameters
 from suspension import TruckModel, TruckParameters
-from suspension.linear import linearize
-from suspension.payload import (
+from suspension.analysis.linearization import linearize
+from suspension.truck.payload import (
     EMPTY_PAYLOAD,
     GYRATION_RADIUS,
     PAPER_PAYLOAD,

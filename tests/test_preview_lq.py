@@ -4,16 +4,17 @@ import control
 import numpy as np
 import pytest
 
-from controllers.cost import RideWeights
+from controllers.design.ride_cost import RideWeights
+from controllers.lq_preview import ESTIMATED_STATES, LQPreview, preview_lq_design, sampled_ride_cost
 from controllers.lqr import LQR, lqr_design
 from controllers.mpc import MPC_WEIGHTS
-from controllers.preview_lq import ESTIMATED_STATES, LQPreview, preview_lq_design, sampled_ride_cost
 from controllers.road_knowledge import ExactRoad, RoadKnowledge
-from scenarios.closed_loop import run_closed_loop
-from suspension.actuator import IDEAL_ACTUATOR, Actuation
-from suspension.linear import state_names
+from scenarios.loop.runner import run_closed_loop
+from suspension.analysis.linearization import state_names
+from suspension.hardware.actuator import IDEAL_ACTUATOR, Actuation
+from suspension.hardware.conditions import IDEAL
+from suspension.hardware.sensors import SensorSet
 from suspension.roads import CosineBump, FlatRoad, ISO8608Road
-from suspension.sensors import SensorSet
 
 T = 0.01
 WEIGHTS = RideWeights()
@@ -104,7 +105,9 @@ def test_preview_beats_the_lqr_on_the_nonlinear_truck(model):
     road = ISO8608Road("C", speed=20.0, seed=0)
     know = ExactRoad(road, model.wheelbase)
     runs = {
-        c.name: run_closed_loop(model, road, c, 4.0, engine="fixed-step", skip=1.0).scorecard
+        c.name: run_closed_loop(
+            model, road, c, 4.0, engine="fixed-step", skip=1.0, conditions=IDEAL
+        ).scorecard
         for c in (LQR(model, WEIGHTS), LQPreview(model, WEIGHTS, know))
     }
     assert runs["lq-preview"].a_w < 0.7 * runs["lqr"].a_w
@@ -135,7 +138,7 @@ def test_kalman_mode_reads_only_its_sensors_and_estimates(model):
     assert "p3" not in c.measurements and "seat_acc" in c.measurements
     ideal = LQPreview(model, WEIGHTS, know)
     runs = {
-        k: run_closed_loop(model, road, ctl, 2.5, engine="fixed-step", skip=0.0)
+        k: run_closed_loop(model, road, ctl, 2.5, engine="fixed-step", skip=0.0, conditions=IDEAL)
         for k, ctl in (("kalman", c), ("ideal", ideal))
     }
     assert set(c.estimate()) == set(ESTIMATED_STATES) and ideal.estimate() is None

@@ -16,20 +16,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controllers import LQG, ExactRoad, MeasuredRoad
-from scenarios.closed_loop import run_closed_loop
-from scenarios.compare import compare
-from scenarios.realism import IDEAL, REALISTIC, decomposition_steps
-from scenarios.roads import make_road
-from scenarios.scenario import load_scenario
+from controllers import LQG, ExactRoad, MeasuredRoad, make_controller
+from scenarios.experiments.compare import compare
+from scenarios.experiments.decomposition import decomposition_steps
+from scenarios.experiments.road_names import make_road
+from scenarios.experiments.scenario_file import load_scenario
+from scenarios.loop import IDEAL, REALISTIC
+from scenarios.loop.runner import run_closed_loop
 from suspension import Simulator, TruckModel
-from suspension.actuator import Actuation, Actuator
-from suspension.model import contact_load
-from suspension.preview import PreviewSensor, PreviewSpec
-from suspension.ride import scorecard
+from suspension.hardware.actuator import Actuation, Actuator
+from suspension.hardware.preview_sensor import PreviewSensor, PreviewSpec
+from suspension.hardware.sensors import Sensor, SensorSet
+from suspension.metrics import scorecard
 from suspension.roads import FlatRoad, Pothole
-from suspension.sensors import Sensor, SensorSet
-from suspension.simulation import output_grid
+from suspension.simulation.simulator import output_grid
+from suspension.truck.model import contact_load
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -162,7 +163,7 @@ def test_closed_loop_noise_by_seed():
 
 def test_a_controller_reading_what_no_sensor_measures_is_refused():
     model, road = TruckModel(), make_road("iso:C", speed=20.0, seed=1, length=200)
-    lqr = IDEAL.controller("lqr", model, road)  # reads the exact state
+    lqr = make_controller("lqr", model, road, conditions=IDEAL)  # reads the exact state
     with pytest.raises(ValueError, match="which no sensor measures"):
         run_closed_loop(model, road, lqr, 1.0, engine="fixed-step", sensors=SensorSet())
 
@@ -192,22 +193,22 @@ class SpyRoad(Pothole):
 def test_controllers_get_the_road_only_from_the_preview_sensor(name):
     model = TruckModel()
     road = SpyRoad(speed=15.0, depth=0.04, length=0.8, start=10.0)
-    controller = REALISTIC.controller(name, model, road)
+    controller = make_controller(name, model, road, conditions=REALISTIC)
     assert isinstance(controller.road_knowledge, MeasuredRoad)
     assert not any(isinstance(v, type(road).__mro__[1]) for v in vars(controller).values())
-    REALISTIC.run(model, road, controller, 1.2, engine="fixed-step")
+    run_closed_loop(model, road, controller, 1.2, engine="fixed-step", conditions=REALISTIC)
     assert not any(n.startswith("controllers") for n in road.readers), road.readers
-    assert "suspension.preview" in road.readers
+    assert "suspension.hardware.preview_sensor" in road.readers
 
 
 def test_the_spy_sees_a_controller_that_reads_the_road():
     model = TruckModel()
     road = SpyRoad(speed=15.0, depth=0.04, length=0.8, start=10.0)
     # the spy does see a controller that reads the road: the ideal MPC
-    ideal = IDEAL.controller("mpc", model, road)
+    ideal = make_controller("mpc", model, road, conditions=IDEAL)
     assert isinstance(ideal.road_knowledge, ExactRoad)
     road.readers.clear()
-    IDEAL.run(model, road, ideal, 0.2, engine="fixed-step")
+    run_closed_loop(model, road, ideal, 0.2, engine="fixed-step", conditions=IDEAL)
     assert "controllers.road_knowledge" in road.readers
 
 
@@ -261,15 +262,20 @@ def test_ideal_mode_reproduces_the_readme_ideal_numbers():
 def test_realistic_mpc_is_stable_and_reports_what_it_knew():
     model = TruckModel()
     road = make_road("iso:D", speed=20.0, seed=2, length=200)
-    mpc = REALISTIC.controller("mpc", model, road)
-    run = REALISTIC.run(model, road, mpc, 4.0, engine="fixed-step")
+    mpc = make_controller("mpc", model, road, conditions=REALISTIC)
+    run = run_closed_loop(model, road, mpc, 4.0, engine="fixed-step", conditions=REALISTIC)
     c = run.conditions
     assert c["mode"] == "realistic" and c["estimator"] == "ekf"
     assert c["preview_m"] == 15.0 and c["latency_s"] == 0.01 and c["actuator_bandwidth_hz"] == 10.0
     assert run.scorecard.travel_peak_rear < 0.1 and run.scorecard.travel_peak_front < 0.1
     assert run.estimation_error_rms["v3"] < 0.05
-    passive = REALISTIC.run(
-        model, road, REALISTIC.controller("passive", model, road), 4.0, engine="fixed-step"
+    passive = run_closed_loop(
+        model,
+        road,
+        make_controller("passive", model, road, conditions=REALISTIC),
+        4.0,
+        engine="fixed-step",
+        conditions=REALISTIC,
     )
     assert run.scorecard.a_w < 0.7 * passive.scorecard.a_w
 
@@ -303,7 +309,7 @@ def test_measured_latency_is_the_controllers_own_compute_time():
 
 
 def test_equal_effort_tuning_reaches_the_target_force():
-    from scenarios.equal_effort import tune_effort
+    from scenarios.experiments.equal_effort import tune_effort
 
     road = make_road("iso:C", speed=20.0, seed=3, length=100)
     tuned = tune_effort("lqr", 2500.0, road, 3.0, engine="fixed-step")
@@ -338,8 +344,8 @@ def test_compare_json_says_what_each_controller_knew(capsys):
 
 def test_command_schedule_is_the_rule_a_command_acts_from_its_delay_on():
     # against the plain rule: commands[k + d:] = command, every sample, on random runs
-    from suspension.actuator import IDEAL_ACTUATOR
-    from suspension.sampled import CommandSchedule
+    from suspension.hardware.actuator import IDEAL_ACTUATOR
+    from suspension.simulation.engine import CommandSchedule
 
     rng = np.random.default_rng(2)
     for trial in range(200):

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from suspension import simulate
-from suspension.ride import ISO2631Weighting, running_rms, scorecard, weighted_spectrum
+from suspension.metrics import ISO2631Weighting, running_rms, scorecard, weighted_spectrum
 from suspension.roads import CosineBump, FlatRoad
 
 # ISO 2631-1:1997, Table 3: weighting factors (×1000) at the one-third-octave centres

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from scenarios.roads import make_road
+from scenarios.experiments.road_names import make_road
 from suspension.roads import (
     ISO8608_CLASSES,
     CosineBump,

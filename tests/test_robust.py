@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from controllers import LQG, make_controller
-from controllers.robust import (
+from controllers.payload_lqg import (
     PAYLOAD_GRID,
     ScheduledGain,
     lq_cost,
@@ -12,10 +12,11 @@ from controllers.robust import (
     paper_truck,
     payload_designs,
 )
-from scenarios.realism import REALISTIC
-from scenarios.roads import make_road
+from scenarios.experiments.road_names import make_road
+from scenarios.loop import REALISTIC
 from suspension import TruckModel, TruckParameters
-from suspension.payload import PAPER_PAYLOAD, with_payload
+from suspension.hardware.conditions import IDEAL
+from suspension.truck.payload import PAPER_PAYLOAD, with_payload
 
 WEIGHTS = LQG.DEFAULT_WEIGHTS
 
@@ -63,12 +64,12 @@ def test_schedule_interpolates_between_designs(designs):
 
 def test_payload_controllers_by_name_share_the_estimator_and_differ_in_gain():
     model = TruckModel(with_payload(None, 4750.0))
-    nominal = make_controller("lqg-nominal", model)
-    scheduled = make_controller("lqg-scheduled", model)
-    own = make_controller("lqg", model)
+    nominal = make_controller("lqg-nominal", model, conditions=IDEAL)
+    scheduled = make_controller("lqg-scheduled", model, conditions=IDEAL)
+    own = make_controller("lqg", model, conditions=IDEAL)
     assert nominal.name == "lqg-nominal" and scheduled.name == "lqg-scheduled"
     np.testing.assert_allclose(nominal.estimator.L, own.estimator.L)
-    full = make_controller("lqg", TruckModel())
+    full = make_controller("lqg", TruckModel(), conditions=IDEAL)
     np.testing.assert_allclose(nominal.lqr.K, full.lqr.K)
     assert not np.allclose(scheduled.lqr.K, nominal.lqr.K)
 
@@ -77,8 +78,8 @@ def test_payload_controllers_by_name_share_the_estimator_and_differ_in_gain():
 def test_nominal_preview_designs_are_made_for_the_full_truck(name):
     empty = TruckModel(with_payload(None, 2500.0))
     road = make_road("iso:C", speed=20.0, seed=0, length=300)
-    nominal = REALISTIC.controller(name, empty, road)
-    own = REALISTIC.controller(name.removesuffix("-nominal"), empty, road)
+    nominal = make_controller(name, empty, road, conditions=REALISTIC)
+    own = make_controller(name.removesuffix("-nominal"), empty, road, conditions=REALISTIC)
     assert nominal.name == name and nominal.model.parameters.m7 == PAPER_PAYLOAD
     assert own.model.parameters.m7 == 2500.0
     # the same design otherwise: sensors and rate
@@ -94,5 +95,5 @@ def test_designs_for_the_full_truck_ignore_whether_the_truck_levels_its_load():
     level = TruckModel(with_payload(None, 7000.0))
     assert sunk.parameters.l13 < level.parameters.l13  # the premise: the truck differs
     assert paper_truck(sunk).parameters == paper_truck(level).parameters
-    a, b = (REALISTIC.controller("lqg-nominal", m, road) for m in (sunk, level))
+    a, b = (make_controller("lqg-nominal", m, road, conditions=REALISTIC) for m in (sunk, level))
     assert np.array_equal(a.lqr.K, b.lqr.K)

@@ -5,9 +5,14 @@ import numpy as np
 import pytest
 
 from controllers import CONTROLLERS, DEFAULT_WEIGHTS, make_controller
-from controllers.payload_cover import GRID_POINTS, fit_grid, fit_weight, loop_response, model_error
-from controllers.robust import PAYLOAD_GRID
-from controllers.robust_hinf import (
+from controllers.design.payload_cover import (
+    GRID_POINTS,
+    fit_grid,
+    fit_weight,
+    loop_response,
+    model_error,
+)
+from controllers.payload_hinf import (
     COVER_PAYLOADS,
     ROBUST_HINF_CONTROLLERS,
     RobustHInfinity,
@@ -15,10 +20,12 @@ from controllers.robust_hinf import (
     robust_hinf_controller,
     robust_synthesis,
 )
-from scenarios.realism import REALISTIC
+from controllers.payload_lqg import PAYLOAD_GRID
+from scenarios.loop import REALISTIC
 from suspension import TruckModel
-from suspension.payload import PAYLOAD_RANGE, with_payload
+from suspension.hardware.conditions import IDEAL
 from suspension.roads import ISO8608Road
+from suspension.truck.payload import PAYLOAD_RANGE, with_payload
 
 ROAD = ISO8608Road("C", speed=20.0)
 NY, NU = 5, 2
@@ -29,7 +36,7 @@ def _make(name: str, payload: float, mode: str):
     """Controller ``name`` for the truck with ``payload``, as a realistic or ideal run builds it."""
     model = TruckModel(with_payload(None, payload))
     if mode == "ideal":
-        return make_controller(name, model, road=ROAD)
+        return make_controller(name, model, ROAD, conditions=IDEAL)
     return make_controller(
         name,
         model,

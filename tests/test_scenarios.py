@@ -1,6 +1,7 @@
 import pytest
 
-from scenarios.scenario import ScenarioError, available, load_scenario
+from scenarios.experiments.scenario_file import ScenarioError, available, load_scenario
+from suspension.hardware.conditions import IDEAL
 from suspension.roads import CosineBump, ISO8608Road, PaperRoad
 
 
@@ -92,8 +93,11 @@ def test_an_explicit_skip_is_kept_and_the_default_follows_the_rule():
     from suspension import TruckModel, defaults
 
     model, road = TruckModel(), ISO8608Road("C", speed=20.0, length=200.0)
-    c = make_controller("passive", model)
-    assert run_closed_loop(model, road, c, 6.0, engine="fixed-step", skip=4.0).skip == 4.0
-    assert run_closed_loop(model, road, c, 6.0, engine="fixed-step").skip == pytest.approx(
-        min(defaults.SCORING_SKIP, 0.2 * 6.0)
+    c = make_controller("passive", model, conditions=IDEAL)
+    assert (
+        run_closed_loop(model, road, c, 6.0, engine="fixed-step", skip=4.0, conditions=IDEAL).skip
+        == 4.0
     )
+    assert run_closed_loop(
+        model, road, c, 6.0, engine="fixed-step", conditions=IDEAL
+    ).skip == pytest.approx(min(defaults.SCORING_SKIP, 0.2 * 6.0))

@@ -4,8 +4,8 @@ import pytest
 from scipy.optimize import fsolve
 
 from suspension import ELEMENTS, SimulationError, Simulator, TruckModel, TruckParameters, simulate
-from suspension.model import LINEAR_ELEMENTS
 from suspension.roads import CosineBump, FlatRoad
+from suspension.truck.model import LINEAR_ELEMENTS
 
 VERTICAL = (0, 1, 2, 4, 6, 8, 9)  # coordinates that are heights (gravity acts on them)
 

@@ -11,7 +11,8 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from scenarios.realism import REALISTIC
+from controllers import make_controller
+from scenarios.loop import REALISTIC, run_closed_loop
 from scenarios.study import (
     Study,
     StudyError,
@@ -91,8 +92,10 @@ def test_study_rows_are_the_closed_loops_they_describe(tiny_serial):
     # the seed-1 LQR row is the run one would make by hand (paired: same road for both),
     # realistic by default: noise seeded by the road's seed
     model, road = TruckModel(), ISO8608Road("C", speed=20.0, seed=1)
-    lqr = REALISTIC.controller("lqr", model, road)
-    by_hand = REALISTIC.run(model, road, lqr, 2.0, seed=1, engine="fixed-step").scorecard
+    lqr = make_controller("lqr", model, road, conditions=REALISTIC)
+    by_hand = run_closed_loop(
+        model, road, lqr, 2.0, seed=1, engine="fixed-step", conditions=REALISTIC
+    ).scorecard
     row = res[(res["controller"] == "lqr") & (res["road.seed"] == 1)].iloc[0]
     assert row["a_w"] == pytest.approx(by_hand.a_w, rel=1e-9)
     assert res.groupby("road.seed")["a_w"].nunique().min() == 2  # two controllers per road

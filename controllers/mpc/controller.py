@@ -2,7 +2,7 @@
 
 Each sample the previous solution is shifted by one sample as the initial
 guess, the road ahead (or the present road, held) fills the stage
-parameters, and the SQP (:class:`~controllers.mpc.qp.GaussNewtonSQP`) runs
+parameters, and the SQP (:class:`~controllers.mpc.sqp_step.GaussNewtonSQP`) runs
 one step (real-time iteration) or to convergence.  A failed or late solve
 applies the shifted previous plan; when that plan is used up, the LQR of the
 same ride cost takes over until a solve succeeds.  Every such step is
@@ -21,17 +21,16 @@ import warnings
 
 import numpy as np
 
+from controllers.estimation.ekf import ExtendedKalmanFilter
+from controllers.interface import Controller
+from controllers.lqr import StateFeedback, lqr_design
+from controllers.mpc.ocp import OptimalControlProblem
+from controllers.mpc.settings import MPCSettings, nominal_deadline
+from controllers.mpc.sqp_step import GaussNewtonSQP, Iterate
+from controllers.road_knowledge import RoadKnowledge
 from suspension import TruckModel, defaults
+from suspension.analysis.linearization import state_names
 from suspension.codegen.compiler import CompilationFailed, CompilerNotFound
-from suspension.linear import state_names
-
-from ..base import Controller
-from ..ekf import ExtendedKalmanFilter
-from ..lqr import StateFeedback, lqr_design
-from ..road_knowledge import RoadKnowledge
-from .ocp import OptimalControlProblem
-from .qp import GaussNewtonSQP, Iterate
-from .settings import MPCSettings, nominal_deadline
 
 
 class MPC(Controller):
@@ -155,12 +154,12 @@ class MPC(Controller):
     def _use_compiled(self, backend: str) -> None:
         """Swap in the ``backend``'s compiled SQP; where it cannot be built, say why in one line."""
         # codegen machinery only when asked for
-        from .build import CacheUnavailable
+        from controllers.mpc.c_library import CacheUnavailable
 
         if backend == "mixed":
-            from .mixed import MixedSQP as Compiled
+            from controllers.mpc.compiled_assembly import MixedSQP as Compiled
         else:
-            from .compiled import CompiledSQP as Compiled
+            from controllers.mpc.compiled_step import CompiledSQP as Compiled
         try:
             self.sqp = Compiled(self.sqp)
         except (CompilerNotFound, CompilationFailed, CacheUnavailable) as exc:

@@ -17,7 +17,7 @@ Transcription
 Cost and constraints
     Gauss–Newton least squares on the W_k-weighted seat and the cabin
     acceleration, dynamic tyre loads, travel, force and force rate, each
-    normalised as :func:`controllers.cost.performance_scales` says; a terminal
+    normalised as :func:`controllers.design.ride_cost.performance_scales` says; a terminal
     cost from the LQR Riccati solution; linear constraints on travel (soft,
     with slacks) and force rate.
 
@@ -31,21 +31,19 @@ Gauss–Newton SQP needs.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
+from controllers.design.plant import comfort_weight
+from controllers.design.ride_cost import PERFORMANCE_OUTPUTS, performance_scales
+from controllers.lqr import LQRDesign, lqr_design
+from controllers.mpc.settings import MPCSettings
+from controllers.road_knowledge import RoadKnowledge
 from suspension import TruckModel
-from suspension.buffered import BufferedFunction
-from suspension.signals import signal_function
-
-from ..cost import PERFORMANCE_OUTPUTS, performance_scales
-from ..design import comfort_weight
-from ..lqr import LQRDesign, lqr_design
-from ..road_knowledge import RoadKnowledge
-from .settings import MPCSettings
+from suspension.simulation.buffered_function import BufferedFunction
+from suspension.truck.signals import signal_function
 
 #: Outputs of :attr:`OptimalControlProblem.stage`.
 STAGE_OUTPUTS = ("colloc", "x_next", "residual", "lincon", "slack_cost")
@@ -62,9 +60,6 @@ LINEARISATION_OUTPUTS = (
     "hessian",
     "gradient",
 )
-
-#: (x, a / force_scale, road) -> (ẋ, performance outputs in SI units)
-Dynamics = Callable[[ca.SX, ca.SX, ca.SX], tuple[ca.SX, ca.SX]]
 
 
 @dataclass(frozen=True)

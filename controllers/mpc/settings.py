@@ -5,10 +5,9 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from controllers.design.ride_cost import RideWeights
 from suspension import defaults
-from suspension.checks import is_number
-
-from ..cost import RideWeights
+from suspension.validation import is_number
 
 #: The MPC's ride cost: the LQR's with a cabin and a force-rate term and a lighter
 #: travel weight (the travel limit is also a soft constraint).
@@ -23,10 +22,10 @@ MODES = ("rti", "converged")
 PREDICTIONS = ("nonlinear", "linear")
 #: ``"python"``: NumPy elimination, HPIPM through CasADi; ``"mixed"``: the stage
 #: linearisation, elimination and QP assembly as compiled C, HPIPM through CasADi
-#: (:mod:`~controllers.mpc.mixed`); ``"compiled"``: the whole SQP step, QP solve
-#: included, as compiled C (:mod:`~controllers.mpc.compiled`).
+#: (:mod:`~controllers.mpc.compiled_assembly`); ``"compiled"``: the whole SQP step, QP solve
+#: included, as compiled C (:mod:`~controllers.mpc.compiled_step`).
 BACKENDS = ("python", "mixed", "compiled")
-#: The backend :func:`~controllers.factory.make_controller` (and so ``compare`` and the
+#: The backend :func:`~controllers.registry.make_controller` (and so ``compare`` and the
 #: studies) gives the MPC.
 FACTORY_BACKEND = "compiled"
 #: Share of the sample time kept free of the controller update by the default
@@ -55,7 +54,7 @@ class MPCSettings:
     degree : int
         Radau collocation points per sample, 1..4.
     weights : RideWeights
-        The ride cost on normalised signals (:mod:`controllers.cost`); also the
+        The ride cost on normalised signals (:mod:`controllers.design.ride_cost`); also the
         cost of the LQR that gives the terminal cost and the fallback.  Its
         ``rate`` weighs the force change per sample per ``rate_limit``; it must
         keep ``wk_shaping`` on (the prediction model carries the W_k filter).

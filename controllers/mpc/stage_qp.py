@@ -4,7 +4,7 @@
 its collocation states; :func:`qp_data` maps it over the horizon and
 assembles the scaled, block-structured QP in the sparsity HPIPM's ``conic``
 is set up with; :func:`iterate_update` applies the QP's step.  The compiled
-backends (:mod:`~controllers.mpc.compiled`, :mod:`~controllers.mpc.mixed`)
+backends (:mod:`~controllers.mpc.compiled_step`, :mod:`~controllers.mpc.compiled_assembly`)
 generate C for these graphs.
 
 The elimination is the Newton step on the collocation equations,
@@ -21,8 +21,8 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .ocp import OCPDims
-from .qp import GaussNewtonSQP, Iterate, QPFailure
+from controllers.mpc.ocp import OCPDims
+from controllers.mpc.sqp_step import GaussNewtonSQP, Iterate, QPFailure
 
 #: Entries of a constant block smaller than this share of its largest are
 #: rounding noise of the inverse and dropped (structural zeros in the C).

@@ -8,10 +8,11 @@ and paired differences (:mod:`.summary`); :func:`write_study_report` writes
 the tables and pictures (:mod:`.report`).
 """
 
-from .report import write_study_report
-from .runner import EXECUTORS, Study, StudyInterrupted, StudyRun
-from .spec import Axis, StudyError, StudySpec, available_studies, load_study, study_from_dict
-from .summary import headline, summarize
+from scenarios.study.report import write_study_report
+from scenarios.study.runner import EXECUTORS, Study, StudyInterrupted, StudyRun
+from scenarios.study.spec import Axis, StudyError, StudySpec
+from scenarios.study.study_file import available_studies, load_study, study_from_dict
+from scenarios.study.summary import headline, summarize
 
 __all__ = [
     "EXECUTORS",

@@ -14,10 +14,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from suspension.plotting import finish, new_figure, style_axes
+from scenarios.study.summary import METRICS, axis_columns, summarize
+from suspension.plot_style import finish, new_figure, style_axes
 from suspension.tables import Table
-
-from .summary import METRICS, axis_columns, summarize
 
 SEED_AXES = ("road.seed",)
 

@@ -23,11 +23,10 @@ from pathlib import Path
 import pandas as pd
 from tqdm.auto import tqdm
 
-from suspension.outputs import check_output_folder
-
-from ..interrupts import InterruptGuard
-from .spec import StudySpec
-from .worker import run_task
+from scenarios.loop.interrupts import InterruptGuard
+from scenarios.study.spec import StudySpec
+from scenarios.study.worker import run_task
+from suspension.output_files import check_output_folder
 
 EXECUTORS = ("dask", "serial")
 
@@ -66,7 +65,7 @@ class StudyRun:
 
     def write_report(self, title: str | None = None) -> dict[str, Path]:
         """summary.csv, summary.md and the pictures in the study folder (as ``study`` does)."""
-        from .report import write_study_report
+        from scenarios.study.report import write_study_report
 
         return write_study_report(
             self.results, self.out, title or self.spec.description or self.spec.name

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from controllers import DEFAULT_WEIGHTS
+from controllers import DESIGNS
 
 #: Scores summarised, with their table headers.
 METRICS = {
@@ -57,9 +57,7 @@ def interval(values) -> tuple[float, float, float, float, int]:
 
 def own_axes(axes: list[str], controller: str) -> list[str]:
     """The axes that change a controller's run: all but the other designs' weights."""
-    return [
-        a for a in axes if a.split(".")[0] not in DEFAULT_WEIGHTS or a.split(".")[0] == controller
-    ]
+    return [a for a in axes if a.split(".")[0] not in DESIGNS or a.split(".")[0] == controller]
 
 
 def axis_columns(results: pd.DataFrame) -> list[str]:

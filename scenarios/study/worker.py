@@ -13,25 +13,22 @@ import threading
 import time
 import traceback
 
-from controllers import DEFAULT_WEIGHTS, RoadDisturbance
+from controllers import get_design
+from scenarios.experiments.scenario_file import Scenario, road_from_table
+from scenarios.loop import DesignCache, conditions_for, design_and_run
 from suspension import TruckModel, TruckParameters, defaults
-from suspension.payload import load_inertia, with_payload
-from suspension.ride import RideScorecard
-
-from ..realism import Conditions, conditions_for
-from ..scenario import Scenario, road_from_table
+from suspension.metrics import RideScorecard
+from suspension.truck.payload import load_inertia, with_payload
 
 #: Scorecard fields every row carries (NaN in a failed run's row).
 SCORE_FIELDS = tuple(RideScorecard.__dataclass_fields__)
-#: The payload axes besides the TruckParameters fields.
-PAYLOAD_AXES = ("load_mass", "payload", "levelled")
 
 
 def truck_parameters(point: dict) -> TruckParameters:
     """The truck's parameters at a point: ``truck.*`` axes over the paper's values.
 
-    The payload rule is :mod:`suspension.payload`'s.  ``truck.payload`` (kg, in
-    :data:`~suspension.payload.PAYLOAD_RANGE`) sets m7 and I7 (the same radius
+    The payload rule is :mod:`suspension.truck.payload`'s.  ``truck.payload`` (kg, in
+    :data:`~suspension.truck.payload.PAYLOAD_RANGE`) sets m7 and I7 (the same radius
     of gyration as the paper's load); ``truck.levelled`` (default true) says
     whether the pneumatic springs level it (the equilibrium re-solved at the
     design height) or keep the empty truck's forces (the truck sinks).
@@ -74,33 +71,13 @@ def _model(parameters: TruckParameters, actuators: tuple[str, ...]) -> TruckMode
     )
 
 
-def _linear_controller(
-    conditions: Conditions,
-    model: TruckModel,
-    name: str,
-    sample_time,
-    weights,
-    disturbance: RoadDisturbance,
-    force_limit: float,
-):
-    # the road enters the linear designs only through its disturbance model
-    key = ("controller", id(model), name, sample_time, weights, disturbance, force_limit)
-    return _cached(
-        (*key, id(conditions)),
-        lambda: conditions.controller(
-            name,
-            model,
-            None,
-            sample_time,
-            force_limit=force_limit,
-            weights=weights,
-            disturbance=disturbance,
-        ),
-    )
+def _designs() -> DesignCache:
+    """This thread's designs, reused by its runs where the design allows it."""
+    return _LOCAL.__dict__.setdefault("designs", DesignCache(_MAX_CACHED))
 
 
 def build(task: dict):
-    """(scenario, road, model, controller) of a task."""
+    """(scenario, road, model, the run's design and run settings) of a task."""
     point, name = task["point"], task["controller"]
     base = task["scenario"]
     scenario = Scenario.from_dict(base["data"], name=base["name"])
@@ -109,29 +86,22 @@ def build(task: dict):
     if road_axes:  # the scenario's road with the point's values
         road = road_from_table({**base["data"]["road"], **road_axes}, base["name"])
     model = _model(truck_parameters(point), scenario.actuators)
-    weights = DEFAULT_WEIGHTS.get(name)
+    weights = get_design(name).weights
     changes = {k.split(".", 1)[1]: v for k, v in point.items() if k.startswith(name + ".")}
     if changes:
         weights = weights.replace(**changes)
     run = task["run"]
-    force_limit = point.get("run.force_limit", run.get("force_limit", scenario.force_limit))
-    sample_time = run.get("sample_time", scenario.sample_time)
-    conditions = conditions_for(run.get("mode", "realistic"))
-    if name.startswith("mpc"):  # its own road knowledge and estimator: one per run
-        controller = conditions.controller(
-            name, model, road, sample_time, force_limit=force_limit, weights=weights
-        )
-    else:
-        controller = _linear_controller(
-            conditions,
-            model,
-            name,
-            sample_time,
-            weights,
-            RoadDisturbance.for_road(road),
-            force_limit,
-        )
-    return scenario, road, model, controller
+    duration = run.get("duration", scenario.duration)
+    settings = dict(
+        seed=int(point.get("road.seed", 0)),
+        weights=weights,
+        sample_time=run.get("sample_time", scenario.sample_time),
+        force_limit=point.get("run.force_limit", run.get("force_limit", scenario.force_limit)),
+        engine=run.get("engine", "fixed-step"),
+        travel_limit=point.get("run.travel_limit", run.get("travel_limit", scenario.travel_limit)),
+        skip=defaults.scoring_skip(duration, run.get("skip", scenario.skip)),
+    )
+    return scenario, road, model, duration, settings
 
 
 def run_task(task: dict) -> dict:
@@ -139,23 +109,10 @@ def run_task(task: dict) -> dict:
     tic = time.perf_counter()
     row = {"key": task["key"], **task["point"], "controller": task["controller"]}
     try:
-        scenario, road, model, controller = build(task)
-        run = task["run"]
-        duration = run.get("duration", scenario.duration)
-        point = task["point"]
-        conditions = conditions_for(run.get("mode", "realistic"))
-        result = conditions.run(
-            model,
-            road,
-            controller,
-            duration,
-            seed=int(point.get("road.seed", 0)),
-            engine=run.get("engine", "fixed-step"),
-            force_limit=point.get("run.force_limit", run.get("force_limit", scenario.force_limit)),
-            travel_limit=point.get(
-                "run.travel_limit", run.get("travel_limit", scenario.travel_limit)
-            ),
-            skip=defaults.scoring_skip(duration, run.get("skip", scenario.skip)),
+        _, road, model, duration, settings = build(task)
+        conditions = conditions_for(task["run"].get("mode", "realistic"))
+        result = design_and_run(
+            task["controller"], model, road, duration, conditions, designs=_designs(), **settings
         )
         row.update(result.scorecard.as_dict())
         row["mode"] = result.conditions.get("mode", "")

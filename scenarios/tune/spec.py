@@ -1,6 +1,6 @@
 """What a tune is: a controller, the weights to search, the constraints, the seeds.
 
-A tune file (TOML), e.g. ``scenarios/tunes/lqr-iso-c.toml``::
+A tune file (TOML), e.g. ``scenarios/library/tunes/lqr-iso-c.toml``::
 
     description = "LQR weights on ISO C at 20 m/s, realistic loop"
     scenario = "iso-c-20"
@@ -23,7 +23,6 @@ A tune file (TOML), e.g. ``scenarios/tunes/lqr-iso-c.toml``::
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
 from dataclasses import dataclass, field
@@ -34,13 +33,17 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from controllers import DEFAULT_WEIGHTS, RideWeights
-
-from ..realism import MODES
-from ..scenario import ScenarioError, check_keys, load_scenario
+from controllers import design_names, get_design
+from scenarios.experiments.scenario_file import (
+    DEFAULT_SCENARIO,
+    ScenarioError,
+    check_keys,
+    load_scenario,
+)
+from scenarios.loop import MODES
 
 #: Where the shipped tune files live.
-TUNE_LIBRARY = Path(__file__).resolve().parents[1] / "tunes"
+TUNE_LIBRARY = Path(__file__).resolve().parents[1] / "library" / "tunes"
 _TOP_KEYS = (
     "description",
     "scenario",
@@ -55,7 +58,6 @@ _TOP_KEYS = (
     "constraints",
 )
 _CONSTRAINT_KEYS = ("tyre_load_increase", "travel_limit", "force_rms", "lift_off")
-_WEIGHTS = tuple(f.name for f in dataclasses.fields(RideWeights) if f.name != "wk_shaping")
 #: Most closed loops one tune may run.
 MAX_RUNS = 20_000
 
@@ -78,7 +80,7 @@ class TuneSpec:
     """A tune: see the module docstring for the meaning of each field."""
 
     name: str
-    scenario: str = "iso-c-20"
+    scenario: str = DEFAULT_SCENARIO
     controller: str = "lqr"
     mode: str = "realistic"
     duration: float = 6.0
@@ -110,9 +112,13 @@ def _search(table, controller: str, where: str) -> dict[str, Range]:
     if not isinstance(table, dict) or not table:
         raise TuneError(f"{where}: a [search] table with at least one weight is required")
     out = {}
+    tunable = get_design(controller).tunable
     for name, spec in table.items():
-        if name not in _WEIGHTS:
-            raise TuneError(f"{where}: search.{name} is not a weight; choose from {list(_WEIGHTS)}")
+        if name not in tunable:
+            raise TuneError(
+                f"{where}: search.{name} is not a weight {controller} may tune; "
+                f"choose from {list(tunable)}"
+            )
         if not isinstance(spec, dict) or not {"low", "high"} <= set(spec) <= {"low", "high", "log"}:
             raise TuneError(f"{where}: search.{name} must be {{low, high[, log]}}, got {spec!r}")
         lo = _number(spec["low"], f"search.{name}.low", where, positive=False)
@@ -124,7 +130,7 @@ def _search(table, controller: str, where: str) -> dict[str, Range]:
                 f"true or false, got {spec!r}"
             )
         try:  # the ends must be weights the design accepts
-            DEFAULT_WEIGHTS[controller].replace(**{name: lo}).replace(**{name: hi})
+            get_design(controller).weights.replace(**{name: lo}).replace(**{name: hi})
         except ValueError as exc:
             raise TuneError(f"{where}: search.{name}: {exc}") from None
         out[name] = Range(lo, hi, log)
@@ -147,14 +153,16 @@ def _constraints(table, where: str) -> dict:
 def tune_from_dict(data: dict, name: str = "tune", where: str = "tune") -> TuneSpec:
     """A :class:`TuneSpec` from the tables of a tune file, every key and value checked."""
     check_keys(data, _TOP_KEYS, where, "top level", TuneError)
-    scenario = data.get("scenario", "iso-c-20")
+    scenario = data.get("scenario", DEFAULT_SCENARIO)
     try:
         load_scenario(scenario)
     except (ScenarioError, TypeError) as exc:
         raise TuneError(f"{where}: scenario: {exc}") from None
     controller = data.get("controller", "lqr")
-    if controller not in DEFAULT_WEIGHTS or controller.startswith("mpc"):
-        tunable = [c for c in DEFAULT_WEIGHTS if not c.startswith("mpc")]
+    tunable = [n for n in design_names() if get_design(n).tunable]
+    if isinstance(controller, str):  # any case, as the command line takes names
+        controller = controller.strip().lower()
+    if controller not in tunable:
         raise TuneError(f"{where}: controller must be one of {tunable}, got {controller!r}")
     mode = data.get("mode", "realistic")
     if mode not in MODES:

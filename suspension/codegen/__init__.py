@@ -10,10 +10,15 @@
   binary compiled with the system C compiler.
 """
 
-from .c_model import OUTPUTS, GeneratedC, generate_c
-from .compiler import CompilationFailed, CompilerNotFound, compile_c, find_compiler
-from .driver import build_driver, run_driver
-from .fmu import BuiltFMU, build_fmu
+from suspension.codegen.c_model import OUTPUTS, GeneratedC, generate_c
+from suspension.codegen.compiler import (
+    CompilationFailed,
+    CompilerNotFound,
+    compile_c,
+    find_compiler,
+)
+from suspension.codegen.driver import build_driver, run_driver
+from suspension.codegen.fmu import BuiltFMU, build_fmu
 
 __all__ = [
     "OUTPUTS",

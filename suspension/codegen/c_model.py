@@ -5,7 +5,7 @@ state-space right-hand side, its Jacobians, named outputs, the residual of
 the stabilised index-2 (GGL) DAE and its Jacobians, and the road — and the
 fixed-step driver ``main.c`` (:mod:`suspension.codegen.driver`).  Nothing in
 them is written by hand per equation: every function is an expression graph
-of :class:`~suspension.model.TruckModel` (or, for the FMU, of the same
+of :class:`~suspension.truck.model.TruckModel` (or, for the FMU, of the same
 equations on symbolic parameters) turned into C by CasADi.
 """
 
@@ -17,13 +17,13 @@ from pathlib import Path
 
 import casadi as ca
 
-from ..equations import TruckEquations
-from ..formulations import StabilizedIndex2
-from ..model import COORDINATES, ROAD_INPUTS, TruckModel
-from ..outputs import check_output_folder
-from ..roads import PaperRoad, Road
-from ..state_space import StateSpaceFunctions
-from .layout import header_text
+from suspension.codegen.layout import header_text
+from suspension.output_files import check_output_folder
+from suspension.roads import PaperRoad, Road
+from suspension.truck.equations import TruckEquations
+from suspension.truck.formulations import StabilizedIndex2
+from suspension.truck.model import TruckModel
+from suspension.truck.state_space import StateSpaceFunctions
 
 #: Outputs of the generated model and of the FMU: name, unit, meaning.
 OUTPUTS: tuple[tuple[str, str, str], ...] = (
@@ -38,32 +38,8 @@ OUTPUTS: tuple[tuple[str, str, str], ...] = (
     ("p10", "m", "load vertical displacement (from the hinge constraint)"),
     ("lambda", "N", "load hinge constraint force"),
 )
-_ROAD_MEANING = {
-    "u_rear": ("m", "road height under the rear wheel"),
-    "u_front": ("m", "road height under the front wheel"),
-    "u_rear_dot": ("m/s", "road vertical velocity under the rear wheel"),
-    "u_front_dot": ("m/s", "road vertical velocity under the front wheel"),
-}
 #: Files :func:`generate_c` writes.
 C_FILES = ("truck_model.c", "truck_model.h", "main.c")
-
-
-def state_layout(indices: tuple[int, ...]) -> list[tuple[str, str, str]]:
-    """(name, unit, meaning) of the state x = (q, q̇), q the coordinates kept."""
-    coords = [COORDINATES[i] for i in indices]
-    return [(name, unit, meaning) for name, meaning, unit in coords] + [
-        (f"v{name[1:]}", f"{unit}/s", f"velocity of the {meaning}")
-        for name, meaning, unit in coords
-    ]
-
-
-def input_layout(actuators: tuple[str, ...]) -> list[tuple[str, str, str]]:
-    """(name, unit, meaning) of the road inputs u and the actuator forces a, in order."""
-    road = [(name, *_ROAD_MEANING[name]) for name in ROAD_INPUTS]
-    return road + [
-        (f"actuator{e}", "N", f"actuator force in parallel with element {e} (tensile positive)")
-        for e in actuators
-    ]
 
 
 def state_space_expressions(
@@ -230,8 +206,8 @@ def generate_c(
     CompilerNotFound, CompilationFailed
         With ``compile_driver``, when there is no C compiler or it fails.
     """
-    from .compiler import find_compiler
-    from .driver import DRIVER_COMMAND, build_driver, write_driver
+    from suspension.codegen.compiler import find_compiler
+    from suspension.codegen.driver import DRIVER_COMMAND, build_driver, write_driver
 
     if model is not None and not isinstance(model, TruckModel):
         raise TypeError(f"model must be a TruckModel, got {type(model).__name__}")

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .compiler import compile_c
-from .layout import COMPILE_HINT
+from suspension.codegen.compiler import compile_c
+from suspension.codegen.layout import COMPILE_HINT
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 #: How to build the driver in the generated folder.

@@ -1,8 +1,8 @@
 """The nonlinear truck as an FMI 2.0 Model-Exchange FMU.
 
 The state-space truck is built on symbolic parameters
-(:class:`~suspension.equations.TruckEquations` on a
-:class:`~suspension.parameters.SymbolicParameters`), so every truck
+(:class:`~suspension.truck.equations.TruckEquations` on a
+:class:`~suspension.truck.parameters.SymbolicParameters`), so every truck
 parameter is an FMU parameter and the static equilibrium — Feq from the
 11 × 11 linear system, solved symbolically — follows any change of them.
 CasADi writes the model's C (``truck_fmu_eval``), a model-independent
@@ -27,26 +27,21 @@ from pathlib import Path
 
 import casadi as ca
 
-from ..equations import TruckEquations
-from ..model import TruckModel
-from ..outputs import check_output_file
-from ..parameters import PARAMETER_NAMES, SymbolicParameters, TruckParameters
-from .c_model import (
-    OUTPUTS,
-    input_layout,
-    state_layout,
-    state_space_expressions,
-    write_casadi_sources,
-)
-from .compiler import compile_c, find_compiler
-from .driver import TEMPLATES
-from .model_description import (
+from suspension.codegen.c_model import OUTPUTS, state_space_expressions, write_casadi_sources
+from suspension.codegen.compiler import compile_c, find_compiler
+from suspension.codegen.driver import TEMPLATES
+from suspension.codegen.layout import input_layout, state_layout
+from suspension.codegen.model_description import (
     MODEL_IDENTIFIER,
     SOURCE_FILES,
     build_description_xml,
     fmu_variables,
     model_description_xml,
 )
+from suspension.output_files import check_output_file
+from suspension.truck.equations import TruckEquations
+from suspension.truck.model import TruckModel
+from suspension.truck.parameters import PARAMETER_NAMES, SymbolicParameters, TruckParameters
 
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 

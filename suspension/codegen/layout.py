@@ -11,9 +11,10 @@ import textwrap
 
 import casadi as ca
 
-from ..model import COORDINATES, TruckModel
-from ..parameters import PARAMETER_NAMES, TruckParameters
-from ..roads import Road
+from suspension.roads import Road
+from suspension.truck.model import COORDINATES, ROAD_INPUTS, TruckModel
+from suspension.truck.parameters import PARAMETER_NAMES, TruckParameters
+from suspension.truck.signals import ROAD_MEANING
 
 COMPILE_HINT = "cc -O2 -std=c99 main.c truck_model.c -o truck_driver -lm"
 
@@ -61,6 +62,24 @@ def _ggl_rows(n_p: int) -> list[str]:
     ]
 
 
+def state_layout(indices: tuple[int, ...]) -> list[tuple[str, str, str]]:
+    """(name, unit, meaning) of the state x = (q, q̇), q the coordinates kept."""
+    coords = [COORDINATES[i] for i in indices]
+    return [(name, unit, meaning) for name, meaning, unit in coords] + [
+        (f"v{name[1:]}", f"{unit}/s", f"velocity of the {meaning}")
+        for name, meaning, unit in coords
+    ]
+
+
+def input_layout(actuators: tuple[str, ...]) -> list[tuple[str, str, str]]:
+    """(name, unit, meaning) of the road inputs u and the actuator forces a, in order."""
+    road = [(name, *ROAD_MEANING[name]) for name in ROAD_INPUTS]
+    return road + [
+        (f"actuator{e}", "N", f"actuator force in parallel with element {e} (tensile positive)")
+        for e in actuators
+    ]
+
+
 def header_text(
     model: TruckModel,
     road: Road,
@@ -69,8 +88,6 @@ def header_text(
     lambda_scale: float,
 ) -> str:
     """The comment block and macros of ``truck_model.h``."""
-    from .c_model import input_layout, state_layout
-
     states = state_layout(model.state_space_indices)
     inputs = input_layout(model.actuators)
     n_u = model.n_road

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from ..parameters import PARAMETER_NAMES, TruckParameters
+from suspension.truck.parameters import PARAMETER_NAMES, TruckParameters
 
 MODEL_IDENTIFIER = "truck_suspension"
 #: Source files compiled into the binary (all under ``sources/``).

@@ -5,10 +5,16 @@ The truck places its wheels on a road with its own wheelbase
 interface the simulator and the controllers use.
 """
 
-from .base import FlatRoad, Road
-from .events import CosineBump, Pothole
-from .fourier import FourierRoad, PaperRoad
-from .iso8608 import ISO8608_CLASSES, ISO8608_N0, ISO8608_WAVINESS, ISO8608Road, iso8608_gd0
+from suspension.roads.base import FlatRoad, Road
+from suspension.roads.events import CosineBump, Pothole
+from suspension.roads.fourier import FourierRoad, PaperRoad
+from suspension.roads.iso8608 import (
+    ISO8608_CLASSES,
+    ISO8608_N0,
+    ISO8608_WAVINESS,
+    ISO8608Road,
+    iso8608_gd0,
+)
 
 __all__ = [
     "ISO8608_CLASSES",

@@ -20,7 +20,7 @@ from abc import ABC, abstractmethod
 import casadi as ca
 import numpy as np
 
-from ..checks import check_number
+from suspension.validation import check_number
 
 
 def check_positive(name: str, value: float, unit: str, *, allow_zero: bool = False) -> float:

@@ -6,7 +6,7 @@ import math
 
 import casadi as ca
 
-from .base import Road, check_positive
+from suspension.roads.base import Road, check_positive
 
 
 class CosineBump(Road):

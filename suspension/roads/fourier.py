@@ -8,7 +8,7 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
-from .base import Road, check_positive
+from suspension.roads.base import Road, check_positive
 
 
 class FourierRoad(Road):

@@ -7,7 +7,8 @@ import math
 import casadi as ca
 import numpy as np
 
-from .base import Road, check_positive
+from suspension.roads.base import Road, check_positive
+from suspension.validation import check_seed
 
 #: Reference spatial frequency n0 of ISO 8608 (cycles/m).
 ISO8608_N0 = 0.1
@@ -92,8 +93,7 @@ class ISO8608Road(Road):
         lo, hi = (float(b) for b in band)
         if not (0 < lo < hi and math.isfinite(hi)):
             raise ValueError(f"band must be (low, high) with 0 < low < high cycles/m, got {band!r}")
-        if not (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and seed >= 0):
-            raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
+        check_seed(seed)
         self.seed = int(seed)
         edges = np.geomspace(lo, hi, int(n_waves) + 1)
         self.frequencies = np.sqrt(edges[:-1] * edges[1:])

@@ -1,0 +1,1 @@
+"""State estimators on the sensors: the Kalman filter of the linear designs, the EKF of the MPC."""

@@ -1,0 +1,398 @@
+"""LQ optimal preview control: the LQR's ride cost with the road ahead known.
+
+The classical discrete linear-quadratic preview controller (Tomizuka 1976,
+for vehicles Hać 1992): on the linearised truck x⁺ = Φ x + Γ a + Γ_d d_k,
+with d the four road inputs (u_rear, u_front, u̇_rear, u̇_front), the
+forces minimising the sampled ride cost with the road known ``Np`` samples
+ahead (and taken as flat beyond) are
+
+    a_k = −K x_k − Σ_{j=0..Np} K_j d_{k+j}.
+
+Discretisation
+    Between samples the force is held and each road height moves with its
+    sampled slope (u = u_k + u̇_k τ); one matrix exponential gives Φ, Γ,
+    Γ_d and, by Van Loan's method, the exact integral of the continuous
+    ride cost of :func:`~controllers.lqr.lqr_design` over the sample
+    (state, force and road cross terms included: a tyre load is a tyre
+    deflection).  The Riccati solution P is therefore the cost-to-go in
+    the LQR's own units (P → S as the sample time → 0).
+Feedforward gains
+    From the Riccati solution, with R̄ = R + ΓᵀPΓ, A_cl = Φ − ΓK and the
+    stage cross terms M (state–road) and L (force–road):
+    K_0 = R̄⁻¹(ΓᵀPΓ_d + L), K_j = R̄⁻¹ Γᵀ (A_clᵀ)^{j−1} (M − KᵀL + A_clᵀPΓ_d).
+    A test checks them against the LQR of the state augmented with a shift
+    register of the road.
+"""
+
+from __future__ import annotations
+
+import numbers
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import scipy.linalg as sla
+
+from controllers.design.plant import ComfortFilter, DesignPlant, design_plant
+from controllers.design.ride_cost import RideWeights
+from controllers.estimation.kalman import sensor_noise
+from controllers.interface import Controller
+from controllers.road_knowledge import RoadKnowledge
+from suspension import TruckModel, defaults
+from suspension.analysis.linearization import state_names
+from suspension.validation import check_sample_time, is_number
+
+#: Estimators the controller can run on its sensors (None: it reads the state).
+ESTIMATORS = (None, "kalman")
+#: States whose estimate is reported (:meth:`LQPreview.estimate`): axles, chassis, seat.
+ESTIMATED_STATES = ("p1", "p2", "p3", "p4", "p9", "v1", "v2", "v3", "v4", "v9")
+#: Sensors of the Kalman mode: seat and wheel accelerometers, deflections.  Not the
+#: chassis accelerometers: their linearisation error (second order, 0.3 m/s² on a
+#: 5 cm bump) made the linear estimator diverge under the MPC's ride cost.
+PREVIEW_SENSORS = ("seat_acc", "x13", "x23", "a1", "a2")
+#: Their noise where :data:`~controllers.estimation.kalman.DEFAULT_NOISE` has none (m/s²).
+PREVIEW_NOISE = {"a1": 0.1, "a2": 0.1}
+#: What the realistic-mode estimator takes as the preview's error per sample:
+#: height (m) and rate (m/s) standard deviations.
+ROAD_ERROR = (0.005, 0.05)
+
+#: How far ahead the LQ preview controller looks by default (s): the MPC's horizon.
+PREVIEW_TIME = 0.5
+
+
+def ramp_hold(A, B_held, E_road, T: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact discretisation with held inputs and road heights moving with their slopes.
+
+    ``E_road`` has the four road-input columns (u_rear, u_front, u̇_rear,
+    u̇_front).  Returns (Φ, Γ_held, Γ_road) of x⁺ = Φ x + Γ_held b_k + Γ_road d_k.
+    """
+    Phi = sla.expm(_generator(A, B_held, E_road) * T)
+    n, nb = A.shape[0], B_held.shape[1]
+    return Phi[:n, :n], Phi[:n, n : n + nb], Phi[:n, n + nb :]
+
+
+def _generator(A, B_held, E_road) -> np.ndarray:
+    """ξ̇ = F ξ for ξ = (x, held inputs, u_rear, u_front, u̇_rear, u̇_front)."""
+    n, nb = A.shape[0], B_held.shape[1]
+    m = n + nb + 4
+    F = np.zeros((m, m))
+    F[:n, :n], F[:n, n : n + nb], F[:n, n + nb :] = A, B_held, E_road
+    F[n + nb : n + nb + 2, n + nb + 2 :] = np.eye(2)  # the heights move with their slopes
+    return F
+
+
+@dataclass(frozen=True)
+class PreviewDesign:
+    """A discrete LQ preview design (forces scaled by ``weights.force_scale`` inside).
+
+    Attributes
+    ----------
+    plant : DesignPlant
+        The continuous design plant (truck and W_k filter, no road model).
+    Phi, Gamma, Gamma_d : ndarray
+        x⁺ = Φ x + Γ a + Γ_d d (a in N).
+    Q, R, N, M, L : ndarray
+        The sampled stage cost [x; a; d]ᵀ [[Q N M] [Nᵀ R L] [Mᵀ Lᵀ ·]] [x; a; d]
+        (a in N).
+    P : ndarray
+        Riccati solution: the cost-to-go xᵀ P x on a flat road.
+    K : ndarray, shape (n_a, n)
+        State feedback (N per state unit).
+    Kd : ndarray, shape (Np + 1, n_a, 4)
+        Feedforward gain of each road sample ahead (N per road unit).
+    """
+
+    plant: DesignPlant
+    weights: RideWeights
+    sample_time: float
+    Phi: np.ndarray
+    Gamma: np.ndarray
+    Gamma_d: np.ndarray
+    Q: np.ndarray
+    R: np.ndarray
+    N: np.ndarray
+    M: np.ndarray
+    L: np.ndarray
+    P: np.ndarray
+    K: np.ndarray
+    Kd: np.ndarray
+
+    @property
+    def preview_samples(self) -> int:
+        """Samples of road ahead used (beyond the present one)."""
+        return self.Kd.shape[0] - 1
+
+
+def sampled_ride_cost(plant: DesignPlant, weights: RideWeights, T: float):
+    """The ride cost integrated exactly over one sample (Van Loan), forces in N.
+
+    Returns the symmetric matrix of the stage cost in ξ = (x, a, d) and the
+    generator's exponential Φ_ξ.
+    """
+    n, n_a = plant.A.shape[0], plant.B.shape[1]
+    W = np.diag(weights.output_weights())
+    Hz = np.hstack([plant.Cz, plant.Dz, plant.Fz])
+    Hc = Hz.T @ W @ Hz
+    Hc[n : n + n_a, n : n + n_a] += weights.effort * np.eye(n_a) / weights.force_scale**2
+    F = _generator(plant.A, plant.B, plant.E)
+    m = F.shape[0]
+    V = sla.expm(np.block([[-F.T, Hc], [np.zeros((m, m)), F]]) * T)
+    H = V[m:, m:].T @ V[:m, m:]
+    return (H + H.T) / 2, V[m:, m:]
+
+
+def preview_lq_design(
+    model: TruckModel, weights: RideWeights, sample_time: float, preview_samples: int
+) -> PreviewDesign:
+    """The discrete LQ preview design of the ride cost (see the module docstring).
+
+    Raises
+    ------
+    RuntimeError
+        If the state feedback does not stabilise the sampled linear truck.
+    """
+    if not (isinstance(preview_samples, numbers.Integral) and preview_samples >= 0):
+        raise ValueError(f"preview_samples must be an integer >= 0, got {preview_samples!r}")
+    T = check_sample_time(sample_time)
+    dp = design_plant(model, weights)
+    n, n_a, fs = dp.A.shape[0], model.n_a, weights.force_scale
+    H, Phi_xi = sampled_ride_cost(dp, weights, T)
+    ix, ia, idd = slice(0, n), slice(n, n + n_a), slice(n + n_a, None)
+    Phi, Gamma, Gamma_d = Phi_xi[ix, ix], Phi_xi[ix, ia], Phi_xi[ix, idd]
+    Q, N, M, R, L = H[ix, ix], H[ix, ia], H[ix, idd], H[ia, ia], H[ia, idd]
+    # the Riccati equation in forces per force_scale: R of order one, not 1e-9
+    Gs, Rs, Ns, Ls = Gamma * fs, R * fs**2, N * fs, L * fs
+    P = sla.solve_discrete_are(Phi, Gs, Q, Rs, s=Ns)
+    P = (P + P.T) / 2
+    Rbar = Rs + Gs.T @ P @ Gs
+    Ks = np.linalg.solve(Rbar, Gs.T @ P @ Phi + Ns.T)
+    Acl = Phi - Gs @ Ks
+    if np.max(np.abs(np.linalg.eigvals(Acl))) >= 1:
+        raise RuntimeError("LQ preview state feedback does not stabilise the sampled truck")
+    gains = [np.linalg.solve(Rbar, Gs.T @ P @ Gamma_d + Ls)]
+    V = M - Ks.T @ Ls + Acl.T @ P @ Gamma_d  # the road's linear term in the cost-to-go
+    for _ in range(preview_samples):
+        gains.append(np.linalg.solve(Rbar, Gs.T @ V))
+        V = Acl.T @ V
+    return PreviewDesign(
+        dp, weights, T, Phi, Gamma, Gamma_d, Q, R, N, M, L, P, Ks * fs, np.array(gains) * fs
+    )
+
+
+class PreviewEstimator:
+    """Kalman predictor of the truck with the previewed road as a known input.
+
+    The previewed road inputs d drive the linear truck as the plant's road
+    does; the process noise is the preview's error, white, with standard
+    deviations ``road_error`` = (height m, rate m/s) per sample, entering
+    exactly as the road does.  No road states: the truck heights are then
+    observable through the tyres and consistent with the road the feedforward
+    acts on (as integrated states, the LQG's road model, the heave with the
+    road under it is barely observable and drifted by metres).  Predictor form, as
+    :class:`~controllers.estimation.kalman.DiscreteEstimator`, with a command acting
+    ``latency`` s after its sample (the previous one until then):
+    x̂[k+1] = Φ x̂ + Γ_old a[k−1] + Γ a[k] + Γ_d d[k] + L (y[k] − C x̂ − D a[k−1] − F d[k]).
+    """
+
+    def __init__(
+        self, model, sensors, noise, road_error, sample_time: float, latency: float = 0.0
+    ) -> None:
+        sigma_road = np.asarray(road_error, dtype=float)
+        if sigma_road.shape != (2,) or not np.all(np.isfinite(sigma_road) & (sigma_road > 0)):
+            raise ValueError(
+                "road_error must be two finite numbers > 0 (height m, rate m/s), "
+                f"got {road_error!r}"
+            )
+        # a sensor may see the road directly (a wheel accelerometer): the known part
+        # enters through F; the correlation of the preview's error is neglected
+        dp = design_plant(model, RideWeights(wk_shaping=False), None, sensors)
+        self.Phi, _, self.Gamma_d = ramp_hold(dp.A, dp.B, dp.E, sample_time)
+        _, G_lat, _ = ramp_hold(dp.A, dp.B, dp.E, latency)
+        Phi_rest, self.Gamma, _ = ramp_hold(dp.A, dp.B, dp.E, sample_time - latency)
+        self.Gamma_old = Phi_rest @ G_lat  # the previous command, until the new one acts
+        self.C, self.D, self.F = dp.Cy, dp.Dy, dp.Fy
+        sigma = sensor_noise(sensors, {**PREVIEW_NOISE, **(noise or {})})
+        Qd = np.diag(np.repeat(sigma_road**2, 2))  # u_rear, u_front, then their rates
+        L, _, poles = control.dlqe(self.Phi, self.Gamma_d, self.C, Qd, np.diag(sigma**2))
+        self.L, self.poles = np.asarray(L), np.asarray(poles)
+        if np.max(np.abs(self.poles)) >= 1:
+            raise RuntimeError(
+                f"preview Kalman estimator is not stable: |poles| up to "
+                f"{np.max(np.abs(self.poles)):.4f}"
+            )
+        self.reset()
+
+    def reset(self) -> None:
+        self.x = np.zeros(self.Phi.shape[0])
+
+    def advance(self, a, y, a_measured, d, a_held=None) -> None:
+        """One sample: ``y`` was measured under ``a_measured`` on road ``d``; ``a`` is
+        commanded, ``a_held`` (default ``a_measured``) acts until it does."""
+        a_held = a_measured if a_held is None else a_held
+        innovation = y - self.C @ self.x - self.D @ a_measured - self.F @ d
+        x = self.Phi @ self.x + self.Gamma_old @ a_held + self.Gamma @ a
+        self.x = x + self.Gamma_d @ d + self.L @ innovation
+
+
+def preview_samples(preview_time: float, sample_time: float) -> int:
+    """``preview_time`` in whole samples, or a ValueError naming it."""
+    if not (is_number(preview_time) and preview_time > 0):
+        raise ValueError(f"preview_time must be a finite number > 0 s, got {preview_time!r}")
+    n = int(round(preview_time / sample_time))
+    if n < 1 or abs(n * sample_time - preview_time) > 1e-9 * max(1.0, preview_time):
+        raise ValueError(
+            f"preview_time = {preview_time:g} s must be a whole multiple of the "
+            f"sample_time = {sample_time:g} s"
+        )
+    return n
+
+
+class LQPreview(Controller):
+    """LQ optimal preview control: a = −K x − Σ_j K_j d_{k+j} (see the module docstring).
+
+    Parameters
+    ----------
+    model : TruckModel
+        The plant (its actuators are the inputs).
+    weights : RideWeights
+        The ride cost, the LQR's (``rate`` is not used: the design has no force state).
+    road_knowledge : RoadKnowledge
+        Where the road ahead comes from (:class:`~controllers.road_knowledge.ExactRoad`
+        in ideal mode, :class:`~controllers.road_knowledge.MeasuredRoad` from the
+        preview sensor); the only source of road information.
+    sample_time : float
+        Sampling interval (s).
+    preview_time : float
+        How far ahead the road is used (s), > 0 and a whole number of samples;
+        0.5 s is what the MPC's horizon covers.
+    estimator : None or "kalman"
+        None (ideal): measure the full truck state.  ``"kalman"``: measure only
+        ``sensors`` and run :class:`PreviewEstimator`.
+    sensors : sequence of str
+        The sensors of the Kalman estimator (with ``wk_shaping`` it must include
+        ``seat_acc``).
+    noise : dict, optional
+        Sensor noise standard deviations over :data:`PREVIEW_NOISE` and
+        :data:`~controllers.estimation.kalman.DEFAULT_NOISE`.
+    road_error : tuple of float
+        What the estimator takes as the preview's error per sample: height (m)
+        and rate (m/s) standard deviations, > 0.
+    latency : float
+        Delay (s) from the sample to the force taking effect, in [0, sample_time]:
+        the gain acts on the state predicted across it under the force still in
+        effect, with the road from then on (the actuator's lag is not modelled).
+    """
+
+    name = "lq-preview"
+
+    def __init__(
+        self,
+        model: TruckModel,
+        weights: RideWeights = RideWeights(),
+        road_knowledge: RoadKnowledge | None = None,
+        sample_time: float = defaults.SAMPLE_TIME,
+        preview_time: float = PREVIEW_TIME,
+        estimator: str | None = None,
+        sensors: Sequence[str] = PREVIEW_SENSORS,
+        noise: dict[str, float] | None = None,
+        road_error: tuple[float, float] = ROAD_ERROR,
+        latency: float = 0.0,
+    ) -> None:
+        if not isinstance(road_knowledge, RoadKnowledge):
+            raise TypeError(
+                "road_knowledge must be a RoadKnowledge (ExactRoad or MeasuredRoad): a preview "
+                f"controller needs the road ahead, got {type(road_knowledge).__name__}"
+            )
+        if estimator not in ESTIMATORS:
+            raise ValueError(f"estimator must be None or 'kalman', got {estimator!r}")
+        if not isinstance(weights, RideWeights):
+            raise TypeError(f"weights must be a RideWeights, got {type(weights).__name__}")
+        T = check_sample_time(sample_time)
+        self.preview_samples = preview_samples(preview_time, T)
+        if not (isinstance(latency, numbers.Real) and 0 <= latency <= T):
+            raise ValueError(f"latency must be a number of seconds in [0, {T:g}], got {latency!r}")
+        self.latency = float(latency)
+        sensors = tuple(sensors)
+        if estimator is None:
+            meas = state_names(model) + (["seat_acc"] if weights.wk_shaping else [])
+        else:
+            if weights.wk_shaping and "seat_acc" not in sensors:
+                raise ValueError("sensors must include 'seat_acc' when weights.wk_shaping is on")
+            meas = list(sensors)
+        super().__init__(model, meas, T)
+        self.weights, self.road_knowledge = weights, road_knowledge
+        self.design = preview_lq_design(model, weights, T, self.preview_samples)
+        # the road now (for the estimator), then from when the force acts on
+        self._ahead = np.r_[0.0, self.latency + T * np.arange(self.preview_samples + 1)]
+        dp, nt = self.design.plant, self.design.plant.n_truck
+        self._predict = ramp_hold(dp.A[:nt, :nt], dp.B[:nt], dp.E[:nt], self.latency)
+        # the feedforward gains side by side, to act on the road samples stacked row by row
+        self._Kd = np.concatenate(list(self.design.Kd), axis=1)
+        self.comfort_filter = ComfortFilter(T) if weights.wk_shaping else None
+        self.estimator = None
+        if estimator == "kalman":
+            self.estimator = PreviewEstimator(model, sensors, noise, road_error, T, self.latency)
+            self.estimator_name = "kalman"
+        self._n_truck = self.design.plant.n_truck
+        self._seat = meas.index("seat_acc") if weights.wk_shaping else None
+        self.reset()
+
+    def reset_state(self) -> None:
+        if self.comfort_filter is not None:
+            self.comfort_filter.reset()
+        if self.estimator is not None:
+            self.estimator.reset()
+        self._a = np.zeros(self.model.n_a)
+        self._a_before = np.zeros(self.model.n_a)  # the command before the last
+        self._y = np.zeros(len(self.measurements))
+        self._d = np.zeros(4)
+        self._estimate = np.zeros(self._n_truck)  # the estimate the last update acted on
+
+    def road_ahead(self, t: float) -> np.ndarray:
+        """Road inputs now, then from ``t + latency`` on for ``preview_samples``, (Np + 2, 4)."""
+        d = np.asarray(self.road_knowledge.wheel_inputs(t + self._ahead), dtype=float)
+        if d.shape != (self._ahead.size, 4) or not np.all(np.isfinite(d)):
+            raise RuntimeError(
+                f"road knowledge gave road inputs of shape {d.shape} (finite: "
+                f"{bool(np.all(np.isfinite(d)))}), expected ({self._ahead.size}, 4) finite"
+            )
+        return d
+
+    def update(self, t, y):
+        self._y = np.asarray(y, dtype=float)
+        D = self.road_ahead(t)
+        self._d = D[0]
+        if self.estimator is None:
+            x = self._y[: self._n_truck]
+        else:
+            x = self.estimator.x[: self._n_truck]
+            self._estimate = x.copy()
+        if self.latency > 0:  # where the truck will be when this force acts
+            Phi, G, Gd = self._predict
+            x = Phi @ x + G @ self._a + Gd @ D[0]
+        xw = self.comfort_filter.state if self.comfort_filter is not None else np.zeros(0)
+        a = -self.design.K @ np.r_[x, xw] - self._Kd @ D[1:].ravel()
+        if self.comfort_filter is not None:
+            self.comfort_filter.advance(self._y[self._seat])
+        return a
+
+    def applied(self, forces) -> None:
+        a = np.asarray(forces, dtype=float)
+        if self.estimator is not None:
+            # the sensors saw the force acting just before the sample: with a latency
+            # of a whole sample the last command only starts to act at this sample
+            whole = self.latency >= self.sample_time * (1 - 1e-9)
+            seen = self._a_before if whole else self._a
+            self.estimator.advance(a, self._y, seen, self._d, a_held=self._a)
+        self._a_before, self._a = self._a, a
+
+    def estimate(self) -> dict[str, float] | None:
+        """The Kalman estimate of :data:`ESTIMATED_STATES` the last update acted on.
+
+        None without an estimator.
+        """
+        if self.estimator is None:
+            return None
+        names = state_names(self.model)
+        return {s: float(self._estimate[names.index(s)]) for s in ESTIMATED_STATES}

@@ -1,0 +1,111 @@
+"""The MPC's whole RTI update as one generated, compiled C function, cached on disk.
+
+:func:`step_function` writes one step of :class:`~controllers.mpc.sqp_step.GaussNewtonSQP`
+as one CasADi graph: every stage's linearisation with its collocation states
+eliminated (:mod:`~controllers.mpc.stage_qp`, SX, mapped over the horizon),
+the scaled, block-structured QP, its solve by HPIPM (``conic`` called from
+inside the graph) and the update of the iterate.  :class:`CompiledSQP`
+generates C for it, compiles it once into a shared library that is cached
+on disk (:mod:`~controllers.mpc.c_library`) and calls it once per SQP step:
+no per-stage Python, no QP matrices through NumPy.
+
+Why HPIPM: its Riccati recursion works stage by stage on the OCP structure
+the QP has (25 stages of 32 variables), CasADi generates C that calls the
+HPIPM library shipped in the casadi wheel (no source build), and it is the
+solver the Python path uses, so both paths give the same forces.  OSQP's
+generated C sets up and factorises its KKT matrix on every call (about 36 ms
+a step) and ``qrqp`` is a dense-ish active-set method; both still work here.
+qpOASES, proxqp and fatrop generate no C.  The generated HPIPM call needs one
+fix of CasADi's code (:func:`~controllers.mpc.c_library.with_hpipm_defaults`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from controllers.mpc.c_library import BuildInfo, build_and_load, link_flags
+from controllers.mpc.sqp_step import GaussNewtonSQP, Iterate, QPFailure, solver_options, take_steps
+from controllers.mpc.stage_qp import iterate_update, pack, qp_data, stacked_input, unpack
+
+#: Optimisation of the library: -O1 builds in about 7 s against 15–20 s for -O2/-O3,
+#: for about 0.06 ms more per step.
+COMPILED_FLAG = "-O1"
+#: The ``conic`` inputs of the QP, in order.
+QP_INPUTS = ("h", "g", "a", "lba", "uba", "lbx", "ubx")
+
+
+def step_function(sqp: GaussNewtonSQP) -> ca.Function:
+    """``mpc_step(v) -> next``: one Gauss–Newton step of ``sqp``, stacked in and out.
+
+    v is :func:`~controllers.mpc.stage_qp.stacked_input`'s and
+    next = [W_next; vec K_next; step].  ``step`` is the largest scaled step.  A failed QP makes
+    the call fail (``error_on_fail``).
+    """
+    dm, st = sqp.dims, sqp.settings
+    v, W, K, R = stacked_input(dm)
+    data = qp_data(sqp, W, K, R)
+    opts = {**solver_options(dm, st), "error_on_fail": True}
+    sparsity = {"h": data["h"].sparsity(), "a": data["a"].sparsity()}
+    qp = ca.conic("mpc_qp", st.qp_solver, sparsity, opts)
+    sol = qp(**{k: data[k] for k in QP_INPUTS})
+    W_next, K_next, step = iterate_update(sqp, W, K, sol["x"], data["k0"], data["S"])
+    # every QP output is used: the generated conic writes them all (a null
+    # pointer for an unused one crashes HPIPM's)
+    unused = ca.sum1(sol["lam_x"]) + ca.sum1(sol["lam_a"]) + sol["cost"]
+    return ca.Function(
+        "mpc_step",
+        [v],
+        [ca.vertcat(W_next, ca.vec(K_next), step), unused],
+        ["v"],
+        ["next", "unused"],
+    )
+
+
+class CompiledSQP:
+    """The SQP of :class:`GaussNewtonSQP` with every step one call of compiled C.
+
+    Same interface as :meth:`GaussNewtonSQP.solve`; ``info`` says how the
+    library was obtained.
+
+    Raises
+    ------
+    CompilerNotFound, CompilationFailed, CacheUnavailable
+        From :func:`~controllers.mpc.c_library.build_library`.
+    """
+
+    def __init__(self, sqp: GaussNewtonSQP, directory: Path | None = None) -> None:
+        self.settings, self.dims = sqp.settings, sqp.dims
+        flags = link_flags(self.settings.qp_solver, COMPILED_FLAG)
+        self.info: BuildInfo
+        self.info, (self.function,) = build_and_load(
+            [step_function(sqp)], "mpc_step", flags, directory
+        )
+        # CasADi's function buffer reads and writes these arrays in place: no
+        # conversion to and from DM (about 0.2 ms a step)
+        self._v = np.zeros(self.function.nnz_in(0))
+        self._next = np.zeros(self.function.nnz_out(0))
+        self._unused = np.zeros(1)
+        self._buffer, self._evaluate = self.function.buffer()
+        self._buffer.set_arg(0, memoryview(self._v))
+        self._buffer.set_res(0, memoryview(self._next))
+        self._buffer.set_res(1, memoryview(self._unused))
+
+    def solve(self, it: Iterate, R: np.ndarray) -> int:
+        """SQP steps from ``it`` (updated in place); see :meth:`GaussNewtonSQP.solve`."""
+        return take_steps(self.step, self.settings, it, R)
+
+    def step(self, it: Iterate, R: np.ndarray) -> float:
+        """One SQP step on ``it`` (in place); returns the largest scaled step."""
+        solver = f"QP solver {self.settings.qp_solver} (compiled)"
+        pack(it, R, self._v)
+        try:
+            self._evaluate()
+            failed = self._buffer.ret() != 0
+        except RuntimeError:
+            failed = True
+        if failed:
+            raise QPFailure(f"{solver}: failed")
+        return unpack(self._next, it, solver)

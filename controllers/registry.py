@@ -1,0 +1,587 @@
+"""The registry of designs: every controller the toolkit can make, by name.
+
+One :class:`Design` per name says how to build it from a
+:class:`DesignRequest` (the truck, the conditions, the road, the sample
+time, the weights), its default ride-cost weights and sample time, what it
+must know of the road, which weights a tuner may vary, and which design it
+is the nominal variant of.  Everything that runs designs by name — the
+command line, scenario files, comparisons, studies, the tuner — reads this
+table, and nothing else (SciPy's ``solve_ivp`` ``METHODS`` is the model).
+
+A design of your own goes in with :func:`register_design`::
+
+    def build(request):
+        return MySkyhook(request.model, gain=request.weights.comfort,
+                         sample_time=request.sample_time)
+
+    register_design("my-skyhook", build, weights=RideWeights(), road_knowledge="none")
+    make_controller("my-skyhook", TruckModel())
+
+:func:`make_controller` designs one under :class:`~suspension.hardware.Conditions`
+(:data:`~suspension.hardware.REALISTIC` by default) and stamps it with
+its name and those conditions, which the closed-loop runner checks.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import partial
+
+from controllers.baselines import Passive, Skyhook
+from controllers.design.ride_cost import RideWeights
+from controllers.design.road_model import RoadDisturbance
+from controllers.estimation.ekf import ExtendedKalmanFilter
+from controllers.estimation.kalman import DEFAULT_SENSORS
+from controllers.hinf import HINF_WEIGHTS, HInfinity
+from controllers.interface import Controller
+from controllers.lq_preview import PREVIEW_SENSORS, PREVIEW_TIME, LQPreview, preview_samples
+from controllers.lqg import LQG
+from controllers.lqr import LQR
+from controllers.mpc import MPC, MPC_WEIGHTS, MPCSettings
+from controllers.mpc.settings import FACTORY_BACKEND
+from controllers.payload_hinf import ROBUST_HINF_CONTROLLERS, robust_hinf_controller
+from controllers.payload_lqg import PAYLOAD_CONTROLLERS, paper_truck, payload_controller
+from controllers.road_knowledge import ExactRoad, MeasuredRoad, RoadKnowledge
+from suspension import TruckModel, defaults
+from suspension.hardware.conditions import REALISTIC, Conditions
+from suspension.roads import Road
+from suspension.validation import check_number, check_sample_time
+
+#: What a design must know of the road: nothing; its statistics (class and speed,
+#: for the disturbance model); the road under the wheels now (measured); the road
+#: ahead (the preview sensor's readings, or in the ideal loop the road itself).
+ROAD_KNOWLEDGE = ("none", "statistics", "present", "preview")
+#: Sensors of the road under each wheel: what "lqr-road" knows of the road.
+ROAD_SENSORS = ("u_rear", "u_front")
+#: Sensors of the MPC's extended Kalman filter in realistic mode.
+EKF_SENSORS = (*DEFAULT_SENSORS, "cabin_acc", "a1", "a2")
+#: The ride-cost weights a tuner may vary (every RideWeights field but the shaping switch).
+WEIGHT_FIELDS = tuple(f.name for f in dataclasses.fields(RideWeights) if f.name != "wk_shaping")
+
+
+@dataclass(frozen=True)
+class DesignRequest:
+    """What a design is told: everything it may use to build its controller.
+
+    Attributes
+    ----------
+    name : str
+        The registered name asked for.
+    model : TruckModel
+        The truck to design for (its actuators are the controller's).
+    conditions : Conditions
+        What the loop will be: sensors, preview sensor, actuation, tyre law.
+    sample_time : float
+        The controller's sample time (s).
+    road : Road or None
+        The road the run drives on; designs use what their ``road_knowledge``
+        allows (the statistics, or in the ideal loop the road ahead).
+    weights : RideWeights or None
+        The ride-cost weights (the design's default unless asked otherwise).
+    force_limit : float or None
+        The actuator force limit (N) of the run, for designs that bound it.
+    disturbance : RoadDisturbance
+        The road as a random disturbance (class and speed of ``road``).
+    """
+
+    name: str
+    model: TruckModel
+    conditions: Conditions
+    sample_time: float
+    road: Road | None
+    weights: RideWeights | None
+    force_limit: float | None
+    disturbance: RoadDisturbance
+
+    @property
+    def sensed(self) -> bool:
+        """Whether the controller reads noisy sensors (else the exact state)."""
+        return self.conditions.sensors is not None
+
+    @property
+    def latency(self) -> float:
+        """The latency (s) from the sample to the force that the design accounts for."""
+        actuation = self.conditions.actuation
+        return 0.0 if actuation.ideal else actuation.latency
+
+    @property
+    def actuator_tau(self) -> float:
+        """The actuator's time constant (s), 0 for an instant actuator."""
+        actuation = self.conditions.actuation
+        return 0.0 if actuation.ideal else actuation.actuator.time_constant
+
+    def noise(self, sensors) -> dict[str, float] | None:
+        """The σ an estimator on ``sensors`` is designed with (None: exact state)."""
+        if self.conditions.sensors is None:
+            return None
+        who = f"controller {self.name!r}"
+        return dict(zip(sensors, self.conditions.sensors.design_sigma(sensors, who)))
+
+    def road_knowledge(self, look_ahead: bool = True) -> RoadKnowledge | None:
+        """What a previewing design knows of the road under these conditions.
+
+        In the ideal loop (no preview sensor) the road itself; else the
+        preview sensor's readings, ``look_ahead`` its range (without:
+        wheelbase preview only — the rear meets what the front met).
+        """
+        preview = self.conditions.preview
+        if preview is None:
+            return None if self.road is None else ExactRoad(self.road, self.model.wheelbase)
+        return MeasuredRoad(self.model.wheelbase, preview.look_ahead if look_ahead else 0.0)
+
+
+@dataclass(frozen=True)
+class Design:
+    """One registered design.
+
+    Attributes
+    ----------
+    name : str
+        The name it is asked for by (lower case).
+    build : callable
+        ``build(request: DesignRequest) -> Controller``.
+    description : str
+        One line for listings.
+    weights : RideWeights or None
+        Default ride-cost weights; None for designs that take none.
+    sample_time : float
+        Its own sample time (s), used where the conditions set none (ideal).
+    road_knowledge : str
+        One of :data:`ROAD_KNOWLEDGE`.
+    tunable : tuple of str
+        The weights a tuner may vary (fields of ``weights``).
+    nominal_of : str or None
+        The design this one is, made for the paper's full truck whatever
+        the truck carries.
+    reusable : bool
+        Whether one build serves many runs (``reset`` returns it to its
+        designed state) as long as its inputs are the same.
+    check_sample_time : callable or None
+        ``check(sample_time)`` raising ValueError for a rate it cannot run at.
+    """
+
+    name: str
+    build: Callable[[DesignRequest], Controller]
+    description: str = ""
+    weights: RideWeights | None = None
+    sample_time: float = defaults.SAMPLE_TIME
+    road_knowledge: str = "none"
+    tunable: tuple[str, ...] = ()
+    nominal_of: str | None = None
+    reusable: bool = True
+    check_sample_time: Callable[[float], None] | None = None
+
+    def __post_init__(self) -> None:
+        if not callable(self.build):
+            raise TypeError(f"design {self.name!r}: build must be callable")
+        if self.road_knowledge not in ROAD_KNOWLEDGE:
+            raise ValueError(
+                f"design {self.name!r}: road_knowledge must be one of {ROAD_KNOWLEDGE}, "
+                f"got {self.road_knowledge!r}"
+            )
+        if self.weights is not None and not isinstance(self.weights, RideWeights):
+            raise TypeError(f"design {self.name!r}: weights must be RideWeights or None")
+        bad = [k for k in self.tunable if self.weights is None or k not in WEIGHT_FIELDS]
+        if bad:
+            raise ValueError(
+                f"design {self.name!r}: tunable {bad} are not weights it takes "
+                f"(RideWeights fields: {list(WEIGHT_FIELDS)})"
+            )
+        check_sample_time(self.sample_time)
+
+    def needs_road(self, conditions: Conditions) -> bool:
+        """Whether a build depends on the road's realisation, not only its statistics."""
+        return self.road_knowledge == "preview" and conditions.preview is None
+
+
+#: Every design by name, in the order listings show them.
+DESIGNS: dict[str, Design] = {}
+
+
+def register_design(
+    name: str,
+    build: Callable[[DesignRequest], Controller],
+    *,
+    description: str = "",
+    weights: RideWeights | None = None,
+    sample_time: float = defaults.SAMPLE_TIME,
+    road_knowledge: str = "none",
+    tunable: tuple[str, ...] | None = None,
+    nominal_of: str | None = None,
+    reusable: bool = True,
+    check_sample_time: Callable[[float], None] | None = None,
+    replace: bool = False,
+) -> Design:
+    """Add a design to the registry under ``name`` (case-insensitive); return it.
+
+    ``tunable`` defaults to every weight when ``weights`` are given.  A name
+    already taken is refused unless ``replace``.
+    """
+    if not isinstance(name, str) or not name.strip():
+        raise ValueError(f"a design's name must be a non-empty string, got {name!r}")
+    key = name.strip().lower()
+    if key in DESIGNS and not replace:
+        raise ValueError(f"design {key!r} is registered already; pass replace=True to replace it")
+    if nominal_of is not None and nominal_of not in DESIGNS:
+        raise ValueError(f"design {key!r}: nominal_of {nominal_of!r} is not a design")
+    if tunable is None:
+        tunable = WEIGHT_FIELDS if weights is not None else ()
+    design = Design(
+        key,
+        build,
+        description,
+        weights,
+        sample_time,
+        road_knowledge,
+        tuple(tunable),
+        nominal_of,
+        reusable,
+        check_sample_time,
+    )
+    DESIGNS[key] = design
+    return design
+
+
+def unregister_design(name: str) -> None:
+    """Remove a design from the registry (a KeyError naming it if there is none)."""
+    key = str(name).strip().lower()
+    if key not in DESIGNS:
+        raise KeyError(f"no design {key!r} is registered")
+    del DESIGNS[key]
+
+
+def design_names() -> tuple[str, ...]:
+    """The registered names, in order."""
+    return tuple(DESIGNS)
+
+
+def get_design(name: str) -> Design:
+    """The design registered as ``name`` (any case, blanks ignored), or a clear ValueError."""
+    key = str(name).strip().lower()
+    if key not in DESIGNS:
+        raise ValueError(f"unknown controller {name!r}; choose from {', '.join(DESIGNS)}")
+    return DESIGNS[key]
+
+
+def default_sample_time(name: str, conditions: Conditions = REALISTIC) -> float:
+    """The sample time ``name`` runs at under ``conditions``: theirs, else its own."""
+    if conditions.sample_time is not None:
+        return conditions.sample_time
+    return get_design(name).sample_time
+
+
+def make_controller(
+    name: str,
+    model: TruckModel,
+    road: Road | None = None,
+    *,
+    conditions: Conditions = REALISTIC,
+    sample_time: float | None = None,
+    weights: RideWeights | None = None,
+    force_limit: float | None = None,
+    disturbance: RoadDisturbance | None = None,
+) -> Controller:
+    """Design ``name`` for ``model`` and ``road`` under ``conditions``.
+
+    Parameters
+    ----------
+    name : str
+        A registered design (:func:`design_names`), in any case.
+    model : TruckModel
+        The truck the design is made for.
+    road : Road, optional
+        The road the run drives on: the linear designs take their road
+        disturbance model from it (its ISO class and speed); in the ideal
+        loop the previewing designs read it ahead.
+    conditions : Conditions
+        :data:`~suspension.hardware.REALISTIC` by default (noisy sensors and
+        estimators, a 15 m preview sensor, 10 ms latency, 10 Hz actuators,
+        every controller at 50 Hz); :data:`~suspension.hardware.IDEAL` for
+        the exact state, the road itself, instant forces.
+    sample_time : float, optional
+        Default: the conditions' (realistic: 0.02 s), else the design's own.
+    weights : RideWeights, optional
+        Default: the design's (:attr:`Design.weights`).
+    force_limit : float, optional
+        The run's actuator force limit (N), for the designs that bound it (MPC).
+    disturbance : RoadDisturbance, optional
+        Overrides the road model of the linear designs.
+
+    The controller comes back named ``name`` and stamped with
+    ``conditions``; :func:`scenarios.loop.run_closed_loop` runs it under
+    those conditions only.
+    """
+    design = get_design(name)
+    if not isinstance(model, TruckModel):
+        raise TypeError(f"model must be a TruckModel, got {type(model).__name__}")
+    if not isinstance(conditions, Conditions):
+        raise TypeError(
+            "conditions must be a Conditions (REALISTIC, IDEAL or your own), "
+            f"got {type(conditions).__name__}"
+        )
+    if road is not None and not isinstance(road, Road):
+        raise TypeError(f"road must be a Road or None, got {type(road).__name__}")
+    if weights is not None:
+        if design.weights is None:
+            raise ValueError(f"controller {design.name!r} has no ride-cost weights to set")
+        if not isinstance(weights, RideWeights):
+            raise TypeError(f"weights must be RideWeights, got {type(weights).__name__}")
+    if disturbance is not None and not isinstance(disturbance, RoadDisturbance):
+        raise TypeError(f"disturbance must be a RoadDisturbance, got {type(disturbance).__name__}")
+    check_number("force_limit", force_limit, "N", low=0.0, open_low=True, allow_none=True)
+    if sample_time is None:
+        sample_time = default_sample_time(design.name, conditions)
+    else:
+        check_sample_time(sample_time)
+        conditions.check_latency_fits(sample_time, "sample_time")
+    if design.check_sample_time is not None:
+        design.check_sample_time(sample_time)
+    request = DesignRequest(
+        design.name,
+        model,
+        conditions,
+        float(sample_time),
+        road,
+        design.weights if weights is None else weights,
+        force_limit,
+        RoadDisturbance.for_road(road) if disturbance is None else disturbance,
+    )
+    controller = design.build(request)
+    if not isinstance(controller, Controller):
+        raise TypeError(
+            f"design {design.name!r} built a {type(controller).__name__}, not a Controller"
+        )
+    return controller.designed_as(design.name, conditions)
+
+
+# --- the toolkit's designs -------------------------------------------------------------
+
+
+def _passive(r: DesignRequest) -> Controller:
+    return Passive(r.model, r.sample_time)
+
+
+def _skyhook(r: DesignRequest) -> Controller:
+    return Skyhook(r.model, sample_time=r.sample_time)
+
+
+def _lqr(r: DesignRequest, *, road_inputs: bool = False) -> Controller:
+    """The LQR on the exact state (ideal), or its gain on a Kalman estimate (sensors)."""
+    if not r.sensed:
+        road = r.disturbance if road_inputs else None
+        return LQR(r.model, r.weights, sample_time=r.sample_time, road=road)
+    return _lqg(r, road_inputs=road_inputs)
+
+
+def _lqg(r: DesignRequest, *, road_inputs: bool = False) -> Controller:
+    names = (*DEFAULT_SENSORS, *ROAD_SENSORS) if road_inputs else DEFAULT_SENSORS
+    return LQG(
+        r.model,
+        r.weights,
+        names,
+        r.noise(names),
+        r.disturbance,
+        r.sample_time,
+        r.latency,
+        r.actuator_tau,
+    )
+
+
+def _payload_lqg(r: DesignRequest) -> Controller:
+    """Nominal, multi-model or scheduled gain on the LQG."""
+    return payload_controller(
+        r.name,
+        r.model,
+        r.weights,
+        noise=r.noise(DEFAULT_SENSORS),
+        actuator_tau=r.actuator_tau,
+        road=r.disturbance,
+        sample_time=r.sample_time,
+        latency=r.latency,
+    )
+
+
+def _hinf_options(r: DesignRequest) -> dict:
+    return dict(
+        weights=r.weights,
+        noise=r.noise(DEFAULT_SENSORS),
+        road=r.disturbance,
+        sample_time=r.sample_time,
+        actuator_tau=r.actuator_tau,
+        sampled=r.sensed,  # realistic: designed for the sampled loop
+    )
+
+
+def _hinf(r: DesignRequest) -> Controller:
+    return HInfinity(r.model, **_hinf_options(r))
+
+
+def _payload_hinf(r: DesignRequest) -> Controller:
+    """The full truck's H-infinity design, or one robust to the payload."""
+    return robust_hinf_controller(r.name, r.model, **_hinf_options(r))
+
+
+def _lq_preview(r: DesignRequest) -> Controller:
+    return LQPreview(
+        r.model,
+        r.weights,
+        r.road_knowledge(),
+        r.sample_time,
+        estimator="kalman" if r.sensed else None,
+        noise=r.noise(PREVIEW_SENSORS),
+        latency=r.latency,
+    )
+
+
+def _mpc(r: DesignRequest, *, prediction: str = "nonlinear", look_ahead: bool = True):
+    limit = {} if r.force_limit is None else {"force_limit": r.force_limit}
+    settings = MPCSettings(
+        weights=r.weights,
+        prediction=prediction,
+        # the compiled RTI step where a C compiler exists (built once, cached on disk)
+        backend=FACTORY_BACKEND,
+        # realistic: a late update is not used; ideal: an ideal computer, misses only counted
+        time_budget="auto" if r.sensed else None,
+        **limit,
+    )
+    ekf = None
+    if r.sensed:
+        sigma = r.conditions.sensors.design_sigma(EKF_SENSORS, f"controller {r.name!r}")
+        ekf = ExtendedKalmanFilter(r.model, EKF_SENSORS, sigma, r.sample_time)
+    # with a preview sensor even "no preview" has wheelbase preview (the rear meets
+    # what the front met); the ideal one without look-ahead reads the road at the wheels
+    previews = look_ahead or r.conditions.preview is not None
+    return MPC(
+        r.model,
+        r.road_knowledge(look_ahead),
+        settings,
+        preview=previews,
+        sample_time=r.sample_time,
+        estimator=ekf,
+        latency=r.latency,
+    )
+
+
+def _nominal(r: DesignRequest) -> Controller:
+    """The design ``nominal_of`` names, made for the paper's full truck."""
+    base = DESIGNS[r.name].nominal_of
+    return DESIGNS[base].build(dataclasses.replace(r, model=paper_truck(r.model)))
+
+
+def _whole_preview_samples(sample_time: float) -> None:
+    try:
+        preview_samples(PREVIEW_TIME, sample_time)
+    except ValueError as exc:
+        raise ValueError(f"lq-preview previews whole samples: {exc}") from None
+
+
+_MPC_RATE = defaults.MPC_SAMPLE_TIME
+register_design("passive", _passive, description="no actuator force")
+register_design("skyhook", _skyhook, description="skyhook damping on the chassis velocities")
+register_design(
+    "lqr",
+    _lqr,
+    description="LQR on the exact state (ideal) or on a Kalman estimate (realistic)",
+    weights=RideWeights(),
+    road_knowledge="statistics",
+)
+register_design(
+    "lqr-road",
+    partial(_lqr, road_inputs=True),
+    description="LQR that also reads the road height under each wheel",
+    weights=RideWeights(),
+    road_knowledge="present",
+)
+register_design(
+    "lqg",
+    _lqg,
+    description="LQG: the LQR gain on a Kalman estimate from the sensors",
+    weights=LQG.DEFAULT_WEIGHTS,
+    road_knowledge="statistics",
+)
+register_design(
+    "hinf",
+    _hinf,
+    description="H-infinity output feedback (hinfsyn)",
+    weights=HINF_WEIGHTS,
+    road_knowledge="statistics",
+)
+register_design(
+    "lq-preview",
+    _lq_preview,
+    description="LQ optimal preview control with the MPC's cost",
+    # the baselines of the MPC get its cost: what differs is only how they decide
+    weights=MPC_WEIGHTS,
+    road_knowledge="preview",
+    check_sample_time=_whole_preview_samples,
+)
+_NMPC_TUNING = ()  # a nonlinear program per update: a tune's many closed loops would take hours
+register_design(
+    "mpc",
+    _mpc,
+    description="nonlinear MPC (RTI) with road preview",
+    weights=MPC_WEIGHTS,
+    sample_time=_MPC_RATE,
+    road_knowledge="preview",
+    tunable=_NMPC_TUNING,
+    reusable=False,
+)
+register_design(
+    "mpc-no-preview",
+    partial(_mpc, look_ahead=False),
+    description="nonlinear MPC with wheelbase preview only",
+    weights=MPC_WEIGHTS,
+    sample_time=_MPC_RATE,
+    road_knowledge="preview",
+    tunable=_NMPC_TUNING,
+    reusable=False,
+)
+register_design(
+    "linear-mpc",
+    partial(_mpc, prediction="linear"),
+    description="MPC on the linearised truck with road preview",
+    weights=MPC_WEIGHTS,
+    sample_time=_MPC_RATE,
+    road_knowledge="preview",
+    reusable=False,
+)
+for _name in PAYLOAD_CONTROLLERS:
+    # the payload designs are the LQG with other gains: its weights
+    register_design(
+        _name,
+        _payload_lqg,
+        description=f"payload design of the LQG ({_name.split('-')[1]})",
+        weights=LQG.DEFAULT_WEIGHTS,
+        road_knowledge="statistics",
+    )
+for _name in ROBUST_HINF_CONTROLLERS:
+    # the payload H-infinity designs are H-infinity on other plants: its weights
+    register_design(
+        _name,
+        _payload_hinf,
+        description=f"payload design of H-infinity ({_name.split('-')[1]})",
+        weights=HINF_WEIGHTS,
+        road_knowledge="statistics",
+    )
+register_design(
+    "mpc-nominal",
+    _nominal,
+    description="the MPC designed for the paper's full truck whatever it carries",
+    weights=MPC_WEIGHTS,
+    sample_time=_MPC_RATE,
+    road_knowledge="preview",
+    tunable=_NMPC_TUNING,
+    nominal_of="mpc",
+    reusable=False,
+)
+register_design(
+    "lq-preview-nominal",
+    _nominal,
+    description="the LQ preview designed for the paper's full truck whatever it carries",
+    weights=MPC_WEIGHTS,
+    road_knowledge="preview",
+    nominal_of="lq-preview",
+    check_sample_time=_whole_preview_samples,
+)

@@ -1,0 +1,284 @@
+"""The ``truck-suspension`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import warnings
+from collections.abc import Sequence
+
+from controllers import design_names
+from scenarios.cli import commands
+from scenarios.cli.argument_types import integer_at_least
+from scenarios.experiments.scenario_file import DEFAULT_SCENARIO
+from suspension import ENGINES, FORMULATIONS, defaults
+from suspension.hardware.conditions import REALISTIC_SAMPLE_TIME
+from suspension.truck.model import TYRE_CONTACTS
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
+def _tolerance(text: str) -> float:
+    value = _positive(text)
+    if value >= MAX_TOLERANCE:
+        raise argparse.ArgumentTypeError(f"must be below {MAX_TOLERANCE:g}, got {text}")
+    return value
+
+
+#: Tolerances at or above this are refused (the integrator's own bound).
+MAX_TOLERANCE = 1e3
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="truck-suspension",
+        description="The nonlinear truck of Simeon et al. (1994): simulate it and design "
+        "its active suspension.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    sim = sub.add_parser(
+        "simulate", help="run the truck over a road (default: the paper road, 20 s)"
+    )
+    sim.add_argument(
+        "--road",
+        default="paper",
+        help="paper | iso:A..iso:H | bump | pothole | flat (default: paper)",
+    )
+    sim.add_argument(
+        "--speed",
+        type=_positive,
+        default=None,
+        help="forward speed in m/s (default: 30 for the paper road, else 20)",
+    )
+    sim.add_argument("--t-end", type=_positive, default=20.0, help="duration in s (default 20)")
+    sim.add_argument(
+        "--formulation",
+        choices=sorted(FORMULATIONS),
+        default="ggl",
+        help="index3 | index1 | ggl (stabilised index 2, default) | state-space",
+    )
+    sim.add_argument("--rtol", type=_tolerance, default=1e-4, help="relative tolerance (1e-4)")
+    sim.add_argument("--atol", type=_tolerance, default=1e-5, help="absolute tolerance (1e-5)")
+    sim.add_argument(
+        "--dt",
+        type=_positive,
+        default=defaults.OUTPUT_INTERVAL,
+        help=f"output interval in s ({defaults.OUTPUT_INTERVAL:g})",
+    )
+    sim.add_argument("--save", metavar="FILE", help="write the time histories as CSV")
+    sim.add_argument(
+        "--plot",
+        metavar="FILE",
+        default="truck-simulation.png",
+        help="PNG of road, seat and tyre loads (default truck-simulation.png; '' for none)",
+    )
+    sim.add_argument("--json", action="store_true", help="print one JSON object")
+    sim.set_defaults(func=commands.simulate_command)
+
+    eq = sub.add_parser("equilibrium", help="the static equilibrium: λ and every element force")
+    eq.add_argument("--json", action="store_true", help="print one JSON object")
+    eq.set_defaults(func=commands.equilibrium)
+
+    lin = sub.add_parser("linearize", help="linearise at rest and write the matrices as .mat")
+    lin.add_argument(
+        "--mat",
+        metavar="FILE",
+        default="truck_linear.mat",
+        help="output file (default truck_linear.mat)",
+    )
+    lin.add_argument(
+        "--actuators",
+        default="13,23",
+        help="force elements with actuators, comma separated (default 13,23)",
+    )
+    lin.add_argument(
+        "--outputs",
+        default="seat_acc,cabin_acc,chassis_acc,chassis_pitch_acc,"
+        "x13,x23,tyre_force_rear,tyre_force_front",
+        help="output signals, comma separated (see suspension.truck.signals)",
+    )
+    lin.add_argument("--json", action="store_true", help="print one JSON object")
+    lin.set_defaults(func=commands.linearize)
+
+    mod = sub.add_parser("modes", help="natural frequencies, damping and mode shapes")
+    mod.add_argument("--plot", metavar="FILE", default="", help="PNG of the modes")
+    mod.add_argument("--json", action="store_true", help="print JSON")
+    mod.set_defaults(func=commands.modes)
+
+    cmp_ = sub.add_parser(
+        "compare", help="closed-loop comparison of controllers on the nonlinear truck"
+    )
+    cmp_.add_argument(
+        "--scenario",
+        default=DEFAULT_SCENARIO,
+        help="a shipped scenario (see 'truck-suspension scenarios') or a .toml "
+        "file (default iso-c-20); the options below override it",
+    )
+    cmp_.add_argument("--road", default=None, help="as for simulate, e.g. iso:C, paper, bump")
+    cmp_.add_argument(
+        "--speed", type=_positive, default=None, help="m/s, with --road (default 20; paper 30)"
+    )
+    cmp_.add_argument("--t-end", type=_positive, default=None, help="duration in s")
+    cmp_.add_argument(
+        "--controllers",
+        default=None,
+        help=f"comma separated, from: {', '.join(design_names())} (default: the scenario's)",
+    )
+    cmp_.add_argument(
+        "--sample-time",
+        type=_positive,
+        default=None,
+        help="controller sample time in s, a multiple of the "
+        f"{defaults.CLOSED_LOOP_OUTPUT_INTERVAL * 1e3:g} ms output interval and, in the "
+        "realistic loop, longer than its latency (default: every controller "
+        f"{REALISTIC_SAMPLE_TIME:g}; with --ideal each design's own: MPC "
+        f"{defaults.MPC_SAMPLE_TIME:g}, others {defaults.SAMPLE_TIME:g})",
+    )
+    cmp_.add_argument(
+        "--force-limit",
+        type=_positive,
+        default=None,
+        help=f"actuator saturation in N (default {defaults.FORCE_LIMIT:g})",
+    )
+    cmp_.add_argument(
+        "--travel-limit",
+        type=_positive,
+        default=None,
+        help=f"suspension travel limit in m (default {defaults.TRAVEL_LIMIT:g})",
+    )
+    cmp_.add_argument(
+        "--engine",
+        choices=sorted(ENGINES),
+        default="adaptive",
+        help="closed-loop engine: adaptive (SUNDIALS restarted every sample, the reference; "
+        "default) or fixed-step (RK4 on the state space, about 18x faster)",
+    )
+    cmp_.add_argument(
+        "--out",
+        metavar="DIR",
+        default="report",
+        help="report folder: scorecard.csv, scorecard.md, comparison.png, "
+        "scorecard.png (default report; '' for none)",
+    )
+    cmp_.add_argument(
+        "--ideal",
+        action="store_true",
+        help="the ideal loop: exact state, the MPC reads the road itself, forces act at once "
+        "as commanded, two-way linear tyres (default: realistic — noisy sensors and "
+        "estimators, a 15 m preview sensor, 10 ms latency, 10 Hz actuators, tyres that "
+        "lift off, every controller at 50 Hz)",
+    )
+    cmp_.add_argument(
+        "--equal-effort",
+        metavar="KN",
+        type=_positive,
+        default=None,
+        help="tune every controller with an effort weight to this actuator RMS force (kN) "
+        "first, so a_w is compared at equal effort (several closed loops each)",
+    )
+    cmp_.add_argument(
+        "--seed",
+        type=integer_at_least(0),
+        default=0,
+        help="seed of the sensor and preview noise (default 0)",
+    )
+    cmp_.add_argument("--json", action="store_true", help="print one JSON object")
+    cmp_.set_defaults(func=commands.compare)
+
+    scn = sub.add_parser("scenarios", help="list the shipped scenarios")
+    scn.set_defaults(func=commands.scenarios)
+
+    from scenarios.cli.study_command import add_parser as add_study_parser
+
+    add_study_parser(sub)
+
+    from scenarios.cli.tune_command import add_parser as add_tune_parser
+
+    add_tune_parser(sub)
+
+    cg = sub.add_parser(
+        "codegen",
+        help="the nonlinear truck as C source: state-space right-hand side, GGL residual, "
+        "their Jacobians, outputs, and an RK4 driver over the paper road",
+    )
+    cg.add_argument("dir", metavar="DIR", help="output folder (created if missing)")
+    cg.add_argument("--road", default="paper", help="road of the driver, as for simulate")
+    cg.add_argument(
+        "--speed", type=_positive, default=None, help="m/s (default 30 for paper, else 20)"
+    )
+    cg.add_argument("--compile", action="store_true", help="also build DIR/truck_driver")
+    _add_export_options(cg, "the generated files in DIR")
+    cg.set_defaults(func=commands.codegen)
+
+    fmu = sub.add_parser(
+        "fmu", help="the nonlinear truck as an FMI 2.0 Model-Exchange FMU (state-space form)"
+    )
+    fmu.add_argument("file", metavar="FILE.fmu", help="the FMU to write")
+    _add_export_options(fmu, "FILE.fmu")
+    fmu.set_defaults(func=commands.fmu)
+
+    pap = sub.add_parser("paper", help="reproduce the paper's numerical findings")
+    pap.add_argument(
+        "--plot",
+        metavar="FILE",
+        default="truck-paper-findings.png",
+        help="PNG of the findings ('' for none)",
+    )
+    pap.add_argument("--json", action="store_true", help="print one JSON object")
+    pap.set_defaults(func=commands.paper)
+    return parser
+
+
+def _add_export_options(parser: argparse.ArgumentParser, what: str) -> None:
+    """Options of the exported truck's structure, shared by codegen and fmu."""
+    parser.add_argument(
+        "--actuators",
+        default="13,23",
+        help="force elements with actuators, comma separated (default 13,23)",
+    )
+    parser.add_argument(
+        "--tyre-contact",
+        choices=TYRE_CONTACTS,
+        default="linear",
+        help="linear (the paper's, default) or lift-off (a tyre that never pulls)",
+    )
+    parser.add_argument("--force", action="store_true", help=f"overwrite {what}")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    # through tqdm: a progress bar on the line is moved below the warning, not run into
+    from tqdm import tqdm
+
+    tqdm.write(f"truck-suspension: warning: {message}", file=sys.stderr)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``truck-suspension``."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    shown, warnings.showwarning = warnings.showwarning, _show_warning
+    try:
+        return args.func(args)
+    except ValueError as exc:
+        parser.exit(2, f"truck-suspension: error: {exc}\n")
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    finally:
+        warnings.showwarning = shown
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,131 @@
+"""The ``truck-suspension study`` command: run a study file and write its report."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from scenarios.cli.argument_types import integer_at_least
+from scenarios.study.report import summary_table, write_study_report
+from scenarios.study.runner import EXECUTORS, SchedulerError, Study, StudyInterrupted
+from scenarios.study.study_file import available_studies, load_study
+from scenarios.study.summary import headline, summarize
+from suspension.output_files import OutputPathError
+
+
+def add_parser(sub) -> None:
+    """Add the ``study`` command to the command line's sub-parsers."""
+    st = sub.add_parser("study", help="run a design study (many closed loops, on Dask)")
+    st.add_argument(
+        "study", help="a shipped study (" + ", ".join(available_studies()) + ") or a .toml file"
+    )
+    st.add_argument(
+        "--out",
+        metavar="DIR",
+        default=None,
+        help="study folder: per-run Parquet files, results.parquet, summary.csv, "
+        "summary.md, PNGs (default study-<name>); running again resumes",
+    )
+    st.add_argument(
+        "--executor",
+        choices=EXECUTORS,
+        default="dask",
+        help="dask (default: an embedded LocalCluster) or serial (this process)",
+    )
+    st.add_argument(
+        "--workers",
+        type=integer_at_least(1),
+        default=None,
+        help="worker processes of the embedded cluster (default: one per core)",
+    )
+    st.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="run on an existing Dask cluster, e.g. tcp://host:8786",
+    )
+    st.add_argument("--json", action="store_true", help="print one JSON object")
+    st.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    spec, study = _study(args)
+    try:
+        done = study.run(
+            executor=args.executor,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=not args.json,
+        )
+    except SchedulerError as exc:
+        raise ValueError(f"--scheduler {args.scheduler}: {exc}") from None
+    except StudyInterrupted as stop:
+        print(
+            f"interrupted: {stop.done} of {stop.total} runs kept in {stop.out}; run the "
+            "same command again to resume",
+            file=sys.stderr,
+        )
+        return 130
+    files = write_study_report(done.results, done.out, spec.description or spec.name)
+    summary = summarize(done.results)
+    status = 1 if len(done.results) and done.failed == len(done.results) else 0
+    if status:
+        print(
+            f"every one of the {done.failed} runs failed; the errors are in "
+            f"{done.results_path} and {files['summary_md']}",
+            file=sys.stderr,
+        )
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "study": spec.name,
+                    "runs": len(done.results),
+                    "failed": done.failed,
+                    "skipped": done.skipped,
+                    "wall_s": done.wall_s,
+                    "workers": done.workers,
+                    "results": str(done.results_path),
+                    "files": {k: str(v) for k, v in files.items()},
+                    "summary": _json_safe(headline(summary)),
+                },
+                indent=2,
+            )
+        )
+        return status
+    print(
+        f"study {spec.name}: {len(done.results)} runs ({done.skipped} from before, "
+        f"{done.failed} failed) in {done.wall_s:.1f} s on {done.workers} worker(s)"
+    )
+    print(summary_table(summary).text())
+    print("report: " + ", ".join(str(p) for p in files.values()))
+    return status
+
+
+def _json_safe(value):
+    """NaN (no interval from one run) as null: strict JSON has no NaN."""
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _study(args: argparse.Namespace):
+    """The study file's spec and the :class:`Study` the arguments ask for (checked)."""
+    if args.workers and args.executor == "serial":
+        raise ValueError("--workers sizes the Dask cluster; it cannot go with --executor serial")
+    if args.scheduler and args.executor == "serial":
+        raise ValueError("--scheduler runs on Dask; it cannot go with --executor serial")
+    if args.scheduler and args.workers:
+        raise ValueError(
+            "--workers sizes the embedded cluster; an existing cluster (--scheduler) has its own"
+        )
+    spec = load_study(args.study)
+    try:
+        study = Study(spec, args.out if args.out is not None else f"study-{spec.name}")
+    except OutputPathError as exc:
+        raise ValueError(f"--out: {exc}") from None
+    return spec, study

@@ -1,0 +1,72 @@
+"""The ``truck-suspension tune`` command: tune a controller's weights, report held-out seeds."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from scenarios.cli.argument_types import integer_at_least
+from scenarios.tune.spec import load_tune
+from scenarios.tune.tuner import plot_history, tune
+
+
+def add_parser(sub) -> None:
+    """Add the ``tune`` command to the command line's sub-parsers."""
+    tu = sub.add_parser(
+        "tune", help="search a controller's weights (Optuna TPE) under ride constraints"
+    )
+    tu.add_argument("tune", help="a shipped tune (e.g. lqr-iso-c) or a .toml file")
+    tu.add_argument(
+        "--out",
+        metavar="DIR",
+        default=None,
+        help="folder for tuned.toml, history.json, history.png (default tune-<name>)",
+    )
+    tu.add_argument(
+        "--trials", type=integer_at_least(1), default=None, help="override the file's trials"
+    )
+    tu.add_argument("--json", action="store_true", help="print one JSON object")
+    tu.set_defaults(func=run)
+
+
+def _line(name: str, m: dict) -> str:
+    return (
+        f"{name:8s} a_w {m['a_w']:.4f}  tyre rms R/F {m['tyre_load_rms_rear']:.3f}/"
+        f"{m['tyre_load_rms_front']:.3f}  travel {1000 * m['travel_peak']:.0f} mm  "
+        f"force rms {m['force_rms'] / 1000:.2f} kN  lift-off {'yes' if m['lift_off'] else 'no'}"
+        f"  {'feasible' if m['feasible'] else 'VIOLATES'}"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    spec = load_tune(args.tune)
+    if args.trials is not None:
+        spec.trials = args.trials
+    out = Path(args.out if args.out is not None else f"tune-{spec.name}")
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out: {str(out)!r} exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    show = (
+        None
+        if args.json
+        else lambda r: print(
+            f"trial {r['trial']}: a_w {r['a_w']:.4f}{'' if r['feasible'] else ' (violates)'}"
+        )
+    )
+    result = tune(spec, progress=show)
+    (out / "tuned.toml").write_text(result.toml(), encoding="utf-8")
+    (out / "history.json").write_text(
+        json.dumps({"history": result.history, "held_out": result.held_out}, default=str),
+        encoding="utf-8",
+    )
+    plot_history(result, out / "history.png")
+    if args.json:
+        print(json.dumps({"tune": spec.name, "toml": result.toml(), "held_out": result.held_out}))
+        return 0
+    print(result.toml())
+    print(f"held-out seeds {list(spec.test_seeds)}:")
+    for name, metrics in result.held_out.items():
+        print(_line(name, metrics))
+    print(f"written: {out / 'tuned.toml'}, {out / 'history.json'}, {out / 'history.png'}")
+    return 0

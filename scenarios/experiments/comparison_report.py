@@ -1,0 +1,203 @@
+"""The comparison report: the scorecard as CSV and Markdown, and its plots."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from scenarios.experiments.compare import scorecard_table, to_records, warnings_for
+from scenarios.loop.runner import ClosedLoopResult
+from suspension.metrics import weighted_seat_acceleration, weighted_spectrum
+from suspension.output_files import check_output_folder
+from suspension.plot_style import finish, new_figure, style_axes
+from suspension.tables import write_records_csv
+
+#: Scorecard entries in the bar chart, relative to the reference controller.
+BAR_METRICS = (
+    ("a_w", "a_w"),
+    ("vdv", "VDV"),
+    ("tyre_load_rms_rear", "tyre load R"),
+    ("tyre_load_rms_front", "tyre load F"),
+    ("travel_peak_rear", "travel R"),
+    ("travel_peak_front", "travel F"),
+)
+
+
+def markdown_table(runs: dict[str, ClosedLoopResult], reference: str | None = "passive") -> str:
+    """The scorecard as a Markdown table."""
+    return scorecard_table(runs, reference).markdown()
+
+
+def plot_comparison(
+    runs: dict[str, ClosedLoopResult],
+    path: str | Path | None = None,
+    window: tuple[float, float] | None = None,
+):
+    """Seat acceleration, tyre load, deflection, actuator force and the W_k spectrum."""
+    fig, _ = new_figure(path, figsize=(13, 10))
+    gs = fig.add_gridspec(3, 2)
+    axes = [
+        fig.add_subplot(gs[0, 0]),
+        fig.add_subplot(gs[0, 1]),
+        fig.add_subplot(gs[1, 0]),
+        fig.add_subplot(gs[1, 1]),
+        fig.add_subplot(gs[2, :]),
+    ]
+    first = next(iter(runs.values())).result
+    t0, t1 = window or (first.t[0], first.t[-1])
+    for name, run in runs.items():
+        res = run.result
+        k = (res.t >= t0) & (res.t <= t1)
+        axes[0].plot(res.t[k], weighted_seat_acceleration(res)[k], lw=0.8, label=name)
+        axes[1].plot(res.t[k], 1e-3 * res["tyre_force_rear"][k], lw=0.8, label=name)
+        axes[2].plot(res.t[k], 1e3 * res["x13"][k], lw=0.8, label=name)
+        if res.actuator_forces.shape[1]:
+            axes[3].plot(res.t[k], 1e-3 * res.actuator_forces[k, 0], lw=0.8, label=name)
+        f, P = weighted_spectrum(res, skip=run.skip)
+        axes[4].loglog(f[1:], P[1:], lw=1.0, label=f"{name}  a_w = {run.scorecard.a_w:.3f}")
+    titles = [
+        ("W_k-weighted seat acceleration", "m/s²"),
+        ("dynamic rear tyre load", "kN"),
+        ("rear suspension deflection x13", "mm"),
+        ("rear actuator force", "kN"),
+    ]
+    for ax, (title, unit) in zip(axes[:4], titles):
+        ax.set_title(title)
+        ax.set_ylabel(unit)
+        ax.set_xlabel("time [s]")
+    axes[4].set_title("spectrum of the W_k-weighted seat acceleration")
+    axes[4].set_xlabel("frequency [Hz]")
+    axes[4].set_ylabel("PSD [(m/s²)²/Hz]")
+    axes[4].set_xlim(0.2, 50)
+    top = max(line.get_ydata().max() for line in axes[4].get_lines())
+    if top > 0:
+        axes[4].set_ylim(top * 1e-6, top * 3)
+    style_axes(*axes)
+    fig.suptitle(first.road_description)
+    return finish(fig, path)
+
+
+def plot_scorecard_bars(
+    runs: dict[str, ClosedLoopResult], path: str | Path | None = None, reference: str = "passive"
+):
+    """Bar chart of the main scores of every controller, relative to ``reference``."""
+    ref = runs.get(reference)
+    fig, ax = new_figure(path, nrows=1, ncols=1, figsize=(11, 4.5))
+    width = 0.8 / len(runs)
+    x = np.arange(len(BAR_METRICS))
+    for i, (name, run) in enumerate(runs.items()):
+        sc = run.scorecard.as_dict()
+        base = ref.scorecard.as_dict() if ref else {}
+        values = [sc[k] / base[k] if base.get(k) else sc[k] for k, _ in BAR_METRICS]
+        ax.bar(x + (i - (len(runs) - 1) / 2) * width, values, width, label=name)
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set_xticks(x, [label for _, label in BAR_METRICS])
+    ax.set_ylabel(f"relative to {reference}" if ref else "value")
+    ax.set_title("ride scorecard")
+    ax.legend(ncol=len(runs), fontsize=8)
+    ax.grid(True, axis="y", alpha=0.3)
+    return finish(fig, path)
+
+
+def write_report(
+    runs: dict[str, ClosedLoopResult],
+    out_dir: str | Path,
+    title: str = "",
+    reference: str = "passive",
+    missing: Sequence[str] = (),
+) -> dict[str, Path]:
+    """Write scorecard.csv, scorecard.md, comparison.png and scorecard.png to ``out_dir``.
+
+    The report is written into a fresh folder inside ``out_dir``, then its
+    files replace the report's files in ``out_dir`` under a lock, each by an
+    atomic rename: once two runs writing there at once are done, the folder
+    holds one run's whole report.  Nothing else in ``out_dir`` is touched.
+    ``missing`` names controllers that did not finish (an interrupted run):
+    the report then says it is incomplete, in ``scorecard.md`` and in a file
+    ``INCOMPLETE``.
+    """
+    out = check_output_folder(out_dir, "report folder")
+    out.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".report.", dir=out))
+    try:
+        _write_files(runs, staging, title, reference, missing)
+        with _folder_lock(out):
+            _swap_in(staging, out)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return {k: out / name for k, name in REPORT_FILES.items() if (out / name).exists()}
+
+
+#: The files of a report folder, by role.
+REPORT_FILES = {
+    "csv": "scorecard.csv",
+    "markdown": "scorecard.md",
+    "comparison": "comparison.png",
+    "bars": "scorecard.png",
+}
+
+
+def _write_files(runs, folder: Path, title: str, reference: str, missing) -> None:
+    write_records_csv(to_records(runs), folder / REPORT_FILES["csv"])
+    note = ""
+    if missing:
+        note = (
+            f"**Incomplete**: interrupted before {', '.join(missing)} finished; "
+            f"{len(runs)} controller(s) below.\n\n"
+        )
+        (folder / "INCOMPLETE").write_text("interrupted; not run: " + ", ".join(missing) + "\n")
+    warn = "".join(f"\n- warning: {line}" for line in warnings_for(runs))
+    md = (
+        (f"# {title}\n\n" if title else "")
+        + note
+        + markdown_table(runs, reference)
+        + "\n"
+        + (warn + "\n" if warn else "")
+    )
+    (folder / REPORT_FILES["markdown"]).write_text(md)
+    if runs:
+        plot_comparison(runs, folder / REPORT_FILES["comparison"])
+        plot_scorecard_bars(runs, folder / REPORT_FILES["bars"], reference)
+
+
+@contextlib.contextmanager
+def _folder_lock(out: Path):
+    """An exclusive lock on the report folder itself: no lock file is left behind.
+
+    A POSIX advisory lock on the folder (Linux and macOS lock directories
+    too); no lock elsewhere.
+    """
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    fd = os.open(out, os.O_RDONLY)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing the descriptor releases the lock
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _swap_in(staging: Path, out: Path) -> None:
+    """Move the report files of ``staging`` into ``out``; drop report files it lacks."""
+    for name in (*REPORT_FILES.values(), "INCOMPLETE"):
+        new = staging / name
+        if new.exists():
+            new.chmod(0o666 & ~_umask())
+            os.replace(new, out / name)
+        elif (out / name).exists():  # e.g. an old INCOMPLETE, or plots of an empty run
+            (out / name).unlink()

@@ -1,0 +1,347 @@
+"""Named scenarios: road, speed, duration, actuators and controller settings as TOML files.
+
+The files shipped with the toolkit live in ``scenarios/library/scenarios/``; any other
+file can be loaded by path.  Every key is checked: an unknown key or a bad
+value is refused with the file, the key and what is allowed.
+
+Example (``iso-c-20.toml``)::
+
+    description = "ISO 8608 class C random road at 20 m/s"
+    [road]
+    type = "iso"
+    class = "C"
+    speed = 20.0
+    [run]
+    duration = 20.0
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from scenarios.experiments.run_plan import PlanError, RunPlan, check_run_plan
+from suspension import defaults
+from suspension.roads import CosineBump, FlatRoad, ISO8608Road, PaperRoad, Pothole, Road
+
+LIBRARY = Path(__file__).resolve().parents[1] / "library" / "scenarios"
+DEFAULT_SCENARIO = "iso-c-20"
+
+#: Road types and their keys (besides ``type``): constructor argument and value type.
+ROAD_KEYS: dict[str, dict[str, tuple[str, type]]] = {
+    "paper": {
+        "speed": ("speed", float),
+        "sample_interval": ("sample_interval", float),
+        "unit": ("unit", float),
+        "envelope_rate": ("envelope_rate", float),
+        "reference_speed": ("reference_speed", float),
+    },
+    "iso": {
+        "class": ("road_class", str),
+        "speed": ("speed", float),
+        "length": ("length", float),
+        "seed": ("seed", int),
+        "n_waves": ("n_waves", int),
+        "taper": ("taper", float),
+    },
+    "bump": {
+        "height": ("height", float),
+        "length": ("length", float),
+        "start": ("start", float),
+        "speed": ("speed", float),
+    },
+    "pothole": {
+        "depth": ("depth", float),
+        "length": ("length", float),
+        "edge": ("edge", float),
+        "start": ("start", float),
+        "speed": ("speed", float),
+    },
+    "flat": {"speed": ("speed", float)},
+}
+ROAD_CLASSES = {
+    "paper": PaperRoad,
+    "iso": ISO8608Road,
+    "bump": CosineBump,
+    "pothole": Pothole,
+    "flat": FlatRoad,
+}
+RUN_KEYS = {
+    "duration": 20.0,
+    "force_limit": defaults.FORCE_LIMIT,
+    "travel_limit": defaults.TRAVEL_LIMIT,
+    "skip": None,  # the toolkit's scoring rule (defaults.scoring_skip)
+    "formulation": defaults.CLOSED_LOOP_FORMULATION,
+}
+CONTROLLER_KEYS = ("names", "sample_time")
+TOP_KEYS = ("description", "road", "run", "model", "controllers")
+#: Longest closed-loop run a scenario may ask for (s): its time histories must fit in memory.
+MAX_DURATION = defaults.MAX_OUTPUT_POINTS * defaults.CLOSED_LOOP_OUTPUT_INTERVAL
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be used, and why."""
+
+
+@dataclass
+class Scenario:
+    """A named experiment: which road, how long, which actuators and controllers."""
+
+    name: str
+    description: str
+    road: Road
+    duration: float = 20.0
+    force_limit: float = defaults.FORCE_LIMIT
+    travel_limit: float = defaults.TRAVEL_LIMIT
+    skip: float | None = None  # None: the toolkit's scoring rule
+    formulation: str = defaults.CLOSED_LOOP_FORMULATION
+    actuators: tuple[str, ...] = ("13", "23")
+    controllers: tuple[str, ...] = ("passive", "skyhook", "lqr", "lqg", "hinf", "lq-preview", "mpc")
+    sample_time: float | None = None
+    source: Path | None = field(default=None, repr=False)
+
+    def plan(
+        self,
+        *,
+        road: Road | None = None,
+        controllers=None,
+        duration: float | None = None,
+        sample_time: float | None = None,
+        force_limit: float | None = None,
+        travel_limit: float | None = None,
+        label: str | None = None,
+    ) -> RunPlan:
+        """What to run: this scenario with the given overrides.
+
+        Every argument that is not None replaces the scenario's value (the
+        command line's options map onto these); the scoring window is the
+        scenario's ``skip`` under the toolkit's rule
+        (:func:`suspension.defaults.scoring_skip`).
+        """
+        duration = self.duration if duration is None else duration
+        names = self.controllers if controllers is None else controllers
+        sample_time = self.sample_time if sample_time is None else sample_time
+        force_limit = self.force_limit if force_limit is None else force_limit
+        travel_limit = self.travel_limit if travel_limit is None else travel_limit
+        names = check_run_plan(names, duration, sample_time, force_limit, travel_limit)
+        return RunPlan(
+            label=label or (f"scenario {self.name}" if road is None else "custom road"),
+            road=self.road if road is None else road,
+            controllers=names,
+            duration=float(duration),
+            sample_time=sample_time,
+            force_limit=float(force_limit),
+            travel_limit=float(travel_limit),
+            skip=_plan_skip(duration, self.skip),
+            formulation=self.formulation,
+            actuators=self.actuators,
+        )
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> Scenario:
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise ScenarioError(f"scenario file {str(path)!r} does not exist") from None
+        except IsADirectoryError:
+            raise ScenarioError(f"scenario file {str(path)!r} is a folder") from None
+        except UnicodeDecodeError as exc:
+            raise ScenarioError(
+                f"{path.name}: not UTF-8 text (byte {exc.start}); scenario files are UTF-8 TOML"
+            ) from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ScenarioError(f"{path.name}: not valid TOML: {exc}") from None
+        return cls.from_dict(data, name=path.stem, source=path)
+
+    @classmethod
+    def from_dict(cls, data: dict, name: str = "scenario", source: Path | None = None) -> Scenario:
+        """A scenario from the tables of a scenario file (every key and value checked)."""
+        where = source.name if source else name
+        check_keys(data, TOP_KEYS, where, "top level")
+        road = road_from_table(data.get("road"), where)
+        run = _run(data.get("run", {}), where)
+        model = data.get("model", {})
+        check_keys(model, ("actuators",), where, "[model]")
+        from suspension.truck.model import ELEMENTS
+
+        actuators = _names(model, "actuators", ("13", "23"), ELEMENTS, where, "model")
+        ctrl = data.get("controllers", {})
+        check_keys(ctrl, CONTROLLER_KEYS, where, "[controllers]")
+        from controllers import design_names
+
+        names = _names(ctrl, "names", cls.controllers, design_names(), where, "controllers")
+        sample_time = ctrl.get("sample_time")
+        if sample_time is not None:
+            sample_time = _positive(sample_time, "controllers.sample_time", where)
+        description = data.get("description", "")
+        if not isinstance(description, str):
+            raise ScenarioError(f"{where}: description must be a string, got {description!r}")
+        try:
+            check_run_plan(
+                names, run["duration"], sample_time, run["force_limit"], run["travel_limit"]
+            )
+        except PlanError as exc:
+            key = {"sample_time": "controllers.sample_time", "controllers": "controllers.names"}
+            raise ScenarioError(
+                f"{where}: {key.get(exc.parameter, 'run.' + exc.parameter)}: {exc}"
+            ) from None
+        return cls(
+            name=name,
+            description=description,
+            road=road,
+            **run,
+            actuators=actuators,
+            controllers=names,
+            sample_time=sample_time,
+            source=source,
+        )
+
+
+def _plan_skip(duration: float, skip: float | None) -> float:
+    """The scoring window of a plan; a scenario's own skip must fit an overridden duration."""
+    try:
+        return defaults.scoring_skip(duration, skip)
+    except ValueError:
+        raise PlanError(
+            "duration",
+            f"duration = {duration:g} s is not longer than the scenario's skip = {skip:g} s",
+        ) from None
+
+
+def check_keys(table, allowed, where: str, what: str, error: type | None = None) -> None:
+    """Refuse a non-table or unknown keys, naming ``where`` (the file) and ``what``."""
+    error = ScenarioError if error is None else error
+    if not isinstance(table, dict):
+        raise error(f"{where}: {what} must be a table, got {table!r}")
+    unknown = sorted(set(table) - set(allowed))
+    if unknown:
+        raise error(f"{where}: unknown key(s) {unknown} in {what}; allowed are {sorted(allowed)}")
+
+
+def _number(value, key: str, where: str) -> float:
+    if not (
+        isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    ):
+        raise ScenarioError(f"{where}: {key} must be a finite number, got {value!r}")
+    return float(value)
+
+
+def _positive(value, key: str, where: str) -> float:
+    value = _number(value, key, where)
+    if not value > 0:
+        raise ScenarioError(f"{where}: {key} must be a finite number > 0, got {value!r}")
+    return value
+
+
+def _typed(value, kind: type, key: str, where: str):
+    """``value`` as ``kind`` (str, int or float), or an error naming the key."""
+    if kind is float:
+        return _number(value, key, where)
+    if kind is int and not (isinstance(value, int) and not isinstance(value, bool)):
+        raise ScenarioError(f"{where}: {key} must be an integer, got {value!r}")
+    if kind is str and not isinstance(value, str):
+        raise ScenarioError(f"{where}: {key} must be a string, got {value!r}")
+    return value
+
+
+def road_from_table(table, where: str) -> Road:
+    """The road of a scenario file's [road] table (``where`` names the file in errors)."""
+    if not isinstance(table, dict) or "type" not in table:
+        raise ScenarioError(
+            f"{where}: a [road] table with a 'type' key is required (one of {sorted(ROAD_KEYS)})"
+        )
+    kind = table["type"]
+    if not isinstance(kind, str) or kind not in ROAD_KEYS:
+        raise ScenarioError(f"{where}: road.type must be one of {sorted(ROAD_KEYS)}, got {kind!r}")
+    allowed = ROAD_KEYS[kind]
+    options = {k: v for k, v in table.items() if k != "type"}
+    check_keys(options, tuple(allowed), where, f"[road] of type {kind!r}")
+    kwargs = {
+        allowed[k][0]: _typed(v, allowed[k][1], f"road.{k}", where) for k, v in options.items()
+    }
+    try:
+        return ROAD_CLASSES[kind](**kwargs)
+    except (ValueError, TypeError) as exc:
+        raise ScenarioError(f"{where}: [road]: {exc}") from None
+
+
+def _run(table, where: str) -> dict:
+    """The [run] table's values, defaults filled in, as Scenario fields."""
+    check_keys(table, tuple(RUN_KEYS), where, "[run]")
+    values = {**RUN_KEYS, **table}
+    for key in ("duration", "force_limit", "travel_limit"):
+        values[key] = _positive(values[key], f"run.{key}", where)
+    if values["duration"] > MAX_DURATION:
+        raise ScenarioError(
+            f"{where}: run.duration = {values['duration']:g} s is longer than "
+            f"the {MAX_DURATION:g} s a run may last (its time histories at "
+            f"{1 / defaults.CLOSED_LOOP_OUTPUT_INTERVAL:g} Hz must fit in memory)"
+        )
+    if values["skip"] is not None:
+        values["skip"] = _number(values["skip"], "run.skip", where)
+    # an explicit skip must leave something to score; the default follows the scoring rule
+    if "skip" in table and not 0 <= values["skip"] < values["duration"]:
+        raise ScenarioError(
+            f"{where}: run.skip must be in [0, run.duration = "
+            f"{values['duration']:g}) s, got {values['skip']!r}"
+        )
+    from suspension import FORMULATIONS
+
+    if not isinstance(values["formulation"], str) or values["formulation"] not in FORMULATIONS:
+        raise ScenarioError(
+            f"{where}: run.formulation must be one of "
+            f"{sorted(FORMULATIONS)}, got {values['formulation']!r}"
+        )
+    return values
+
+
+def _names(table: dict, key: str, default, allowed, where: str, section: str) -> tuple:
+    """A list of names from ``allowed``: non-empty, no repeats, strings only."""
+    names = table.get(key, default)
+    full = f"{section}.{key}"
+    if not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names):
+        raise ScenarioError(
+            f"{where}: {full} must be a list of strings, e.g. "
+            f"[{', '.join(repr(a) for a in list(allowed)[:2])}], got {names!r}"
+        )
+    unknown = [n for n in names if n not in allowed]
+    if unknown or not names:
+        raise ScenarioError(f"{where}: {full} must be some of {list(allowed)}, got {list(names)}")
+    repeated = sorted({n for n in names if list(names).count(n) > 1})
+    if repeated:
+        raise ScenarioError(f"{where}: {full} names {repeated} more than once")
+    return tuple(names)
+
+
+def available() -> list[str]:
+    """Names of the shipped scenarios."""
+    return sorted(p.stem for p in LIBRARY.glob("*.toml"))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """A shipped scenario by name (e.g. ``"iso-c-20"``) or any scenario file by path."""
+    candidate = Path(name_or_path)
+    if candidate.suffix == ".toml" or candidate.exists():
+        return Scenario.from_file(candidate)
+    path = LIBRARY / f"{name_or_path}.toml"
+    if not path.exists():
+        raise ScenarioError(
+            f"unknown scenario {str(name_or_path)!r}; shipped are "
+            f"{', '.join(available())}, or give a path to a .toml file"
+        )
+    return Scenario.from_file(path)
+
+
+def scenario_tables(scenario) -> dict:
+    """The tables of a scenario's file, as read (what a study's runs are built from)."""
+    if scenario.source is None:
+        raise ScenarioError(f"scenario {scenario.name!r} has no file to read")
+    return tomllib.loads(scenario.source.read_text(encoding="utf-8"))

@@ -1,0 +1,118 @@
+"""Design a controller under conditions, then run it under the same ones.
+
+:func:`design_and_run` is what every experiment does for each controller —
+comparisons, equal effort, the decomposition, the tuner and a study's
+workers: :func:`controllers.make_controller` for the truck, the road and
+the conditions, then :func:`~scenarios.loop.runner.run_closed_loop` under
+those conditions.  A :class:`DesignCache` lets many runs share one build
+where the design allows it (:attr:`controllers.Design.reusable`) and its
+inputs are the same — a design that reads the road itself (the ideal loop's
+previewing designs) is built again for every road.
+"""
+
+from __future__ import annotations
+
+from controllers import Controller, RideWeights, RoadDisturbance, get_design, make_controller
+from scenarios.loop.runner import ClosedLoopResult, run_closed_loop
+from suspension import TruckModel, defaults
+from suspension.hardware.conditions import REALISTIC, Conditions
+from suspension.roads import Road
+
+
+class DesignCache:
+    """Controllers built once and reused by runs that ask for the same design.
+
+    Parameters
+    ----------
+    max_size : int
+        Builds kept at most; the cache empties when it is full.
+    """
+
+    def __init__(self, max_size: int = 64) -> None:
+        self.max_size = int(max_size)
+        self._builds: dict[tuple, tuple[Controller, tuple]] = {}
+
+    def __len__(self) -> int:
+        return len(self._builds)
+
+    def controller(
+        self,
+        name: str,
+        model: TruckModel,
+        road: Road | None,
+        conditions: Conditions,
+        **design_options,
+    ) -> Controller:
+        """:func:`~controllers.make_controller` of these inputs, built once where allowed."""
+        design = get_design(name)
+        if not design.reusable:
+            return make_controller(name, model, road, conditions=conditions, **design_options)
+        # the road enters a reusable build only through its statistics, unless it reads it
+        road_key = id(road) if design.needs_road(conditions) else RoadDisturbance.for_road(road)
+        options = tuple(sorted(design_options.items()))
+        key = (design.name, id(model), id(conditions), road_key, options)
+        if key not in self._builds:
+            if len(self._builds) >= self.max_size:
+                self._builds.clear()
+            built = make_controller(name, model, road, conditions=conditions, **design_options)
+            # the objects behind the ids are kept alive, so an id is never reused
+            self._builds[key] = (built, (model, conditions, road))
+        return self._builds[key][0]
+
+
+def design_and_run(
+    name: str,
+    model: TruckModel,
+    road: Road,
+    t_end: float,
+    conditions: Conditions = REALISTIC,
+    *,
+    seed: int = 0,
+    weights: RideWeights | None = None,
+    sample_time: float | None = None,
+    force_limit: float | None = None,
+    designs: DesignCache | None = None,
+    **run_options,
+) -> ClosedLoopResult:
+    """Design ``name`` for ``model`` and ``road`` under ``conditions``, then run it.
+
+    Parameters
+    ----------
+    name : str
+        A registered design (:func:`controllers.design_names`).
+    model : TruckModel
+        The truck the design is made for; the plant is that truck with the
+        conditions' tyre law.
+    road : Road
+        The road of the run (and, as far as the design may know it, of the design).
+    t_end : float
+        Duration (s).
+    conditions : Conditions
+        :data:`~suspension.hardware.REALISTIC` by default.
+    seed : int
+        Seed of the sensor and preview noise.
+    weights, sample_time : optional
+        The design's ride-cost weights and sample time (default its own).
+    force_limit : float, optional
+        The actuator limit (N) of the run and of the designs that bound it.
+    designs : DesignCache, optional
+        Builds to reuse between runs.
+    run_options
+        Further keywords of :func:`~scenarios.loop.runner.run_closed_loop`.
+    """
+    options = {"sample_time": sample_time, "weights": weights, "force_limit": force_limit}
+    if designs is None:
+        controller = make_controller(name, model, road, conditions=conditions, **options)
+    else:
+        controller = designs.controller(name, model, road, conditions, **options)
+    limit = defaults.FORCE_LIMIT if force_limit is None else force_limit
+    return run_closed_loop(
+        model,
+        road,
+        controller,
+        t_end,
+        conditions=conditions,
+        seed=seed,
+        force_limit=limit,
+        **run_options,
+    )

@@ -1,0 +1,386 @@
+"""The closed-loop runner: any controller against the full nonlinear truck."""
+
+from __future__ import annotations
+
+import math
+import numbers
+import time
+import weakref
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controllers.interface import Controller, ControllerEvent
+from controllers.road_knowledge import MeasuredRoad
+from scenarios.loop.interrupts import InterruptGuard
+from suspension import SimulationResult, Simulator, TruckModel, defaults
+from suspension.hardware.conditions import REALISTIC, Conditions
+from suspension.hardware.preview_sensor import PreviewSensor, PreviewSpec
+from suspension.hardware.sensors import SensorReader, SensorSet
+from suspension.metrics import RideScorecard, scorecard
+from suspension.roads import Road
+from suspension.simulation.buffered_function import BufferedFunction
+from suspension.simulation.engine import checked_forces
+from suspension.simulation.simulator import ENGINE_FORMULATIONS, output_grid, warn_if_the_road_ends
+from suspension.truck.signals import signal_function
+
+
+@dataclass
+class ClosedLoopResult:
+    """A closed-loop run: the time histories, the scorecard and the loop's bookkeeping."""
+
+    controller: str
+    result: SimulationResult
+    scorecard: RideScorecard
+    saturated_fraction: float  # share of samples with a force at the limit
+    controller_time_s: float  # total time spent in the controller's update
+    wall_s: float  # the whole run
+    events: list[ControllerEvent]  # samples where the controller fell back, and why
+    solve_times: dict  # median / p95 / p99 / max update time (s), deadline misses (MPC)
+    skip: float = 0.0  # seconds left out of the scores
+    conditions: dict = field(default_factory=dict)  # mode, latency, actuator, sensors, preview
+    estimation_error_rms: dict | None = None  # state -> RMS of estimate − truth over the scores
+
+
+def samples_per_period(
+    t_end: float,
+    sample_time: float,
+    dt_out: float = defaults.CLOSED_LOOP_OUTPUT_INTERVAL,
+    who: str = "the controller",
+) -> int:
+    """Output intervals per controller sample, checking that a closed loop makes sense.
+
+    Raises ValueError naming ``t_end``, ``sample_time`` or ``dt_out`` when the
+    run is not a finite positive duration within the output-point limit, the
+    output interval does not divide the sample time, or the controller would
+    act only once in the run.
+    """
+    for name, value in (("t_end", t_end), ("sample_time", sample_time), ("dt_out", dt_out)):
+        if not (
+            isinstance(value, numbers.Real)
+            and not isinstance(value, bool)
+            and math.isfinite(value)
+            and value > 0
+        ):
+            raise ValueError(f"{name} must be a finite number > 0 s, got {value!r}")
+    if t_end / dt_out + 1 > defaults.MAX_OUTPUT_POINTS:
+        raise ValueError(
+            f"t_end = {t_end:g} s at dt_out = {dt_out:g} s would make more than "
+            f"the {defaults.MAX_OUTPUT_POINTS:.0e} output points a run may hold "
+            f"(at most {defaults.MAX_OUTPUT_POINTS * dt_out:g} s)"
+        )
+    hold = int(round(sample_time / dt_out))
+    if hold < 1 or abs(hold * dt_out - sample_time) > 1e-9:
+        raise ValueError(
+            f"sample_time = {sample_time:g} s must be a whole multiple of the "
+            f"output interval dt_out = {dt_out:g} s (e.g. {2 * dt_out:g} or {5 * dt_out:g} s; or "
+            "pass a dt_out that divides it)"
+        )
+    intervals = t_end / dt_out
+    if abs(intervals - round(intervals)) > 1e-6 * max(intervals, 1.0):
+        # a grid that does not fit would be stretched, and the controller sampled off beat
+        raise ValueError(
+            f"t_end = {t_end:g} s must be a whole number of dt_out = {dt_out:g} s output intervals"
+        )
+    if sample_time >= t_end:
+        raise ValueError(
+            f"sample_time = {sample_time:g} s of {who} is not shorter than the "
+            f"t_end = {t_end:g} s run: it would act only once"
+        )
+    return hold
+
+
+#: States whose estimation error a run reports (when the controller estimates): the
+#: velocities; absolute heights drift with the road and no sensor fixes them.
+ESTIMATED_STATES = ("v1", "v2", "v3", "v4", "v9")
+
+
+class _Loop:
+    """The controller's side of one run: sense, decide, saturate, report back.
+
+    With ``sensors`` the controller's measurements are noisy readings of
+    them; with a ``preview`` sensor its readings reach the controller's road
+    knowledge before every decision.  Nothing else of the plant reaches it.
+    """
+
+    def __init__(
+        self,
+        model: TruckModel,
+        controller: Controller,
+        force_limit: float,
+        interrupt: InterruptGuard | None,
+        sensors: SensorReader | None = None,
+        preview: PreviewSensor | None = None,
+        score_from: float = 0.0,
+    ) -> None:
+        self.model, self.controller = model, controller
+        self.force_limit = force_limit
+        self.interrupt = interrupt
+        self.measure = (
+            BufferedFunction(signal_function(model, controller.measurements))
+            if controller.measurements
+            else None
+        )
+        self.sensors, self.preview = sensors, preview
+        self.score_from = score_from
+        self.errors: dict[str, list[float]] = {}
+        self.saturated = self.samples = 0
+        self.time = 0.0
+
+    def __call__(self, t: float, p: np.ndarray, v: np.ndarray, u: np.ndarray, a_prev: np.ndarray):
+        if self.interrupt is not None:
+            self.interrupt.check()  # a safe point: between integrator calls
+        y = np.zeros(0)
+        if self.measure is not None:
+            y = self.measure(p, v, u, a_prev)[0].ravel()
+            if self.sensors is not None:
+                y = self.sensors(y)
+        tic = time.perf_counter()
+        if self.preview is not None:
+            self.controller.observe_road(self.preview.read(t))
+        raw = self.controller.update(t, y)
+        self.time += time.perf_counter() - tic
+        self._record_estimate(t, p, v)
+        a = checked_forces(raw, self.model.n_a, t, f"controller {self.controller.name!r}")
+        self.samples += 1
+        clipped = np.clip(a, -self.force_limit, self.force_limit)
+        self.controller.applied(clipped)
+        self.saturated += int(np.any(clipped != a))
+        return clipped
+
+    def _record_estimate(self, t: float, p: np.ndarray, v: np.ndarray) -> None:
+        estimate = self.controller.estimate()
+        if estimate is None or t < self.score_from:
+            return
+        for name in ESTIMATED_STATES:
+            if name in estimate:
+                i = int(name[1:]) - 1
+                truth = p[i] if name[0] == "p" else v[i]
+                self.errors.setdefault(name, []).append(estimate[name] - truth)
+
+    def estimation_error_rms(self) -> dict[str, float] | None:
+        if not self.errors:
+            return None
+        return {k: float(np.sqrt(np.mean(np.square(e)))) for k, e in self.errors.items()}
+
+
+def _run_engine(
+    engine, grid, hold: int, controller: Controller, loop: _Loop, force_limit: float, actuation
+):
+    """(result, saturated share): compiled when the engine and the controller allow it."""
+    ideal = actuation.ideal and loop.sensors is None and loop.preview is None
+    law = controller.linear_form() if engine.compiles_linear_loops and ideal else None
+    if law is not None and (grid.size - 1) % hold == 0:
+        # the whole loop in compiled code: the same law, no Python per sample
+        return engine.run_linear(grid, hold, law, force_limit)
+    res = engine.run(grid, hold, loop, actuation=actuation)
+    return res, loop.saturated / max(loop.samples, 1)
+
+
+def run_closed_loop(
+    model: TruckModel,
+    road: Road,
+    controller: Controller,
+    t_end: float,
+    *,
+    conditions: Conditions | None = None,
+    seed: int = 0,
+    formulation: str | None = None,
+    force_limit: float = defaults.FORCE_LIMIT,
+    dt_out: float = defaults.CLOSED_LOOP_OUTPUT_INTERVAL,
+    travel_limit: float = defaults.TRAVEL_LIMIT,
+    skip: float | None = None,
+    rtol: float = defaults.CLOSED_LOOP_RTOL,
+    atol: float = defaults.CLOSED_LOOP_ATOL,
+    engine: str = "adaptive",
+    interrupt: InterruptGuard | None = None,
+    **simulator_options,
+) -> ClosedLoopResult:
+    """Simulate ``controller`` on the nonlinear truck driven by ``road``.
+
+    The plant is the full nonlinear model (the stabilised DAE by default,
+    never a linearisation); the controller is sampled every
+    ``controller.sample_time`` seconds and its forces, clipped to
+    ±``force_limit``, are held in between.
+
+    Parameters
+    ----------
+    model : TruckModel
+        The plant; its actuators must be those the controller was made for.
+    road : Road
+        Road profile and speed.
+    controller : Controller
+        Anything implementing :class:`controllers.interface.Controller`.
+    t_end : float
+        Duration (s).
+    formulation : str or None
+        Plant formulation (``"ggl"`` or ``"state-space"``; both are the
+        nonlinear model); default the engine's (GGL for the adaptive engine,
+        the state space for the fixed-step one).
+    force_limit : float
+        Actuator saturation (N).
+    dt_out : float
+        Output interval (s); must divide the sample time.
+    travel_limit : float
+        Passed to :func:`suspension.metrics.scorecard`.
+    skip : float or None
+        Seconds left out of the scores; default the toolkit's scoring window
+        (:func:`suspension.defaults.scoring_skip`), as on the command line.
+    engine : str
+        Plant engine for the sampled loop (see :data:`suspension.ENGINES`):
+        ``"adaptive"`` (SUNDIALS restarted every sample, the reference) or
+        ``"fixed-step"`` (RK4, compiled per sample, many times faster).
+    interrupt : InterruptGuard, optional
+        Looked at once per sample: a Ctrl-C stops the run there.
+    conditions : Conditions, optional
+        What stands between the controller and the truck: sensors, preview
+        sensor, actuation and the plant's tyre law.  Default: the conditions
+        the controller was designed for (:func:`controllers.make_controller`
+        records them), else :data:`~suspension.hardware.REALISTIC`.  A
+        controller designed for other conditions is refused.
+    seed : int
+        Seed of the sensor and preview noise.
+
+    ``model`` is the truck the controller was designed for; the plant is that
+    truck with the conditions' tyre law (:func:`plant_for`).
+    """
+    conditions = _checked_conditions(controller, conditions)
+    sensors, preview = conditions.sensors, conditions.preview
+    _check_controller(model, controller, force_limit)
+    model = plant_for(model, conditions.tyre_contact)
+    hold = samples_per_period(
+        t_end, controller.sample_time, dt_out, who=f"controller {controller.name!r}"
+    )
+    skip = defaults.scoring_skip(t_end, skip)
+    actuation = conditions.actuation
+    actuation.delay_intervals(dt_out)  # refuses a latency off the output grid
+    controller.reset()
+    loop = _Loop(
+        model,
+        controller,
+        force_limit,
+        interrupt,
+        _sensor_reader(controller, sensors, seed),
+        _preview_sensor(controller, road, preview, seed),
+        skip,
+    )
+    formulation = formulation or ENGINE_FORMULATIONS.get(engine, defaults.CLOSED_LOOP_FORMULATION)
+    sim = Simulator(
+        model, road, formulation, rtol=rtol, atol=atol, engine=engine, **simulator_options
+    )
+    grid = output_grid(0.0, t_end, dt_out)
+    warn_if_the_road_ends(road, t_end)
+    start = time.perf_counter()
+    res, saturated = _run_engine(sim.engine, grid, hold, controller, loop, force_limit, actuation)
+    wall = time.perf_counter() - start
+    return ClosedLoopResult(
+        controller.name,
+        res,
+        scorecard(res, travel_limit, skip),
+        saturated,
+        loop.time,
+        wall,
+        list(controller.events),
+        controller.timing(),
+        skip,
+        run_conditions(model, controller, conditions),
+        loop.estimation_error_rms(),
+    )
+
+
+def _check_controller(model: TruckModel, controller: Controller, force_limit: float) -> None:
+    if not isinstance(controller, Controller):
+        raise TypeError(
+            f"controller must be a controllers.Controller, got {type(controller).__name__}"
+        )
+    if controller.model.actuators != model.actuators:
+        raise ValueError(
+            f"controller {controller.name!r} drives actuators "
+            f"{controller.model.actuators}, the plant has {model.actuators}"
+        )
+    if not (np.isfinite(force_limit) and force_limit > 0):
+        raise ValueError(f"force_limit must be a finite number > 0 N, got {force_limit!r}")
+
+
+def _sensor_reader(controller: Controller, sensors: SensorSet | None, seed: int):
+    if sensors is None:
+        return None
+    if not isinstance(sensors, SensorSet):
+        raise TypeError(f"sensors must be a SensorSet, got {type(sensors).__name__}")
+    sensors.check(controller.measurements, f"controller {controller.name!r}")
+    return sensors.reader(controller.measurements, seed)
+
+
+def _preview_sensor(controller: Controller, road: Road, preview: PreviewSpec | None, seed: int):
+    if preview is None:
+        if isinstance(controller.road_knowledge, MeasuredRoad):
+            raise ValueError(
+                f"controller {controller.name!r} knows the road only from a preview sensor; "
+                "give run_closed_loop a preview=PreviewSpec(...)"
+            )
+        return None
+    return PreviewSensor(road, preview, seed)
+
+
+def run_conditions(model: TruckModel, controller: Controller, conditions: Conditions) -> dict:
+    """What the controller knew and what stood between it and the truck, for reports."""
+    knowledge = controller.road_knowledge
+    actuation = conditions.actuation
+    if knowledge is None:
+        preview_m = 0.0
+    elif isinstance(knowledge, MeasuredRoad):
+        preview_m = knowledge.look_ahead
+    else:
+        preview_m = None  # exact knowledge of the whole road (ideal)
+    return {
+        "mode": conditions.mode,
+        "latency_s": None if actuation.measured_latency else actuation.latency,
+        "actuator_bandwidth_hz": actuation.actuator.bandwidth_hz,
+        "tyre_contact": model.tyre_contact,
+        "sensors": list(controller.measurements) if conditions.sensors is not None else None,
+        "estimator": controller.estimator_name,
+        "preview_m": preview_m,
+        # the MPC's: how its update ran and the deadline it was held to (None: not enforced)
+        "backend": getattr(controller, "backend", None),
+        "deadline_s": getattr(controller, "deadline", None),
+    }
+
+
+#: The plant of each design model under another tyre law: {model: {tyre_contact: plant}}.
+_PLANTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def plant_for(model: TruckModel, tyre_contact: str) -> TruckModel:
+    """``model`` with the tyre law ``tyre_contact`` (the same model if it has it already).
+
+    Built once per model and law, so the engines' compiled functions, kept
+    per plant, are built once too.
+    """
+    if model.tyre_contact == tyre_contact:
+        return model
+    plants = _PLANTS.setdefault(model, {})
+    if tyre_contact not in plants:
+        plants[tyre_contact] = TruckModel(
+            model.parameters, model.actuators, model.f11_arm, tyre_contact
+        )
+    return plants[tyre_contact]
+
+
+def _checked_conditions(controller: Controller, conditions: Conditions | None) -> Conditions:
+    """The conditions of the run: the given ones, checked against the controller's design."""
+    designed = getattr(controller, "conditions", None)
+    if conditions is None:
+        return designed if designed is not None else REALISTIC
+    if not isinstance(conditions, Conditions):
+        raise TypeError(
+            "conditions must be a Conditions (REALISTIC, IDEAL or your own), "
+            f"got {type(conditions).__name__}"
+        )
+    if designed is not None and designed != conditions:
+        raise ValueError(
+            f"controller {controller.name!r} was designed for {designed.mode} conditions "
+            f"and cannot run under other ({conditions.mode}) ones: design it for these "
+            "conditions (make_controller(..., conditions=...)) or run it under its own "
+            "(conditions=controller.conditions)"
+        )
+    return conditions

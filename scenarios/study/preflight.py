@@ -1,0 +1,211 @@
+"""The checks of a study file: everything a run could trip over, found before any run.
+
+Each check raises :class:`~scenarios.study.spec.StudyError` naming the file
+and the key (or axis and value) at fault, with the validators the runs
+themselves use — so a typo is reported at once, not as thousands of failed
+runs on a cluster.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers import DESIGNS, design_names
+from scenarios.experiments.run_plan import PlanError, check_run_plan
+from scenarios.experiments.scenario_file import Scenario, check_keys, road_from_table
+from scenarios.loop import MODES, conditions_for
+from scenarios.study.spec import ENGINES, RUN_KEYS, SAMPLING_METHODS, Axis, StudyError
+from scenarios.study.worker import truck_parameters
+from suspension.validation import is_number as _is_number
+
+_SAMPLING_KEYS = ("method", "samples", "seed")
+
+
+def controller_names(names, where: str) -> tuple[str, ...]:
+    """The study's controllers: a non-empty list of distinct known names."""
+    if isinstance(names, list):  # any case, as the command line takes names
+        names = [n.strip().lower() if isinstance(n, str) else n for n in names]
+    if (
+        not isinstance(names, list)
+        or not names
+        or any(n not in DESIGNS for n in names)
+        or len(set(names)) != len(names)
+    ):
+        raise StudyError(
+            f"{where}: controllers must be a list of distinct names from "
+            f"{list(design_names())}, got {names!r}"
+        )
+    return tuple(names)
+
+
+def run_table(table, scenario: Scenario, names, where: str) -> dict:
+    """The [run] table, typed and checked against the scenario it overrides."""
+    check_keys(table, RUN_KEYS, where, "[run]", StudyError)
+    run = {"engine": "fixed-step", **table}
+    if run["engine"] not in ENGINES:
+        raise StudyError(
+            f"{where}: run.engine must be one of {list(ENGINES)}, got {run['engine']!r}"
+        )
+    if run.get("mode", "realistic") not in MODES:
+        raise StudyError(f"{where}: run.mode must be one of {list(MODES)}, got {run['mode']!r}")
+    if _is_number(run.get("sample_time")):
+        try:
+            conditions_for(run.get("mode", "realistic")).check_latency_fits(
+                run["sample_time"], "run.sample_time"
+            )
+        except ValueError as exc:
+            raise StudyError(f'{where}: {exc} (run.mode = "ideal")') from None
+    for key in ("duration", "force_limit", "travel_limit", "sample_time"):
+        v = run.get(key)
+        if v is not None and not (_is_number(v) and v > 0):
+            raise StudyError(f"{where}: run.{key} must be a finite number > 0, got {v!r}")
+    duration = run.get("duration", scenario.duration)
+    skip = run.get("skip")
+    if skip is not None and not (_is_number(skip) and 0 <= skip < duration):
+        raise StudyError(
+            f"{where}: run.skip must be a number in [0, run.duration = "
+            f"{duration:g}) s, got {skip!r}"
+        )
+    try:
+        check_run_plan(
+            names,
+            duration,
+            run.get("sample_time", scenario.sample_time),
+            run.get("force_limit", scenario.force_limit),
+            run.get("travel_limit", scenario.travel_limit),
+        )
+    except PlanError as exc:
+        raise StudyError(f"{where}: run.{exc.parameter}: {exc}") from None
+    return run
+
+
+def axes_table(table, where: str) -> dict:
+    """The [axes] table: dotted parameter paths, written in quotes."""
+    if not isinstance(table, dict) or not table:
+        raise StudyError(f"{where}: an [axes] table with at least one axis is required")
+    for path, spec in table.items():
+        if (
+            "." not in path
+            and isinstance(spec, dict)
+            and spec
+            and not set(spec) & {"from", "to", "low", "high", "n", "log"}
+        ):
+            first = next(iter(spec))
+            raise StudyError(
+                f"{where}: axis {path}.{first}: write the parameter path in quotes, "
+                f'"{path}.{first}" = ..., or TOML reads it as a table {path!r}'
+            )
+    return table
+
+
+def axis_range(path: str, spec: dict, where: str, max_runs: int) -> Axis:
+    """An axis given as ``{from, to}``, ``{low, high}`` or ``{low, high, n[, log]}``."""
+    if set(spec) == {"from", "to"}:
+        lo, hi = spec["from"], spec["to"]
+        if not (
+            isinstance(lo, int)
+            and isinstance(hi, int)
+            and not isinstance(lo, bool)
+            and not isinstance(hi, bool)
+            and lo <= hi
+        ):
+            raise StudyError(
+                f"{where}: axis {path!r}: from and to must be integers, from <= to, got {spec!r}"
+            )
+        if hi - lo + 1 > max_runs:
+            raise StudyError(
+                f"{where}: axis {path!r} has {hi - lo + 1} values, more than the "
+                f"{max_runs} runs a study may hold"
+            )
+        return Axis(path, tuple(range(lo, hi + 1)), low=lo, high=hi + 1, integer=True)
+    keys = set(spec) - {"log"}
+    lo, hi, log = spec.get("low"), spec.get("high"), spec.get("log", False)
+    if not (
+        keys in ({"low", "high"}, {"low", "high", "n"})
+        and _is_number(lo)
+        and _is_number(hi)
+        and lo < hi
+    ):
+        raise StudyError(
+            f"{where}: axis {path!r} must be a list, {{from, to}}, {{low, high}} or "
+            f"{{low, high, n}} with finite low < high, got {spec!r}"
+        )
+    if not isinstance(log, bool) or (log and lo <= 0):
+        raise StudyError(
+            f"{where}: axis {path!r}: log must be true or false, and log spacing "
+            f"needs low > 0; got log = {log!r}, low = {lo!r}"
+        )
+    if "n" not in spec:
+        return Axis(path, (), low=float(lo), high=float(hi), log=log)
+    n = spec["n"]
+    if not (isinstance(n, int) and not isinstance(n, bool) and 2 <= n <= max_runs):
+        raise StudyError(
+            f"{where}: axis {path!r}: n must be an integer from 2 to {max_runs}, got {n!r}"
+        )
+    grid = np.geomspace(lo, hi, n) if log else np.linspace(lo, hi, n)
+    return Axis(path, tuple(float(g) for g in grid), low=float(lo), high=float(hi))
+
+
+def sampling(table, axes, where: str) -> tuple[str, int, int]:
+    """(method, samples, seed) of the [sampling] table."""
+    check_keys(table, _SAMPLING_KEYS, where, "[sampling]", StudyError)
+    method = table.get("method", "grid")
+    if method not in SAMPLING_METHODS:
+        raise StudyError(
+            f"{where}: sampling.method must be one of {list(SAMPLING_METHODS)}, got {method!r}"
+        )
+    samples, seed = table.get("samples", 0), table.get("seed", 0)
+    if method == "grid":
+        if "samples" in table:
+            raise StudyError(
+                f"{where}: sampling.samples is for random or lhs sampling; a grid "
+                "runs every combination of the axes' values"
+            )
+        open_axes = [a.path for a in axes if a.sampled]
+        if open_axes:
+            raise StudyError(
+                f"{where}: a grid needs values on every axis; {open_axes} give only "
+                "a range (add n, or sample randomly)"
+            )
+    elif not (isinstance(samples, int) and not isinstance(samples, bool) and samples >= 1):
+        raise StudyError(
+            f"{where}: sampling.samples must be an integer >= 1 for {method!r} "
+            f"sampling, got {samples!r}"
+        )
+    if not (isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0):
+        raise StudyError(f"{where}: sampling.seed must be an integer >= 0, got {seed!r}")
+    return method, samples, seed
+
+
+def axis_values(axis: Axis, scenario: Scenario, where: str) -> None:
+    """Every value of ``axis`` checked by the validator a run would use.
+
+    For a range only its ends are checked (sampled values lie between them).
+    """
+    head, _, tail = axis.path.partition(".")
+    values = axis.values or (axis.low, axis.high - (1 if axis.integer else 0))
+    road_table = _road_table(scenario)
+    for value in values:
+        if isinstance(value, (list, dict)) or value is None:
+            raise StudyError(
+                f"{where}: axis {axis.path!r}: a value must be a number or a string, got {value!r}"
+            )
+        try:
+            if head == "road":
+                road_from_table({**road_table, tail: value}, where)
+            elif head == "truck":
+                truck_parameters({axis.path: value})
+            elif head in DESIGNS:
+                DESIGNS[head].weights.replace(**{tail: value})
+            elif not (_is_number(value) and value > 0):  # run.force_limit, run.travel_limit
+                raise ValueError(f"must be a finite number > 0, got {value!r}")
+        except (ValueError, TypeError) as exc:
+            message = str(exc).replace(f"{where}: ", "")
+            raise StudyError(f"{where}: axis {axis.path!r} = {value!r}: {message}") from None
+
+
+def _road_table(scenario: Scenario) -> dict:
+    """The scenario file's [road] table (the one the study's road axes change)."""
+    from scenarios.experiments.scenario_file import scenario_tables
+
+    return scenario_tables(scenario)["road"]

@@ -1,0 +1,145 @@
+"""Reading a study file: every key and value checked before any run.
+
+:func:`load_study` finds a shipped study by name or reads a file;
+:func:`study_from_dict` turns its tables into a
+:class:`~scenarios.study.spec.StudySpec`, with the checks of
+:mod:`scenarios.study.preflight`.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+from controllers import DESIGNS
+from controllers.registry import WEIGHT_FIELDS
+from scenarios.experiments.scenario_file import (
+    DEFAULT_SCENARIO,
+    ROAD_KEYS,
+    ScenarioError,
+    check_keys,
+    load_scenario,
+)
+from scenarios.study import preflight as checks
+from scenarios.study.preflight import axis_range
+from scenarios.study.spec import (
+    _TOP_KEYS,
+    MAX_RUNS,
+    PAYLOAD_AXES,
+    STUDY_LIBRARY,
+    Axis,
+    StudyError,
+    StudySpec,
+)
+from suspension import TruckParameters
+
+
+def available_studies() -> list[str]:
+    """Names of the shipped study files."""
+    return sorted(p.stem for p in STUDY_LIBRARY.glob("*.toml"))
+
+
+def load_study(name_or_path: str | Path) -> StudySpec:
+    """A shipped study by name (e.g. ``"seeds-iso-c"``) or any study file by path."""
+    path = Path(name_or_path)
+    if path.suffix != ".toml" and not path.exists():
+        path = STUDY_LIBRARY / f"{name_or_path}.toml"
+        if not path.exists():
+            raise StudyError(
+                f"unknown study {str(name_or_path)!r}; shipped are "
+                f"{', '.join(available_studies())}, or give a path to a .toml file"
+            )
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise StudyError(f"study file {str(path)!r} does not exist") from None
+    except IsADirectoryError:
+        raise StudyError(f"study file {str(path)!r} is a folder") from None
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise StudyError(f"{path.name}: not a UTF-8 TOML file: {exc}") from None
+    return study_from_dict(data, path.stem, where=path.name)
+
+
+def study_from_dict(data: dict, name: str = "study", where: str = "study") -> StudySpec:
+    """A :class:`StudySpec` from the tables of a study file, every key and value checked.
+
+    Everything a run could trip over is checked here, before any run starts:
+    the run settings against the scenario's, every value of every axis with
+    the validators the runs would use, and the study's size.
+    """
+    check_keys(data, _TOP_KEYS, where, "top level", StudyError)
+    scenario_name = data.get("scenario", DEFAULT_SCENARIO)
+    if not isinstance(scenario_name, str):
+        raise StudyError(
+            f"{where}: scenario must be a shipped scenario's name or a path to a "
+            f".toml file, got {scenario_name!r}"
+        )
+    try:
+        scenario = load_scenario(scenario_name)
+    except ScenarioError as exc:
+        raise StudyError(f"{where}: scenario: {exc}") from None
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        raise StudyError(f"{where}: description must be a string, got {description!r}")
+    names = checks.controller_names(data.get("controllers", list(scenario.controllers)), where)
+    run = checks.run_table(data.get("run", {}), scenario, names, where)
+    axes_table = checks.axes_table(data.get("axes", {}), where)
+    kind = _road_type(scenario.road)
+    axes = tuple(_axis(path, spec, kind, names, where) for path, spec in axes_table.items())
+    method, samples, seed = checks.sampling(data.get("sampling", {}), axes, where)
+    n_points = math.prod(len(a.values) for a in axes) if method == "grid" else samples
+    if n_points * len(names) > MAX_RUNS:
+        raise StudyError(
+            f"{where}: {n_points * len(names)} runs is more than the {MAX_RUNS} a study may hold"
+        )
+    for axis in axes:
+        checks.axis_values(axis, scenario, where)
+    return StudySpec(
+        name=name,
+        scenario=scenario_name,
+        controllers=names,
+        axes=axes,
+        run=run,
+        method=method,
+        samples=samples,
+        seed=seed,
+        description=description,
+    )
+
+
+def _road_type(road) -> str:
+    from scenarios.experiments.scenario_file import ROAD_CLASSES
+
+    return next(k for k, cls in ROAD_CLASSES.items() if type(road) is cls)
+
+
+def _axis(path: str, spec, road_type: str, names, where: str) -> Axis:
+    """One axis from its path and value specification (shape checked; values later)."""
+    head, _, tail = path.partition(".")
+    valid = (
+        (head == "road" and tail in ROAD_KEYS[road_type])
+        or (head == "truck" and (tail in PAYLOAD_AXES or tail in TruckParameters.describe()))
+        or (head in names and DESIGNS[head].weights is not None and tail in WEIGHT_FIELDS)
+        or (head == "run" and tail in ("force_limit", "travel_limit"))
+    )
+    if not valid:
+        raise StudyError(
+            f"{where}: axis {path!r} is not a parameter: use road.<key> (for a "
+            f"{road_type!r} road: {sorted(ROAD_KEYS[road_type])}), truck.<parameter>"
+            f", truck.payload, truck.levelled or truck.load_mass, <controller>.<weight>"
+            f" for a controller of the study ({list(WEIGHT_FIELDS)}), or "
+            "run.force_limit/run.travel_limit"
+        )
+    if isinstance(spec, list):
+        if not spec:
+            raise StudyError(f"{where}: axis {path!r} has no values")
+        return Axis(path, tuple(spec))
+    if not isinstance(spec, dict):
+        raise StudyError(f"{where}: axis {path!r} must be a list or a table, got {spec!r}")
+    return axis_range(path, spec, where, MAX_RUNS)

@@ -1,0 +1,103 @@
+"""Export of the linear model to MATLAB/Octave ``.mat`` files (MATLAB v5, via SciPy).
+
+``load truck_linear.mat; sys = ss(A, B, C, D)`` works in MATLAB or Octave;
+``state_names``, ``input_names`` and ``output_names`` are cell arrays of
+strings, ``parameters`` and ``units`` are structs.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import control
+import numpy as np
+import scipy.io
+
+from suspension.output_files import check_output_file
+from suspension.truck.model import ELEMENTS, TruckModel
+from suspension.truck.signals import describe_signals
+
+
+def _cell(strings) -> np.ndarray:
+    """A MATLAB cell array (column) of strings."""
+    cell = np.empty((len(strings), 1), dtype=object)
+    for i, s in enumerate(strings):
+        cell[i, 0] = str(s)
+    return cell
+
+
+def _signal_units(model: TruckModel, names) -> list[str]:
+    known = {s.name: s.unit for s in describe_signals(model)}
+    return [known[n] for n in names]
+
+
+def export_mat(path: str | Path, sys: control.StateSpace, model: TruckModel) -> Path:
+    """Write the linear model ``sys`` of ``model`` to ``path`` (.mat, MATLAB v5).
+
+    Contents: A, B, C, D; state_names, input_names, output_names (cells);
+    state_units, input_units, output_units (cells); equilibrium (struct with
+    lambda, Feq and rest_forces by element); actuators (cell); parameters and
+    parameter_units (structs); f11_arm; description.
+    """
+    path = check_output_file(path, "the .mat file", suffix=".mat")
+    if (
+        len(set(sys.output_labels)) != sys.noutputs
+        or len(sys.output_labels) != np.asarray(sys.C).shape[0]
+    ):
+        raise ValueError(
+            f"the system's output names {list(sys.output_labels)} must be one "
+            f"distinct name per row of C ({np.asarray(sys.C).shape[0]} rows)"
+        )
+    eq = model.equilibrium
+    params = model.parameters.as_dict()
+    units = {name: unit for name, (unit, _) in model.parameters.describe().items()}
+    road_units = {"u_rear": "m", "u_front": "m", "u_rear_dot": "m/s", "u_front_dot": "m/s"}
+    input_units = [road_units.get(n, "N") for n in sys.input_labels]
+    state_units = _signal_units(model, sys.state_labels)
+    data = {
+        "A": np.asarray(sys.A, dtype=float),
+        "B": np.asarray(sys.B, dtype=float),
+        "C": np.asarray(sys.C, dtype=float),
+        "D": np.asarray(sys.D, dtype=float),
+        "state_names": _cell(sys.state_labels),
+        "input_names": _cell(sys.input_labels),
+        "output_names": _cell(sys.output_labels),
+        "state_units": _cell(state_units),
+        "input_units": _cell(input_units),
+        "output_units": _cell(_signal_units(model, sys.output_labels)),
+        "equilibrium": {
+            "lambda": eq.lam,
+            "Feq": {f"F{e}": eq.Feq[e] for e in ELEMENTS},
+            "rest_forces": {f"F{e}": eq.rest_forces[e] for e in ELEMENTS},
+        },
+        "actuators": _cell([f"F{e}" for e in model.actuators]),
+        "parameters": params,
+        "parameter_units": units,
+        "f11_arm": model.f11_arm,
+        "description": (
+            "Linearisation at static equilibrium of the truck of Simeon, Grupp, "
+            "Fuehrer and Rentrop (1994), state-space form (p10 and lambda "
+            "eliminated); SI units; x = deviations from rest."
+        ),
+    }
+    scipy.io.savemat(path, data, format="5", oned_as="column", long_field_names=True)
+    return path
+
+
+def load_mat(path: str | Path) -> dict:
+    """Read a file written by :func:`export_mat` back into Python types."""
+    raw = scipy.io.loadmat(path, simplify_cells=True)
+    out = {k: v for k, v in raw.items() if not k.startswith("__")}
+    for key in (
+        "state_names",
+        "input_names",
+        "output_names",
+        "state_units",
+        "input_units",
+        "output_units",
+        "actuators",
+    ):
+        out[key] = [str(s) for s in np.atleast_1d(out[key])]
+    for key in ("B", "C", "D"):
+        out[key] = np.atleast_2d(out[key])
+    return out

@@ -1,0 +1,25 @@
+"""What stands between a controller and the truck: actuators, sensors, preview sensor.
+
+:class:`Conditions` bundles them with the plant's tyre law and the sample
+rate; :data:`REALISTIC` is the default of every closed loop, :data:`IDEAL`
+is asked for by name.
+"""
+
+from suspension.hardware.actuator import IDEAL_ACTUATION, Actuation, Actuator
+from suspension.hardware.conditions import IDEAL, MODES, REALISTIC, Conditions, conditions_for
+from suspension.hardware.preview_sensor import PreviewSpec
+from suspension.hardware.sensors import Sensor, SensorSet
+
+__all__ = [
+    "IDEAL",
+    "IDEAL_ACTUATION",
+    "MODES",
+    "REALISTIC",
+    "Actuation",
+    "Actuator",
+    "Conditions",
+    "PreviewSpec",
+    "Sensor",
+    "SensorSet",
+    "conditions_for",
+]

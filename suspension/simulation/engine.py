@@ -1,0 +1,208 @@
+"""The seam between the closed-loop runner and a plant engine.
+
+A sampled controller decides the actuator forces every ``hold`` output
+intervals from the plant's state and holds them until the next sample.
+:class:`ClosedLoopEngine` is what the closed-loop runner needs of a plant
+engine; :class:`CommandSchedule` holds the commands and their latency;
+:class:`LinearFeedback` is a linear law an engine may run in compiled code.
+The engines are :class:`~suspension.simulation.adaptive.AdaptiveEngine`
+(SUNDIALS, the reference) and
+:class:`~suspension.simulation.fixed_step.FixedStepEngine` (RK4, compiled).
+"""
+
+from __future__ import annotations
+
+import bisect
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from suspension.hardware.actuator import Actuation
+from suspension.simulation.result import SimulationResult
+from suspension.simulation.sundials import PlantIntegration
+
+#: ``feedback(t, p, v, u, a_prev) -> forces``: the plant's coordinates and velocities
+#: and the road inputs at the sample time t, and the forces held until then; returns
+#: the forces to hold next.
+Feedback = Callable[[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray], Sequence[float]]
+
+
+@dataclass(frozen=True)
+class LinearFeedback:
+    """A sampled controller that is a discrete linear system on its measurements.
+
+    At sample k, with y the measured signals (:mod:`suspension.truck.signals`
+    names ``measurements``, taken under the force held so far, a_prev):
+
+        a_cmd = C x + D y,   a = clip(a_cmd, ±force_limit),
+        x⁺ = A x + B y + E a + F a_prev.
+
+    An engine that knows this form can run the whole loop in compiled code.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    E: np.ndarray
+    F: np.ndarray
+    measurements: tuple[str, ...]
+
+    @classmethod
+    def build(
+        cls, measurements, n_a: int, *, A=None, B=None, C=None, D=None, E=None, F=None
+    ) -> LinearFeedback:
+        """The form with every matrix not given set to zeros of the right shape."""
+        ny = len(measurements)
+        nx = 0 if A is None else np.asarray(A).shape[0]
+        shapes = {
+            "A": (nx, nx),
+            "B": (nx, ny),
+            "C": (n_a, nx),
+            "D": (n_a, ny),
+            "E": (nx, n_a),
+            "F": (nx, n_a),
+        }
+        given = {"A": A, "B": B, "C": C, "D": D, "E": E, "F": F}
+        mats = {}
+        for key, shape in shapes.items():
+            m = np.zeros(shape) if given[key] is None else np.asarray(given[key], dtype=float)
+            if m.shape != shape:
+                raise ValueError(f"LinearFeedback.{key} must have shape {shape}, got {m.shape}")
+            mats[key] = m
+        return cls(measurements=tuple(measurements), **mats)
+
+
+def check_hold(hold) -> int:
+    """``hold`` if it is an integer >= 1, else a ValueError."""
+    if not (isinstance(hold, (int, np.integer)) and hold >= 1):
+        raise ValueError(f"hold must be an integer >= 1, got {hold!r}")
+    return int(hold)
+
+
+class CommandSchedule:
+    """The command in effect on every output interval of a run.
+
+    A command computed at the sample of output index k acts, after the
+    actuation's delay d (fixed, or from the measured compute time), from
+    interval k + d on until a later command takes over.  Kept as change
+    points, so a sample costs the same however long the run.
+    """
+
+    def __init__(self, n_intervals: int, n_a: int, actuation: Actuation, dt_out: float) -> None:
+        self.n_intervals = n_intervals
+        self._actuation, self._dt = actuation, dt_out
+        self._fixed = None if actuation.measured_latency else actuation.delay_intervals(dt_out)
+        self._starts: list[int] = [0]
+        self._commands: list[np.ndarray] = [np.zeros(n_a)]
+
+    def take(self, k: int, command: np.ndarray, compute_time: float = 0.0) -> None:
+        """The command of the sample at output index k, computed in ``compute_time`` s."""
+        delay = self._fixed
+        if delay is None:
+            delay = self._actuation.delay_intervals(self._dt, compute_time)
+        start = min(k + delay, self.n_intervals)
+        # from its start on it replaces whatever was scheduled
+        while self._starts and self._starts[-1] >= start:
+            self._starts.pop()
+            self._commands.pop()
+        command = np.array(command, dtype=float)
+        if self._commands and np.array_equal(self._commands[-1], command):
+            return  # no change: the engines restart only where the command changes
+        self._starts.append(start)
+        self._commands.append(command)
+
+    def at(self, i: int) -> np.ndarray:
+        """The command acting on interval i."""
+        return self._commands[bisect.bisect_right(self._starts, i) - 1].copy()
+
+    def in_effect(self, k: int) -> np.ndarray:
+        """The command acting just before output time k (zero before the first)."""
+        return self.at(k - 1) if k > 0 else np.zeros_like(self._commands[0])
+
+    def pieces(self, k: int, kb: int) -> list[tuple[int, int, np.ndarray]]:
+        """Runs (i, j, command) of one command over the intervals k … kb − 1."""
+        first = bisect.bisect_right(self._starts, k) - 1
+        edges = [k, *(i for i in self._starts[first + 1 :] if i < kb), kb]
+        index = range(first, first + len(edges) - 1)
+        return [(i, j, self._commands[n].copy()) for i, j, n in zip(edges[:-1], edges[1:], index)]
+
+    @property
+    def commands(self) -> np.ndarray:
+        """The command of every interval, (n_intervals, n_a)."""
+        counts = np.diff(np.r_[self._starts, self.n_intervals])
+        return np.repeat(np.array(self._commands), counts, axis=0)
+
+
+def checked_forces(values, n_a: int, t: float, who: str) -> np.ndarray:
+    """``values`` as n_a finite forces, or a ValueError naming ``who`` and the time."""
+    a = np.asarray(values, dtype=float)
+    if a.size != n_a:
+        raise ValueError(
+            f"{who} returned {a.size} force(s) at t = {t:.6g} s; the truck has {n_a} actuator(s)"
+        )
+    a = a.reshape(n_a)
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{who} returned non-finite forces {a} at t = {t:.6g} s")
+    return a
+
+
+class ClosedLoopEngine(ABC):
+    """A plant engine for sampled closed loops.
+
+    ``run`` integrates the truck over the output ``grid``, calling
+    ``feedback`` at every ``hold``-th output time and holding the forces it
+    returns until the next call.
+    """
+
+    name: str = "engine"
+    #: Whether :meth:`run_linear` runs a :class:`LinearFeedback` loop in compiled code.
+    compiles_linear_loops: bool = False
+
+    def __init__(self, plant: PlantIntegration) -> None:
+        self.plant = plant
+
+    def run_linear(
+        self, grid: np.ndarray, hold: int, law: LinearFeedback, force_limit: float, p0=None, v0=None
+    ) -> tuple[SimulationResult, float]:
+        """The loop of a linear controller in compiled code: (result, saturated share)."""
+        raise NotImplementedError(f"the {self.name} engine samples controllers from Python")
+
+    @abstractmethod
+    def run(
+        self,
+        grid: np.ndarray,
+        hold: int,
+        feedback: Feedback,
+        p0=None,
+        v0=None,
+        actuation: Actuation | None = None,
+    ) -> SimulationResult:
+        """The closed-loop run over ``grid`` (output times, the first the start).
+
+        ``actuation`` (default ideal: no lag, no latency) is how the commands
+        reach the truck: with a dynamic actuator its forces are plant states,
+        and ``SimulationResult.actuator_forces`` are those forces, not the
+        commands.
+        """
+
+    def _forces(
+        self,
+        feedback: Feedback,
+        t: float,
+        p: np.ndarray,
+        v: np.ndarray,
+        u: np.ndarray,
+        a_prev: np.ndarray,
+    ) -> np.ndarray:
+        """Call ``feedback`` at coordinates p, velocities v, road u; check what it returns."""
+        return checked_forces(feedback(t, p, v, u, a_prev), self.plant.model.n_a, t, "feedback")
+
+    def _timed_forces(self, feedback, t, p, v, u, a_prev) -> tuple[np.ndarray, float]:
+        """:meth:`_forces` and the wall time it took (s): the measured latency."""
+        tic = time.perf_counter()
+        forces = self._forces(feedback, float(t), p, v, u, a_prev)
+        return forces, time.perf_counter() - tic

@@ -1,0 +1,288 @@
+"""A fast closed-loop engine: fixed Runge–Kutta steps on the state-space ODE.
+
+The sampled closed loop holds the force over each sample, so the plant's
+motion over one sample is a smooth ODE solve with known road inputs.  This
+engine does it with the classical fourth-order Runge–Kutta method at a fixed
+step (the output interval, or a fraction of it), compiled into one CasADi
+function per sample: the state at every output time of the sample and the
+full coordinates at its end come out of one call.  The road inputs at every
+Runge–Kutta stage are evaluated once for the whole run, before it starts.
+
+The truck's fastest mode has |λ| ≈ 92 1/s, so a 2 ms step (|λ h| ≈ 0.2) is
+well inside RK4's stability region and its error is far below the 1 % the
+scores need (``benchmarks/closed_loop.py`` and the tests measure it against
+the adaptive engine at tight tolerance).  Road kinks are stepped over, not
+located: the slope jump costs one step's local accuracy.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import weakref
+
+import casadi as ca
+import numpy as np
+
+from suspension.hardware.actuator import IDEAL_ACTUATION, Actuation, Actuator
+from suspension.simulation.buffered_function import BufferedFunction
+from suspension.simulation.engine import (
+    ClosedLoopEngine,
+    CommandSchedule,
+    Feedback,
+    LinearFeedback,
+    check_hold,
+)
+from suspension.simulation.result import SimulationResult
+from suspension.simulation.sundials import PlantIntegration
+from suspension.truck.signals import signal_function
+
+
+def held_forces(per_interval: np.ndarray) -> np.ndarray:
+    """Forces at the output times from those held on each interval: at t_k the force
+    on (t_{k-1}, t_k], at t0 the first interval's."""
+    return np.vstack([per_interval[:1], per_interval])
+
+
+#: Longest Runge–Kutta step the engine takes unless told otherwise (s).
+MAX_STEP = 0.002
+#: Compiled sample steps per truck: {model: {(outputs per sample, h, substeps): function}}.
+_STEP_FUNCTIONS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+class FixedStepEngine(ClosedLoopEngine):
+    """RK4 at fixed steps on the state-space form, one compiled call per sample.
+
+    Parameters
+    ----------
+    plant : PlantIntegration
+        Its formulation must be ``"state-space"``.
+    substeps : int
+        Runge–Kutta steps per output interval.
+    """
+
+    name = "fixed-step"
+    compiles_linear_loops = True
+
+    def __init__(self, plant: PlantIntegration, substeps: int | None = None) -> None:
+        if plant.formulation.name != "state-space":
+            raise ValueError(
+                f"the fixed-step engine integrates the state-space form; "
+                f"got formulation {plant.formulation.name!r}"
+            )
+        if substeps is not None and not (isinstance(substeps, int) and substeps >= 1):
+            raise ValueError(f"substeps must be None or an integer >= 1, got {substeps!r}")
+        super().__init__(plant)
+        self._requested = substeps
+        self.substeps = substeps or 1
+        # the functions are built once per truck and step layout and shared; the buffers
+        # they are called through are this engine's own (safe with threads)
+        self._steps = _STEP_FUNCTIONS.setdefault(plant.model, {})
+        self._calls: dict[tuple, BufferedFunction] = {}
+
+    def _use_output_interval(self, dt: float) -> float:
+        """Set the Runge–Kutta steps per output interval for ``dt``; returns the step h.
+
+        Unless given, as many as keep h ≤ :data:`MAX_STEP` (the accuracy the
+        engine is tested at).
+        """
+        self.substeps = self._requested or max(1, math.ceil(dt / MAX_STEP - 1e-9))
+        return dt / self.substeps
+
+    def _call(self, key: tuple) -> BufferedFunction:
+        if key not in self._calls:
+            self._calls[key] = BufferedFunction(self._steps[key])
+        return self._calls[key]
+
+    def _rk4(
+        self, x: ca.SX, a: ca.SX, U: ca.SX, n_out: int, h: float, actuator: Actuator | None = None
+    ):
+        """RK4 over n_out output intervals under held forces a: (outputs, end state).
+
+        With a dynamic ``actuator``, a is its command and x ends with its forces.
+        """
+        m = self.plant.model
+        nq = len(m.state_space_indices)
+
+        def f(x, u):
+            if actuator is None:
+                return m.state_space_rhs(x[:nq], x[nq : 2 * nq], u, a)
+            force = x[2 * nq :]
+            return ca.vertcat(
+                m.state_space_rhs(x[:nq], x[nq : 2 * nq], u, force), actuator.rate(a, force)
+            )
+
+        outputs = []
+        for j in range(n_out * self.substeps):
+            u0, u1, u2 = U[:, 2 * j], U[:, 2 * j + 1], U[:, 2 * j + 2]
+            k1 = f(x, u0)
+            k2 = f(x + h / 2 * k1, u1)
+            k3 = f(x + h / 2 * k2, u1)
+            k4 = f(x + h * k3, u2)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            if (j + 1) % self.substeps == 0:
+                outputs.append(x)
+        return ca.horzcat(*outputs), x
+
+    def _step_function(
+        self, n_out: int, h: float, actuator: Actuator | None = None
+    ) -> BufferedFunction:
+        """(x, a, U) -> (x at the n_out output times, p and v at the end).
+
+        U holds the road inputs at every half step: column 2j at t0 + j h.
+        With a dynamic ``actuator`` x ends with the actuator forces and a is
+        the command.
+        """
+        actuator = actuator if actuator is not None and actuator.dynamic else None
+        key = (n_out, h, self.substeps, actuator)
+        if key not in self._steps:
+            m = self.plant.model
+            nq = len(m.state_space_indices)
+            x0 = ca.SX.sym("x", 2 * nq + (m.n_a if actuator is not None else 0))
+            a = ca.SX.sym("a", m.n_a)
+            U = ca.SX.sym("U", m.n_road, 2 * n_out * self.substeps + 1)
+            X, x = self._rk4(x0, a, U, n_out, h, actuator)
+            p, v = m.full_coordinates(x[:nq], x[nq : 2 * nq])
+            self._steps[key] = ca.Function("rk4_sample", [x0, a, U], [X, p, v], {"cse": True})
+        return self._call(key)
+
+    def run_linear(
+        self, grid: np.ndarray, hold: int, law: LinearFeedback, force_limit: float, p0=None, v0=None
+    ) -> tuple[SimulationResult, float]:
+        """The closed loop with a linear controller: plant and controller in one
+        compiled call per sample, no Python controller in between.
+
+        Returns the result and the share of samples at the force limit.  The
+        run must hold a whole number of samples.
+        """
+        plant, m = self.plant, self.plant.model
+        n_samples, rest = divmod(grid.size - 1, hold)
+        if rest:
+            raise ValueError(
+                f"run_linear needs a whole number of samples: {grid.size - 1} "
+                f"output intervals are not a multiple of {hold}"
+            )
+        tic = time.perf_counter()
+        h, x0, U = self._start(grid, p0, v0)
+        stride = 2 * self.substeps * hold
+        sample = self._linear_sample(hold, h, law)
+        params = np.concatenate(
+            [M.ravel(order="F") for M in (law.A, law.B, law.C, law.D, law.E, law.F)]
+            + [[force_limit]]
+        )
+        setup = plant.build_s + time.perf_counter() - tic
+        tic = time.perf_counter()
+        state = np.r_[x0, np.zeros(law.A.shape[0]), np.zeros(m.n_a)]
+        xs = np.empty((x0.size, grid.size))
+        xs[:, 0] = x0
+        a_values = np.empty((grid.size - 1, m.n_a))
+        saturated = 0.0
+        for k in range(n_samples):
+            state, X, a, sat = sample(state, U[:, k * stride : (k + 1) * stride + 1], params)
+            xs[:, k * hold + 1 : (k + 1) * hold + 1] = X
+            a_values[k * hold : (k + 1) * hold] = a.ravel()
+            saturated += float(sat[0, 0])
+        wall = time.perf_counter() - tic
+        return self._finish(
+            grid, xs, held_forces(a_values), U, h, wall, setup
+        ), saturated / n_samples
+
+    def _linear_sample(self, hold: int, h: float, law: LinearFeedback) -> BufferedFunction:
+        """One sample of plant and controller: (state, road, law) -> (state⁺, X, a, saturated).
+
+        state = (plant x, controller x_c, force applied so far); the law's
+        matrices and the force limit are an input, so one function serves
+        every controller with the same measurements and state size.
+        """
+        m = self.plant.model
+        n_c, ny, n_a = law.A.shape[0], len(law.measurements), m.n_a
+        key = ("linear", hold, h, self.substeps, law.measurements, n_c)
+        if key in self._steps:
+            return self._call(key)
+        nq = len(m.state_space_indices)
+        state = ca.SX.sym("state", 2 * nq + n_c + n_a)
+        U = ca.SX.sym("U", m.n_road, 2 * hold * self.substeps + 1)
+        shapes = [(n_c, n_c), (n_c, ny), (n_a, n_c), (n_a, ny), (n_c, n_a), (n_c, n_a)]
+        P = ca.SX.sym("law", sum(r * c for r, c in shapes) + 1)
+        mats, i = [], 0
+        for r, c in shapes:
+            mats.append(ca.reshape(P[i : i + r * c], r, c))
+            i += r * c
+        A, B, C, D, E, F = mats
+        limit = P[-1]
+        x, xc, a_prev = state[: 2 * nq], state[2 * nq : 2 * nq + n_c], state[2 * nq + n_c :]
+        p, v = m.full_coordinates(x[:nq], x[nq:])
+        y = signal_function(m, law.measurements)(p, v, U[:, 0], a_prev) if ny else ca.SX.zeros(0)
+        cmd = ca.mtimes(C, xc) + ca.mtimes(D, y)
+        a = ca.fmin(ca.fmax(cmd, -limit), limit)
+        xc_next = ca.mtimes(A, xc) + ca.mtimes(B, y) + ca.mtimes(E, a) + ca.mtimes(F, a_prev)
+        X, x_next = self._rk4(x, a, U, hold, h)
+        saturated = ca.mmax(ca.fabs(cmd)) > limit if n_a else ca.SX(0)
+        self._steps[key] = ca.Function(
+            "closed_loop_sample",
+            [state, U, P],
+            [ca.vertcat(x_next, xc_next, a), X, a, saturated],
+            {"cse": True},
+        )
+        return self._call(key)
+
+    def run(
+        self, grid, hold, feedback: Feedback, p0=None, v0=None, actuation: Actuation | None = None
+    ) -> SimulationResult:
+        plant, n_a = self.plant, self.plant.model.n_a
+        check_hold(hold)
+        actuation = IDEAL_ACTUATION if actuation is None else actuation
+        actuator = actuation.actuator if actuation.actuator.dynamic else None
+        tic = time.perf_counter()
+        h, x, U = self._start(grid, p0, v0)
+        n_x = x.size
+        if actuator is not None:
+            x = np.r_[x, np.zeros(n_a)]
+        stride = 2 * self.substeps
+        for n in {min(hold, grid.size - 1 - k) for k in range(0, grid.size - 1, hold)}:
+            self._step_function(n, h, actuator)
+        setup = plant.build_s + time.perf_counter() - tic
+        tic = time.perf_counter()
+        xs = np.empty((x.size, grid.size))
+        xs[:, 0] = x
+        p, v = (
+            np.array(c).ravel()
+            for c in plant.model.full_coordinates(x[: n_x // 2], x[n_x // 2 : n_x])
+        )
+        schedule = CommandSchedule(grid.size - 1, n_a, actuation, float(grid[1] - grid[0]))
+        for k in range(0, grid.size - 1, hold):
+            a_now = x[n_x:] if actuator is not None else schedule.in_effect(k)
+            command, compute = self._timed_forces(feedback, grid[k], p, v, U[:, k * stride], a_now)
+            schedule.take(k, command, compute)
+            for i, j, c in schedule.pieces(k, min(k + hold, grid.size - 1)):
+                step = self._step_function(j - i, h, actuator)
+                X, p_end, v_end = step(x, c, U[:, i * stride : j * stride + 1])
+                xs[:, i + 1 : j + 1] = X
+                x = X[:, -1]
+            p, v = p_end.ravel(), v_end.ravel()
+        wall = time.perf_counter() - tic
+        if actuator is None:
+            return self._finish(grid, xs, held_forces(schedule.commands), U, h, wall, setup)
+        return self._finish(grid, xs[:n_x], xs[n_x:].T, U, h, wall, setup)
+
+    def _start(self, grid: np.ndarray, p0, v0) -> tuple[float, np.ndarray, np.ndarray]:
+        """(h, x0, U): the step, the consistent start, the road inputs at every half step."""
+        h = self._use_output_interval(float(grid[1] - grid[0]))
+        x0, _ = self.plant.initial_state(p0, v0, float(grid[0]), np.zeros(self.plant.model.n_a))
+        half_steps = grid[0] + 0.5 * h * np.arange(2 * self.substeps * (grid.size - 1) + 1)
+        return h, x0, self.plant.road_numeric(half_steps).T
+
+    def _finish(self, grid, xs, a_grid, U, h: float, wall: float, setup: float) -> SimulationResult:
+        """The result of a run: states, the force at every output time, the road there."""
+        steps = (grid.size - 1) * self.substeps
+        stats = {"nsteps": steps, "nfevals": 4 * steps, "hlast": h, "qlast": 4}
+        return self.plant.result(
+            grid,
+            xs,
+            np.zeros((0, grid.size)),
+            a_grid,
+            [stats],
+            wall,
+            setup,
+            U[:, :: 2 * self.substeps].T,
+        )

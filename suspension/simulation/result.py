@@ -1,0 +1,235 @@
+"""The outcome of one simulation run: time histories, residuals and statistics."""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from suspension.output_files import check_output_file, check_plot_file
+from suspension.truck.model import COORDINATE_NAMES, ELEMENTS, ROAD_INPUTS, TruckModel
+from suspension.truck.signals import signal_function
+
+
+@dataclass
+class IntegratorStats:
+    """Work the integrator did (as SUNDIALS counts it) and the wall time.
+
+    ``jac_evals`` counts the setups of the Newton iteration matrix: CasADi
+    hands SUNDIALS an exact Jacobian, evaluated once per setup.  ``wall_s``
+    is the time spent integrating (restarts and consistent re-initialisation
+    included); ``setup_s`` the time to build the integrators.
+    """
+
+    steps: int
+    rhs_evals: int
+    jac_evals: int
+    error_test_failures: int
+    nonlinear_iterations: int
+    nonlinear_convergence_failures: int
+    last_step: float
+    last_order: int
+    wall_s: float
+    setup_s: float = 0.0
+
+    @classmethod
+    def from_casadi(
+        cls, stats: dict[str, Any], wall_s: float, setup_s: float = 0.0
+    ) -> IntegratorStats:
+        return cls(
+            steps=int(stats["nsteps"]),
+            rhs_evals=int(stats["nfevals"]),
+            jac_evals=int(stats["nlinsetups"]),
+            error_test_failures=int(stats["netfails"]),
+            nonlinear_iterations=int(stats["nniters"]),
+            nonlinear_convergence_failures=int(stats["nncfails"]),
+            last_step=float(stats["hlast"]),
+            last_order=int(stats["qlast"]),
+            wall_s=float(wall_s),
+            setup_s=float(setup_s),
+        )
+
+    def as_dict(self) -> dict[str, float]:
+        return dict(self.__dict__)
+
+
+@dataclass
+class SimulationResult:
+    """Time histories of a run on the nonlinear truck.
+
+    Attributes
+    ----------
+    t : (N,) array
+        Output times (s).
+    p, v, accelerations : (N, 11) arrays
+        Coordinates, velocities and accelerations v̇ (SI units, rad for angles).
+    lam : (N,) array
+        Constraint force λ of the load hinge (N).
+    road : (N, 4) array
+        Road inputs (u_rear, u_front, u_rear_dot, u_front_dot).
+    element_forces : (N, 10) array
+        Passive force of every element, in the order of
+        :data:`~suspension.truck.model.ELEMENTS` (N).
+    actuator_forces : (N, n_a) array
+        Actuator force in parallel with each of ``model.actuators`` (N).
+    g, Gv : (N,) arrays
+        Position and velocity constraint residuals.
+    stats : IntegratorStats
+        Steps, evaluations, failures and wall time.
+    formulation : str
+        Name of the formulation integrated.
+    """
+
+    t: np.ndarray
+    p: np.ndarray
+    v: np.ndarray
+    accelerations: np.ndarray
+    lam: np.ndarray
+    road: np.ndarray
+    element_forces: np.ndarray
+    actuator_forces: np.ndarray
+    g: np.ndarray
+    Gv: np.ndarray
+    stats: IntegratorStats
+    formulation: str
+    model: TruckModel = field(repr=False)
+    road_description: str = ""
+    tolerances: dict[str, float] = field(default_factory=dict)
+
+    _signal_cache: dict[str, np.ndarray] = field(default_factory=dict, init=False, repr=False)
+
+    # -- signals by name -----------------------------------------------------
+    def __getitem__(self, name: str) -> np.ndarray:
+        """The time history of one signal by name, e.g. ``result["x13"]``.
+
+        Any name of the signal catalogue (:mod:`suspension.truck.signals`:
+        ``"seat_acc"``, ``"x13"``, ``"tyre_force_rear"``, ``"p9"``, ``"v3"``,
+        ``"F37"``, ...) or ``"t"``, ``"lambda"``, ``"g"``, ``"Gv"``.
+        Accelerations are the run's own; each signal is computed once.
+        """
+        if not isinstance(name, str):
+            raise TypeError(f"signal name must be a string, got {name!r}")
+        extra = {"t": self.t, "lambda": self.lam, "g": self.g, "Gv": self.Gv}
+        if name in extra:
+            return extra[name]
+        if name not in self._signal_cache:
+            self.signals([name])
+        return self._signal_cache[name]
+
+    def signals(self, names: Sequence[str]) -> np.ndarray:
+        """Several signals at once, as columns of an (N, len(names)) array."""
+        missing = [n for n in dict.fromkeys(names) if n not in self._signal_cache]
+        if missing:
+            m = self.model
+            fn = signal_function(m, missing, given_accelerations=True)
+            values = m.evaluate_many(
+                fn, self.p.T, self.v.T, self.road.T, self.actuator_forces.T, self.accelerations.T
+            )[0]
+            for i, n in enumerate(missing):
+                self._signal_cache[n] = values[i].copy()
+        return np.column_stack([self._signal_cache[n] for n in names])
+
+    def force(self, element: str) -> np.ndarray:
+        """Passive force history of one element, e.g. ``"13"`` (N)."""
+        return self[f"F{element}"]
+
+    @property
+    def seat_acceleration(self) -> np.ndarray:
+        """Vertical acceleration of the driver seat, v̇9 (m/s²)."""
+        return self["seat_acc"]
+
+    @property
+    def tyre_loads(self) -> np.ndarray:
+        """Vertical load of the rear and front tyre on the road, −F10 and −F20 (N)."""
+        return self.signals(["tyre_load_rear", "tyre_load_front"])
+
+    @property
+    def dynamic_tyre_loads(self) -> np.ndarray:
+        """Tyre loads minus their static values (N), columns rear, front."""
+        return self.signals(["tyre_force_rear", "tyre_force_front"])
+
+    @property
+    def max_constraint_residual(self) -> float:
+        """max |g(p(t))| over the output times (m)."""
+        return float(np.max(np.abs(self.g)))
+
+    def ride_summary(self) -> dict[str, float]:
+        """Peak and RMS seat acceleration and peak dynamic tyre loads."""
+        acc = self.seat_acceleration
+        dyn = self.dynamic_tyre_loads
+        return {
+            "seat_acc_peak": float(np.max(np.abs(acc))),
+            "seat_acc_rms": float(np.sqrt(np.mean(acc**2))),
+            "tyre_load_dyn_peak_rear": float(np.max(np.abs(dyn[:, 0]))),
+            "tyre_load_dyn_peak_front": float(np.max(np.abs(dyn[:, 1]))),
+        }
+
+    # -- export ----------------------------------------------------------------
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every time history by column name, in CSV order."""
+        cols: dict[str, np.ndarray] = {"t": self.t}
+        for i, name in enumerate(COORDINATE_NAMES):
+            cols[name] = self.p[:, i]
+        for i in range(len(COORDINATE_NAMES)):
+            cols[f"v{i + 1}"] = self.v[:, i]
+        for i in range(len(COORDINATE_NAMES)):
+            cols[f"a{i + 1}"] = self.accelerations[:, i]
+        cols["lambda"] = self.lam
+        for i, e in enumerate(ELEMENTS):
+            cols[f"F{e}"] = self.element_forces[:, i]
+        for i, e in enumerate(self.model.actuators):
+            cols[f"actuator{e}"] = self.actuator_forces[:, i]
+        for i, name in enumerate(ROAD_INPUTS):
+            cols[name] = self.road[:, i]
+        cols["g"] = self.g
+        cols["Gv"] = self.Gv
+        return cols
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the time histories as CSV with a header row; returns the path."""
+        path = check_output_file(path, "the CSV file")
+        cols = self.columns()
+        data = np.column_stack(list(cols.values()))
+        with path.open("w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(cols.keys())
+            writer.writerows(data.tolist())
+        return path
+
+    def plot(self, path: str | Path | None = None):
+        """Three stacked panels: road at the wheels, seat motion, tyre loads.
+
+        Returns the matplotlib figure; writes it as PNG when ``path`` is given.
+        """
+        from suspension.plot_style import finish, new_figure, style_axes
+
+        if path is not None:
+            check_plot_file(path, "the plot file")
+        result = self
+        t = result.t
+        fig, axes = new_figure(path, nrows=3, ncols=1, sharex=True, figsize=(9, 8))
+        ax = axes[0]
+        ax.plot(t, 1e3 * result["u_front"], label="front wheel u(t)")
+        ax.plot(t, 1e3 * result["u_rear"], label="rear wheel u(t − τ)", alpha=0.8)
+        ax.set_ylabel("road [mm]")
+        ax.set_title(result.road_description or "road")
+        ax = axes[1]
+        ax.plot(t, 1e3 * result["p9"], color="C2", label="seat p9 [mm]")
+        ax.set_ylabel("seat displacement [mm]")
+        ax2 = ax.twinx()
+        ax2.plot(t, result.seat_acceleration, color="C3", lw=0.8, alpha=0.7)
+        ax2.set_ylabel("seat acceleration [m/s²]", color="C3")
+        ax2.grid(False)
+        ax = axes[2]
+        dyn = result.dynamic_tyre_loads
+        ax.plot(t, 1e-3 * dyn[:, 0], label="rear")
+        ax.plot(t, 1e-3 * dyn[:, 1], label="front")
+        ax.set_ylabel("dynamic tyre load [kN]")
+        ax.set_xlabel("time [s]")
+        style_axes(*axes)
+        fig.suptitle(f"truck on {result.formulation} formulation", fontsize=10)
+        return finish(fig, path)
