@@ -41,7 +41,7 @@ from controllers.interface import Controller
 from controllers.road_knowledge import RoadKnowledge
 from suspension import TruckModel, defaults
 from suspension.analysis.linearization import state_names
-from suspension.validation import check_sample_time, is_number
+from suspension.validation import check_integer, check_positive, check_sample_time
 
 #: Estimators the controller can run on its sensors (None: it reads the state).
 ESTIMATORS = (None, "kalman")
@@ -152,8 +152,7 @@ def preview_lq_design(
     RuntimeError
         If the state feedback does not stabilise the sampled linear truck.
     """
-    if not (isinstance(preview_samples, numbers.Integral) and preview_samples >= 0):
-        raise ValueError(f"preview_samples must be an integer >= 0, got {preview_samples!r}")
+    check_integer("preview_samples", preview_samples, low=0)
     T = check_sample_time(sample_time)
     dp = design_plant(model, weights)
     n, n_a, fs = dp.A.shape[0], model.n_a, weights.force_scale
@@ -237,8 +236,7 @@ class PreviewEstimator:
 
 def preview_samples(preview_time: float, sample_time: float) -> int:
     """``preview_time`` in whole samples, or a ValueError naming it."""
-    if not (is_number(preview_time) and preview_time > 0):
-        raise ValueError(f"preview_time must be a finite number > 0 s, got {preview_time!r}")
+    check_positive("preview_time", preview_time, "s")
     n = int(round(preview_time / sample_time))
     if n < 1 or abs(n * sample_time - preview_time) > 1e-9 * max(1.0, preview_time):
         raise ValueError(

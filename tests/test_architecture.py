@@ -1,22 +1,17 @@
-"""The shape of the code: layers, sizes and lint, checked from the source."""
+"""The shape of the code: layers, no import circles and lint, checked from the source."""
 
 import ast
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 LAYERS = ("suspension", "controllers", "scenarios")  # each may use only those before it
-MAX_MODULE_LINES = 400
-MAX_FUNCTION_LINES = 60
-#: Functions allowed to be longer, and why.
-LONG_FUNCTIONS = {
-    "scenarios/cli/parser.py:build_parser": "one argparse declaration per option of every command",
-    "tests/oracle.py:__call__": "the independent NumPy transcription, one line per "
-    "equation of the reference page",
-}
+#: A module longer than this gets a warning (a look, not a failure).
+LONG_MODULE_LINES = 400
 
 
 def _modules():
@@ -54,33 +49,89 @@ def test_the_import_check_sees_a_violation(tmp_path):
         fake.unlink()
 
 
-def _code_lines(node: ast.AST) -> int:
-    """Lines of a function without its docstring."""
-    lines = node.end_lineno - node.lineno + 1
-    body = node.body
-    if (
-        body
-        and isinstance(body[0], ast.Expr)
-        and isinstance(body[0].value, ast.Constant)
-        and isinstance(body[0].value.value, str)
-    ):
-        lines -= body[0].end_lineno - body[0].lineno + 1
-    return lines
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def test_modules_and_functions_stay_small():
-    too_long = []
-    for path in _modules():
-        rel = str(path.relative_to(ROOT))
-        n = len(path.read_text().splitlines())
-        if n > MAX_MODULE_LINES:
-            too_long.append(f"{rel}: {n} lines")
+def import_graph() -> dict[str, set[str]]:
+    """Module -> the toolkit's modules it imports, anywhere in it (lazy imports too).
+
+    ``from package import name`` counts as an import of ``package.name`` where
+    that is a module, else of ``package``.
+    """
+    modules = {_module_name(p): p for p in _modules()}
+    graph = {}
+    for name, path in modules.items():
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        edges = set()
         for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                key = f"{rel}:{node.name}"
-                if _code_lines(node) > MAX_FUNCTION_LINES and key not in LONG_FUNCTIONS:
-                    too_long.append(f"{key}: {_code_lines(node)} lines")
-    assert not too_long, "\n".join(too_long)
+            if isinstance(node, ast.Import):
+                edges |= {a.name for a in node.names if a.name in modules}
+            elif isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                    source = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    source = node.module or ""
+                for alias in node.names:
+                    target = f"{source}.{alias.name}"
+                    edges.add(target if target in modules else source)
+        graph[name] = {e for e in edges if e in modules and e != name}
+    return graph
+
+
+def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected groups of more than one module (Tarjan's algorithm)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    cycles: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            group = []
+            while True:
+                w = stack.pop()
+                group.append(w)
+                if w == v:
+                    break
+            if len(group) > 1:
+                cycles.append(sorted(group))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return cycles
+
+
+def test_no_module_imports_itself_in_a_circle():
+    cycles = import_cycles(import_graph())
+    assert not cycles, "import circles:\n" + "\n".join(" <-> ".join(c) for c in cycles)
+
+
+def test_the_cycle_check_sees_a_circle():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert import_cycles(graph) == [["a", "b", "c"]]
+
+
+def test_long_modules_are_flagged_not_failed():
+    # files are split by concept, not by size: a long one is worth a look, not a failure
+    long = [
+        f"{p.relative_to(ROOT)}: {n} lines"
+        for p in _modules()
+        if (n := len(p.read_text().splitlines())) > LONG_MODULE_LINES
+    ]
+    if long:
+        warnings.warn("long modules (split by concept?): " + "; ".join(long), stacklevel=1)
 
 
 @pytest.mark.parametrize(

@@ -32,6 +32,7 @@ from cli_run import run_cli
 
 import controllers
 import suspension
+from controllers.hinf import HInfShaping
 from controllers.interface import Controller
 from scenarios import run_closed_loop
 from scenarios.cli import main
@@ -754,19 +755,19 @@ API_CASES = [
         id="skyhook-on-engine-mount",
     ),
     pytest.param(
-        lambda: controllers.HInfShaping(rolloff=0.5),
+        lambda: HInfShaping(rolloff=0.5),
         ValueError,
         "rolloff",
         id="hinf-rolloff-below-1",
     ),
     pytest.param(
-        lambda: controllers.HInfShaping(road_velocity=0),
+        lambda: HInfShaping(road_velocity=0),
         ValueError,
         "road_velocity",
         id="hinf-road-velocity-0",
     ),
     pytest.param(
-        lambda: controllers.HInfShaping(actuator_bandwidth_hz=INF),
+        lambda: HInfShaping(actuator_bandwidth_hz=INF),
         ValueError,
         "actuator_bandwidth_hz",
         id="hinf-bandwidth-inf",

@@ -36,7 +36,7 @@ from scenarios.experiments.equal_effort import tune_effort
 from scenarios.loop import Conditions, conditions_for
 from scenarios.loop.runner import run_closed_loop
 from suspension import TruckModel, roads
-from suspension.hardware.actuator import Actuation, Actuator
+from suspension.hardware.actuator import IDEAL_ACTUATION, Actuation, Actuator
 from suspension.hardware.preview_sensor import PreviewReading, PreviewSensor, PreviewSpec
 from suspension.hardware.sensors import KNOWN_SIGNALS, SENSOR_CATALOGUE, Sensor, SensorSet
 
@@ -59,32 +59,68 @@ def _fragments(fragments) -> tuple[str, ...]:
     return (fragments,) if isinstance(fragments, str) else tuple(fragments)
 
 
+def _conditions(sensors=None, preview_m=None, actuation=None, preview=None) -> Conditions:
+    """The conditions the old realism keywords meant: ideal but for what is given.
+
+    ``preview_m`` is a preview sensor of that range (``preview`` one given
+    whole); the tyres are ``TruckModel()``'s own two-way linear ones, and
+    every design keeps its own sample time (the calls here pass 0.02 s).
+    """
+    if preview_m is not None:
+        preview = PreviewSpec(look_ahead=preview_m)
+    return Conditions(
+        sensors=sensors,
+        preview=preview,
+        actuation=IDEAL_ACTUATION if actuation is None else actuation,
+        tyre_contact="linear",
+        sample_time=None,
+    )
+
+
+def _design(name: str, **realism):
+    """``name`` designed at 0.02 s for the flat road under ``_conditions(**realism)``."""
+    conditions = _conditions(**realism)
+    return make_controller(name, _model(), _flat(), conditions=conditions, sample_time=0.02)
+
+
 class _loop:
-    """A call that designs ``name`` (realistic by default) and runs it for 0.1 s.
+    """A call that designs ``name`` (with sensors and a 10 m preview sensor by default)
+    and runs it for 0.1 s under the same conditions.
+
+    ``run`` (fields of :func:`_conditions`) runs it under other conditions: the
+    controller is then unstamped, as one made by hand is, so that the runner's
+    own checks of those conditions refuse it (a stamped one is refused for the
+    mismatch first).  ``options`` go to ``run_closed_loop``.
 
     :meth:`design` builds the controller ahead of the timed refusal (an MPC's
     first design compiles its QP assembly); a design that fails is left to
     the call.
     """
 
-    def __init__(self, name: str = "lqr", *, design: dict | None = None, **run) -> None:
-        self.name, self.run = name, run
-        self.options = {"sensors": SensorSet(), "preview_m": 10.0} if design is None else design
+    def __init__(
+        self, name: str = "lqr", *, design: dict | None = None, run: dict | None = None, **options
+    ) -> None:
+        self.name, self.run, self.options = name, run, options
+        self.realism = {"sensors": SensorSet(), "preview_m": 10.0} if design is None else design
         self.controller = None
 
     def design(self) -> None:
         try:
-            self.controller = make_controller(
-                self.name, _model(), 0.02, road=_flat(), **self.options
-            )
+            self.controller = _design(self.name, **self.realism)
         except Exception:  # refused at design: the timed call shows it
             self.controller = None
 
     def __call__(self):
         c = self.controller
         if c is None:
-            c = make_controller(self.name, _model(), 0.02, road=_flat(), **self.options)
-        return run_closed_loop(_model(), _flat(), c, 0.1, engine="fixed-step", **self.run)
+            c = _design(self.name, **self.realism)
+        conditions = c.conditions
+        if self.run is not None:
+            conditions = _conditions(**self.run)
+            c.designed_as(c.name, None)  # as if made by hand: runs under any conditions
+        return run_closed_loop(
+            _model(), _flat(), c, 0.1, engine="fixed-step", conditions=conditions, **self.options
+        )
 
 
 def _tune(name="lqr", target=2000.0, **kwargs):
@@ -347,42 +383,32 @@ API_CASES = [
     ),
     # controllers under realism
     pytest.param(
-        lambda: make_controller("lqr", _model(), 0.02, road=_flat(), sensors=SensorSet(_SMALL)),
+        lambda: _design("lqr", sensors=SensorSet(_SMALL)),
         ValueError,
         ("x13", "no sensor measures", "['seat_acc']"),
         id="lqr-reads-what-the-sensor-set-lacks",
     ),
     pytest.param(
-        lambda: make_controller(
-            "mpc", _model(), 0.02, road=_flat(), sensors=SensorSet(_SMALL), preview_m=10.0
-        ),
+        lambda: _design("mpc", sensors=SensorSet(_SMALL), preview_m=10.0),
         ValueError,
         ("cabin_acc", "no sensor measures"),
         id="mpc-ekf-reads-what-the-sensor-set-lacks",
     ),
     pytest.param(
-        lambda: make_controller("lqr", _model(), 0.02, road=_flat(), sensors=_SMALL),
+        # refused by the Conditions now, which take the sensors
+        lambda: _design("lqr", sensors=_SMALL),
         TypeError,
         "SensorSet",
         id="sensors-a-list",
     ),
     pytest.param(
-        lambda: make_controller(
-            "mpc", _model(), 0.02, road=_flat(), actuation=Actuation(latency=0.02)
-        ),
+        lambda: _design("mpc", actuation=Actuation(latency=0.02)),
         ValueError,
         ("latency", "sample_time = 0.02"),
         id="mpc-latency-equal-to-the-sample-time",
     ),
     pytest.param(
-        lambda: make_controller(
-            "lqr",
-            _model(),
-            0.02,
-            road=_flat(),
-            sensors=SensorSet(),
-            actuation=Actuation(latency=0.03),
-        ),
+        lambda: _design("lqr", sensors=SensorSet(), actuation=Actuation(latency=0.03)),
         ValueError,
         ("latency", "sample_time = 0.02"),
         id="kalman-latency-beyond-the-sample-time",
@@ -390,44 +416,51 @@ API_CASES = [
     pytest.param(lambda: conditions_for("Ideal"), ValueError, ("mode", "'Ideal'"), id="mode-typo"),
     # the closed loop under realism
     pytest.param(
-        _loop(sensors=SensorSet(), actuation=Actuation(latency=0.003)),
+        _loop(design={"sensors": SensorSet(), "actuation": Actuation(latency=0.003)}),
         ValueError,
         ("latency = 0.003", "dt_out"),
         id="loop-latency-off-the-output-grid",
     ),
     pytest.param(
-        _loop(sensors=SensorSet(_SMALL), design={"sensors": SensorSet()}),
+        _loop(design={"sensors": SensorSet()}, run={"sensors": SensorSet(_SMALL)}),
         ValueError,
         ("controller 'lqr'", "x13", "no sensor measures"),
         id="loop-sensor-set-lacks-what-the-controller-reads",
     ),
     pytest.param(
-        _loop(sensors=SensorSet(), design={}),
+        _loop(design={}, run={"sensors": SensorSet()}),
         ValueError,
         ("controller 'lqr'", "p1", "ideal mode"),
         id="loop-full-state-controller-under-sensors",
     ),
     pytest.param(
-        _loop("mpc", sensors=SensorSet()),
+        _loop("mpc", run={"sensors": SensorSet()}),
         ValueError,
         ("controller 'mpc'", "preview=PreviewSpec"),
         id="loop-mpc-without-its-preview-sensor",
     ),
     pytest.param(
-        _loop("lq-preview", sensors=SensorSet()),
+        _loop("lq-preview", run={"sensors": SensorSet()}),
         ValueError,
         ("controller 'lq-preview'", "preview"),
         id="loop-lq-preview-without-its-preview-sensor",
     ),
     pytest.param(
-        _loop("mpc", sensors=SensorSet(), preview={"look_ahead": 10.0}),
+        # refused by the Conditions now, which take the preview sensor
+        _loop("mpc", run={"sensors": SensorSet(), "preview": {"look_ahead": 10.0}}),
         TypeError,
         "PreviewSpec",
         id="loop-preview-a-dict",
     ),
-    pytest.param(_loop(sensors=SensorSet(), seed=-1), ValueError, "seed", id="loop-seed-negative"),
-    pytest.param(_loop(sensors=SensorSet(), seed=True), ValueError, "seed", id="loop-seed-bool"),
-    pytest.param(_loop(sensors=_SMALL), TypeError, "SensorSet", id="loop-sensors-a-list"),
+    pytest.param(_loop(seed=-1), ValueError, "seed", id="loop-seed-negative"),
+    pytest.param(_loop(seed=True), ValueError, "seed", id="loop-seed-bool"),
+    pytest.param(
+        # refused by the Conditions now, which take the sensors
+        _loop(run={"sensors": _SMALL}),
+        TypeError,
+        "SensorSet",
+        id="loop-sensors-a-list",
+    ),
 ]
 
 
@@ -730,30 +763,37 @@ def test_study_sampled_within_the_realistic_latency_is_refused_at_load(tmp_path)
 
 
 def test_closed_loop_refuses_an_actuation_of_the_wrong_type():
+    # the run's actuation is a field of its Conditions now, refused as they are made
     with pytest.raises(TypeError, match="actuation"):
-        _loop(actuation=Actuator())()
+        _loop(run={"sensors": SensorSet(), "actuation": Actuator()})()
 
 
 def test_make_controller_refuses_an_actuation_of_the_wrong_type():
     with pytest.raises(TypeError, match="actuation"):
-        make_controller("lqr", _model(), 0.02, road=_flat(), actuation="ideal")
+        _design("lqr", actuation="ideal")
+
+
+def test_make_controller_refuses_conditions_of_the_wrong_type():
+    with pytest.raises(TypeError, match="conditions"):
+        make_controller("lqr", _model(), _flat(), conditions="ideal", sample_time=0.02)
 
 
 @pytest.mark.parametrize("preview_m", [-1.0, NAN, True, "10"], ids=["neg", "nan", "bool", "str"])
 def test_make_controller_names_preview_m(preview_m):
-    with pytest.raises(ValueError, match="preview_m"):
-        make_controller("mpc", _model(), 0.02, road=_flat(), preview_m=preview_m)
+    # the range is PreviewSpec's look_ahead now (make_controller's preview_m is gone)
+    with pytest.raises(ValueError, match="look_ahead"):
+        _design("mpc", preview_m=preview_m)
 
 
 def test_make_controller_names_itself_when_a_sensor_is_missing():
     with pytest.raises(ValueError, match="controller 'lqr'"):
-        make_controller("lqr", _model(), 0.02, road=_flat(), sensors=SensorSet(_SMALL))
+        _design("lqr", sensors=SensorSet(_SMALL))
 
 
 @pytest.mark.parametrize("name", ["lqr", "mpc"])
 def test_exact_sensors_can_design_the_estimating_controllers(name):
     exact = SensorSet(noise_scale=0.0)
-    make_controller(name, _model(), 0.02, road=_flat(), sensors=exact, preview_m=10.0)
+    _design(name, sensors=exact, preview_m=10.0)
 
 
 @pytest.mark.parametrize(

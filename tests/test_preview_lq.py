@@ -217,8 +217,9 @@ def test_latency_is_predicted_across(model):
         c = LQPreview(model, WEIGHTS, know, latency=controller_latency, estimator=estimator)
         act = Actuation(actuator=IDEAL_ACTUATOR, latency=plant_latency)
         sensors = None if estimator is None else SensorSet(noise_scale=0.0)
+        conditions = IDEAL.replace(actuation=act, sensors=sensors)
         run = run_closed_loop(
-            model, road, c, 3.0, engine="fixed-step", skip=0.5, actuation=act, sensors=sensors
+            model, road, c, 3.0, engine="fixed-step", skip=0.5, conditions=conditions
         )
         return run.scorecard.a_w
 
@@ -242,7 +243,7 @@ def test_kalman_mode_holds_under_the_mpc_ride_cost(model):
             4.0,
             engine="fixed-step",
             skip=1.0,
-            sensors=None if est is None else exact,
+            conditions=IDEAL.replace(sensors=None if est is None else exact),
         ).scorecard.a_w
         for est in (None, "kalman")
     }

@@ -10,13 +10,13 @@ preview sensor.
 from __future__ import annotations
 
 import inspect
-import re
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from controllers import LQG, ExactRoad, MeasuredRoad, make_controller
+from controllers import LQG, LQR, ExactRoad, MeasuredRoad, make_controller
 from scenarios.experiments.compare import compare
 from scenarios.experiments.decomposition import decomposition_steps
 from scenarios.experiments.road_names import make_road
@@ -152,9 +152,10 @@ def test_sensor_noise_is_reproducible_by_seed_and_differs_between_seeds():
 
 def test_closed_loop_noise_by_seed():
     model, road = TruckModel(), make_road("iso:C", speed=20.0, seed=1, length=200)
-    lqg = LQG(model, sample_time=0.02)
+    lqg = LQG(model, sample_time=0.02)  # made by hand: runs under the conditions given
+    sensed = IDEAL.replace(sensors=SensorSet())
     runs = [
-        run_closed_loop(model, road, lqg, 2.0, engine="fixed-step", sensors=SensorSet(), seed=s)
+        run_closed_loop(model, road, lqg, 2.0, engine="fixed-step", conditions=sensed, seed=s)
         for s in (5, 5, 6)
     ]
     forces = [r.result.actuator_forces for r in runs]
@@ -163,9 +164,11 @@ def test_closed_loop_noise_by_seed():
 
 def test_a_controller_reading_what_no_sensor_measures_is_refused():
     model, road = TruckModel(), make_road("iso:C", speed=20.0, seed=1, length=200)
-    lqr = make_controller("lqr", model, road, conditions=IDEAL)  # reads the exact state
+    # reads the exact state; made by hand, so the sensors, not the stamp, refuse it
+    lqr = LQR(model)
+    sensed = IDEAL.replace(sensors=SensorSet())
     with pytest.raises(ValueError, match="which no sensor measures"):
-        run_closed_loop(model, road, lqr, 1.0, engine="fixed-step", sensors=SensorSet())
+        run_closed_loop(model, road, lqr, 1.0, engine="fixed-step", conditions=sensed)
 
 
 # -------------------------------------------------------------------- preview
@@ -240,22 +243,21 @@ def test_measured_road_gives_the_rear_wheel_what_the_front_met():
 
 
 # ---------------------------------------------------------------- the modes
-def _readme_row(name: str) -> float:
-    """a_w of ``name`` in the README's table of the ideal loop."""
-    text = (ROOT / "README.md").read_text().split("### The ideal loop (iso-c-20)", 1)[1]
-    match = re.search(rf"^\| {re.escape(name)} \| ([0-9.]+) \|", text, re.MULTILINE)
-    assert match, f"no README row for {name}"
-    return float(match.group(1))
+def _reference_a_w(mode: str, name: str) -> float:
+    """a_w of ``name`` on iso-c-20 as measured before the restructuring (tests/data)."""
+    data = json.loads((Path(__file__).parent / "data" / "iso_c_20_a_w.json").read_text())
+    return data[mode][name]
 
 
-def test_ideal_mode_reproduces_the_readme_ideal_numbers():
+@pytest.mark.slow
+def test_ideal_mode_reproduces_the_reference_ideal_numbers():
     plan = load_scenario("iso-c-20").plan()
     names = ["passive", "lqr", "hinf"]
     runs = compare(
         plan.road, names, plan.duration, conditions=IDEAL, progress=False, **plan.run_options()
     )
     for name in names:
-        assert runs[name].scorecard.a_w == pytest.approx(_readme_row(name), abs=6e-5)
+        assert runs[name].scorecard.a_w == pytest.approx(_reference_a_w("ideal", name), rel=1e-9)
         assert runs[name].conditions["mode"] == "ideal"
 
 

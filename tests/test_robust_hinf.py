@@ -4,7 +4,7 @@ import control
 import numpy as np
 import pytest
 
-from controllers import CONTROLLERS, DEFAULT_WEIGHTS, make_controller
+from controllers import design_names, get_design, make_controller
 from controllers.design.payload_cover import (
     GRID_POINTS,
     fit_grid,
@@ -35,16 +35,8 @@ MODES = ("realistic", "ideal")
 def _make(name: str, payload: float, mode: str):
     """Controller ``name`` for the truck with ``payload``, as a realistic or ideal run builds it."""
     model = TruckModel(with_payload(None, payload))
-    if mode == "ideal":
-        return make_controller(name, model, ROAD, conditions=IDEAL)
-    return make_controller(
-        name,
-        model,
-        REALISTIC.sample_time,
-        road=ROAD,
-        sensors=REALISTIC.sensors,
-        actuation=REALISTIC.actuation,
-    )
+    conditions = IDEAL if mode == "ideal" else REALISTIC
+    return make_controller(name, model, ROAD, conditions=conditions)
 
 
 @pytest.fixture(scope="module", params=MODES)
@@ -146,7 +138,7 @@ def test_hinf_nominal_is_the_full_trucks_design_on_any_truck():
 
 def test_names_are_registered():
     for name in ROBUST_HINF_CONTROLLERS:
-        assert name in CONTROLLERS and DEFAULT_WEIGHTS[name] == DEFAULT_WEIGHTS["hinf"]
+        assert name in design_names() and get_design(name).weights == get_design("hinf").weights
 
 
 @pytest.mark.parametrize(

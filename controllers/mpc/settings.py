@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from controllers.design.ride_cost import RideWeights
 from suspension import defaults
-from suspension.validation import is_number
+from suspension.validation import check_bool, check_integer, check_positive, is_number
 
 #: The MPC's ride cost: the LQR's with a cabin and a force-rate term and a lighter
 #: travel weight (the travel limit is also a soft constraint).
@@ -33,14 +33,6 @@ FACTORY_BACKEND = "compiled"
 DEADLINE_MARGIN = 0.2
 #: Radau collocation points per sample the transcription supports.
 DEGREES = (1, 2, 3, 4)
-
-
-def _is_integer(value: object) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)
-
-
-def _is_positive(value: object) -> bool:
-    return is_number(value) and value > 0
 
 
 @dataclass(frozen=True)
@@ -111,12 +103,8 @@ class MPCSettings:
     backend: str = "python"
 
     def __post_init__(self) -> None:
-        if not (_is_integer(self.horizon) and self.horizon >= 2):
-            raise ValueError(f"horizon must be an integer >= 2, got {self.horizon!r}")
-        if not (_is_integer(self.degree) and self.degree in DEGREES):
-            raise ValueError(
-                f"degree must be an integer in {DEGREES[0]}..{DEGREES[-1]}, got {self.degree!r}"
-            )
+        check_integer("horizon", self.horizon, low=2)
+        check_integer("degree", self.degree, low=DEGREES[0], high=DEGREES[-1])
         if not isinstance(self.weights, RideWeights):
             raise ValueError(f"weights must be a RideWeights, got {type(self.weights).__name__}")
         if not self.weights.wk_shaping:
@@ -124,9 +112,7 @@ class MPCSettings:
                 "weights.wk_shaping must be True: the MPC's prediction model carries the W_k filter"
             )
         for name in ("force_limit", "rate_limit", "travel_limit", "slack_weight", "tol"):
-            value = getattr(self, name)
-            if not _is_positive(value):
-                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+            check_positive(name, getattr(self, name))
         for name, allowed in (
             ("qp_solver", QP_SOLVERS),
             ("mode", MODES),
@@ -138,13 +124,11 @@ class MPCSettings:
                 raise ValueError(
                     f"{name} must be one of {', '.join(map(repr, allowed))}, got {value!r}"
                 )
-        if not (_is_integer(self.max_iter) and self.max_iter >= 1):
-            raise ValueError(f"max_iter must be an integer >= 1, got {self.max_iter!r}")
-        if not isinstance(self.jit, bool):
-            raise ValueError(f"jit must be True or False, got {self.jit!r}")
+        check_integer("max_iter", self.max_iter, low=1)
+        check_bool("jit", self.jit)
         budget = self.time_budget
         named = budget is None or (isinstance(budget, str) and budget == "auto")
-        if not (named or (not isinstance(budget, str) and _is_positive(budget))):
+        if not (named or (is_number(budget) and budget > 0)):
             raise ValueError(
                 'time_budget must be None, "auto" or a finite number > 0 s, '
                 f"got {self.time_budget!r}"

@@ -3,32 +3,21 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import warnings
 from collections.abc import Sequence
 
 from controllers import design_names
 from scenarios.cli import commands
-from scenarios.cli.argument_types import integer_at_least
+from scenarios.cli.argument_types import integer_at_least, positive_number
 from scenarios.experiments.scenario_file import DEFAULT_SCENARIO
 from suspension import ENGINES, FORMULATIONS, defaults
 from suspension.hardware.conditions import REALISTIC_SAMPLE_TIME
 from suspension.truck.model import TYRE_CONTACTS
 
 
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
-    return value
-
-
 def _tolerance(text: str) -> float:
-    value = _positive(text)
+    value = positive_number(text)
     if value >= MAX_TOLERANCE:
         raise argparse.ArgumentTypeError(f"must be below {MAX_TOLERANCE:g}, got {text}")
     return value
@@ -56,11 +45,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument(
         "--speed",
-        type=_positive,
+        type=positive_number,
         default=None,
         help="forward speed in m/s (default: 30 for the paper road, else 20)",
     )
-    sim.add_argument("--t-end", type=_positive, default=20.0, help="duration in s (default 20)")
+    sim.add_argument(
+        "--t-end", type=positive_number, default=20.0, help="duration in s (default 20)"
+    )
     sim.add_argument(
         "--formulation",
         choices=sorted(FORMULATIONS),
@@ -71,7 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--atol", type=_tolerance, default=1e-5, help="absolute tolerance (1e-5)")
     sim.add_argument(
         "--dt",
-        type=_positive,
+        type=positive_number,
         default=defaults.OUTPUT_INTERVAL,
         help=f"output interval in s ({defaults.OUTPUT_INTERVAL:g})",
     )
@@ -126,9 +117,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cmp_.add_argument("--road", default=None, help="as for simulate, e.g. iso:C, paper, bump")
     cmp_.add_argument(
-        "--speed", type=_positive, default=None, help="m/s, with --road (default 20; paper 30)"
+        "--speed",
+        type=positive_number,
+        default=None,
+        help="m/s, with --road (default 20; paper 30)",
     )
-    cmp_.add_argument("--t-end", type=_positive, default=None, help="duration in s")
+    cmp_.add_argument("--t-end", type=positive_number, default=None, help="duration in s")
     cmp_.add_argument(
         "--controllers",
         default=None,
@@ -136,7 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cmp_.add_argument(
         "--sample-time",
-        type=_positive,
+        type=positive_number,
         default=None,
         help="controller sample time in s, a multiple of the "
         f"{defaults.CLOSED_LOOP_OUTPUT_INTERVAL * 1e3:g} ms output interval and, in the "
@@ -146,13 +140,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cmp_.add_argument(
         "--force-limit",
-        type=_positive,
+        type=positive_number,
         default=None,
         help=f"actuator saturation in N (default {defaults.FORCE_LIMIT:g})",
     )
     cmp_.add_argument(
         "--travel-limit",
-        type=_positive,
+        type=positive_number,
         default=None,
         help=f"suspension travel limit in m (default {defaults.TRAVEL_LIMIT:g})",
     )
@@ -181,7 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument(
         "--equal-effort",
         metavar="KN",
-        type=_positive,
+        type=positive_number,
         default=None,
         help="tune every controller with an effort weight to this actuator RMS force (kN) "
         "first, so a_w is compared at equal effort (several closed loops each)",
@@ -214,7 +208,7 @@ def build_parser() -> argparse.ArgumentParser:
     cg.add_argument("dir", metavar="DIR", help="output folder (created if missing)")
     cg.add_argument("--road", default="paper", help="road of the driver, as for simulate")
     cg.add_argument(
-        "--speed", type=_positive, default=None, help="m/s (default 30 for paper, else 20)"
+        "--speed", type=positive_number, default=None, help="m/s (default 30 for paper, else 20)"
     )
     cg.add_argument("--compile", action="store_true", help="also build DIR/truck_driver")
     _add_export_options(cg, "the generated files in DIR")

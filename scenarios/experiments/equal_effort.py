@@ -21,7 +21,7 @@ from scenarios.loop import REALISTIC, Conditions, design_and_run
 from scenarios.loop.runner import ClosedLoopResult
 from suspension import TruckModel, defaults
 from suspension.roads import Road
-from suspension.validation import check_seed
+from suspension.validation import check_positive, check_seed
 
 #: The search brackets the scale by factors of this from 1, at most MAX_BRACKET times.
 BRACKET_FACTOR = 4.0
@@ -116,13 +116,7 @@ def _check_inputs(name, target_rms, road, conditions, seed, run_options) -> str:
         raise ValueError(
             f"controller {name!r} has no effort weight to tune; choose from {', '.join(weighted)}"
         )
-    if not (
-        isinstance(target_rms, numbers.Real)
-        and not isinstance(target_rms, bool)
-        and math.isfinite(target_rms)
-        and target_rms > 0
-    ):
-        raise ValueError(f"target_rms must be a finite force > 0 N, got {target_rms!r}")
+    check_positive("target_rms", target_rms, "N")
     limit = run_options.get("force_limit")
     limit = defaults.FORCE_LIMIT if limit is None else limit
     if isinstance(limit, numbers.Real) and target_rms >= limit:

@@ -12,11 +12,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from suspension.truck.formulations import Index1
 from suspension import SimulationError, SimulationResult, TruckModel, simulate
 from suspension.plot_style import finish, new_figure, style_axes
 from suspension.roads import PaperRoad
 from suspension.tables import Table
+from suspension.truck.formulations import Index1
 
 #: Tolerances of the paper's failed index-3 DASSL run (Fig. 2).
 INDEX3_TOLERANCES = {"rtol": 1e-3, "atol": 1e-4, "atol_lambda": 1.0}

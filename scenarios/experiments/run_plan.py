@@ -9,12 +9,12 @@ same ones.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from controllers import design_names, get_design
 from scenarios.loop.runner import samples_per_period
 from suspension.roads import Road
+from suspension.validation import check_positive
 
 
 class PlanError(ValueError):
@@ -48,8 +48,10 @@ def check_run_plan(
     if repeated:
         raise PlanError("controllers", f"controllers names {repeated} more than once")
     for key, value in (("force_limit", force_limit), ("travel_limit", travel_limit)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise PlanError(key, f"{key} must be a finite number > 0, got {value!r}")
+        try:
+            check_positive(key, value)
+        except ValueError as exc:
+            raise PlanError(key, str(exc)) from None
     for name in names:
         design = get_design(name)
         period = sample_time if sample_time is not None else design.sample_time

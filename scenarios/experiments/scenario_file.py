@@ -17,19 +17,14 @@ Example (``iso-c-20.toml``)::
 
 from __future__ import annotations
 
-import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
-
+from scenarios import toml_tables as tables
 from scenarios.experiments.run_plan import PlanError, RunPlan, check_run_plan
 from suspension import defaults
 from suspension.roads import CosineBump, FlatRoad, ISO8608Road, PaperRoad, Pothole, Road
+from suspension.validation import is_number
 
 LIBRARY = Path(__file__).resolve().parents[1] / "library" / "scenarios"
 DEFAULT_SCENARIO = "iso-c-20"
@@ -147,43 +142,40 @@ class Scenario:
     @classmethod
     def from_file(cls, path: str | Path) -> Scenario:
         path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ScenarioError(f"scenario file {str(path)!r} does not exist") from None
-        except IsADirectoryError:
-            raise ScenarioError(f"scenario file {str(path)!r} is a folder") from None
-        except UnicodeDecodeError as exc:
-            raise ScenarioError(
-                f"{path.name}: not UTF-8 text (byte {exc.start}); scenario files are UTF-8 TOML"
-            ) from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"{path.name}: not valid TOML: {exc}") from None
+        data = tables.read_toml(path, "scenario", ScenarioError)
         return cls.from_dict(data, name=path.stem, source=path)
 
     @classmethod
     def from_dict(cls, data: dict, name: str = "scenario", source: Path | None = None) -> Scenario:
         """A scenario from the tables of a scenario file (every key and value checked)."""
         where = source.name if source else name
-        check_keys(data, TOP_KEYS, where, "top level")
+        tables.check_keys(data, TOP_KEYS, where, "top level", ScenarioError)
         road = road_from_table(data.get("road"), where)
         run = _run(data.get("run", {}), where)
         model = data.get("model", {})
-        check_keys(model, ("actuators",), where, "[model]")
+        tables.check_keys(model, ("actuators",), where, "[model]", ScenarioError)
         from suspension.truck.model import ELEMENTS
 
-        actuators = _names(model, "actuators", ("13", "23"), ELEMENTS, where, "model")
+        actuators = model.get("actuators", ("13", "23"))
+        actuators = tables.distinct_names(
+            actuators, "model.actuators", ELEMENTS, where, ScenarioError
+        )
         ctrl = data.get("controllers", {})
-        check_keys(ctrl, CONTROLLER_KEYS, where, "[controllers]")
+        tables.check_keys(ctrl, CONTROLLER_KEYS, where, "[controllers]", ScenarioError)
         from controllers import design_names
 
-        names = _names(ctrl, "names", cls.controllers, design_names(), where, "controllers")
+        names = ctrl.get("names", cls.controllers)
+        names = tables.distinct_names(
+            names, "controllers.names", design_names(), where, ScenarioError
+        )
         sample_time = ctrl.get("sample_time")
         if sample_time is not None:
-            sample_time = _positive(sample_time, "controllers.sample_time", where)
-        description = data.get("description", "")
-        if not isinstance(description, str):
-            raise ScenarioError(f"{where}: description must be a string, got {description!r}")
+            sample_time = tables.positive(
+                sample_time, "controllers.sample_time", where, ScenarioError
+            )
+        description = tables.string(
+            data.get("description", ""), "description", where, ScenarioError
+        )
         try:
             check_run_plan(
                 names, run["duration"], sample_time, run["force_limit"], run["travel_limit"]
@@ -216,40 +208,18 @@ def _plan_skip(duration: float, skip: float | None) -> float:
         ) from None
 
 
-def check_keys(table, allowed, where: str, what: str, error: type | None = None) -> None:
-    """Refuse a non-table or unknown keys, naming ``where`` (the file) and ``what``."""
-    error = ScenarioError if error is None else error
-    if not isinstance(table, dict):
-        raise error(f"{where}: {what} must be a table, got {table!r}")
-    unknown = sorted(set(table) - set(allowed))
-    if unknown:
-        raise error(f"{where}: unknown key(s) {unknown} in {what}; allowed are {sorted(allowed)}")
+#: The reader of each value type of a road key.
+_READERS = {float: tables.number, int: tables.integer, str: tables.string}
 
 
-def _number(value, key: str, where: str) -> float:
-    if not (
-        isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    ):
-        raise ScenarioError(f"{where}: {key} must be a finite number, got {value!r}")
-    return float(value)
-
-
-def _positive(value, key: str, where: str) -> float:
-    value = _number(value, key, where)
-    if not value > 0:
-        raise ScenarioError(f"{where}: {key} must be a finite number > 0, got {value!r}")
-    return value
-
-
-def _typed(value, kind: type, key: str, where: str):
-    """``value`` as ``kind`` (str, int or float), or an error naming the key."""
-    if kind is float:
-        return _number(value, key, where)
-    if kind is int and not (isinstance(value, int) and not isinstance(value, bool)):
-        raise ScenarioError(f"{where}: {key} must be an integer, got {value!r}")
-    if kind is str and not isinstance(value, str):
-        raise ScenarioError(f"{where}: {key} must be a string, got {value!r}")
-    return value
+def check_skip(skip, duration: float, where: str, error: type[ValueError]) -> float:
+    """``run.skip`` as a float if a number in [0, ``duration``): something is left to score."""
+    if not (is_number(skip) and 0 <= skip < duration):
+        raise error(
+            f"{where}: run.skip must be a number in [0, run.duration = "
+            f"{duration:g}) s, got {skip!r}"
+        )
+    return float(skip)
 
 
 def road_from_table(table, where: str) -> Road:
@@ -258,14 +228,13 @@ def road_from_table(table, where: str) -> Road:
         raise ScenarioError(
             f"{where}: a [road] table with a 'type' key is required (one of {sorted(ROAD_KEYS)})"
         )
-    kind = table["type"]
-    if not isinstance(kind, str) or kind not in ROAD_KEYS:
-        raise ScenarioError(f"{where}: road.type must be one of {sorted(ROAD_KEYS)}, got {kind!r}")
+    kind = tables.one_of(table["type"], "road.type", sorted(ROAD_KEYS), where, ScenarioError)
     allowed = ROAD_KEYS[kind]
     options = {k: v for k, v in table.items() if k != "type"}
-    check_keys(options, tuple(allowed), where, f"[road] of type {kind!r}")
+    tables.check_keys(options, tuple(allowed), where, f"[road] of type {kind!r}", ScenarioError)
     kwargs = {
-        allowed[k][0]: _typed(v, allowed[k][1], f"road.{k}", where) for k, v in options.items()
+        allowed[k][0]: _READERS[allowed[k][1]](v, f"road.{k}", where, ScenarioError)
+        for k, v in options.items()
     }
     try:
         return ROAD_CLASSES[kind](**kwargs)
@@ -275,73 +244,40 @@ def road_from_table(table, where: str) -> Road:
 
 def _run(table, where: str) -> dict:
     """The [run] table's values, defaults filled in, as Scenario fields."""
-    check_keys(table, tuple(RUN_KEYS), where, "[run]")
+    tables.check_keys(table, tuple(RUN_KEYS), where, "[run]", ScenarioError)
     values = {**RUN_KEYS, **table}
     for key in ("duration", "force_limit", "travel_limit"):
-        values[key] = _positive(values[key], f"run.{key}", where)
+        values[key] = tables.positive(values[key], f"run.{key}", where, ScenarioError)
     if values["duration"] > MAX_DURATION:
         raise ScenarioError(
             f"{where}: run.duration = {values['duration']:g} s is longer than "
             f"the {MAX_DURATION:g} s a run may last (its time histories at "
             f"{1 / defaults.CLOSED_LOOP_OUTPUT_INTERVAL:g} Hz must fit in memory)"
         )
-    if values["skip"] is not None:
-        values["skip"] = _number(values["skip"], "run.skip", where)
     # an explicit skip must leave something to score; the default follows the scoring rule
-    if "skip" in table and not 0 <= values["skip"] < values["duration"]:
-        raise ScenarioError(
-            f"{where}: run.skip must be in [0, run.duration = "
-            f"{values['duration']:g}) s, got {values['skip']!r}"
-        )
+    if "skip" in table:
+        values["skip"] = check_skip(table["skip"], values["duration"], where, ScenarioError)
     from suspension import FORMULATIONS
 
-    if not isinstance(values["formulation"], str) or values["formulation"] not in FORMULATIONS:
-        raise ScenarioError(
-            f"{where}: run.formulation must be one of "
-            f"{sorted(FORMULATIONS)}, got {values['formulation']!r}"
-        )
+    values["formulation"] = tables.one_of(
+        values["formulation"], "run.formulation", sorted(FORMULATIONS), where, ScenarioError
+    )
     return values
-
-
-def _names(table: dict, key: str, default, allowed, where: str, section: str) -> tuple:
-    """A list of names from ``allowed``: non-empty, no repeats, strings only."""
-    names = table.get(key, default)
-    full = f"{section}.{key}"
-    if not isinstance(names, (list, tuple)) or not all(isinstance(n, str) for n in names):
-        raise ScenarioError(
-            f"{where}: {full} must be a list of strings, e.g. "
-            f"[{', '.join(repr(a) for a in list(allowed)[:2])}], got {names!r}"
-        )
-    unknown = [n for n in names if n not in allowed]
-    if unknown or not names:
-        raise ScenarioError(f"{where}: {full} must be some of {list(allowed)}, got {list(names)}")
-    repeated = sorted({n for n in names if list(names).count(n) > 1})
-    if repeated:
-        raise ScenarioError(f"{where}: {full} names {repeated} more than once")
-    return tuple(names)
 
 
 def available() -> list[str]:
     """Names of the shipped scenarios."""
-    return sorted(p.stem for p in LIBRARY.glob("*.toml"))
+    return tables.shipped(LIBRARY)
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
     """A shipped scenario by name (e.g. ``"iso-c-20"``) or any scenario file by path."""
-    candidate = Path(name_or_path)
-    if candidate.suffix == ".toml" or candidate.exists():
-        return Scenario.from_file(candidate)
-    path = LIBRARY / f"{name_or_path}.toml"
-    if not path.exists():
-        raise ScenarioError(
-            f"unknown scenario {str(name_or_path)!r}; shipped are "
-            f"{', '.join(available())}, or give a path to a .toml file"
-        )
-    return Scenario.from_file(path)
+    data, path = tables.load_table_file(name_or_path, LIBRARY, "scenario", ScenarioError)
+    return Scenario.from_dict(data, name=path.stem, source=path)
 
 
 def scenario_tables(scenario) -> dict:
     """The tables of a scenario's file, as read (what a study's runs are built from)."""
     if scenario.source is None:
         raise ScenarioError(f"scenario {scenario.name!r} has no file to read")
-    return tomllib.loads(scenario.source.read_text(encoding="utf-8"))
+    return tables.read_toml(scenario.source, "scenario", ScenarioError)

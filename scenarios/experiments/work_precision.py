@@ -16,11 +16,11 @@ import pandas as pd
 
 from controllers import make_controller
 from scenarios.loop.runner import run_closed_loop
-from suspension.simulation.fixed_step import FixedStepEngine
 from suspension import IntegratorSettings, ISO8608Road, TruckModel, simulate
-from suspension.simulation.sundials import PlantIntegration
 from suspension.hardware.conditions import IDEAL
 from suspension.plot_style import finish, new_figure, style_axes
+from suspension.simulation.fixed_step import FixedStepEngine
+from suspension.simulation.sundials import PlantIntegration
 
 #: Output interval of the common grid the errors are taken on (s).
 GRID = 0.01

@@ -316,7 +316,8 @@ def _preview_sensor(controller: Controller, road: Road, preview: PreviewSpec | N
         if isinstance(controller.road_knowledge, MeasuredRoad):
             raise ValueError(
                 f"controller {controller.name!r} knows the road only from a preview sensor; "
-                "give run_closed_loop a preview=PreviewSpec(...)"
+                "run it under conditions that have one (REALISTIC, or "
+                "conditions.replace(preview=PreviewSpec(...)))"
             )
         return None
     return PreviewSensor(road, preview, seed)

@@ -11,12 +11,13 @@ from __future__ import annotations
 import numpy as np
 
 from controllers import DESIGNS, design_names
+from scenarios import toml_tables as tables
 from scenarios.experiments.run_plan import PlanError, check_run_plan
-from scenarios.experiments.scenario_file import Scenario, check_keys, road_from_table
+from scenarios.experiments.scenario_file import Scenario, check_skip, road_from_table
 from scenarios.loop import MODES, conditions_for
 from scenarios.study.spec import ENGINES, RUN_KEYS, SAMPLING_METHODS, Axis, StudyError
 from scenarios.study.worker import truck_parameters
-from suspension.validation import is_number as _is_number
+from suspension.validation import check_positive, is_integer, is_number
 
 _SAMPLING_KEYS = ("method", "samples", "seed")
 
@@ -25,30 +26,16 @@ def controller_names(names, where: str) -> tuple[str, ...]:
     """The study's controllers: a non-empty list of distinct known names."""
     if isinstance(names, list):  # any case, as the command line takes names
         names = [n.strip().lower() if isinstance(n, str) else n for n in names]
-    if (
-        not isinstance(names, list)
-        or not names
-        or any(n not in DESIGNS for n in names)
-        or len(set(names)) != len(names)
-    ):
-        raise StudyError(
-            f"{where}: controllers must be a list of distinct names from "
-            f"{list(design_names())}, got {names!r}"
-        )
-    return tuple(names)
+    return tables.distinct_names(names, "controllers", design_names(), where, StudyError)
 
 
 def run_table(table, scenario: Scenario, names, where: str) -> dict:
     """The [run] table, typed and checked against the scenario it overrides."""
-    check_keys(table, RUN_KEYS, where, "[run]", StudyError)
+    tables.check_keys(table, RUN_KEYS, where, "[run]", StudyError)
     run = {"engine": "fixed-step", **table}
-    if run["engine"] not in ENGINES:
-        raise StudyError(
-            f"{where}: run.engine must be one of {list(ENGINES)}, got {run['engine']!r}"
-        )
-    if run.get("mode", "realistic") not in MODES:
-        raise StudyError(f"{where}: run.mode must be one of {list(MODES)}, got {run['mode']!r}")
-    if _is_number(run.get("sample_time")):
+    tables.one_of(run["engine"], "run.engine", ENGINES, where, StudyError)
+    tables.one_of(run.get("mode", "realistic"), "run.mode", MODES, where, StudyError)
+    if is_number(run.get("sample_time")):
         try:
             conditions_for(run.get("mode", "realistic")).check_latency_fits(
                 run["sample_time"], "run.sample_time"
@@ -56,16 +43,11 @@ def run_table(table, scenario: Scenario, names, where: str) -> dict:
         except ValueError as exc:
             raise StudyError(f'{where}: {exc} (run.mode = "ideal")') from None
     for key in ("duration", "force_limit", "travel_limit", "sample_time"):
-        v = run.get(key)
-        if v is not None and not (_is_number(v) and v > 0):
-            raise StudyError(f"{where}: run.{key} must be a finite number > 0, got {v!r}")
+        if key in run:
+            tables.positive(run[key], f"run.{key}", where, StudyError)
     duration = run.get("duration", scenario.duration)
-    skip = run.get("skip")
-    if skip is not None and not (_is_number(skip) and 0 <= skip < duration):
-        raise StudyError(
-            f"{where}: run.skip must be a number in [0, run.duration = "
-            f"{duration:g}) s, got {skip!r}"
-        )
+    if "skip" in run:
+        check_skip(run["skip"], duration, where, StudyError)
     try:
         check_run_plan(
             names,
@@ -102,13 +84,7 @@ def axis_range(path: str, spec: dict, where: str, max_runs: int) -> Axis:
     """An axis given as ``{from, to}``, ``{low, high}`` or ``{low, high, n[, log]}``."""
     if set(spec) == {"from", "to"}:
         lo, hi = spec["from"], spec["to"]
-        if not (
-            isinstance(lo, int)
-            and isinstance(hi, int)
-            and not isinstance(lo, bool)
-            and not isinstance(hi, bool)
-            and lo <= hi
-        ):
+        if not (is_integer(lo) and is_integer(hi) and lo <= hi):
             raise StudyError(
                 f"{where}: axis {path!r}: from and to must be integers, from <= to, got {spec!r}"
             )
@@ -122,8 +98,8 @@ def axis_range(path: str, spec: dict, where: str, max_runs: int) -> Axis:
     lo, hi, log = spec.get("low"), spec.get("high"), spec.get("log", False)
     if not (
         keys in ({"low", "high"}, {"low", "high", "n"})
-        and _is_number(lo)
-        and _is_number(hi)
+        and is_number(lo)
+        and is_number(hi)
         and lo < hi
     ):
         raise StudyError(
@@ -137,23 +113,16 @@ def axis_range(path: str, spec: dict, where: str, max_runs: int) -> Axis:
         )
     if "n" not in spec:
         return Axis(path, (), low=float(lo), high=float(hi), log=log)
-    n = spec["n"]
-    if not (isinstance(n, int) and not isinstance(n, bool) and 2 <= n <= max_runs):
-        raise StudyError(
-            f"{where}: axis {path!r}: n must be an integer from 2 to {max_runs}, got {n!r}"
-        )
+    n = tables.integer(spec["n"], f"axis {path!r}: n", where, StudyError, low=2, high=max_runs)
     grid = np.geomspace(lo, hi, n) if log else np.linspace(lo, hi, n)
     return Axis(path, tuple(float(g) for g in grid), low=float(lo), high=float(hi))
 
 
 def sampling(table, axes, where: str) -> tuple[str, int, int]:
     """(method, samples, seed) of the [sampling] table."""
-    check_keys(table, _SAMPLING_KEYS, where, "[sampling]", StudyError)
+    tables.check_keys(table, _SAMPLING_KEYS, where, "[sampling]", StudyError)
     method = table.get("method", "grid")
-    if method not in SAMPLING_METHODS:
-        raise StudyError(
-            f"{where}: sampling.method must be one of {list(SAMPLING_METHODS)}, got {method!r}"
-        )
+    tables.one_of(method, "sampling.method", SAMPLING_METHODS, where, StudyError)
     samples, seed = table.get("samples", 0), table.get("seed", 0)
     if method == "grid":
         if "samples" in table:
@@ -167,13 +136,11 @@ def sampling(table, axes, where: str) -> tuple[str, int, int]:
                 f"{where}: a grid needs values on every axis; {open_axes} give only "
                 "a range (add n, or sample randomly)"
             )
-    elif not (isinstance(samples, int) and not isinstance(samples, bool) and samples >= 1):
-        raise StudyError(
-            f"{where}: sampling.samples must be an integer >= 1 for {method!r} "
-            f"sampling, got {samples!r}"
-        )
-    if not (isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0):
-        raise StudyError(f"{where}: sampling.seed must be an integer >= 0, got {seed!r}")
+    elif "samples" not in table:
+        raise StudyError(f"{where}: {method} sampling needs sampling.samples, an integer >= 1")
+    else:
+        samples = tables.integer(samples, "sampling.samples", where, StudyError, low=1)
+    seed = tables.integer(seed, "sampling.seed", where, StudyError, low=0)
     return method, samples, seed
 
 
@@ -197,8 +164,8 @@ def axis_values(axis: Axis, scenario: Scenario, where: str) -> None:
                 truck_parameters({axis.path: value})
             elif head in DESIGNS:
                 DESIGNS[head].weights.replace(**{tail: value})
-            elif not (_is_number(value) and value > 0):  # run.force_limit, run.travel_limit
-                raise ValueError(f"must be a finite number > 0, got {value!r}")
+            else:  # run.force_limit, run.travel_limit
+                check_positive(tail, value)
         except (ValueError, TypeError) as exc:
             message = str(exc).replace(f"{where}: ", "")
             raise StudyError(f"{where}: axis {axis.path!r} = {value!r}: {message}") from None

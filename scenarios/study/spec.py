@@ -34,17 +34,11 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from scipy.stats import qmc
-
-if sys.version_info >= (3, 11):
-    pass
-else:  # pragma: no cover
-    pass
 
 from controllers import DESIGNS
 from scenarios.experiments.scenario_file import load_scenario, scenario_tables

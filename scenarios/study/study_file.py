@@ -9,21 +9,15 @@
 from __future__ import annotations
 
 import math
-import sys
 from pathlib import Path
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - Python 3.10
-    import tomli as tomllib
 
 from controllers import DESIGNS
 from controllers.registry import WEIGHT_FIELDS
+from scenarios import toml_tables as tables
 from scenarios.experiments.scenario_file import (
     DEFAULT_SCENARIO,
     ROAD_KEYS,
     ScenarioError,
-    check_keys,
     load_scenario,
 )
 from scenarios.study import preflight as checks
@@ -42,27 +36,12 @@ from suspension import TruckParameters
 
 def available_studies() -> list[str]:
     """Names of the shipped study files."""
-    return sorted(p.stem for p in STUDY_LIBRARY.glob("*.toml"))
+    return tables.shipped(STUDY_LIBRARY)
 
 
 def load_study(name_or_path: str | Path) -> StudySpec:
     """A shipped study by name (e.g. ``"seeds-iso-c"``) or any study file by path."""
-    path = Path(name_or_path)
-    if path.suffix != ".toml" and not path.exists():
-        path = STUDY_LIBRARY / f"{name_or_path}.toml"
-        if not path.exists():
-            raise StudyError(
-                f"unknown study {str(name_or_path)!r}; shipped are "
-                f"{', '.join(available_studies())}, or give a path to a .toml file"
-            )
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise StudyError(f"study file {str(path)!r} does not exist") from None
-    except IsADirectoryError:
-        raise StudyError(f"study file {str(path)!r} is a folder") from None
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise StudyError(f"{path.name}: not a UTF-8 TOML file: {exc}") from None
+    data, path = tables.load_table_file(name_or_path, STUDY_LIBRARY, "study", StudyError)
     return study_from_dict(data, path.stem, where=path.name)
 
 
@@ -73,7 +52,7 @@ def study_from_dict(data: dict, name: str = "study", where: str = "study") -> St
     the run settings against the scenario's, every value of every axis with
     the validators the runs would use, and the study's size.
     """
-    check_keys(data, _TOP_KEYS, where, "top level", StudyError)
+    tables.check_keys(data, _TOP_KEYS, where, "top level", StudyError)
     scenario_name = data.get("scenario", DEFAULT_SCENARIO)
     if not isinstance(scenario_name, str):
         raise StudyError(
@@ -84,9 +63,7 @@ def study_from_dict(data: dict, name: str = "study", where: str = "study") -> St
         scenario = load_scenario(scenario_name)
     except ScenarioError as exc:
         raise StudyError(f"{where}: scenario: {exc}") from None
-    description = data.get("description", "")
-    if not isinstance(description, str):
-        raise StudyError(f"{where}: description must be a string, got {description!r}")
+    description = tables.string(data.get("description", ""), "description", where, StudyError)
     names = checks.controller_names(data.get("controllers", list(scenario.controllers)), where)
     run = checks.run_table(data.get("run", {}), scenario, names, where)
     axes_table = checks.axes_table(data.get("axes", {}), where)

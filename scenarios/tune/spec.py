@@ -23,23 +23,12 @@ A tune file (TOML), e.g. ``scenarios/library/tunes/lqr-iso-c.toml``::
 
 from __future__ import annotations
 
-import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
-
 from controllers import design_names, get_design
-from scenarios.experiments.scenario_file import (
-    DEFAULT_SCENARIO,
-    ScenarioError,
-    check_keys,
-    load_scenario,
-)
+from scenarios import toml_tables as tables
+from scenarios.experiments.scenario_file import DEFAULT_SCENARIO, ScenarioError, load_scenario
 from scenarios.loop import MODES
 
 #: Where the shipped tune files live.
@@ -93,21 +82,6 @@ class TuneSpec:
     description: str = ""
 
 
-def _number(value, key: str, where: str, *, positive: bool = True) -> float:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    if not ok or (positive and value <= 0) or value < 0:
-        rel = "> 0" if positive else ">= 0"
-        raise TuneError(f"{where}: {key} must be a finite number {rel}, got {value!r}")
-    return float(value)
-
-
-def _seeds(value, key: str, where: str) -> tuple[int, ...]:
-    ok = isinstance(value, list) and value and len(set(value)) == len(value)
-    if not ok or any(not isinstance(s, int) or isinstance(s, bool) or s < 0 for s in value):
-        raise TuneError(f"{where}: {key} must be a list of distinct integers >= 0, got {value!r}")
-    return tuple(value)
-
-
 def _search(table, controller: str, where: str) -> dict[str, Range]:
     if not isinstance(table, dict) or not table:
         raise TuneError(f"{where}: a [search] table with at least one weight is required")
@@ -121,8 +95,8 @@ def _search(table, controller: str, where: str) -> dict[str, Range]:
             )
         if not isinstance(spec, dict) or not {"low", "high"} <= set(spec) <= {"low", "high", "log"}:
             raise TuneError(f"{where}: search.{name} must be {{low, high[, log]}}, got {spec!r}")
-        lo = _number(spec["low"], f"search.{name}.low", where, positive=False)
-        hi = _number(spec["high"], f"search.{name}.high", where)
+        lo = tables.positive(spec["low"], f"search.{name}.low", where, TuneError, allow_zero=True)
+        hi = tables.positive(spec["high"], f"search.{name}.high", where, TuneError)
         log = spec.get("log", False)
         if not isinstance(log, bool) or lo >= hi or (log and lo <= 0):
             raise TuneError(
@@ -138,21 +112,22 @@ def _search(table, controller: str, where: str) -> dict[str, Range]:
 
 
 def _constraints(table, where: str) -> dict:
-    check_keys(table, _CONSTRAINT_KEYS, where, "[constraints]", TuneError)
+    tables.check_keys(table, _CONSTRAINT_KEYS, where, "[constraints]", TuneError)
     out = {}
     for key in ("tyre_load_increase", "travel_limit", "force_rms"):
         if key in table:
-            out[key] = _number(table[key], f"constraints.{key}", where, positive=False)
+            key_in_file = f"constraints.{key}"
+            out[key] = tables.positive(table[key], key_in_file, where, TuneError, allow_zero=True)
     if "lift_off" in table:
-        if not isinstance(table["lift_off"], bool):
-            raise TuneError(f"{where}: constraints.lift_off must be true or false")
-        out["lift_off"] = table["lift_off"]
+        out["lift_off"] = tables.boolean(
+            table["lift_off"], "constraints.lift_off", where, TuneError
+        )
     return out
 
 
 def tune_from_dict(data: dict, name: str = "tune", where: str = "tune") -> TuneSpec:
     """A :class:`TuneSpec` from the tables of a tune file, every key and value checked."""
-    check_keys(data, _TOP_KEYS, where, "top level", TuneError)
+    tables.check_keys(data, _TOP_KEYS, where, "top level", TuneError)
     scenario = data.get("scenario", DEFAULT_SCENARIO)
     try:
         load_scenario(scenario)
@@ -162,17 +137,14 @@ def tune_from_dict(data: dict, name: str = "tune", where: str = "tune") -> TuneS
     tunable = [n for n in design_names() if get_design(n).tunable]
     if isinstance(controller, str):  # any case, as the command line takes names
         controller = controller.strip().lower()
-    if controller not in tunable:
-        raise TuneError(f"{where}: controller must be one of {tunable}, got {controller!r}")
-    mode = data.get("mode", "realistic")
-    if mode not in MODES:
-        raise TuneError(f"{where}: mode must be one of {list(MODES)}, got {mode!r}")
-    trials, seed = data.get("trials", 24), data.get("seed", 0)
-    for key, value in (("trials", trials), ("seed", seed)):
-        if not isinstance(value, int) or isinstance(value, bool) or value < (key == "trials"):
-            raise TuneError(f"{where}: {key} must be an integer >= {int(key == 'trials')}")
-    train = _seeds(data.get("train_seeds", [0, 1, 2]), "train_seeds", where)
-    test = _seeds(data.get("test_seeds", [100, 101, 102, 103, 104]), "test_seeds", where)
+    tables.one_of(controller, "controller", tunable, where, TuneError)
+    mode = tables.one_of(data.get("mode", "realistic"), "mode", MODES, where, TuneError)
+    trials = tables.integer(data.get("trials", 24), "trials", where, TuneError, low=1)
+    seed = tables.integer(data.get("seed", 0), "seed", where, TuneError, low=0)
+    train = data.get("train_seeds", [0, 1, 2])
+    train = tables.distinct_integers(train, "train_seeds", where, TuneError)
+    test = data.get("test_seeds", [100, 101, 102, 103, 104])
+    test = tables.distinct_integers(test, "test_seeds", where, TuneError)
     if set(train) & set(test):
         raise TuneError(f"{where}: test_seeds must be held out: {sorted(set(train) & set(test))}")
     if trials * len(train) > MAX_RUNS:
@@ -182,29 +154,18 @@ def tune_from_dict(data: dict, name: str = "tune", where: str = "tune") -> TuneS
         scenario=scenario,
         controller=controller,
         mode=mode,
-        duration=_number(data.get("duration", 6.0), "duration", where),
+        duration=tables.positive(data.get("duration", 6.0), "duration", where, TuneError),
         train_seeds=train,
         test_seeds=test,
         trials=trials,
         seed=seed,
         search=_search(data.get("search"), controller, where),
         constraints=_constraints(data.get("constraints", {}), where),
-        description=str(data.get("description", "")),
+        description=tables.string(data.get("description", ""), "description", where, TuneError),
     )
 
 
 def load_tune(name_or_path: str | Path) -> TuneSpec:
     """A shipped tune by name (e.g. ``"lqr-iso-c"``) or any tune file by path."""
-    path = Path(name_or_path)
-    if path.suffix != ".toml" and not path.exists():
-        path = TUNE_LIBRARY / f"{name_or_path}.toml"
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (FileNotFoundError, IsADirectoryError):
-        shipped = sorted(p.stem for p in TUNE_LIBRARY.glob("*.toml"))
-        raise TuneError(
-            f"tune file {str(name_or_path)!r} does not exist; shipped are {shipped}"
-        ) from None
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise TuneError(f"{path.name}: not a UTF-8 TOML file: {exc}") from None
+    data, path = tables.load_table_file(name_or_path, TUNE_LIBRARY, "tune", TuneError)
     return tune_from_dict(data, path.stem, where=path.name)

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from suspension.validation import check_number
+from suspension.validation import check_bool, check_positive
 
 #: Default actuator force bandwidth (Hz); see the module docstring.
 ACTUATOR_BANDWIDTH = 10.0
@@ -34,10 +34,6 @@ ACTUATOR_BANDWIDTH = 10.0
 ACTUATOR_RATE_LIMIT = 1.5e6
 #: Default computational latency (s): sensing, computing and the bus.
 LATENCY = 0.01
-
-
-def _positive(name: str, value, unit: str, *, allow_none: bool = False, allow_zero=False):
-    return check_number(name, value, unit, low=0.0, open_low=not allow_zero, allow_none=allow_none)
 
 
 @dataclass(frozen=True)
@@ -59,8 +55,8 @@ class Actuator:
     rate_limit: float | None = ACTUATOR_RATE_LIMIT
 
     def __post_init__(self) -> None:
-        _positive("bandwidth_hz", self.bandwidth_hz, "Hz", allow_none=True)
-        _positive("rate_limit", self.rate_limit, "N/s", allow_none=True)
+        check_positive("bandwidth_hz", self.bandwidth_hz, "Hz", allow_none=True)
+        check_positive("rate_limit", self.rate_limit, "N/s", allow_none=True)
         if self.rate_limit is not None and self.bandwidth_hz is None:
             raise ValueError("rate_limit needs a bandwidth_hz: an ideal force source has no rate")
 
@@ -110,11 +106,8 @@ class Actuation:
     def __post_init__(self) -> None:
         if not isinstance(self.actuator, Actuator):
             raise TypeError(f"actuator must be an Actuator, got {type(self.actuator).__name__}")
-        _positive("latency", self.latency, "s", allow_zero=True)
-        if not isinstance(self.measured_latency, bool):
-            raise ValueError(
-                f"measured_latency must be True or False, got {self.measured_latency!r}"
-            )
+        check_positive("latency", self.latency, "s", allow_zero=True)
+        check_bool("measured_latency", self.measured_latency)
 
     def delay_intervals(self, dt_out: float, compute_time: float = 0.0) -> int:
         """Output intervals between a sample and its command taking effect.
@@ -123,9 +116,9 @@ class Actuation:
         ``compute_time`` the sample's measured compute time (s), >= 0, used
         (rounded up to whole intervals) only with ``measured_latency``.
         """
-        dt_out = _positive("dt_out", dt_out, "s")
+        dt_out = check_positive("dt_out", dt_out, "s")
         if self.measured_latency:
-            compute_time = _positive("compute_time", compute_time, "s", allow_zero=True)
+            compute_time = check_positive("compute_time", compute_time, "s", allow_zero=True)
             return int(math.ceil(compute_time / dt_out - 1e-9))
         n = round(self.latency / dt_out)
         if abs(n * dt_out - self.latency) > 1e-9:

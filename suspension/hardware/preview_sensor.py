@@ -20,12 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from suspension.roads import Road
-from suspension.validation import check_number, check_seed, is_number
-
-
-def _number(name: str, value: float, unit: str, low: float, *, open_low: bool = False) -> float:
-    """``value`` as a float if a finite number >= ``low`` (> with ``open_low``)."""
-    return check_number(name, value, unit, low=low, open_low=open_low)
+from suspension.validation import check_positive, check_seed, is_number
 
 
 @dataclass(frozen=True)
@@ -53,15 +48,15 @@ class PreviewSpec:
     resolution: float = 0.1
 
     def __post_init__(self) -> None:
-        _number("look_ahead", self.look_ahead, "m", 0.0)
-        _number("height_noise", self.height_noise, "m", 0.0)
-        _number("latency", self.latency, "s", 0.0)
+        check_positive("look_ahead", self.look_ahead, "m", allow_zero=True)
+        check_positive("height_noise", self.height_noise, "m", allow_zero=True)
+        check_positive("latency", self.latency, "s", allow_zero=True)
         if not (is_number(self.speed_error) and abs(self.speed_error) < 0.5):
             raise ValueError(
                 "speed_error must be a finite number with |speed_error| < 0.5 (relative "
                 f"odometry speed error, 0.01: 1 % fast), got {self.speed_error!r}"
             )
-        _number("resolution", self.resolution, "m", 0.0, open_low=True)
+        check_positive("resolution", self.resolution, "m")
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from suspension.truck.model import COORDINATES, ELEMENTS, ROAD_INPUTS
-from suspension.validation import check_number, check_seed
+from suspension.validation import check_number, check_positive, check_sample_time, check_seed
 
 #: Every name a sensor may measure: the signal catalogue's names
 #: (:func:`suspension.truck.signals.signal_names`), for a truck with an actuator at
@@ -43,10 +43,6 @@ KNOWN_SIGNALS: frozenset[str] = frozenset(
         *(f"actuator{e}" for e in ELEMENTS),
     )
 )
-
-
-def _finite(name: str, value: float, unit: str, *, positive: bool = False) -> float:
-    return check_number(name, value, unit, low=0.0 if positive else None)
 
 
 def _measurement_names(measurements, who: str) -> list[str]:
@@ -91,8 +87,10 @@ class Sensor:
                 f"Sensor.signal {self.signal!r} is no signal of the catalogue "
                 f"(suspension.truck.signals.signal_names){hint}"
             )
-        _finite(f"noise of sensor {self.signal!r}", self.noise, "(SI units)", positive=True)
-        _finite(f"bias of sensor {self.signal!r}", self.bias, "(SI units)")
+        check_positive(
+            f"noise of sensor {self.signal!r}", self.noise, "(SI units)", allow_zero=True
+        )
+        check_number(f"bias of sensor {self.signal!r}", self.bias, "(SI units)")
 
     @classmethod
     def from_density(
@@ -103,9 +101,8 @@ class Sensor:
         White noise of density ρ band-limited to the Nyquist frequency 1/(2T)
         has σ = ρ √(1/(2T)).
         """
-        _finite("density", density, "units/√Hz", positive=True)
-        if not (_finite("sample_time", sample_time, "> 0 s") > 0):
-            raise ValueError(f"sample_time must be a finite number > 0 s, got {sample_time!r}")
+        check_positive("density", density, "units/√Hz", allow_zero=True)
+        check_sample_time(sample_time)
         return cls(signal, density * math.sqrt(1.0 / (2.0 * sample_time)), bias)
 
 
@@ -168,7 +165,7 @@ class SensorSet:
         repeated = sorted({n for n in names if names.count(n) > 1})
         if repeated:
             raise ValueError(f"sensors must measure distinct signals; {repeated} more than once")
-        self.noise_scale = _finite("noise_scale", noise_scale, "", positive=True)
+        self.noise_scale = check_positive("noise_scale", noise_scale, allow_zero=True)
         self.sensors: Mapping[str, Sensor] = {s.signal: s for s in sensors}
 
     @property

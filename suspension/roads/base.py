@@ -20,12 +20,7 @@ from abc import ABC, abstractmethod
 import casadi as ca
 import numpy as np
 
-from suspension.validation import check_number
-
-
-def check_positive(name: str, value: float, unit: str, *, allow_zero: bool = False) -> float:
-    """``value`` as a float if it is a finite number > 0 (or >= 0), else a ValueError."""
-    return check_number(name, value, unit, low=0.0, open_low=not allow_zero)
+from suspension.validation import check_positive
 
 
 class Road(ABC):

@@ -6,7 +6,8 @@ import math
 
 import casadi as ca
 
-from suspension.roads.base import Road, check_positive
+from suspension.roads.base import Road
+from suspension.validation import check_positive, is_number
 
 
 class CosineBump(Road):
@@ -28,7 +29,7 @@ class CosineBump(Road):
         self, height: float = 0.05, length: float = 2.0, start: float = 10.0, speed: float = 20.0
     ) -> None:
         super().__init__(speed)
-        if not (isinstance(height, (int, float)) and math.isfinite(height) and height != 0):
+        if not (is_number(height) and height != 0):
             raise ValueError(f"height must be a finite, non-zero number of metres, got {height!r}")
         self.bump_height = float(height)
         self.length = check_positive("length", length, "m")

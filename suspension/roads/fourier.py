@@ -8,7 +8,8 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
-from suspension.roads.base import Road, check_positive
+from suspension.roads.base import Road
+from suspension.validation import check_positive
 
 
 class FourierRoad(Road):

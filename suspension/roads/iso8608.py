@@ -7,8 +7,8 @@ import math
 import casadi as ca
 import numpy as np
 
-from suspension.roads.base import Road, check_positive
-from suspension.validation import check_seed
+from suspension.roads.base import Road
+from suspension.validation import check_positive, check_seed, is_integer
 
 #: Reference spatial frequency n0 of ISO 8608 (cycles/m).
 ISO8608_N0 = 0.1
@@ -81,11 +81,7 @@ class ISO8608Road(Road):
             raise ValueError(
                 f"taper must be at most length/2 = {self.length / 2:g} m, got {taper!r}"
             )
-        if not (
-            isinstance(n_waves, (int, np.integer))
-            and not isinstance(n_waves, bool)
-            and 1 <= n_waves <= MAX_WAVES
-        ):
+        if not (is_integer(n_waves) and 1 <= n_waves <= MAX_WAVES):
             raise ValueError(
                 f"n_waves must be an integer from 1 to {MAX_WAVES} (each wave is a "
                 f"sine the integrator evaluates at every step), got {n_waves!r}"
