@@ -17,13 +17,16 @@ import control
 from timing import median_time
 from tqdm import tqdm
 
-from controllers import CONTROLLERS, LQG, LQR, HInfinity, make_controller
+from controllers import LQG, LQR, HInfinity, make_controller
 from controllers.estimation.kalman import DEFAULT_SENSORS
 from scenarios.experiments.road_names import make_road
 from scenarios.loop.runner import run_closed_loop
 from suspension import TruckModel
 from suspension.analysis.linearization import linearize
 from suspension.hardware.conditions import IDEAL
+
+#: The designs whose closed loops this benchmark times.
+LINEAR_DESIGNS = ("passive", "skyhook", "lqr", "lqr-road", "lqg", "hinf")
 
 
 def main() -> None:
@@ -59,8 +62,9 @@ def main() -> None:
 
     road = make_road(args.road, args.speed)
     runs = []
-    for name in tqdm(CONTROLLERS, desc="closed-loop runs", unit="controller"):
-        c = make_controller(name, model, conditions=IDEAL)
+    # the linear designs (the previewing ones have their own benchmark, mpc.py)
+    for name in tqdm(LINEAR_DESIGNS, desc="closed-loop runs", unit="controller"):
+        c = make_controller(name, model, road, conditions=IDEAL)
         for form in ("ggl", "state-space"):
             tic = time.perf_counter()
             run = run_closed_loop(model, road, c, args.t_end, formulation=form, conditions=IDEAL)

@@ -111,7 +111,7 @@ def check_keys(table, allowed: Collection[str], where: str, what: str, error: Er
 
 
 def number(
-    value, key: str, where: str, error: Error, *, low: float | None = None, open_low=False
+    value, key: str, where: str, error: Error, *, low: float | None = None, open_low: bool = False
 ) -> float:
     """``value`` as a float if a finite number (>= ``low``, > with ``open_low``).
 

@@ -755,16 +755,10 @@ API_CASES = [
         id="skyhook-on-engine-mount",
     ),
     pytest.param(
-        lambda: HInfShaping(rolloff=0.5),
-        ValueError,
-        "rolloff",
-        id="hinf-rolloff-below-1",
+        lambda: HInfShaping(rolloff=0.5), ValueError, "rolloff", id="hinf-rolloff-below-1"
     ),
     pytest.param(
-        lambda: HInfShaping(road_velocity=0),
-        ValueError,
-        "road_velocity",
-        id="hinf-road-velocity-0",
+        lambda: HInfShaping(road_velocity=0), ValueError, "road_velocity", id="hinf-road-velocity-0"
     ),
     pytest.param(
         lambda: HInfShaping(actuator_bandwidth_hz=INF),

@@ -307,7 +307,11 @@ def _sensor_reader(controller: Controller, sensors: SensorSet | None, seed: int)
         return None
     if not isinstance(sensors, SensorSet):
         raise TypeError(f"sensors must be a SensorSet, got {type(sensors).__name__}")
-    sensors.check(controller.measurements, f"controller {controller.name!r}")
+    try:
+        sensors.check(controller.measurements, f"controller {controller.name!r}")
+    except ValueError as exc:
+        hint = "" if controller.conditions else "; run it with conditions=IDEAL"
+        raise ValueError(f"{exc}{hint}") from None
     return sensors.reader(controller.measurements, seed)
 
 
