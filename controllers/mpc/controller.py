@@ -11,7 +11,11 @@ timed (``solve_times``) and counted in ``deadline_misses`` when it overruns
 the sample time less a margin.  That deadline is enforced by default
 (``settings.time_budget="auto"``): a late update is treated as a failed
 solve, so the truck gets the fallback's force, as a real-time controller
-would apply it when its solver overran.
+would apply it when its solver overran.  Whether an update is late is
+decided by a model of its computation (a cost per SQP step,
+``settings.deadline_clock="modelled"``), so a run is the same on an idle or
+a loaded machine; the measured times are reported beside it, and
+``deadline_clock="wall-clock"`` lets them decide, for hardware-like runs.
 """
 
 from __future__ import annotations
@@ -78,7 +82,10 @@ class MPC(Controller):
         The deadline misses are counted against: the enforced one, else the
         sample time less the margin.
     deadline_misses : int
-        Updates of this run that overran ``nominal_deadline``.
+        Updates of this run that overran ``nominal_deadline`` by the clock
+        that decides (``settings.deadline_clock``).
+    wall_clock_misses : int
+        Updates of this run whose measured time overran ``nominal_deadline``.
     design : LQRDesign
         The LQR of ``settings.weights``: terminal cost and fallback.
     fallback : StateFeedback
@@ -179,6 +186,7 @@ class MPC(Controller):
         self.iterations: list[int] = []
         self.qp_times: list[float] = []
         self.deadline_misses = 0
+        self.wall_clock_misses = 0
         self._started = False
 
     def _warm_start(self, xt: np.ndarray) -> None:
@@ -210,10 +218,17 @@ class MPC(Controller):
         now = time.perf_counter()
         self.qp_times.append(now - tic)
         self.iterations.append(iters)
-        took = now - start
+        took = self._spent(now - start, iters)
         if self.deadline is not None and took > self.deadline and reason is None:
-            reason = f"deadline: update took {took * 1e3:.1f} ms > {self.deadline * 1e3:.1f} ms"
+            how = "took" if self.settings.deadline_clock == "wall-clock" else "modelled at"
+            reason = f"deadline: update {how} {took * 1e3:.1f} ms > {self.deadline * 1e3:.1f} ms"
         return reason
+
+    def _spent(self, measured: float, steps: int) -> float:
+        """The update's time by the deciding clock: measured, or modelled from its steps."""
+        if self.settings.deadline_clock == "wall-clock":
+            return measured
+        return self.settings.modelled_time(steps)
 
     def _road_now(self, t: float) -> np.ndarray:
         if self.road_knowledge is None:
@@ -252,8 +267,10 @@ class MPC(Controller):
         self.fallback.take_in(seat_acc)
         took = time.perf_counter() - start
         self.solve_times.append(took)
-        # counted on the whole update, as timed (a solve just in time can still be late)
-        self.deadline_misses += int(took > self.nominal_deadline)
+        # counted on the whole update (a solve just in time can still be late)
+        self.wall_clock_misses += int(took > self.nominal_deadline)
+        spent = self._spent(took, self.iterations[-1])
+        self.deadline_misses += int(spent > self.nominal_deadline)
         return a
 
     def applied(self, forces) -> None:
@@ -283,4 +300,5 @@ class MPC(Controller):
             "solves": len(self.solve_times),
             "fallbacks": len(self.events),
             "deadline_misses": self.deadline_misses,
+            "wall_clock_misses": self.wall_clock_misses,
         }

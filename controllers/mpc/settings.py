@@ -33,6 +33,16 @@ FACTORY_BACKEND = "compiled"
 DEADLINE_MARGIN = 0.2
 #: Radau collocation points per sample the transcription supports.
 DEGREES = (1, 2, 3, 4)
+#: What decides whether an update met its deadline: ``"modelled"``, a model of its
+#: computation (a fixed cost plus a cost per SQP step), so a run depends only on its
+#: inputs and seed; ``"wall-clock"``, the measured time, as on the real hardware (a
+#: hardware-in-the-loop-like run, whose scores depend on the machine's load).
+DEADLINE_CLOCKS = ("modelled", "wall-clock")
+#: The modelled computation: estimator, warm start and road preview, and one SQP step
+#: of the compiled backend (N = 25, degree 2), the medians of ``benchmarks/mpc.py`` on
+#: the reference 2-core machine (s).
+UPDATE_COST = 1.0e-3
+SQP_STEP_COST = 2.6e-3
 
 
 @dataclass(frozen=True)
@@ -77,6 +87,15 @@ class MPCSettings:
         :data:`DEADLINE_MARGIN` of it.  None: nothing is enforced (the
         updates over the ``"auto"`` deadline are still counted), for runs
         that must not depend on the machine's load, such as ideal mode.
+    deadline_clock : str
+        One of :data:`DEADLINE_CLOCKS`: what decides that an update is late.
+        ``"modelled"`` (default): its modelled computation time,
+        ``update_cost + steps × sqp_step_cost``, against the budget — the same
+        run whatever the machine's load; the measured times are still timed
+        and their misses counted (``wall_clock_misses``).  ``"wall-clock"``:
+        the measured time decides, as on the truck's own computer.
+    update_cost, sqp_step_cost : float
+        The modelled computation (s, > 0): per update, and per SQP step.
     backend : str
         One of :data:`BACKENDS`.  ``"mixed"`` and ``"compiled"`` fall back to
         ``"python"``, with a one-line warning, where no C compiler exists.
@@ -99,6 +118,9 @@ class MPCSettings:
     tol: float = 1e-6
     jit: bool = False
     time_budget: float | str | None = "auto"
+    deadline_clock: str = "modelled"
+    update_cost: float = UPDATE_COST
+    sqp_step_cost: float = SQP_STEP_COST
     prediction: str = "nonlinear"
     backend: str = "python"
 
@@ -111,13 +133,22 @@ class MPCSettings:
             raise ValueError(
                 "weights.wk_shaping must be True: the MPC's prediction model carries the W_k filter"
             )
-        for name in ("force_limit", "rate_limit", "travel_limit", "slack_weight", "tol"):
+        for name in (
+            "force_limit",
+            "rate_limit",
+            "travel_limit",
+            "slack_weight",
+            "tol",
+            "update_cost",
+            "sqp_step_cost",
+        ):
             check_positive(name, getattr(self, name))
         for name, allowed in (
             ("qp_solver", QP_SOLVERS),
             ("mode", MODES),
             ("prediction", PREDICTIONS),
             ("backend", BACKENDS),
+            ("deadline_clock", DEADLINE_CLOCKS),
         ):
             value = getattr(self, name)
             if value not in allowed:
@@ -139,6 +170,10 @@ class MPCSettings:
         if self.time_budget == "auto":
             return nominal_deadline(sample_time)
         return None if self.time_budget is None else float(self.time_budget)
+
+    def modelled_time(self, steps: int) -> float:
+        """The modelled computation time (s) of an update that took ``steps`` SQP steps."""
+        return self.update_cost + steps * self.sqp_step_cost
 
     def replace(self, **changes: object) -> MPCSettings:
         """A copy with some settings changed (validated like the constructor)."""

@@ -218,8 +218,10 @@ def to_records(runs: dict[str, ClosedLoopResult]) -> list[dict]:
             "estimation_error_rms": run.estimation_error_rms,
             # null for controllers that do not time their updates
             **{f"solve_{k}_s": run.solve_times.get(k) for k in ("median", "p95", "p99", "max")},
-            # updates over the sample time less the margin, for controllers that time them
+            # updates over the sample time less the margin, for controllers that time them:
+            # by the clock that decided the run, and as measured
             "deadline_misses": run.solve_times.get("deadline_misses"),
+            "wall_clock_misses": run.solve_times.get("wall_clock_misses"),
         }
         for name, run in runs.items()
     ]

@@ -303,10 +303,8 @@ def _check_controller(model: TruckModel, controller: Controller, force_limit: fl
 
 
 def _sensor_reader(controller: Controller, sensors: SensorSet | None, seed: int):
-    if sensors is None:
+    if sensors is None:  # (Conditions has checked its type)
         return None
-    if not isinstance(sensors, SensorSet):
-        raise TypeError(f"sensors must be a SensorSet, got {type(sensors).__name__}")
     try:
         sensors.check(controller.measurements, f"controller {controller.name!r}")
     except ValueError as exc:
@@ -348,6 +346,7 @@ def run_conditions(model: TruckModel, controller: Controller, conditions: Condit
         # the MPC's: how its update ran and the deadline it was held to (None: not enforced)
         "backend": getattr(controller, "backend", None),
         "deadline_s": getattr(controller, "deadline", None),
+        "deadline_clock": getattr(getattr(controller, "settings", None), "deadline_clock", None),
     }
 
 

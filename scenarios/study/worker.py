@@ -117,11 +117,14 @@ def run_task(task: dict) -> dict:
         row.update(result.scorecard.as_dict())
         row["mode"] = result.conditions.get("mode", "")
         misses = result.solve_times.get("deadline_misses")
+        measured = result.solve_times.get("wall_clock_misses")
         row.update(
             saturated_fraction=result.saturated_fraction,
             fallback_steps=len(result.events),
-            # updates past the deadline, for controllers that time theirs (NaN: none)
+            # updates past the deadline, for controllers that time theirs (NaN: none): by the
+            # clock that decided the run (modelled by default), and as measured
             deadline_misses=math.nan if misses is None else float(misses),
+            wall_clock_misses=math.nan if measured is None else float(measured),
             solve_p99_s=result.solve_times.get("p99", math.nan),
             error="",
         )
@@ -131,6 +134,7 @@ def run_task(task: dict) -> dict:
             saturated_fraction=math.nan,
             fallback_steps=0,
             deadline_misses=math.nan,
+            wall_clock_misses=math.nan,
             solve_p99_s=math.nan,
             mode="",
             error=f"{type(exc).__name__}: {exc}"[:2000],

@@ -168,6 +168,16 @@ class SensorSet:
         self.noise_scale = check_positive("noise_scale", noise_scale, allow_zero=True)
         self.sensors: Mapping[str, Sensor] = {s.signal: s for s in sensors}
 
+    def _key(self) -> tuple:
+        return (self.noise_scale, tuple(sorted(self.sensors.items())))
+
+    def __eq__(self, other: object) -> bool:
+        """Sets of the same sensors at the same noise scale are equal (conditions compare so)."""
+        return isinstance(other, SensorSet) and self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash(self._key())
+
     @property
     def names(self) -> tuple[str, ...]:
         return tuple(self.sensors)
