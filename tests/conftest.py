@@ -1,4 +1,6 @@
+import json
 import os
+from pathlib import Path
 
 import pytest
 
@@ -7,6 +9,9 @@ from suspension.roads import PaperRoad
 
 # tests write plots to files and never need a screen
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+#: The reference numbers the tests hold the toolkit to (measured, not parsed from docs).
+DATA = Path(__file__).resolve().parent / "data"
 
 
 @pytest.fixture(scope="session")
@@ -17,3 +22,13 @@ def model() -> TruckModel:
 @pytest.fixture(scope="session")
 def paper_road() -> PaperRoad:
     return PaperRoad()
+
+
+@pytest.fixture(scope="session")
+def reference_data():
+    """``reference_data(name)``: the JSON file ``name`` of tests/data."""
+
+    def load(name: str) -> dict:
+        return json.loads((DATA / name).read_text())
+
+    return load

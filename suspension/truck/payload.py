@@ -34,7 +34,7 @@ the only place that turns a payload into :class:`~suspension.TruckParameters`:
   of the toolkit then works on it unchanged.  What this neglects is the
   rest attitude's geometry (sin, cos of the pitch angles at p*, up to
   20 mrad); :func:`exact_linearization` linearises at p* itself, and
-  ``tests/test_payload.py`` bounds the difference.
+  ``tests/suspension/truck/test_payload.py`` bounds the difference.
 
 The static deflection also eats travel: a spring sunk by x* reaches its
 limit |x*| earlier (:attr:`SunkEquilibrium.deflection` gives it).

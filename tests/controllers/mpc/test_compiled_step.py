@@ -1,0 +1,79 @@
+"""The compiled and mixed SQP steps (controllers/mpc/compiled_step.py,
+compiled_assembly.py): the Python path's forces, built once into a tmp cache.
+"""
+
+import shutil
+
+import numpy as np
+import pytest
+
+from controllers import MPC, ExactRoad, MPCSettings
+from controllers.mpc import c_library
+from scenarios.loop import IDEAL
+from scenarios.loop.runner import run_closed_loop
+from suspension.roads import CosineBump
+
+BUMP = CosineBump(height=0.08, length=3.0, start=0.3, speed=20.0)
+
+
+HAS_CC = any(shutil.which(c) for c in ("cc", "gcc", "clang"))
+
+
+# the whole step in C, HPIPM included (what make_controller uses)
+COMPILED = MPCSettings(backend="compiled", time_budget=None)
+
+
+# compiled QP assembly, the interpreted HPIPM of the default path
+MIXED = MPCSettings(backend="mixed", time_budget=None)
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory):
+    path = tmp_path_factory.mktemp("mpc-cache")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv(c_library.CACHE_ENV, str(path))
+        yield path
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not HAS_CC, reason="no C compiler")
+@pytest.mark.parametrize("settings", [COMPILED, MIXED], ids=["compiled", "mixed"])
+def test_compiled_backends_give_the_python_paths_forces_and_are_cached(model, cache, settings):
+    road = ExactRoad(BUMP, model.wheelbase)
+    builds = c_library.BUILDS["count"]
+    fast = MPC(model, road, settings)
+    assert fast.backend == settings.backend and c_library.BUILDS["count"] == builds + 1
+    assert fast.build_info.path.parent == cache and not fast.build_info.cached
+    again = MPC(model, road, settings)  # same model and settings: no compilation
+    assert again.build_info.cached and c_library.BUILDS["count"] == builds + 1
+    assert again.build_info.path == fast.build_info.path
+    slow = MPC(model, road, settings.replace(backend="python"))
+    runs = [
+        run_closed_loop(model, BUMP, c, 0.6, formulation="state-space", skip=0.0, conditions=IDEAL)
+        for c in (again, slow)
+    ]
+    a, b = (r.result.actuator_forces for r in runs)
+    assert np.max(np.abs(a)) > 1e3  # the bump is in the horizon
+    # the same Newton step and the same HPIPM (interpreted or its generated C): equal
+    # to rounding, not just to tolerance
+    assert np.max(np.abs(a - b)) < 1e-6 * np.max(np.abs(b))
+    assert not again.events and again.iterations == slow.iterations
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not HAS_CC, reason="no C compiler")
+def test_a_failed_compiled_solve_falls_back(model, cache):
+    c = MPC(model, ExactRoad(BUMP, model.wheelbase), COMPILED)
+    real = c.problem.road_parameters
+
+    def broken(knowledge, t, preview):  # a road the QP cannot be solved for
+        R = real(knowledge, t, preview)
+        return R * np.nan if 0.1 <= t < 0.16 else R
+
+    c.problem.road_parameters = broken
+    run = run_closed_loop(
+        model, BUMP, c, 0.4, formulation="state-space", skip=0.0, conditions=IDEAL
+    )
+    assert [e.action for e in c.events] == ["shifted plan"] * 3
+    assert all("compiled" in e.reason for e in c.events)
+    assert np.all(np.isfinite(run.result.actuator_forces))

@@ -1,0 +1,290 @@
+"""The registry of designs (controllers/registry.py): one entry per name, designs stamped
+with their conditions, user designs, and what make_controller refuses.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+import pytest
+from refusals import assert_refuses
+
+import controllers
+from controllers import (
+    DESIGNS,
+    Controller,
+    RideWeights,
+    design_names,
+    get_design,
+    make_controller,
+    register_design,
+    unregister_design,
+)
+from controllers.registry import ROAD_KNOWLEDGE, WEIGHT_FIELDS
+from scenarios.loop import IDEAL, REALISTIC, Conditions, design_and_run
+from suspension import ISO8608Road, TruckModel, roads
+from suspension.hardware.actuator import IDEAL_ACTUATION, Actuation
+from suspension.hardware.preview_sensor import PreviewSpec
+from suspension.hardware.sensors import Sensor, SensorSet
+
+
+class _Gain(Controller):
+    """A user's design: a force proportional to the chassis velocity above each axle."""
+
+    def __init__(self, model, gain, sample_time):
+        super().__init__(model, ["chassis_vel_rear", "chassis_vel_front"], sample_time)
+        self.gain = gain
+
+    def update(self, t, y):
+        return self.gain * np.asarray(y)
+
+
+@pytest.fixture
+def user_design():
+    def build(request):
+        return _Gain(request.model, 1e3 * request.weights.comfort, request.sample_time)
+
+    register_design("user-gain", build, weights=RideWeights(), road_knowledge="none")
+    yield "user-gain"
+    unregister_design("user-gain")
+
+
+INF, NAN = math.inf, math.nan
+
+
+@functools.cache
+def _model() -> TruckModel:
+    return TruckModel()
+
+
+def _flat() -> roads.Road:
+    return roads.FlatRoad(20.0)
+
+
+def _conditions(sensors=None, preview_m=None, actuation=None, preview=None) -> Conditions:
+    """The conditions the old realism keywords meant: ideal but for what is given.
+
+    ``preview_m`` is a preview sensor of that range (``preview`` one given
+    whole); the tyres are ``TruckModel()``'s own two-way linear ones, and
+    every design keeps its own sample time (the calls here pass 0.02 s).
+    """
+    if preview_m is not None:
+        preview = PreviewSpec(look_ahead=preview_m)
+    return Conditions(
+        sensors=sensors,
+        preview=preview,
+        actuation=IDEAL_ACTUATION if actuation is None else actuation,
+        tyre_contact="linear",
+        sample_time=None,
+    )
+
+
+def _design(name: str, **realism):
+    """``name`` designed at 0.02 s for the flat road under ``_conditions(**realism)``."""
+    conditions = _conditions(**realism)
+    return make_controller(name, _model(), _flat(), conditions=conditions, sample_time=0.02)
+
+
+_SMALL = [Sensor("seat_acc", 0.1)]
+
+
+def test_every_design_declares_what_it_needs():
+    assert design_names()[:2] == ("passive", "skyhook")
+    for name, design in DESIGNS.items():
+        assert design.name == name and design.road_knowledge in ROAD_KNOWLEDGE
+        assert set(design.tunable) <= set(WEIGHT_FIELDS)
+        assert (design.weights is None) == (not design.tunable) or name.startswith("mpc")
+        if design.nominal_of is not None:
+            base = DESIGNS[design.nominal_of]
+            assert (design.weights, design.sample_time) == (base.weights, base.sample_time)
+    # the previewing designs are the ones that read the road ahead; lqr-road reads it now
+    previewing = {n for n, d in DESIGNS.items() if d.road_knowledge == "preview"}
+    assert previewing == {
+        "lq-preview",
+        "mpc",
+        "mpc-no-preview",
+        "linear-mpc",
+        "mpc-nominal",
+        "lq-preview-nominal",
+    }
+    assert get_design("lqr-road").road_knowledge == "present"
+
+
+def test_names_are_case_blind_and_unknown_ones_are_listed():
+    assert get_design(" LQG ") is DESIGNS["lqg"]
+    with pytest.raises(ValueError, match="unknown controller 'pid'; choose from passive"):
+        get_design("pid")
+
+
+def test_a_design_is_stamped_with_its_name_and_conditions(model):
+    road = ISO8608Road("C", speed=20.0)
+    for conditions in (REALISTIC, IDEAL):
+        c = make_controller("LQR-road", model, road, conditions=conditions)
+        assert c.name == "lqr-road" and c.conditions is conditions
+    # realistic by default; the ideal loop is asked for by name
+    assert make_controller("passive", model).conditions is REALISTIC
+    assert make_controller("passive", model).sample_time == REALISTIC.sample_time
+    assert make_controller("mpc", model, road, conditions=IDEAL).sample_time == 0.02
+    assert make_controller("lqr", model, conditions=IDEAL).sample_time == 0.01
+
+
+def test_a_user_design_runs_like_a_built_in(model, user_design):
+    road = ISO8608Road("C", speed=20.0, length=200.0)
+    assert user_design in design_names()
+    soft, stiff = (
+        design_and_run(
+            user_design,
+            model,
+            road,
+            2.0,
+            IDEAL,
+            weights=RideWeights(comfort=c),
+            engine="fixed-step",
+        )
+        for c in (1.0, 5.0)
+    )
+    assert soft.controller == user_design
+    assert stiff.scorecard.actuator_rms > soft.scorecard.actuator_rms > 0
+
+
+@pytest.mark.parametrize(
+    ("changes", "fragment"),
+    [
+        ({"road_knowledge": "psychic"}, "road_knowledge must be one of"),
+        ({"tunable": ("comfort",)}, "are not weights it takes"),
+        ({"nominal_of": "nope"}, "nominal_of 'nope' is not a design"),
+        ({"sample_time": 0.0}, "sample_time must be a finite number > 0 s"),
+    ],
+)
+def test_a_bad_registration_is_refused_naming_the_field(changes, fragment):
+    with pytest.raises(ValueError, match=fragment):
+        register_design("bad-design", lambda r: None, **changes)
+    assert "bad-design" not in DESIGNS
+
+
+def test_a_taken_name_is_refused_unless_replaced(user_design):
+    with pytest.raises(ValueError, match="registered already"):
+        register_design(user_design, lambda r: None)
+    with pytest.raises(KeyError, match="no design 'nope'"):
+        unregister_design("nope")
+
+
+def test_a_design_that_builds_no_controller_is_refused(model):
+    register_design("not-a-controller", lambda r: object())
+    try:
+        with pytest.raises(TypeError, match="built a object, not a Controller"):
+            make_controller("not-a-controller", model)
+    finally:
+        unregister_design("not-a-controller")
+
+
+def test_weights_for_a_design_without_any_are_refused(model):
+    with pytest.raises(ValueError, match="'passive' has no ride-cost weights"):
+        make_controller("passive", model, weights=RideWeights())
+
+
+def test_an_unknown_controller_is_refused(model):
+    with pytest.raises(ValueError, match="unknown controller"):
+        make_controller("pid", model, conditions=IDEAL)
+
+
+def test_make_controller_refuses_an_actuation_of_the_wrong_type():
+    with pytest.raises(TypeError, match="actuation"):
+        _design("lqr", actuation="ideal")
+
+
+def test_make_controller_refuses_conditions_of_the_wrong_type():
+    with pytest.raises(TypeError, match="conditions"):
+        make_controller("lqr", _model(), _flat(), conditions="ideal", sample_time=0.02)
+
+
+@pytest.mark.parametrize("preview_m", [-1.0, NAN, True, "10"], ids=["neg", "nan", "bool", "str"])
+def test_make_controller_names_preview_m(preview_m):
+    # the range is PreviewSpec's look_ahead now (make_controller's preview_m is gone)
+    with pytest.raises(ValueError, match="look_ahead"):
+        _design("mpc", preview_m=preview_m)
+
+
+def test_make_controller_names_itself_when_a_sensor_is_missing():
+    with pytest.raises(ValueError, match="controller 'lqr'"):
+        _design("lqr", sensors=SensorSet(_SMALL))
+
+
+@pytest.mark.parametrize("name", ["lqr", "mpc"])
+def test_exact_sensors_can_design_the_estimating_controllers(name):
+    exact = SensorSet(noise_scale=0.0)
+    _design(name, sensors=exact, preview_m=10.0)
+
+
+API_CASES = [
+    pytest.param(
+        lambda: controllers.make_controller("pid", _model(), conditions=IDEAL),
+        ValueError,
+        "pid",
+        id="make-controller-pid",
+    ),
+    pytest.param(
+        lambda: controllers.make_controller("lqr", _model(), sample_time=0, conditions=IDEAL),
+        ValueError,
+        "sample_time",
+        id="make-controller-sample-time-0",
+    ),
+    pytest.param(
+        lambda: controllers.make_controller(
+            "passive", _model(), sample_time=-1.0, conditions=IDEAL
+        ),
+        ValueError,
+        "sample_time",
+        id="make-controller-sample-time-negative",
+    ),
+]
+
+
+@pytest.mark.parametrize("call, error, fragments", API_CASES)
+def test_api_refuses_bad_input(call, error, fragments):
+    _model()  # built outside the timing
+    assert_refuses(call, error, fragments)
+
+
+REALISM_CASES = [
+    # controllers under realism
+    pytest.param(
+        lambda: _design("lqr", sensors=SensorSet(_SMALL)),
+        ValueError,
+        ("x13", "no sensor measures", "['seat_acc']"),
+        id="lqr-reads-what-the-sensor-set-lacks",
+    ),
+    pytest.param(
+        lambda: _design("mpc", sensors=SensorSet(_SMALL), preview_m=10.0),
+        ValueError,
+        ("cabin_acc", "no sensor measures"),
+        id="mpc-ekf-reads-what-the-sensor-set-lacks",
+    ),
+    pytest.param(
+        # refused by the Conditions now, which take the sensors
+        lambda: _design("lqr", sensors=_SMALL),
+        TypeError,
+        "SensorSet",
+        id="sensors-a-list",
+    ),
+    pytest.param(
+        lambda: _design("mpc", actuation=Actuation(latency=0.02)),
+        ValueError,
+        ("latency", "sample_time = 0.02"),
+        id="mpc-latency-equal-to-the-sample-time",
+    ),
+    pytest.param(
+        lambda: _design("lqr", sensors=SensorSet(), actuation=Actuation(latency=0.03)),
+        ValueError,
+        ("latency", "sample_time = 0.02"),
+        id="kalman-latency-beyond-the-sample-time",
+    ),
+]
+
+
+@pytest.mark.parametrize("call, error, fragments", REALISM_CASES)
+def test_api_refuses_bad_realism_input(call, error, fragments):
+    _model()  # built outside the timing
+    assert_refuses(call, error, fragments)

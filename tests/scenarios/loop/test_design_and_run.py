@@ -1,0 +1,58 @@
+"""Design and run in one (scenarios/loop/design_and_run.py): the study's worker and
+compare go through it and agree run by run.
+"""
+
+import numpy as np
+import pytest
+
+from controllers import design_names
+from scenarios.experiments.compare import compare
+from scenarios.loop import IDEAL, REALISTIC
+from scenarios.study import Study, study_from_dict
+from suspension import ISO8608Road, TruckModel
+
+#: Duration of each run of the study-against-compare check (s).
+DURATION = 3.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["ideal", "realistic"])
+def test_a_study_of_every_design_equals_compare_run_by_run(mode, tmp_path):
+    """The study's worker and compare design and run through the one function."""
+    names = list(design_names())
+    spec = study_from_dict(
+        {
+            "scenario": "iso-c-20",
+            "controllers": names,
+            "run": {"duration": DURATION, "mode": mode},
+            "axes": {"road.seed": [0, 1]},
+        },
+        "every-design",
+    )
+    results = Study(spec, tmp_path / "study").run(executor="serial", progress=False).results
+    assert (results["error"] == "").all(), results.loc[results["error"] != "", "error"].tolist()
+    conditions = REALISTIC if mode == "realistic" else IDEAL
+    compared = 0
+    for seed in (0, 1):
+        road = ISO8608Road("C", speed=20.0, seed=seed)
+        runs = compare(
+            road,
+            names,
+            DURATION,
+            model=TruckModel(),
+            conditions=conditions,
+            seed=seed,
+            progress=False,
+            engine="fixed-step",
+        )
+        for name, run in runs.items():
+            row = results[(results["controller"] == name) & (results["road.seed"] == seed)]
+            late = (run.solve_times.get("deadline_misses") or 0) + np.nan_to_num(
+                row["deadline_misses"].iloc[0]
+            )
+            if mode == "realistic" and late:  # an enforced wall-clock deadline: load, not logic
+                continue
+            assert row["a_w"].iloc[0] == pytest.approx(run.scorecard.a_w, rel=1e-9), name
+            compared += 1
+    # every run of the ideal loop; the realistic MPCs may miss a deadline on a busy machine
+    assert compared >= (len(names) * 2 if mode == "ideal" else len(names))

@@ -1,0 +1,174 @@
+"""Running a study (scenarios/study/runner.py): rows that are the closed loops they
+describe, Dask against serial, failed runs kept, a resume after Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from controllers import make_controller
+from scenarios.loop import REALISTIC, run_closed_loop
+from scenarios.study import Study, load_study, study_from_dict
+from suspension import ISO8608Road, TruckModel
+
+TINY = {
+    "scenario": "iso-c-20",
+    "controllers": ["passive", "lqr"],
+    "run": {"duration": 2.0},
+    "axes": {"road.seed": {"from": 0, "to": 2}},
+}
+
+
+@pytest.fixture(scope="module")
+def tiny_serial(tmp_path_factory):
+    return Study(study_from_dict(TINY, "tiny"), tmp_path_factory.mktemp("serial")).run(
+        executor="serial", progress=False
+    )
+
+
+_HEAD = 'scenario = "iso-c-20"\ncontrollers = ["passive"]\n'
+
+
+def _study(
+    axes: str = '"road.seed" = [0]',
+    run: str | None = "duration = 1.0",
+    sampling: str | None = None,
+    head: str = _HEAD,
+) -> str:
+    """A tiny study file: ``head``, then [run], [axes] and [sampling] with these lines."""
+    text = head
+    if run is not None:
+        text += f"[run]\n{run}\n"
+    if axes is not None:
+        text += f"[axes]\n{axes}\n"
+    if sampling is not None:
+        text += f"[sampling]\n{sampling}\n"
+    return text
+
+
+def _write(tmp_path, contents) -> object:
+    path = tmp_path / "bad.toml"
+    if isinstance(contents, bytes):
+        path.write_bytes(contents)
+    else:
+        path.write_text(contents.replace("{tmp}", str(tmp_path)), encoding="utf-8")
+    return path
+
+
+_HEAVY = _study(axes='"truck.load_mass" = [11515.0, 1e9]')  # 1e9 kg: the integration diverges
+
+
+@pytest.mark.slow
+def test_study_rows_are_the_closed_loops_they_describe(tiny_serial):
+    res = tiny_serial.results
+    assert len(res) == 6 and (res["error"] == "").all()
+    # the seed-1 LQR row is the run one would make by hand (paired: same road for both),
+    # realistic by default: noise seeded by the road's seed
+    model, road = TruckModel(), ISO8608Road("C", speed=20.0, seed=1)
+    lqr = make_controller("lqr", model, road, conditions=REALISTIC)
+    by_hand = run_closed_loop(
+        model, road, lqr, 2.0, seed=1, engine="fixed-step", conditions=REALISTIC
+    ).scorecard
+    row = res[(res["controller"] == "lqr") & (res["road.seed"] == 1)].iloc[0]
+    assert row["a_w"] == pytest.approx(by_hand.a_w, rel=1e-9)
+    assert res.groupby("road.seed")["a_w"].nunique().min() == 2  # two controllers per road
+    assert res[res["controller"] == "passive"]["a_w"].nunique() == 3  # three roads
+    # only controllers that time their updates against a deadline report misses
+    assert res["deadline_misses"].isna().all()
+
+
+@pytest.mark.slow
+def test_an_mpc_row_reports_its_deadline_misses_and_p99(tmp_path):
+    spec = {**TINY, "controllers": ["mpc"], "run": {"duration": 0.6}, "axes": {"road.seed": [0]}}
+    res = Study(study_from_dict(spec, "mpc"), tmp_path).run(executor="serial", progress=False)
+    (row,) = res.results.to_dict("records")
+    assert row["error"] == "" and row["deadline_misses"] >= 0
+    assert 0 < row["solve_p99_s"] < 1.0  # seconds, of the whole update
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_gives_the_serial_results(tmp_path, tiny_serial):
+    from distributed import Client, LocalCluster
+
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        assert len(client.scheduler_info()["workers"]) == 2
+        done = Study(study_from_dict(TINY, "tiny"), tmp_path).run(client=client, progress=False)
+    assert done.workers == 2
+    cols = ["key", "controller", "road.seed", "a_w", "tyre_load_rms_rear", "actuator_rms"]
+    pd.testing.assert_frame_equal(done.results[cols], tiny_serial.results[cols])
+
+
+def test_a_failing_run_is_recorded_and_the_study_goes_on(tmp_path):
+    # a load of 10⁶ t passes every check but makes the integration diverge
+    spec = study_from_dict(
+        {**TINY, "axes": {"truck.load_mass": [11515.0, 1e9]}, "controllers": ["passive"]}, "failing"
+    )
+    done = Study(spec, tmp_path).run(executor="serial", progress=False)
+    assert done.failed == 1 and len(done.results) == 2
+    bad = done.results[done.results["error"] != ""].iloc[0]
+    assert "SimulationError" in bad["error"] and np.isnan(bad["a_w"])
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(os.name != "posix", reason="SIGINT delivery is POSIX")
+def test_a_study_resumed_after_ctrl_c_equals_an_uninterrupted_one(tmp_path, tiny_serial):
+    spec = tmp_path / "tiny.toml"
+    spec.write_text(
+        'scenario = "iso-c-20"\ncontrollers = ["passive", "lqr"]\n'
+        '[run]\nduration = 2.0\n[axes]\n"road.seed" = { from = 0, to = 2 }\n'
+    )
+    out = tmp_path / "study"
+    cmd = [
+        sys.executable,
+        "-m",
+        "scenarios.cli",
+        "study",
+        str(spec),
+        "--out",
+        str(out),
+        "--executor",
+        "serial",
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(list((out / "runs").glob("*.parquet"))) < 2:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    kept = len(list((out / "runs").glob("*.parquet")))
+    assert proc.returncode == 130, err
+    assert "interrupted:" in err and "Traceback" not in err and 2 <= kept < 6
+    again = subprocess.run(
+        cmd + ["--json"], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert again.returncode == 0, again.stderr
+    resumed = pd.read_parquet(out / "results.parquet")
+    cols = ["key", "controller", "road.seed", "a_w", "tyre_load_rms_front", "actuator_rms"]
+    pd.testing.assert_frame_equal(resumed[cols], tiny_serial.results[cols])
+    assert f'"skipped": {kept}' in again.stdout
+
+
+def test_a_run_that_diverges_is_a_failed_row_and_the_study_goes_on(tmp_path):
+    spec = load_study(_write(tmp_path, _HEAVY))
+    done = Study(spec, tmp_path / "out").run(executor="serial", progress=False)
+    assert len(done.results) == 2 and done.failed == 1
+    bad = done.results[done.results["error"] != ""].iloc[0]
+    assert bad["truck.load_mass"] == 1e9
+    assert "SimulationError" in bad["error"] and "not finite" in bad["error"], bad["error"]
+    assert math.isnan(bad["a_w"])
+    good = done.results[done.results["error"] == ""].iloc[0]
+    assert math.isfinite(good["a_w"])

@@ -1,0 +1,74 @@
+"""A study's statistics (scenarios/study/summary.py): paired differences and intervals."""
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from scenarios.study import summarize
+from scenarios.study.summary import interval
+
+
+def test_paired_differences_and_intervals():
+    x = np.array([0.30, 0.22, 0.26, 0.35, 0.28])
+    _, sd, lo, hi, n = interval(x)
+    want = stats.t.interval(0.95, n - 1, loc=x.mean(), scale=stats.sem(x))
+    assert (lo, hi) == pytest.approx(want) and sd == pytest.approx(x.std(ddof=1))
+    # B is A less a constant at every point: the paired interval collapses on it,
+    # while the unpaired spread of either is large
+    rows = [
+        {
+            "road.seed": i,
+            "controller": c,
+            "error": "",
+            "a_w": v - (0.05 if c == "B" else 0),
+            **{
+                m: 1.0
+                for m in (
+                    "tyre_load_rms_rear",
+                    "tyre_load_rms_front",
+                    "travel_peak_rear",
+                    "travel_peak_front",
+                    "actuator_rms",
+                )
+            },
+        }
+        for i, v in enumerate(x)
+        for c in ("A", "B")
+    ]
+    s = summarize(pd.DataFrame(rows), reference="A")
+    b = s[(s["controller"] == "B") & (s["metric"] == "a_w")].iloc[0]
+    assert b["diff_mean"] == pytest.approx(-0.05)
+    assert b["diff_ci_high"] - b["diff_ci_low"] < 1e-9 < b["ci_high"] - b["ci_low"]
+
+
+def test_a_run_repeated_across_another_design_s_weights_counts_once():
+    # passive does not use lqr.comfort: its three roads ran at each of two comfort values
+    rows = []
+    for comfort in (1.0, 10.0):
+        for seed, base in enumerate((0.30, 0.22, 0.26)):
+            for c, a_w in (("passive", base), ("lqr", base * (0.8 if comfort == 1.0 else 0.6))):
+                rows.append(
+                    {
+                        "road.seed": seed,
+                        "lqr.comfort": comfort,
+                        "controller": c,
+                        "error": "",
+                        "a_w": a_w,
+                        **{
+                            m: 1.0
+                            for m in (
+                                "tyre_load_rms_rear",
+                                "tyre_load_rms_front",
+                                "travel_peak_rear",
+                                "travel_peak_front",
+                                "actuator_rms",
+                            )
+                        },
+                    }
+                )
+    s = summarize(pd.DataFrame(rows))
+    passive = s[(s["controller"] == "passive") & (s["metric"] == "a_w")].iloc[0]
+    assert passive["n"] == 3  # three distinct roads, not six rows
+    lqr = s[(s["controller"] == "lqr") & (s["metric"] == "a_w")].iloc[0]
+    assert lqr["n"] == 6 and lqr["ref_mean"] == pytest.approx(0.26)

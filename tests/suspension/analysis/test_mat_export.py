@@ -1,0 +1,84 @@
+"""The .mat export (suspension/analysis/mat_export.py): a round trip, Octave, and paths
+checked before anything is written.
+"""
+
+from __future__ import annotations
+
+import functools
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from refusals import assert_refuses, make_paths
+
+import suspension
+from suspension.analysis.linearization import linearize
+from suspension.analysis.mat_export import export_mat, load_mat
+
+
+@pytest.fixture(scope="module")
+def sys(model):
+    return linearize(model)
+
+
+@functools.cache
+def _model() -> suspension.TruckModel:
+    return suspension.TruckModel()
+
+
+@functools.cache
+def _linear_sys():
+    return suspension.linearize(_model())
+
+
+def test_mat_export_round_trip(model, sys, tmp_path):
+    path = export_mat(tmp_path / "truck_linear.mat", sys, model)
+    data = load_mat(path)
+    for key in ("A", "B", "C", "D"):
+        assert np.array_equal(data[key], np.asarray(getattr(sys, key)))
+    assert data["state_names"] == sys.state_labels
+    assert data["input_names"] == sys.input_labels
+    assert data["output_names"] == sys.output_labels
+    assert data["actuators"] == ["F13", "F23"]
+    assert data["equilibrium"]["lambda"] == model.equilibrium.lam
+    assert data["equilibrium"]["Feq"]["F37"] == model.equilibrium.Feq["37"]
+    assert data["parameters"]["m7"] == model.parameters.m7
+    assert data["parameter_units"]["m7"] == "kg" and data["output_units"][0] == "m/s^2"
+    with pytest.raises(ValueError, match=r"\.mat"):
+        export_mat(tmp_path / "truck.txt", sys, model)
+
+
+@pytest.mark.skipif(shutil.which("octave") is None, reason="Octave is not installed")
+def test_octave_loads_the_export(model, sys, tmp_path):
+    path = export_mat(tmp_path / "truck_linear.mat", sys, model)
+    script = (
+        f"load('{path}'); printf('%d %d %s %s %.4f\\n', size(A, 1), size(B, 2), "
+        "state_names{1}, output_names{1}, equilibrium.lambda);"
+    )
+    out = subprocess.run(
+        ["octave", "--no-gui", "--quiet", "--eval", script],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    ).stdout.split()
+    assert out[:4] == ["20", "6", "p1", "seat_acc"]
+    assert float(out[4]) == pytest.approx(model.equilibrium.lam)
+
+
+@pytest.mark.parametrize(
+    "name, fragment",
+    [
+        ("nowhere/model.mat", "nowhere"),
+        ("model.txt", ".mat"),
+        ("folder.mat", "folder.mat"),
+        ("a_file/model.mat", "a_file"),
+    ],
+    ids=["missing-folder", "wrong-suffix", "is-a-folder", "parent-is-a-file"],
+)
+def test_export_mat_checks_the_path_before_writing(name, fragment, tmp_path):
+    make_paths(tmp_path)
+    before = sorted(p.name for p in tmp_path.rglob("*"))
+    export = lambda: suspension.export_mat(tmp_path / name, _linear_sys(), _model())
+    assert_refuses(export, ValueError, (fragment, str(tmp_path / name)))
+    assert sorted(p.name for p in tmp_path.rglob("*")) == before
