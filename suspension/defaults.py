@@ -27,6 +27,11 @@ CLOSED_LOOP_OUTPUT_INTERVAL = 0.002
 MAX_OUTPUT_POINTS = 5_000_000
 #: Plant formulation of closed-loop runs.
 CLOSED_LOOP_FORMULATION = "ggl"
+#: A loop at the force limit in more than this share of its samples is held by the
+#: saturation, not by its design: it is reported infeasible, never scored.
+MAX_SATURATED_FRACTION = 0.05
+#: A peak suspension travel beyond this many travel limits is no truck's: the loop diverged.
+DIVERGED_TRAVEL_FACTOR = 3.0
 #: Tolerances of closed-loop runs.
 CLOSED_LOOP_RTOL = 1e-5
 CLOSED_LOOP_ATOL = 1e-7

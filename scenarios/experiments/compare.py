@@ -135,6 +135,8 @@ def _at_effort(name, target, road, t_end, model, conditions, seed, guard, run_op
 
 #: A weighted acceleration below this (m/s²) is numerical noise: no relative change of it.
 NOISE_A_W = 1e-6
+#: What the table shows instead of an a_w change for an infeasible run.
+INFEASIBLE = "infeasible"
 #: Mark of a value beyond its limit in the table.
 BEYOND_LIMIT = " !"
 
@@ -165,7 +167,10 @@ def scorecard_table(runs: dict[str, ClosedLoopResult], reference: str | None = "
             beyond = k.startswith("travel_peak") and sc[k] > sc["travel_limit"]
             value = round(sc[k] * s, 9) + 0.0  # no "-0.00" for a rounding-level negative
             row.append(format(value, f) + (BEYOND_LIMIT if beyond else ""))
-        row.append(relative_change(sc["a_w"], ref.scorecard.a_w) if ref else "")
+        if run.infeasible:  # no performance figure: the flag, never a percentage
+            row.append(INFEASIBLE)
+        else:
+            row.append(relative_change(sc["a_w"], ref.scorecard.a_w) if ref else "")
         row.append(
             f"{100 * sc['lift_off_fraction']:.1f} %" + BEYOND_LIMIT if sc["lift_off"] else "no"
         )
@@ -188,6 +193,8 @@ def warnings_for(runs: dict[str, ClosedLoopResult]) -> list[str]:
             sc.travel_limit,
         )
         out += [f"{name}: {line}" for line in lines]
+        if run.infeasible:
+            out.append(f"{name}: infeasible, {run.infeasible}: no performance figure")
         if run.conditions.get("effort_reached") is False:
             target = run.conditions["effort_target_n"]
             out.append(
@@ -216,6 +223,8 @@ def to_records(runs: dict[str, ClosedLoopResult]) -> list[dict]:
             "skip_s": run.skip,
             **run.conditions,
             "estimation_error_rms": run.estimation_error_rms,
+            # why the run is no performance figure (null: it is one)
+            "infeasible": run.infeasible,
             # null for controllers that do not time their updates
             **{f"solve_{k}_s": run.solve_times.get(k) for k in ("median", "p95", "p99", "max")},
             # updates over the sample time less the margin, for controllers that time them:

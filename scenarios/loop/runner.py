@@ -40,6 +40,7 @@ class ClosedLoopResult:
     skip: float = 0.0  # seconds left out of the scores
     conditions: dict = field(default_factory=dict)  # mode, latency, actuator, sensors, preview
     estimation_error_rms: dict | None = None  # state -> RMS of estimate − truth over the scores
+    infeasible: str | None = None  # why the run is no performance figure (None: it is one)
 
 
 def samples_per_period(
@@ -273,10 +274,11 @@ def run_closed_loop(
     start = time.perf_counter()
     res, saturated = _run_engine(sim.engine, grid, hold, controller, loop, force_limit, actuation)
     wall = time.perf_counter() - start
+    card = scorecard(res, travel_limit, skip)
     return ClosedLoopResult(
         controller.name,
         res,
-        scorecard(res, travel_limit, skip),
+        card,
         saturated,
         loop.time,
         wall,
@@ -285,7 +287,33 @@ def run_closed_loop(
         skip,
         run_conditions(model, controller, conditions),
         loop.estimation_error_rms(),
+        infeasibility(card, saturated),
     )
+
+
+def infeasibility(card: RideScorecard, saturated_fraction: float) -> str | None:
+    """Why a run's scores are no performance figure, or None when they are one.
+
+    A loop that diverged (a score not finite, or a travel beyond
+    :data:`~suspension.defaults.DIVERGED_TRAVEL_FACTOR` travel limits) or that
+    is held only by the saturation (at the force limit in more than
+    :data:`~suspension.defaults.MAX_SATURATED_FRACTION` of its samples) is
+    infeasible: its a_w says nothing of the design.
+    """
+    travel = max(card.travel_peak_rear, card.travel_peak_front)
+    if not all(np.isfinite(v) for v in (card.a_w, travel, card.actuator_rms)):
+        return "diverged: a score is not finite"
+    if travel > defaults.DIVERGED_TRAVEL_FACTOR * card.travel_limit:
+        return (
+            f"diverged: {1e3 * travel:.0f} mm of travel, beyond "
+            f"{defaults.DIVERGED_TRAVEL_FACTOR:g} x the {1e3 * card.travel_limit:.0f} mm limit"
+        )
+    if saturated_fraction > defaults.MAX_SATURATED_FRACTION:
+        return (
+            f"held by the saturation: at the force limit in {100 * saturated_fraction:.1f} % "
+            f"of the samples (more than {100 * defaults.MAX_SATURATED_FRACTION:g} %)"
+        )
+    return None
 
 
 def _check_controller(model: TruckModel, controller: Controller, force_limit: float) -> None:

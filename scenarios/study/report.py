@@ -42,7 +42,10 @@ def summary_table(summary: pd.DataFrame, reference: str = "passive") -> Table:
             cells.append(_mean_ci(by.loc[m]))
         a = by.loc["a_w"]
         rel = a.get("rel_mean", np.nan)
-        if name != reference and np.isfinite(rel):
+        flagged = int(a.get("infeasible_runs", 0) or 0)
+        if flagged:  # no performance figure: the flag, never a percentage
+            cells.append(f"infeasible in {flagged} of {int(a['n'])} runs")
+        elif name != reference and np.isfinite(rel):
             lo, hi = (100 * a[k] / a["ref_mean"] for k in ("diff_ci_low", "diff_ci_high"))
             cells.append(f"{rel:+.1f} % [{lo:+.1f}, {hi:+.1f}]")
         else:

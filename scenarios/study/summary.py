@@ -37,6 +37,7 @@ SUMMARY_COLUMNS = (
     "diff_ci_high",
     "ref_mean",
     "rel_mean",
+    "infeasible_runs",
 )
 
 
@@ -72,7 +73,9 @@ def summarize(
 
     Columns: n, mean, std, ci_low, ci_high, and — against ``reference`` at
     the same points — diff_mean, diff_ci_low, diff_ci_high (absolute) and
-    rel_mean (the mean difference over the reference's mean, per cent).
+    rel_mean (the mean difference over the reference's mean, per cent);
+    infeasible_runs, how many of the runs diverged or were held by the
+    saturation (their scores are no performance figure).
     """
     ok = results[results["error"] == ""] if "error" in results else results
     if ok.empty:  # every run failed: nothing to summarise
@@ -90,6 +93,7 @@ def summarize(
             runs = runs.drop_duplicates(subset=mine)
             common = [a for a in mine if a in ref_axes]
             paired = runs.merge(ref, on=common, suffixes=("", "_ref")) if len(ref) else None
+            flagged = int((runs["infeasible"] != "").sum()) if "infeasible" in runs else 0
             for metric in METRICS:
                 mean, sd, lo, hi, n = interval(runs[metric])
                 row = {
@@ -100,6 +104,7 @@ def summarize(
                     "std": sd,
                     "ci_low": lo,
                     "ci_high": hi,
+                    "infeasible_runs": flagged,
                 }
                 if by is not None:
                     row = {by: value, **row}

@@ -125,6 +125,7 @@ def run_task(task: dict) -> dict:
             # clock that decided the run (modelled by default), and as measured
             deadline_misses=math.nan if misses is None else float(misses),
             wall_clock_misses=math.nan if measured is None else float(measured),
+            infeasible=result.infeasible or "",
             solve_p99_s=result.solve_times.get("p99", math.nan),
             error="",
         )
@@ -135,6 +136,7 @@ def run_task(task: dict) -> dict:
             fallback_steps=0,
             deadline_misses=math.nan,
             wall_clock_misses=math.nan,
+            infeasible="",
             solve_p99_s=math.nan,
             mode="",
             error=f"{type(exc).__name__}: {exc}"[:2000],

@@ -37,6 +37,7 @@ METRICS = (
     "travel_peak",
     "force_rms",
     "lift_off",
+    "infeasible",
 )
 
 
@@ -77,9 +78,10 @@ class TuneResult:
         return "\n".join(lines) + "\n"
 
 
-def _metrics(scorecards) -> dict:
-    """Means over seeds (peak travel and lift-off: the worst seed)."""
-    sc = list(scorecards)
+def _metrics(runs) -> dict:
+    """Means over seeds (peak travel, lift-off and infeasibility: the worst seed)."""
+    runs = list(runs)
+    sc = [r.scorecard for r in runs]
     mean = lambda key: float(np.mean([getattr(s, key) for s in sc]))
     return {
         "a_w": mean("a_w"),
@@ -88,6 +90,8 @@ def _metrics(scorecards) -> dict:
         "travel_peak": float(max(max(s.travel_peak_rear, s.travel_peak_front) for s in sc)),
         "force_rms": mean("actuator_rms"),
         "lift_off": bool(any(s.lift_off for s in sc)),
+        # a loop that diverged or is held by the saturation: never a tuner's answer
+        "infeasible": bool(any(r.infeasible for r in runs)),
     }
 
 
@@ -107,7 +111,7 @@ class _Runner:
         return road_from_table({**self.table, "seed": seed}, self.spec.scenario)
 
     def run(self, name: str, weights: RideWeights | None, seeds) -> dict:
-        cards = [
+        runs = [
             design_and_run(
                 name,
                 self.model,
@@ -121,10 +125,10 @@ class _Runner:
                 designs=self.designs,
                 engine="fixed-step",
                 skip=defaults.scoring_skip(self.spec.duration, None),
-            ).scorecard
+            )
             for seed in seeds
         ]
-        return _metrics(cards)
+        return _metrics(runs)
 
 
 def constraint_values(metrics: dict, passive: dict, constraints: dict) -> list[float]:
@@ -140,6 +144,8 @@ def constraint_values(metrics: dict, passive: dict, constraints: dict) -> list[f
         out.append(metrics["force_rms"] / max(constraints["force_rms"], 1e-9) - 1)
     if constraints.get("lift_off") is False:
         out.append(1.0 if metrics["lift_off"] else -1.0)
+    if "infeasible" in metrics:  # always holds where it is measured
+        out.append(1.0 if metrics["infeasible"] else -1.0)
     return out
 
 

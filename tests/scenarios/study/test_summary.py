@@ -72,3 +72,27 @@ def test_a_run_repeated_across_another_design_s_weights_counts_once():
     assert passive["n"] == 3  # three distinct roads, not six rows
     lqr = s[(s["controller"] == "lqr") & (s["metric"] == "a_w")].iloc[0]
     assert lqr["n"] == 6 and lqr["ref_mean"] == pytest.approx(0.26)
+
+
+def test_a_controller_with_infeasible_runs_gets_the_flag_not_a_percentage():
+    from scenarios.study.report import summary_table
+
+    metrics = ("tyre_load_rms_rear", "tyre_load_rms_front", "travel_peak_rear")
+    metrics += ("travel_peak_front", "actuator_rms")
+    rows = [
+        {
+            "road.seed": i,
+            "controller": c,
+            "error": "",
+            "infeasible": "held by the saturation" if (c == "B" and i < 2) else "",
+            "a_w": 0.3 - 0.1 * (c != "A"),
+            **dict.fromkeys(metrics, 1.0),
+        }
+        for i in range(4)
+        for c in ("A", "B", "C")
+    ]
+    s = summarize(pd.DataFrame(rows), reference="A")
+    flagged = s[s["metric"] == "a_w"].set_index("controller")["infeasible_runs"]
+    assert flagged.to_dict() == {"A": 0, "B": 2, "C": 0}
+    cells = {r[0]: r[-1] for r in summary_table(s, reference="A").rows}
+    assert cells["B"] == "infeasible in 2 of 4 runs" and cells["C"].startswith("-33.3 %")
