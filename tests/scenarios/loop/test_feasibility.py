@@ -1,4 +1,4 @@
-"""Runs that are no performance figure: diverged, or held by the saturation (runner.py)."""
+"""Runs that are no performance figure: diverged, or held by the saturation (feasibility.py)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from controllers import RideWeights
 from scenarios.experiments.compare import INFEASIBLE, scorecard_table, to_records, warnings_for
 from scenarios.loop import design_and_run
-from scenarios.loop.runner import infeasibility
+from scenarios.loop.feasibility import infeasibility
 from suspension import ISO8608Road, TruckModel, defaults
 
 
