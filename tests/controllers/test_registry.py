@@ -4,11 +4,11 @@ with their conditions, user designs, and what make_controller refuses.
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
 import pytest
+from realism_cases import design_on_flat, flat_road, truck
 from refusals import assert_refuses
 
 import controllers
@@ -23,10 +23,9 @@ from controllers import (
     unregister_design,
 )
 from controllers.registry import ROAD_KNOWLEDGE, WEIGHT_FIELDS
-from scenarios.loop import IDEAL, REALISTIC, Conditions, design_and_run
-from suspension import ISO8608Road, TruckModel, roads
-from suspension.hardware.actuator import IDEAL_ACTUATION, Actuation
-from suspension.hardware.preview_sensor import PreviewSpec
+from scenarios.loop import IDEAL, REALISTIC, design_and_run
+from suspension import ISO8608Road
+from suspension.hardware.actuator import Actuation
 from suspension.hardware.sensors import Sensor, SensorSet
 
 
@@ -52,39 +51,6 @@ def user_design():
 
 
 INF, NAN = math.inf, math.nan
-
-
-@functools.cache
-def _model() -> TruckModel:
-    return TruckModel()
-
-
-def _flat() -> roads.Road:
-    return roads.FlatRoad(20.0)
-
-
-def _conditions(sensors=None, preview_m=None, actuation=None, preview=None) -> Conditions:
-    """The conditions the old realism keywords meant: ideal but for what is given.
-
-    ``preview_m`` is a preview sensor of that range (``preview`` one given
-    whole); the tyres are ``TruckModel()``'s own two-way linear ones, and
-    every design keeps its own sample time (the calls here pass 0.02 s).
-    """
-    if preview_m is not None:
-        preview = PreviewSpec(look_ahead=preview_m)
-    return Conditions(
-        sensors=sensors,
-        preview=preview,
-        actuation=IDEAL_ACTUATION if actuation is None else actuation,
-        tyre_contact="linear",
-        sample_time=None,
-    )
-
-
-def _design(name: str, **realism):
-    """``name`` designed at 0.02 s for the flat road under ``_conditions(**realism)``."""
-    conditions = _conditions(**realism)
-    return make_controller(name, _model(), _flat(), conditions=conditions, sample_time=0.02)
 
 
 _SMALL = [Sensor("seat_acc", 0.1)]
@@ -192,49 +158,47 @@ def test_an_unknown_controller_is_refused(model):
 
 def test_make_controller_refuses_an_actuation_of_the_wrong_type():
     with pytest.raises(TypeError, match="actuation"):
-        _design("lqr", actuation="ideal")
+        design_on_flat("lqr", actuation="ideal")
 
 
 def test_make_controller_refuses_conditions_of_the_wrong_type():
     with pytest.raises(TypeError, match="conditions"):
-        make_controller("lqr", _model(), _flat(), conditions="ideal", sample_time=0.02)
+        make_controller("lqr", truck(), flat_road(), conditions="ideal", sample_time=0.02)
 
 
 @pytest.mark.parametrize("preview_m", [-1.0, NAN, True, "10"], ids=["neg", "nan", "bool", "str"])
 def test_make_controller_names_preview_m(preview_m):
     # the range is PreviewSpec's look_ahead now (make_controller's preview_m is gone)
     with pytest.raises(ValueError, match="look_ahead"):
-        _design("mpc", preview_m=preview_m)
+        design_on_flat("mpc", preview_m=preview_m)
 
 
 def test_make_controller_names_itself_when_a_sensor_is_missing():
     with pytest.raises(ValueError, match="controller 'lqr'"):
-        _design("lqr", sensors=SensorSet(_SMALL))
+        design_on_flat("lqr", sensors=SensorSet(_SMALL))
 
 
 @pytest.mark.parametrize("name", ["lqr", "mpc"])
 def test_exact_sensors_can_design_the_estimating_controllers(name):
     exact = SensorSet(noise_scale=0.0)
-    _design(name, sensors=exact, preview_m=10.0)
+    design_on_flat(name, sensors=exact, preview_m=10.0)
 
 
 API_CASES = [
     pytest.param(
-        lambda: controllers.make_controller("pid", _model(), conditions=IDEAL),
+        lambda: controllers.make_controller("pid", truck(), conditions=IDEAL),
         ValueError,
         "pid",
         id="make-controller-pid",
     ),
     pytest.param(
-        lambda: controllers.make_controller("lqr", _model(), sample_time=0, conditions=IDEAL),
+        lambda: controllers.make_controller("lqr", truck(), sample_time=0, conditions=IDEAL),
         ValueError,
         "sample_time",
         id="make-controller-sample-time-0",
     ),
     pytest.param(
-        lambda: controllers.make_controller(
-            "passive", _model(), sample_time=-1.0, conditions=IDEAL
-        ),
+        lambda: controllers.make_controller("passive", truck(), sample_time=-1.0, conditions=IDEAL),
         ValueError,
         "sample_time",
         id="make-controller-sample-time-negative",
@@ -244,39 +208,39 @@ API_CASES = [
 
 @pytest.mark.parametrize("call, error, fragments", API_CASES)
 def test_api_refuses_bad_input(call, error, fragments):
-    _model()  # built outside the timing
+    truck()  # built outside the timing
     assert_refuses(call, error, fragments)
 
 
 REALISM_CASES = [
     # controllers under realism
     pytest.param(
-        lambda: _design("lqr", sensors=SensorSet(_SMALL)),
+        lambda: design_on_flat("lqr", sensors=SensorSet(_SMALL)),
         ValueError,
         ("x13", "no sensor measures", "['seat_acc']"),
         id="lqr-reads-what-the-sensor-set-lacks",
     ),
     pytest.param(
-        lambda: _design("mpc", sensors=SensorSet(_SMALL), preview_m=10.0),
+        lambda: design_on_flat("mpc", sensors=SensorSet(_SMALL), preview_m=10.0),
         ValueError,
         ("cabin_acc", "no sensor measures"),
         id="mpc-ekf-reads-what-the-sensor-set-lacks",
     ),
     pytest.param(
         # refused by the Conditions now, which take the sensors
-        lambda: _design("lqr", sensors=_SMALL),
+        lambda: design_on_flat("lqr", sensors=_SMALL),
         TypeError,
         "SensorSet",
         id="sensors-a-list",
     ),
     pytest.param(
-        lambda: _design("mpc", actuation=Actuation(latency=0.02)),
+        lambda: design_on_flat("mpc", actuation=Actuation(latency=0.02)),
         ValueError,
         ("latency", "sample_time = 0.02"),
         id="mpc-latency-equal-to-the-sample-time",
     ),
     pytest.param(
-        lambda: _design("lqr", sensors=SensorSet(), actuation=Actuation(latency=0.03)),
+        lambda: design_on_flat("lqr", sensors=SensorSet(), actuation=Actuation(latency=0.03)),
         ValueError,
         ("latency", "sample_time = 0.02"),
         id="kalman-latency-beyond-the-sample-time",
@@ -286,5 +250,5 @@ REALISM_CASES = [
 
 @pytest.mark.parametrize("call, error, fragments", REALISM_CASES)
 def test_api_refuses_bad_realism_input(call, error, fragments):
-    _model()  # built outside the timing
+    truck()  # built outside the timing
     assert_refuses(call, error, fragments)

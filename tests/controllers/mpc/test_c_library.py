@@ -2,36 +2,13 @@
 defaults, no compiler, an unwritable cache, a damaged library.
 """
 
-import shutil
-
 import pytest
+from mpc_cases import BUMP, COMPILED, HAS_CC, MIXED
 
-from controllers import MPC, ExactRoad, MPCSettings
+from controllers import MPC, ExactRoad
 from controllers.mpc import c_library, compiled_step
 from controllers.mpc.c_library import with_hpipm_defaults
 from suspension.codegen.compiler import CompilationFailed
-from suspension.roads import CosineBump
-
-BUMP = CosineBump(height=0.08, length=3.0, start=0.3, speed=20.0)
-
-
-HAS_CC = any(shutil.which(c) for c in ("cc", "gcc", "clang"))
-
-
-# the whole step in C, HPIPM included (what make_controller uses)
-COMPILED = MPCSettings(backend="compiled", time_budget=None)
-
-
-# compiled QP assembly, the interpreted HPIPM of the default path
-MIXED = MPCSettings(backend="mixed", time_budget=None)
-
-
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory):
-    path = tmp_path_factory.mktemp("mpc-cache")
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv(c_library.CACHE_ENV, str(path))
-        yield path
 
 
 def test_hpipm_defaults_are_set_before_casadis_options():

@@ -9,35 +9,7 @@ import json
 import pytest
 from cli_run import run_cli
 from refusals import FAST_STUDY, assert_cli_refuses, make_paths
-
-_HEAD = 'scenario = "iso-c-20"\ncontrollers = ["passive"]\n'
-
-
-def _study(
-    axes: str = '"road.seed" = [0]',
-    run: str | None = "duration = 1.0",
-    sampling: str | None = None,
-    head: str = _HEAD,
-) -> str:
-    """A tiny study file: ``head``, then [run], [axes] and [sampling] with these lines."""
-    text = head
-    if run is not None:
-        text += f"[run]\n{run}\n"
-    if axes is not None:
-        text += f"[axes]\n{axes}\n"
-    if sampling is not None:
-        text += f"[sampling]\n{sampling}\n"
-    return text
-
-
-def _write(tmp_path, contents) -> object:
-    path = tmp_path / "bad.toml"
-    if isinstance(contents, bytes):
-        path.write_bytes(contents)
-    else:
-        path.write_text(contents.replace("{tmp}", str(tmp_path)), encoding="utf-8")
-    return path
-
+from study_files import study_text, write_study
 
 _OK = "{tmp}/ok.toml"
 
@@ -45,7 +17,7 @@ _OK = "{tmp}/ok.toml"
 _SERIAL = ["--executor", "serial", "--json"]
 
 
-_HEAVY = _study(axes='"truck.load_mass" = [11515.0, 1e9]')  # 1e9 kg: the integration diverges
+_HEAVY = study_text(axes='"truck.load_mass" = [11515.0, 1e9]')  # 1e9 kg: the integration diverges
 
 
 STUDY_CLI_CASES = [
@@ -133,7 +105,7 @@ def test_json_of_a_one_point_study_is_strict_json(tmp_path, monkeypatch, capsys)
 
 def test_the_command_reports_a_partly_failed_study(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    path = _write(tmp_path, _HEAVY)
+    path = write_study(tmp_path, _HEAVY)
     code, raised, _ = run_cli(["study", str(path), "--executor", "serial", "--out", "out"])
     captured = capsys.readouterr()
     assert not raised and code == 0, (raised, captured.err)
@@ -142,7 +114,7 @@ def test_the_command_reports_a_partly_failed_study(tmp_path, monkeypatch, capsys
 
 def test_a_study_whose_every_run_failed_says_so_and_exits_non_zero(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    path = _write(tmp_path, _study(axes='"truck.load_mass" = [1e9]'))
+    path = write_study(tmp_path, study_text(axes='"truck.load_mass" = [1e9]'))
     code, raised, _ = run_cli(["study", str(path), "--executor", "serial", "--out", "out"])
     captured = capsys.readouterr()
     assert not raised, f"traceback instead of a message: {raised}"

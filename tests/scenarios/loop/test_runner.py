@@ -4,35 +4,25 @@ seed, the scoring window, and the controllers, settings and engines it refuses.
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
 import pytest
+from realism_cases import design_on_flat, flat_road, realism, truck
 from refusals import FAST_STUDY, assert_refuses
 
 import controllers
 import suspension
 from controllers import LQG, LQR, Controller, Passive, make_controller
 from scenarios.experiments.road_names import make_road
-from scenarios.loop import IDEAL, REALISTIC, Conditions
+from scenarios.loop import IDEAL, REALISTIC
 from scenarios.loop.runner import run_closed_loop
-from suspension import TruckModel, roads
-from suspension.hardware.actuator import IDEAL_ACTUATION, Actuation, Actuator
-from suspension.hardware.preview_sensor import PreviewSpec
+from suspension import TruckModel
+from suspension.hardware.actuator import Actuation, Actuator
 from suspension.hardware.sensors import Sensor, SensorSet
 from suspension.roads import CosineBump, FlatRoad, ISO8608Road
 
 INF, NAN = math.inf, math.nan
-
-
-@functools.cache
-def _model() -> suspension.TruckModel:
-    return suspension.TruckModel()
-
-
-def _flat() -> roads.Road:
-    return roads.FlatRoad(20.0)
 
 
 class _Scripted(Controller):
@@ -49,7 +39,7 @@ class _Scripted(Controller):
 
 
 def _passive(sample_time=0.01):
-    return lambda: controllers.Passive(_model(), sample_time=sample_time)
+    return lambda: controllers.Passive(truck(), sample_time=sample_time)
 
 
 CLOSED_LOOP_CASES = [
@@ -89,30 +79,6 @@ CLOSED_LOOP_CASES = [
 ]
 
 
-def _conditions(sensors=None, preview_m=None, actuation=None, preview=None) -> Conditions:
-    """The conditions the old realism keywords meant: ideal but for what is given.
-
-    ``preview_m`` is a preview sensor of that range (``preview`` one given
-    whole); the tyres are ``TruckModel()``'s own two-way linear ones, and
-    every design keeps its own sample time (the calls here pass 0.02 s).
-    """
-    if preview_m is not None:
-        preview = PreviewSpec(look_ahead=preview_m)
-    return Conditions(
-        sensors=sensors,
-        preview=preview,
-        actuation=IDEAL_ACTUATION if actuation is None else actuation,
-        tyre_contact="linear",
-        sample_time=None,
-    )
-
-
-def _design(name: str, **realism):
-    """``name`` designed at 0.02 s for the flat road under ``_conditions(**realism)``."""
-    conditions = _conditions(**realism)
-    return make_controller(name, _model(), _flat(), conditions=conditions, sample_time=0.02)
-
-
 class _loop:
     """A call that designs ``name`` (with sensors and a 10 m preview sensor by default)
     and runs it for 0.1 s under the same conditions.
@@ -136,20 +102,20 @@ class _loop:
 
     def design(self) -> None:
         try:
-            self.controller = _design(self.name, **self.realism)
+            self.controller = design_on_flat(self.name, **self.realism)
         except Exception:  # refused at design: the timed call shows it
             self.controller = None
 
     def __call__(self):
         c = self.controller
         if c is None:
-            c = _design(self.name, **self.realism)
+            c = design_on_flat(self.name, **self.realism)
         conditions = c.conditions
         if self.run is not None:
-            conditions = _conditions(**self.run)
+            conditions = realism(**self.run)
             c.designed_as(c.name, None)  # as if made by hand: runs under any conditions
         return run_closed_loop(
-            _model(), _flat(), c, 0.1, engine="fixed-step", conditions=conditions, **self.options
+            truck(), flat_road(), c, 0.1, engine="fixed-step", conditions=conditions, **self.options
         )
 
 
@@ -309,8 +275,8 @@ def test_the_runner_refuses_a_controller_it_cannot_run(model):
     ids=["plus-inf", "minus-inf", "nan", "too-many-forces", "too-few-forces", "returns-none"],
 )
 def test_closed_loop_refuses_bad_controller_output(bad):
-    controller = _Scripted(_model(), "broken-ctrl", bad)
-    run = lambda: run_closed_loop(_model(), _flat(), controller, 0.2, conditions=IDEAL)
+    controller = _Scripted(truck(), "broken-ctrl", bad)
+    run = lambda: run_closed_loop(truck(), flat_road(), controller, 0.2, conditions=IDEAL)
     assert_refuses(run, ValueError, ("broken-ctrl", "t = 0.05"))
 
 
@@ -322,14 +288,14 @@ def test_closed_loop_refuses_an_actuation_of_the_wrong_type():
 
 @pytest.mark.parametrize("kwargs, error, fragments", CLOSED_LOOP_CASES)
 def test_closed_loop_refuses_bad_settings(kwargs, error, fragments):
-    args = {"model": _model(), "road": _flat(), "controller": _passive(), "t_end": 0.1, **kwargs}
+    args = {"model": truck(), "road": flat_road(), "controller": _passive(), "t_end": 0.1, **kwargs}
     args["controller"] = args["controller"]()
     assert_refuses(lambda: run_closed_loop(**args), error, fragments)
 
 
 @pytest.mark.parametrize("kwargs, error, fragments", ENGINE_CASES)
 def test_closed_loop_engine_refuses_bad_settings(kwargs, error, fragments):
-    args = {"model": _model(), "road": FlatRoad(), "controller": _passive(), "t_end": 0.2}
+    args = {"model": truck(), "road": FlatRoad(), "controller": _passive(), "t_end": 0.2}
     args.update(kwargs)
     args["controller"] = args["controller"]()
     assert_refuses(lambda: run_closed_loop(**args), error, fragments, within=FAST_STUDY)
@@ -388,6 +354,6 @@ REALISM_CASES = [
 
 @pytest.mark.parametrize("call, error, fragments", REALISM_CASES)
 def test_api_refuses_bad_realism_input(call, error, fragments):
-    _model()  # built outside the timing, as is the controller to be run
+    truck()  # built outside the timing, as is the controller to be run
     call.design()
     assert_refuses(call, error, fragments)

@@ -14,6 +14,7 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
+from study_files import study_text, write_study
 
 from controllers import make_controller
 from scenarios.loop import REALISTIC, run_closed_loop
@@ -35,36 +36,7 @@ def tiny_serial(tmp_path_factory):
     )
 
 
-_HEAD = 'scenario = "iso-c-20"\ncontrollers = ["passive"]\n'
-
-
-def _study(
-    axes: str = '"road.seed" = [0]',
-    run: str | None = "duration = 1.0",
-    sampling: str | None = None,
-    head: str = _HEAD,
-) -> str:
-    """A tiny study file: ``head``, then [run], [axes] and [sampling] with these lines."""
-    text = head
-    if run is not None:
-        text += f"[run]\n{run}\n"
-    if axes is not None:
-        text += f"[axes]\n{axes}\n"
-    if sampling is not None:
-        text += f"[sampling]\n{sampling}\n"
-    return text
-
-
-def _write(tmp_path, contents) -> object:
-    path = tmp_path / "bad.toml"
-    if isinstance(contents, bytes):
-        path.write_bytes(contents)
-    else:
-        path.write_text(contents.replace("{tmp}", str(tmp_path)), encoding="utf-8")
-    return path
-
-
-_HEAVY = _study(axes='"truck.load_mass" = [11515.0, 1e9]')  # 1e9 kg: the integration diverges
+_HEAVY = study_text(axes='"truck.load_mass" = [11515.0, 1e9]')  # 1e9 kg: the integration diverges
 
 
 @pytest.mark.slow
@@ -163,7 +135,7 @@ def test_a_study_resumed_after_ctrl_c_equals_an_uninterrupted_one(tmp_path, tiny
 
 
 def test_a_run_that_diverges_is_a_failed_row_and_the_study_goes_on(tmp_path):
-    spec = load_study(_write(tmp_path, _HEAVY))
+    spec = load_study(write_study(tmp_path, _HEAVY))
     done = Study(spec, tmp_path / "out").run(executor="serial", progress=False)
     assert len(done.results) == 2 and done.failed == 1
     bad = done.results[done.results["error"] != ""].iloc[0]

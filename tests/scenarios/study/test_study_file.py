@@ -9,6 +9,7 @@ import sys
 
 import pytest
 from refusals import FAST_STUDY, assert_cli_refuses, assert_refuses, fragments_of
+from study_files import STUDY_HEAD, study_text, write_study
 
 from scenarios.study import StudyError, available_studies, load_study, study_from_dict
 
@@ -23,28 +24,8 @@ TINY = {
 MAX_OUTPUT_S = 10_000  # 5e6 output points at 2 ms: the longest run
 
 
-_HEAD = 'scenario = "iso-c-20"\ncontrollers = ["passive"]\n'
-
-
-def _study(
-    axes: str = '"road.seed" = [0]',
-    run: str | None = "duration = 1.0",
-    sampling: str | None = None,
-    head: str = _HEAD,
-) -> str:
-    """A tiny study file: ``head``, then [run], [axes] and [sampling] with these lines."""
-    text = head
-    if run is not None:
-        text += f"[run]\n{run}\n"
-    if axes is not None:
-        text += f"[axes]\n{axes}\n"
-    if sampling is not None:
-        text += f"[sampling]\n{sampling}\n"
-    return text
-
-
 def _lhs(axes: str, sampling: str = 'method = "lhs"\nsamples = 4') -> str:
-    return _study(axes=axes, sampling=sampling)
+    return study_text(axes=axes, sampling=sampling)
 
 
 SPEC_CASES = [
@@ -52,124 +33,138 @@ SPEC_CASES = [
     pytest.param(b'scenario = "iso-c-20"\ndescription = "\xff\xfe"\n', "UTF-8", id="not-utf8"),
     pytest.param('scenario = "iso-c-20\n[axes]\n', "TOML", id="invalid-toml"),
     pytest.param(
-        _study(axes='"road.seed" = [0]\n"road.seed" = [1]'), "TOML", id="axis-given-twice"
+        study_text(axes='"road.seed" = [0]\n"road.seed" = [1]'), "TOML", id="axis-given-twice"
     ),
     pytest.param("", "[axes]", id="empty-file"),
     pytest.param('[road]\ntype = "iso"\nclass = "C"\nspeed = 20.0\n', "road", id="a-scenario-file"),
     # top level
     pytest.param(
-        _study(head=_HEAD + 'axis = { "road.seed" = [1] }\n'), "axis", id="unknown-top-key-axis"
+        study_text(head=STUDY_HEAD + 'axis = { "road.seed" = [1] }\n'),
+        "axis",
+        id="unknown-top-key-axis",
     ),
-    pytest.param("Controllers = ['lqr']\n" + _study(), "Controllers", id="unknown-top-key-case"),
     pytest.param(
-        _study(head='scenario = "iso-x-99"\ncontrollers = ["passive"]\n'),
+        "Controllers = ['lqr']\n" + study_text(), "Controllers", id="unknown-top-key-case"
+    ),
+    pytest.param(
+        study_text(head='scenario = "iso-x-99"\ncontrollers = ["passive"]\n'),
         ("scenario", "iso-x-99"),
         id="scenario-unknown-name",
     ),
     pytest.param(
-        _study(head='scenario = "{tmp}/missing.toml"\ncontrollers = ["passive"]\n'),
+        study_text(head='scenario = "{tmp}/missing.toml"\ncontrollers = ["passive"]\n'),
         ("scenario", "{tmp}/missing.toml"),
         id="scenario-file-missing",
     ),
     pytest.param(
-        _study(head='scenario = 5\ncontrollers = ["passive"]\n'),
+        study_text(head='scenario = 5\ncontrollers = ["passive"]\n'),
         ("scenario", "5"),
         id="scenario-not-a-string",
     ),
     pytest.param(
-        _study(head='scenario = "iso-c-20"\ncontrollers = "lqr"\n'),
+        study_text(head='scenario = "iso-c-20"\ncontrollers = "lqr"\n'),
         ("controllers", "'lqr'"),
         id="controllers-not-a-list",
     ),
     pytest.param(
-        _study(head='scenario = "iso-c-20"\ncontrollers = []\n'),
+        study_text(head='scenario = "iso-c-20"\ncontrollers = []\n'),
         "controllers",
         id="controllers-empty",
     ),
     pytest.param(
-        _study(head='scenario = "iso-c-20"\ncontrollers = ["lqr", "passive", "lqr"]\n'),
+        study_text(head='scenario = "iso-c-20"\ncontrollers = ["lqr", "passive", "lqr"]\n'),
         ("controllers", "lqr"),
         id="controllers-duplicated",
     ),
     pytest.param(
-        _study(head='scenario = "iso-c-20"\ncontrollers = ["pid"]\n'),
+        study_text(head='scenario = "iso-c-20"\ncontrollers = ["pid"]\n'),
         ("controllers", "pid"),
         id="controllers-unknown-name",
     ),
     pytest.param(
-        _study(head='scenario = "iso-c-20"\ncontrollers = ["passive"]\ndescription = 5\n'),
+        study_text(head='scenario = "iso-c-20"\ncontrollers = ["passive"]\ndescription = 5\n'),
         "description",
         id="description-not-a-string",
     ),
     # [run]
     pytest.param(
-        _study(run='engine = "fixed_step"'), ("run.engine", "fixed_step"), id="engine-typo"
-    ),
-    pytest.param(_study(run='engine = "Adaptive"'), ("run.engine", "Adaptive"), id="engine-case"),
-    pytest.param(_study(run="engine = 4"), "run.engine", id="engine-not-a-string"),
-    pytest.param(_study(run="duration = 0"), "run.duration", id="duration-0"),
-    pytest.param(_study(run="duration = -1.0"), "run.duration", id="duration-negative"),
-    pytest.param(_study(run="duration = nan"), "run.duration", id="duration-nan"),
-    pytest.param(_study(run='duration = "20"'), "run.duration", id="duration-string"),
-    pytest.param(
-        _study(run="duration = 1e9"), ("run.duration", str(MAX_OUTPUT_S)), id="duration-1e9"
+        study_text(run='engine = "fixed_step"'), ("run.engine", "fixed_step"), id="engine-typo"
     ),
     pytest.param(
-        _study(run=f"duration = {MAX_OUTPUT_S + 1}.0"),
+        study_text(run='engine = "Adaptive"'), ("run.engine", "Adaptive"), id="engine-case"
+    ),
+    pytest.param(study_text(run="engine = 4"), "run.engine", id="engine-not-a-string"),
+    pytest.param(study_text(run="duration = 0"), "run.duration", id="duration-0"),
+    pytest.param(study_text(run="duration = -1.0"), "run.duration", id="duration-negative"),
+    pytest.param(study_text(run="duration = nan"), "run.duration", id="duration-nan"),
+    pytest.param(study_text(run='duration = "20"'), "run.duration", id="duration-string"),
+    pytest.param(
+        study_text(run="duration = 1e9"), ("run.duration", str(MAX_OUTPUT_S)), id="duration-1e9"
+    ),
+    pytest.param(
+        study_text(run=f"duration = {MAX_OUTPUT_S + 1}.0"),
         ("run.duration", str(MAX_OUTPUT_S)),
         id="duration-just-over-output-limit",
     ),
-    pytest.param(_study(run="duration = 1.0\nskip = -1.0"), "run.skip", id="skip-negative"),
-    pytest.param(_study(run='duration = 1.0\nskip = "two"'), "run.skip", id="skip-string"),
+    pytest.param(study_text(run="duration = 1.0\nskip = -1.0"), "run.skip", id="skip-negative"),
+    pytest.param(study_text(run='duration = 1.0\nskip = "two"'), "run.skip", id="skip-string"),
     pytest.param(
-        _study(run="duration = 1.0\nsample_time = 0.003"),
+        study_text(run="duration = 1.0\nsample_time = 0.003"),
         "run.sample_time",
         id="sample-time-not-multiple-of-output-interval",
     ),
     pytest.param(
-        _study(run="duration = 1.0\nsample_time = 2.0"),
+        study_text(run="duration = 1.0\nsample_time = 2.0"),
         "run.sample_time",
         id="sample-time-longer-than-run",
     ),
-    pytest.param(_study(run="duration = 1.0\nforce_limit = 0"), "run.force_limit", id="force-0"),
     pytest.param(
-        _study(run='duration = 1.0\nformulation = "ggl"'), "formulation", id="run-unknown-key"
+        study_text(run="duration = 1.0\nforce_limit = 0"), "run.force_limit", id="force-0"
     ),
-    pytest.param(_study(run=None, head=_HEAD + "run = 5\n"), "[run]", id="run-not-a-table"),
+    pytest.param(
+        study_text(run='duration = 1.0\nformulation = "ggl"'), "formulation", id="run-unknown-key"
+    ),
+    pytest.param(
+        study_text(run=None, head=STUDY_HEAD + "run = 5\n"), "[run]", id="run-not-a-table"
+    ),
     # [axes]: paths
-    pytest.param(_study(axes=""), "[axes]", id="axes-empty"),
-    pytest.param(_study(axes='"road.colour" = [1]'), "road.colour", id="axis-unknown-road-key"),
-    pytest.param(_study(axes='"road.type" = ["bump"]'), "road.type", id="axis-road-type"),
-    pytest.param(_study(axes='"truck.m99" = [1.0]'), "truck.m99", id="axis-unknown-truck-param"),
-    pytest.param(_study(axes='"roads.seed" = [0]'), "roads.seed", id="axis-unknown-head"),
-    pytest.param(_study(axes='"Road.Seed" = [0]'), "Road.Seed", id="axis-wrong-case"),
+    pytest.param(study_text(axes=""), "[axes]", id="axes-empty"),
+    pytest.param(study_text(axes='"road.colour" = [1]'), "road.colour", id="axis-unknown-road-key"),
+    pytest.param(study_text(axes='"road.type" = ["bump"]'), "road.type", id="axis-road-type"),
     pytest.param(
-        _study(axes='"hinf.comfort" = [1.0]'), "hinf.comfort", id="axis-controller-not-in-study"
+        study_text(axes='"truck.m99" = [1.0]'), "truck.m99", id="axis-unknown-truck-param"
+    ),
+    pytest.param(study_text(axes='"roads.seed" = [0]'), "roads.seed", id="axis-unknown-head"),
+    pytest.param(study_text(axes='"Road.Seed" = [0]'), "Road.Seed", id="axis-wrong-case"),
+    pytest.param(
+        study_text(axes='"hinf.comfort" = [1.0]'), "hinf.comfort", id="axis-controller-not-in-study"
     ),
     pytest.param(
-        _study(head='scenario = "iso-c-20"\ncontrollers = ["lqr"]\n', axes='"lqr.comfrt" = [1.0]'),
+        study_text(
+            head='scenario = "iso-c-20"\ncontrollers = ["lqr"]\n', axes='"lqr.comfrt" = [1.0]'
+        ),
         "lqr.comfrt",
         id="axis-unknown-weight",
     ),
     pytest.param(
-        _study(axes="road.seed = [0, 1]"),  # unquoted: TOML makes it a table "road"
+        study_text(axes="road.seed = [0, 1]"),  # unquoted: TOML makes it a table "road"
         "road.seed",
         id="axis-path-not-quoted",
     ),
     # [axes]: value specifications
-    pytest.param(_study(axes='"road.seed" = []'), "road.seed", id="axis-empty-list"),
-    pytest.param(_study(axes='"road.seed" = 3'), "road.seed", id="axis-scalar"),
+    pytest.param(study_text(axes='"road.seed" = []'), "road.seed", id="axis-empty-list"),
+    pytest.param(study_text(axes='"road.seed" = 3'), "road.seed", id="axis-scalar"),
     pytest.param(
-        _study(axes='"road.seed" = { from = 0.0, to = 3.0 }'), "road.seed", id="from-to-floats"
+        study_text(axes='"road.seed" = { from = 0.0, to = 3.0 }'), "road.seed", id="from-to-floats"
     ),
     pytest.param(
-        _study(axes='"road.seed" = { from = 3, to = 1 }'), "road.seed", id="from-to-reversed"
+        study_text(axes='"road.seed" = { from = 3, to = 1 }'), "road.seed", id="from-to-reversed"
     ),
     pytest.param(
-        _study(axes='"road.seed" = { from = 0, upto = 3 }'), "road.seed", id="from-upto-typo"
+        study_text(axes='"road.seed" = { from = 0, upto = 3 }'), "road.seed", id="from-upto-typo"
     ),
     pytest.param(
-        _study(axes='"road.speed" = { low = 30.0, high = 10.0, n = 3 }'),
+        study_text(axes='"road.speed" = { low = 30.0, high = 10.0, n = 3 }'),
         "road.speed",
         id="low-high-reversed",
     ),
@@ -180,68 +175,72 @@ SPEC_CASES = [
         _lhs('"road.speed" = { low = 10.0, high = inf }'), "road.speed", id="low-high-inf"
     ),
     pytest.param(
-        _study(axes='"road.speed" = { low = 10.0, high = 30.0, n = 1 }'),
+        study_text(axes='"road.speed" = { low = 10.0, high = 30.0, n = 1 }'),
         ("road.speed", "n"),
         id="n-1",
     ),
     pytest.param(
-        _study(axes='"road.speed" = { low = 10.0, high = 30.0, n = 2.5 }'),
+        study_text(axes='"road.speed" = { low = 10.0, high = 30.0, n = 2.5 }'),
         ("road.speed", "n"),
         id="n-float",
     ),
     pytest.param(
-        _study(axes='"road.speed" = { low = 10.0, high = 30.0 }'),
+        study_text(axes='"road.speed" = { low = 10.0, high = 30.0 }'),
         ("road.speed", "grid"),
         id="range-on-a-grid",
     ),
     pytest.param(
-        _study(axes='"road.speed" = { low = 0.0, high = 30.0, n = 3, log = true }'),
+        study_text(axes='"road.speed" = { low = 0.0, high = 30.0, n = 3, log = true }'),
         ("road.speed", "log"),
         id="log-low-0",
     ),
     pytest.param(
-        _study(axes='"road.speed" = { low = -10.0, high = 30.0, n = 3, log = true }'),
+        study_text(axes='"road.speed" = { low = -10.0, high = 30.0, n = 3, log = true }'),
         ("road.speed", "log"),
         id="log-low-negative",
     ),
     pytest.param(
-        _study(axes='"road.speed" = { low = 10.0, high = 30.0, n = 3, log = "yes" }'),
+        study_text(axes='"road.speed" = { low = 10.0, high = 30.0, n = 3, log = "yes" }'),
         ("road.speed", "log"),
         id="log-not-a-boolean",
     ),
     # [axes]: values of the wrong type or out of range, checkable before any run
-    pytest.param(_study(axes='"road.speed" = ["20"]'), "road.speed", id="speed-string"),
+    pytest.param(study_text(axes='"road.speed" = ["20"]'), "road.speed", id="speed-string"),
     pytest.param(
-        _study(axes='"road.speed" = [10.0, "fast"]'), ("road.speed", "fast"), id="speed-mixed"
+        study_text(axes='"road.speed" = [10.0, "fast"]'), ("road.speed", "fast"), id="speed-mixed"
     ),
-    pytest.param(_study(axes='"road.seed" = [1.5]'), ("road.seed", "1.5"), id="seed-float"),
-    pytest.param(_study(axes='"road.seed" = [[0, 1]]'), "road.seed", id="seed-nested-list"),
-    pytest.param(_study(axes='"road.speed" = [-1.0]'), ("road.speed", "-1"), id="speed-negative"),
-    pytest.param(_study(axes='"road.speed" = [inf]'), "road.speed", id="speed-inf"),
-    pytest.param(_study(axes='"road.class" = ["Z"]'), ("road.class", "Z"), id="class-Z"),
-    pytest.param(_study(axes='"road.n_waves" = [0]'), "road.n_waves", id="n-waves-0"),
-    pytest.param(_study(axes='"truck.m7" = [0]'), ("truck.m7", "0"), id="m7-0"),
-    pytest.param(_study(axes='"truck.m7" = ["heavy"]'), ("truck.m7", "heavy"), id="m7-string"),
+    pytest.param(study_text(axes='"road.seed" = [1.5]'), ("road.seed", "1.5"), id="seed-float"),
+    pytest.param(study_text(axes='"road.seed" = [[0, 1]]'), "road.seed", id="seed-nested-list"),
     pytest.param(
-        _study(axes='"truck.load_mass" = [-5.0]'), ("truck.load_mass", "-5"), id="load-mass-neg"
+        study_text(axes='"road.speed" = [-1.0]'), ("road.speed", "-1"), id="speed-negative"
+    ),
+    pytest.param(study_text(axes='"road.speed" = [inf]'), "road.speed", id="speed-inf"),
+    pytest.param(study_text(axes='"road.class" = ["Z"]'), ("road.class", "Z"), id="class-Z"),
+    pytest.param(study_text(axes='"road.n_waves" = [0]'), "road.n_waves", id="n-waves-0"),
+    pytest.param(study_text(axes='"truck.m7" = [0]'), ("truck.m7", "0"), id="m7-0"),
+    pytest.param(study_text(axes='"truck.m7" = ["heavy"]'), ("truck.m7", "heavy"), id="m7-string"),
+    pytest.param(
+        study_text(axes='"truck.load_mass" = [-5.0]'), ("truck.load_mass", "-5"), id="load-mass-neg"
     ),
     pytest.param(
-        _study(
+        study_text(
             head='scenario = "iso-c-20"\ncontrollers = ["lqr"]\n', axes='"lqr.comfort" = [-1.0]'
         ),
         ("lqr.comfort", "-1"),
         id="weight-negative",
     ),
     pytest.param(
-        _study(axes='"run.force_limit" = [0.0]'), "run.force_limit", id="force-limit-axis-0"
+        study_text(axes='"run.force_limit" = [0.0]'), "run.force_limit", id="force-limit-axis-0"
     ),
     # [sampling]
     pytest.param(
-        _study(sampling='method = "sobol"'), ("sampling.method", "sobol"), id="method-sobol"
+        study_text(sampling='method = "sobol"'), ("sampling.method", "sobol"), id="method-sobol"
     ),
-    pytest.param(_study(sampling='method = "LHS"'), ("sampling.method", "LHS"), id="method-case"),
     pytest.param(
-        _study(sampling='metod = "lhs"'), ("metod", "[sampling]"), id="sampling-unknown-key"
+        study_text(sampling='method = "LHS"'), ("sampling.method", "LHS"), id="method-case"
+    ),
+    pytest.param(
+        study_text(sampling='metod = "lhs"'), ("metod", "[sampling]"), id="sampling-unknown-key"
     ),
     pytest.param(
         _lhs('"road.speed" = { low = 10.0, high = 30.0 }', 'method = "lhs"\nsamples = 0'),
@@ -271,14 +270,14 @@ SPEC_CASES = [
         id="seed-negative",
     ),
     pytest.param(
-        _study(sampling="samples = 50"), ("sampling.samples", "grid"), id="samples-on-a-grid"
+        study_text(sampling="samples = 50"), ("sampling.samples", "grid"), id="samples-on-a-grid"
     ),
     pytest.param(
-        _study(head=_HEAD + 'sampling = "lhs"\n'), "[sampling]", id="sampling-not-a-table"
+        study_text(head=STUDY_HEAD + 'sampling = "lhs"\n'), "[sampling]", id="sampling-not-a-table"
     ),
     # size
     pytest.param(
-        _study(axes='"road.seed" = { from = 0, to = 200000 }'),
+        study_text(axes='"road.seed" = { from = 0, to = 200000 }'),
         ("200001", "100000"),
         id="more-runs-than-the-limit",
     ),
@@ -288,15 +287,6 @@ SPEC_CASES = [
         id="lhs-more-samples-than-the-limit",
     ),
 ]
-
-
-def _write(tmp_path, contents) -> object:
-    path = tmp_path / "bad.toml"
-    if isinstance(contents, bytes):
-        path.write_bytes(contents)
-    else:
-        path.write_text(contents.replace("{tmp}", str(tmp_path)), encoding="utf-8")
-    return path
 
 
 @contextlib.contextmanager
@@ -320,11 +310,13 @@ _N1000 = "{ low = 1.0, high = 2.0, n = 1000 }"
 
 HUGE_CASES = [
     pytest.param(
-        _study(axes='"road.speed" = { low = 10.0, high = 30.0, n = 1000000000 }'), id="n-1e9"
+        study_text(axes='"road.speed" = { low = 10.0, high = 30.0, n = 1000000000 }'), id="n-1e9"
     ),
-    pytest.param(_study(axes='"road.seed" = { from = 0, to = 1000000000000 }'), id="from-to-1e12"),
     pytest.param(
-        _study(
+        study_text(axes='"road.seed" = { from = 0, to = 1000000000000 }'), id="from-to-1e12"
+    ),
+    pytest.param(
+        study_text(
             axes='"road.seed" = { from = 0, to = 999 }\n"road.n_waves" = { from = 1, to = 1000 }\n'
             f'"road.speed" = {_N1000}\n"road.length" = {{ low = 500.0, high = 600.0, n = 1000 }}'
         ),
@@ -373,7 +365,7 @@ def test_study_sampled_within_the_realistic_latency_is_refused_at_load(tmp_path)
 
 @pytest.mark.parametrize("contents, fragments", SPEC_CASES)
 def test_study_file_refused(contents, fragments, tmp_path):
-    path = _write(tmp_path, contents)
+    path = write_study(tmp_path, contents)
     named = ("bad.toml", *fragments_of(fragments))
     assert_refuses(lambda: load_study(path), StudyError, named, tmp=tmp_path, within=FAST_STUDY)
 
@@ -381,7 +373,7 @@ def test_study_file_refused(contents, fragments, tmp_path):
 @pytest.mark.parametrize("contents, fragments", SPEC_CASES)
 def test_study_file_refused_by_the_command(contents, fragments, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    path = _write(tmp_path, contents)
+    path = write_study(tmp_path, contents)
     out = tmp_path / "out"
     argv = ["study", str(path), "--executor", "serial", "--out", str(out), "--json"]
     named = (*fragments_of(fragments), "bad.toml")
@@ -392,6 +384,6 @@ def test_study_file_refused_by_the_command(contents, fragments, tmp_path, monkey
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="address-space cap is Linux's")
 @pytest.mark.parametrize("contents", HUGE_CASES)
 def test_huge_study_refused_from_its_size(contents, tmp_path):
-    path = _write(tmp_path, contents)
+    path = write_study(tmp_path, contents)
     with _address_space_cap():  # the run limit, from arithmetic
         assert_refuses(lambda: load_study(path), StudyError, "100000", within=FAST_STUDY)

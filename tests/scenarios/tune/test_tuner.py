@@ -5,34 +5,22 @@ held-out seeds reported.
 import math
 
 import pytest
+from tune_files import SMALL_TUNE
 
 from scenarios.tune import constraint_values, tune, tune_from_dict
-
-SMALL = {
-    "scenario": "iso-c-20",
-    "controller": "lqr",
-    "mode": "ideal",  # exact state: the quickest closed loops
-    "duration": 3.0,
-    "train_seeds": [0, 1],
-    "test_seeds": [7],
-    "trials": 4,
-    "seed": 3,
-    "search": {"effort": {"low": 0.02, "high": 5.0, "log": True}},
-    "constraints": {"tyre_load_increase": 0.10, "travel_limit": 0.1, "force_rms": 6000.0},
-}
 
 
 @pytest.fixture(scope="module")
 def first():
-    return tune(tune_from_dict(SMALL, "small"))
+    return tune(tune_from_dict(SMALL_TUNE, "small"))
 
 
 @pytest.mark.slow
 def test_a_seeded_tune_is_reproducible(first):
-    again = tune(tune_from_dict(SMALL, "small"))
+    again = tune(tune_from_dict(SMALL_TUNE, "small"))
     assert [r["effort"] for r in again.history] == [r["effort"] for r in first.history]
     assert [r["a_w"] for r in again.history] == [r["a_w"] for r in first.history]
-    other = tune(tune_from_dict({**SMALL, "seed": 4, "trials": 2}, "small"))
+    other = tune(tune_from_dict({**SMALL_TUNE, "seed": 4, "trials": 2}, "small"))
     assert [r["effort"] for r in other.history] != [r["effort"] for r in first.history[:2]]
 
 
@@ -46,7 +34,9 @@ def test_violating_trials_are_rejected(first):
         assert first.weights.effort == best["effort"]
         assert best["force_rms"] <= 6000.0
     # a force budget no active design meets: nothing is feasible, nothing is tuned
-    strict = tune(tune_from_dict({**SMALL, "trials": 2, "constraints": {"force_rms": 1.0}}, "s"))
+    strict = tune(
+        tune_from_dict({**SMALL_TUNE, "trials": 2, "constraints": {"force_rms": 1.0}}, "s")
+    )
     assert strict.weights is None and not any(r["feasible"] for r in strict.history)
     assert "no feasible trial" in strict.toml()
 
