@@ -1,4 +1,4 @@
-"""The one check of a number argument, with the error every module gives.
+"""The one validation module: every argument checked the same way, with the same error.
 
 Every physical number the toolkit takes — a bandwidth, a latency, a noise
 level, a look-ahead — is refused the same way when it is not a finite real

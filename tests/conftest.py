@@ -1,3 +1,5 @@
+"""Fixtures of the whole suite: the paper's truck and road, and the numbers in tests/data."""
+
 import json
 import os
 from pathlib import Path

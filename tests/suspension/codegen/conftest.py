@@ -1,3 +1,5 @@
+"""The generated C of the truck, built once for every codegen test."""
+
 import casadi as ca
 import pytest
 
