@@ -310,3 +310,33 @@ def test_realistic_mpc_is_stable_and_reports_what_it_knew():
         conditions=REALISTIC,
     )
     assert run.scorecard.a_w < 0.7 * passive.scorecard.a_w
+
+
+@pytest.mark.slow
+def test_a_realistic_mpc_run_is_the_same_with_the_cores_busy():
+    import subprocess
+    import sys
+
+    model, road = TruckModel(), make_road("iso:C", speed=20.0, seed=3, length=200)
+
+    def run():
+        mpc = make_controller("mpc", model, road, conditions=REALISTIC)
+        return run_closed_loop(model, road, mpc, 2.0, engine="fixed-step", seed=1)
+
+    calm = run()
+    # CPU-bound neighbours on every core (and one more), for the length of the second run
+    spin = [
+        sys.executable,
+        "-c",
+        "import time\nend = time.time() + 120\nwhile time.time() < end: pass",
+    ]
+    neighbours = [subprocess.Popen(spin) for _ in range(3)]
+    try:
+        busy = run()
+    finally:
+        for p in neighbours:
+            p.kill()
+            p.wait()
+    np.testing.assert_array_equal(busy.result.actuator_forces, calm.result.actuator_forces)
+    assert busy.scorecard.a_w == calm.scorecard.a_w
+    assert busy.solve_times["deadline_misses"] == calm.solve_times["deadline_misses"] == 0
