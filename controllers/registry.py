@@ -323,6 +323,12 @@ def make_controller(
         conditions.check_latency_fits(sample_time, "sample_time")
     if design.check_sample_time is not None:
         design.check_sample_time(sample_time)
+    if road is None and design.needs_road(conditions):
+        raise ValueError(
+            f"controller {design.name!r} previews the road, and these conditions have no "
+            "preview sensor: give make_controller the road it will drive (road=...), or "
+            "conditions with a preview sensor"
+        )
     request = DesignRequest(
         design.name,
         model,

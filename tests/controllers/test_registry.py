@@ -252,3 +252,10 @@ REALISM_CASES = [
 def test_api_refuses_bad_realism_input(call, error, fragments):
     truck()  # built outside the timing
     assert_refuses(call, error, fragments)
+
+
+@pytest.mark.parametrize("name", [n for n, d in DESIGNS.items() if d.road_knowledge == "preview"])
+def test_a_previewing_design_without_a_road_to_read_is_refused(name):
+    # in the ideal loop the previewing designs read the road itself: without one, refused
+    with pytest.raises(ValueError, match=f"controller '{name}' previews the road"):
+        make_controller(name, truck(), conditions=IDEAL)
