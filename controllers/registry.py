@@ -29,6 +29,8 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from threadpoolctl import threadpool_limits
+
 from controllers.design.ride_cost import RideWeights
 from controllers.design.road_model import RoadDisturbance
 from controllers.interface import Controller
@@ -339,7 +341,10 @@ def make_controller(
         force_limit,
         RoadDisturbance.for_road(road) if disturbance is None else disturbance,
     )
-    controller = design.build(request)
+    # one BLAS thread: a design's numbers must not depend on how many threads the
+    # process gives BLAS (a Dask worker gets one, a notebook all the cores)
+    with threadpool_limits(limits=1, user_api="blas"):
+        controller = design.build(request)
     if not isinstance(controller, Controller):
         raise TypeError(
             f"design {design.name!r} built a {type(controller).__name__}, not a Controller"

@@ -18,7 +18,8 @@ DURATION = 3.0
 @pytest.mark.slow
 @pytest.mark.parametrize("mode", ["ideal", "realistic"])
 def test_a_study_of_every_design_equals_compare_run_by_run(mode, tmp_path):
-    """The study's worker and compare design and run through the one function."""
+    """The study's workers (other processes, one BLAS thread each) and compare (this
+    process) design and run through the one function, to the same numbers."""
     names = list(design_names())
     spec = study_from_dict(
         {
@@ -29,10 +30,10 @@ def test_a_study_of_every_design_equals_compare_run_by_run(mode, tmp_path):
         },
         "every-design",
     )
-    results = Study(spec, tmp_path / "study").run(executor="serial", progress=False).results
+    study = Study(spec, tmp_path / "study")
+    results = study.run(executor="dask", workers=2, progress=False).results
     assert (results["error"] == "").all(), results.loc[results["error"] != "", "error"].tolist()
     conditions = REALISTIC if mode == "realistic" else IDEAL
-    compared = 0
     for seed in (0, 1):
         road = ISO8608Road("C", speed=20.0, seed=seed)
         runs = compare(
@@ -45,14 +46,11 @@ def test_a_study_of_every_design_equals_compare_run_by_run(mode, tmp_path):
             progress=False,
             engine="fixed-step",
         )
+        assert set(runs) == set(names)
         for name, run in runs.items():
             row = results[(results["controller"] == name) & (results["road.seed"] == seed)]
-            late = (run.solve_times.get("deadline_misses") or 0) + np.nan_to_num(
-                row["deadline_misses"].iloc[0]
-            )
-            if mode == "realistic" and late:  # an enforced wall-clock deadline: load, not logic
-                continue
             assert row["a_w"].iloc[0] == pytest.approx(run.scorecard.a_w, rel=1e-9), name
-            compared += 1
-    # every run of the ideal loop; the realistic MPCs may miss a deadline on a busy machine
-    assert compared >= (len(names) * 2 if mode == "ideal" else len(names))
+            # the MPC's deadline is modelled: the same verdict in both, whatever the load
+            assert np.nan_to_num(row["deadline_misses"].iloc[0]) == (
+                run.solve_times.get("deadline_misses") or 0
+            ), name
