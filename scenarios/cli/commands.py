@@ -293,6 +293,17 @@ def compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _option_notes(args: argparse.Namespace) -> list[str]:
+    """One line for every option given that does nothing in the chosen mode."""
+    if args.ideal and args.seed != 0:
+        return [
+            f"--seed {args.seed} does nothing with --ideal: it seeds the sensor and preview "
+            "noise, and the ideal loop has neither (a random road's own seed is the "
+            "scenario's road seed)"
+        ]
+    return []
+
+
 def _plan(args: argparse.Namespace):
     """The scenario and the run plan of ``compare``'s arguments."""
     from scenarios.experiments.run_plan import PlanError, check_conditions
@@ -324,6 +335,7 @@ def _plan(args: argparse.Namespace):
 def _print_comparison(args: argparse.Namespace, sc, plan, runs, files) -> None:
     from scenarios.experiments.compare import table, to_records, warnings_for
 
+    notes = _option_notes(args) + warnings_for(runs)
     if args.json:
         print(
             json.dumps(
@@ -332,6 +344,7 @@ def _print_comparison(args: argparse.Namespace, sc, plan, runs, files) -> None:
                     "road": plan.road.describe(),
                     "t_end": plan.duration,
                     "runs": to_records(runs),
+                    "warnings": notes,
                     "files": {k: str(v) for k, v in files.items()},
                 },
                 indent=2,
@@ -340,7 +353,7 @@ def _print_comparison(args: argparse.Namespace, sc, plan, runs, files) -> None:
         return
     print(f"{plan.title} (first {plan.skip:g} s left out of the scores)")
     print(table(runs, "passive" if "passive" in runs else None))
-    for line in warnings_for(runs):
+    for line in notes:
         print(f"warning: {line}")
     if files:
         print("report: " + ", ".join(str(p) for p in files.values()))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 
 from scenarios.cli.argument_types import integer_at_least
@@ -38,7 +39,11 @@ def add_parser(sub) -> None:
         "--workers",
         type=integer_at_least(1),
         default=None,
-        help="worker processes of the embedded cluster (default: one per core)",
+        help="worker processes of the embedded cluster, at most the core count "
+        "(default: one per core)",
+    )
+    st.add_argument(
+        "--force-workers", action="store_true", help="allow --workers beyond the core count"
     )
     st.add_argument(
         "--scheduler",
@@ -58,6 +63,7 @@ def run(args: argparse.Namespace) -> int:
             workers=args.workers,
             scheduler=args.scheduler,
             progress=not args.json,
+            force_workers=args.force_workers,
         )
     except SchedulerError as exc:
         raise ValueError(f"--scheduler {args.scheduler}: {exc}") from None
@@ -119,6 +125,12 @@ def _study(args: argparse.Namespace):
         raise ValueError("--workers sizes the Dask cluster; it cannot go with --executor serial")
     if args.scheduler and args.executor == "serial":
         raise ValueError("--scheduler runs on Dask; it cannot go with --executor serial")
+    cores = os.cpu_count() or 1
+    if args.workers and args.workers > cores and not args.force_workers:
+        raise ValueError(
+            f"--workers {args.workers} is more than the {cores} cores of this machine "
+            f"(allowed: 1 to {cores}); add --force-workers to start that many"
+        )
     if args.scheduler and args.workers:
         raise ValueError(
             "--workers sizes the embedded cluster; an existing cluster (--scheduler) has its own"

@@ -103,8 +103,13 @@ class Study:
         scheduler: str | None = None,
         client=None,
         progress: bool = True,
+        force_workers: bool = False,
     ) -> StudyRun:
         """Run every task that has no result yet; returns the gathered results.
+
+        ``workers`` (processes of the embedded cluster, default one per core)
+        may be at most the machine's core count: more only slow the study
+        down and cost memory, unless ``force_workers``.
 
         Raises
         ------
@@ -115,6 +120,13 @@ class Study:
             raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
         if workers is not None and not (isinstance(workers, int) and workers >= 1):
             raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+        cores = os.cpu_count() or 1
+        if workers is not None and workers > cores and not force_workers:
+            raise ValueError(
+                f"workers = {workers} is more than the {cores} cores of this machine "
+                f"(allowed: 1 to {cores}); more worker processes only cost memory — "
+                "force_workers=True (--force-workers) starts them anyway"
+            )
         todo, skipped = self.pending()
         tic = time.perf_counter()
         bar = tqdm(

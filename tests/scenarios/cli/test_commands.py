@@ -545,3 +545,17 @@ def test_cli_refuses_bad_options(argv, fragments, tmp_path, monkeypatch, capsys)
     make_paths(tmp_path)
     assert_cli_refuses(argv, fragments, capsys, tmp_path, within=FAST_STUDY)
     assert not list(tmp_path.glob("**/runs")), "runs were started before the refusal"
+
+
+def test_a_seed_with_ideal_is_said_to_do_nothing(capsys):
+    from scenarios.cli import main
+
+    args = ["compare", "--controllers", "passive", "--t-end", "0.2", "--out", ""]
+    args += ["--engine", "fixed-step", "--ideal"]
+    assert main([*args, "--json", "--seed", "5"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert any(w.startswith("--seed 5 does nothing with --ideal") for w in out["warnings"])
+    assert main([*args, "--json"]) == 0
+    assert not json.loads(capsys.readouterr().out)["warnings"]
+    assert main([*args, "--seed", "5"]) == 0
+    assert "warning: --seed 5 does nothing with --ideal" in capsys.readouterr().out

@@ -34,6 +34,11 @@ STUDY_CLI_CASES = [
         id="scheduler-with-workers",
     ),
     pytest.param(
+        ["study", _OK, "--workers", "1000"],
+        ("--workers 1000", "cores of this machine", "--force-workers"),
+        id="workers-beyond-the-cores",
+    ),
+    pytest.param(
         ["study", _OK, "--scheduler", "not-an-address", "--out", "{tmp}/out", "--json"],
         ("--scheduler", "not-an-address"),
         id="scheduler-malformed",

@@ -144,3 +144,15 @@ def test_a_run_that_diverges_is_a_failed_row_and_the_study_goes_on(tmp_path):
     assert math.isnan(bad["a_w"])
     good = done.results[done.results["error"] == ""].iloc[0]
     assert math.isfinite(good["a_w"])
+
+
+def test_more_workers_than_cores_are_refused_before_any_process_starts(tmp_path):
+    import multiprocessing
+
+    study = Study(study_from_dict(TINY, "tiny"), tmp_path / "s")
+    cores = os.cpu_count() or 1
+    before = len(multiprocessing.active_children())
+    with pytest.raises(ValueError, match=rf"workers = {cores + 1} is more than the {cores} cores"):
+        study.run(workers=cores + 1, progress=False)
+    assert len(multiprocessing.active_children()) == before
+    assert not (tmp_path / "s" / "runs").exists()
