@@ -36,7 +36,7 @@ import scipy.linalg as sla
 
 from controllers.design.plant import ComfortFilter, DesignPlant, design_plant
 from controllers.design.ride_cost import RideWeights
-from controllers.estimation.kalman import sensor_noise
+from controllers.estimation.kalman import filter_gain, sensor_noise
 from controllers.interface import Controller
 from controllers.road_knowledge import RoadKnowledge
 from suspension import TruckModel, defaults
@@ -188,10 +188,11 @@ class PreviewEstimator:
     exactly as the road does.  No road states: the truck heights are then
     observable through the tyres and consistent with the road the feedforward
     acts on (as integrated states, the LQG's road model, the heave with the
-    road under it is barely observable and drifted by metres).  Predictor form, as
-    :class:`~controllers.estimation.kalman.DiscreteEstimator`, with a command acting
-    ``latency`` s after its sample (the previous one until then):
-    x̂[k+1] = Φ x̂ + Γ_old a[k−1] + Γ a[k] + Γ_d d[k] + L (y[k] − C x̂ − D a[k−1] − F d[k]).
+    road under it is barely observable and drifted by metres).  Current (filter)
+    form, as :class:`~controllers.estimation.kalman.DiscreteEstimator`, with a
+    command acting ``latency`` s after its sample (the previous one until then):
+    x̂[k|k] = x̂ + M (y[k] − C x̂ − D a[k−1] − F d[k]) (:meth:`filtered`) and
+    x̂[k+1] = Φ x̂[k|k] + Γ_old a[k−1] + Γ a[k] + Γ_d d[k] (L = Φ M).
     """
 
     def __init__(
@@ -213,8 +214,10 @@ class PreviewEstimator:
         self.C, self.D, self.F = dp.Cy, dp.Dy, dp.Fy
         sigma = sensor_noise(sensors, {**PREVIEW_NOISE, **(noise or {})})
         Qd = np.diag(np.repeat(sigma_road**2, 2))  # u_rear, u_front, then their rates
-        L, _, poles = control.dlqe(self.Phi, self.Gamma_d, self.C, Qd, np.diag(sigma**2))
+        R = np.diag(sigma**2)
+        L, P, poles = control.dlqe(self.Phi, self.Gamma_d, self.C, Qd, R)
         self.L, self.poles = np.asarray(L), np.asarray(poles)
+        self.M = filter_gain(np.asarray(P), self.C, R)
         if np.max(np.abs(self.poles)) >= 1:
             raise RuntimeError(
                 f"preview Kalman estimator is not stable: |poles| up to "
@@ -224,6 +227,11 @@ class PreviewEstimator:
 
     def reset(self) -> None:
         self.x = np.zeros(self.Phi.shape[0])
+
+    def filtered(self, y, a_measured, d) -> np.ndarray:
+        """The estimate at this sample with its measurement ``y`` (under ``a_measured``,
+        on the road ``d``)."""
+        return self.x + self.M @ (y - self.C @ self.x - self.D @ a_measured - self.F @ d)
 
     def advance(self, a, y, a_measured, d, a_held=None) -> None:
         """One sample: ``y`` was measured under ``a_measured`` on road ``d``; ``a`` is
@@ -363,8 +371,8 @@ class LQPreview(Controller):
         self._d = D[0]
         if self.estimator is None:
             x = self._y[: self._n_truck]
-        else:
-            x = self.estimator.x[: self._n_truck]
+        else:  # this sample's measurement in, before the gain acts
+            x = self.estimator.filtered(self._y, self._seen(), self._d)[: self._n_truck]
             self._estimate = x.copy()
         if self.latency > 0:  # where the truck will be when this force acts
             Phi, G, Gd = self._predict
@@ -378,12 +386,14 @@ class LQPreview(Controller):
     def applied(self, forces) -> None:
         a = np.asarray(forces, dtype=float)
         if self.estimator is not None:
-            # the sensors saw the force acting just before the sample: with a latency
-            # of a whole sample the last command only starts to act at this sample
-            whole = self.latency >= self.sample_time * (1 - 1e-9)
-            seen = self._a_before if whole else self._a
-            self.estimator.advance(a, self._y, seen, self._d, a_held=self._a)
+            self.estimator.advance(a, self._y, self._seen(), self._d, a_held=self._a)
         self._a_before, self._a = self._a, a
+
+    def _seen(self) -> np.ndarray:
+        """The force the sensors saw at this sample: with a latency of a whole sample the
+        last command only starts to act at this sample."""
+        whole = self.latency >= self.sample_time * (1 - 1e-9)
+        return self._a_before if whole else self._a
 
     def estimate(self) -> dict[str, float] | None:
         """The Kalman estimate of :data:`ESTIMATED_STATES` the last update acted on.

@@ -79,39 +79,51 @@ class LQG(Controller):
         self.state_feedback.reset()
         self._a = np.zeros(self.model.n_a)
         self._y = np.zeros(len(self.measurements))
+        self._filtered = self.estimator.x
 
     def update(self, t, y):
         self._y = np.asarray(y, dtype=float)
-        x = self.estimator.x if self.estimator.latency == 0 else self.estimator.ahead(self._a)
+        # the estimate takes in this sample's measurement before the gain acts on it
+        x = self._filtered = self.estimator.filtered(self._y, self._a)
+        if self.estimator.latency > 0:
+            x = self.estimator.ahead(self._a, x)
         a = self.state_feedback.forces(x)
         if self._seat is not None:
             self.state_feedback.take_in(self._y[self._seat])
         return a
 
     def linear_form(self) -> LinearFeedback | None:
+        """The filter, the W_k state and the gain as one linear law.
+
+        Its state is (x̂[k|k−1], W_k state, the force held), the last because
+        the filtered estimate reads it: x̂[k|k] = (I − M C) x̂ + M y − M D a[k−1].
+        """
         est, K = self.estimator, self.lqr.K
         if est.latency > 0:  # the prediction across the latency needs the force held
             return None
         ne, ny, n_a = est.Ad.shape[0], len(self.measurements), self.model.n_a
         f = self.state_feedback.comfort_filter
         nw = 0 if f is None else f.n_states
-        A = np.zeros((ne + nw, ne + nw))
-        A[:ne, :ne] = est.Ad - est.L @ est.C
-        B = np.zeros((ne + nw, ny))
-        B[:ne] = est.L
+        n = ne + nw + n_a
+        Kx, Kw = K[:, :ne], K[:, ne:]
+        update = np.eye(ne) - est.M @ est.C  # x̂[k|k] from x̂[k|k−1]
+        A, B = np.zeros((n, n)), np.zeros((n, ny))
+        A[:ne, :ne] = est.Ad @ update
+        A[:ne, ne + nw :] = -est.Ad @ est.M @ est.D
+        B[:ne] = est.Ad @ est.M
         if f is not None:
-            A[ne:, ne:] = f.A
-            B[ne:, self._seat] = f.B
-        E = np.vstack([est.Bd, np.zeros((nw, n_a))])
-        F = np.vstack([-est.L @ est.D, np.zeros((nw, n_a))])
-        return LinearFeedback.build(self.measurements, n_a, A=A, B=B, C=-K, E=E, F=F)
+            A[ne : ne + nw, ne : ne + nw] = f.A
+            B[ne : ne + nw, self._seat] = f.B
+        C = np.hstack([-Kx @ update, -Kw, Kx @ est.M @ est.D])
+        E = np.vstack([est.Bd, np.zeros((nw, n_a)), np.eye(n_a)])
+        return LinearFeedback.build(self.measurements, n_a, A=A, B=B, C=C, D=-Kx @ est.M, E=E)
 
     estimator_name = "kalman"
 
     def estimate(self) -> dict[str, float]:
-        """The Kalman estimate of the truck states (predicted to this sample), by name."""
+        """The Kalman estimate of the truck states at this sample (its measurement in), by name."""
         names = state_names(self.model)
-        return dict(zip(names, self.estimator.x[: len(names)].tolist()))
+        return dict(zip(names, self._filtered[: len(names)].tolist()))
 
     def applied(self, forces):
         # the estimator predicts with the force the plant really got

@@ -36,6 +36,17 @@ def sensor_noise(sensors, noise: dict[str, float] | None = None) -> np.ndarray:
     return sigma
 
 
+def filter_gain(P: np.ndarray, C: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """The gain M of the measurement update x̂[k|k] = x̂[k|k−1] + M (y[k] − ŷ[k|k−1]).
+
+    ``P`` is the steady prediction-error covariance of ``dlqe``, so that its
+    predictor gain is L = A M: the filter uses each sample's measurement in
+    that sample's estimate, and predicts to the next one exactly as before.
+    """
+    S = C @ P @ C.T + R
+    return np.linalg.solve(S, C @ P.T).T
+
+
 def estimator_plant(model: TruckModel, sensors, road: RoadDisturbance, actuator_tau: float = 0.0):
     """The linear truck with the two road displacements as extra states.
 
@@ -50,11 +61,14 @@ def estimator_plant(model: TruckModel, sensors, road: RoadDisturbance, actuator_
 
 
 class DiscreteEstimator:
-    """Discrete Kalman estimator (predictor form) of the linear truck and road.
+    """Discrete Kalman filter of the linear truck and road, in current (filter) form.
 
     The plant is discretised with a zero-order hold at the sample time and
-    the gain L comes from python-control ``dlqe``:
-    x̂[k+1] = A_d x̂[k] + B_d a[k] + L (y[k] − C x̂[k] − D a[k]).
+    the gains come from python-control ``dlqe``.  At sample k the estimate
+    the controller acts on takes in that sample's measurement,
+    x̂[k|k] = x̂[k|k−1] + M (y[k] − C x̂[k|k−1] − D a[k−1])
+    (:meth:`filtered`), and the prediction to the next sample is
+    x̂[k+1|k] = A_d x̂[k|k] + B_d a[k] (:meth:`advance`, with L = A_d M).
     """
 
     def __init__(
@@ -84,8 +98,10 @@ class DiscreteEstimator:
         self.Bd, Gd = Bd[:, :n_a], Bd[:, n_a:]
         # white road velocity of intensity W, held over a sample: covariance W/Δt
         Qd = road.intensity / sample_time * np.eye(2)
-        L, _, poles = control.dlqe(self.Ad, Gd, self.C, Qd, np.diag(sigma**2))
+        R = np.diag(sigma**2)
+        L, P, poles = control.dlqe(self.Ad, Gd, self.C, Qd, R)
         self.L, self.poles = np.asarray(L), np.asarray(poles)
+        self.M = filter_gain(np.asarray(P), self.C, R)
         if np.max(np.abs(self.poles)) >= 1:
             raise RuntimeError(
                 f"Kalman estimator is not stable: |poles| up to {np.max(np.abs(self.poles)):.4f}"
@@ -112,6 +128,12 @@ class DiscreteEstimator:
         innovation = y - self.C @ self.x - self.D @ a_measured
         self.x = self.Ad @ self.x + self.B_new @ a + self.B_old @ a_measured + self.L @ innovation
 
-    def ahead(self, a_measured: np.ndarray) -> np.ndarray:
-        """The estimate at the end of the latency, when this sample's force acts."""
-        return self.Phi_ahead @ self.x + self.B_ahead @ a_measured
+    def filtered(self, y: np.ndarray, a_measured: np.ndarray) -> np.ndarray:
+        """The estimate at this sample with its measurement ``y`` (taken under ``a_measured``)."""
+        return self.x + self.M @ (y - self.C @ self.x - self.D @ a_measured)
+
+    def ahead(self, a_measured: np.ndarray, x: np.ndarray | None = None) -> np.ndarray:
+        """The estimate ``x`` (default the prediction) at the end of the latency, when this
+        sample's force acts."""
+        x = self.x if x is None else x
+        return self.Phi_ahead @ x + self.B_ahead @ a_measured
