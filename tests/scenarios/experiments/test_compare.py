@@ -48,10 +48,10 @@ def _flat() -> roads.Road:
 
 @pytest.mark.slow
 def test_ideal_mode_reproduces_the_reference_ideal_numbers(reference_data):
-    """a_w on iso-c-20 as measured before the restructuring (tests/data)."""
+    """a_w on iso-c-20 as measured and recorded in tests/data."""
     reference = reference_data("iso_c_20_a_w.json")["ideal"]
     plan = load_scenario("iso-c-20").plan()
-    names = ["passive", "lqr", "hinf"]
+    names = ["passive", "lqr", "lqg", "hinf"]
     runs = compare(
         plan.road, names, plan.duration, conditions=IDEAL, progress=False, **plan.run_options()
     )
