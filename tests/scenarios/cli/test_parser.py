@@ -88,3 +88,19 @@ def test_cli_refuses_bad_options(argv, fragments, tmp_path, monkeypatch, capsys)
     make_paths(tmp_path)
     assert_cli_refuses(argv, fragments, capsys, tmp_path, within=FAST_STUDY)
     assert not list(tmp_path.glob("**/runs")), "runs were started before the refusal"
+
+
+@pytest.mark.slow
+def test_a_closed_pipe_ends_the_command_quietly(tmp_path):
+    # `truck-suspension simulate --save /dev/stdout | head`: the reader leaves early
+    import subprocess
+    import sys
+
+    argv = [sys.executable, "-m", "scenarios.cli", "simulate", "--t-end", "5"]
+    argv += ["--save", "/dev/stdout", "--plot", ""]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path)
+    proc.stdout.read(300)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141
+    assert "Traceback" not in err and "BrokenPipe" not in err
