@@ -95,7 +95,9 @@ def plot_scorecard_bars(
         sc = run.scorecard.as_dict()
         base = ref.scorecard.as_dict() if ref else {}
         values = [sc[k] / base[k] if base.get(k) else sc[k] for k, _ in BAR_METRICS]
-        ax.bar(x + (i - (len(runs) - 1) / 2) * width, values, width, label=name)
+        # an infeasible run is drawn hatched and says so: its bars are no performance figure
+        label, hatch = (f"{name} (infeasible)", "//") if run.infeasible else (name, None)
+        ax.bar(x + (i - (len(runs) - 1) / 2) * width, values, width, label=label, hatch=hatch)
     ax.axhline(1.0, color="k", lw=0.8)
     ax.set_xticks(x, [label for _, label in BAR_METRICS])
     ax.set_ylabel(f"relative to {reference}" if ref else "value")
