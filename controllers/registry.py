@@ -36,7 +36,7 @@ from controllers.design.road_model import RoadDisturbance
 from controllers.interface import Controller
 from controllers.road_knowledge import ExactRoad, MeasuredRoad, RoadKnowledge
 from suspension import TruckModel, defaults
-from suspension.hardware.conditions import REALISTIC, Conditions
+from suspension.hardware.conditions import REALISTIC, Conditions, check_conditions
 from suspension.roads import Road
 from suspension.validation import check_number, check_sample_time
 
@@ -303,11 +303,7 @@ def make_controller(
     design = get_design(name)
     if not isinstance(model, TruckModel):
         raise TypeError(f"model must be a TruckModel, got {type(model).__name__}")
-    if not isinstance(conditions, Conditions):
-        raise TypeError(
-            "conditions must be a Conditions (REALISTIC, IDEAL or your own), "
-            f"got {type(conditions).__name__}"
-        )
+    check_conditions(conditions)
     if road is not None and not isinstance(road, Road):
         raise TypeError(f"road must be a Road or None, got {type(road).__name__}")
     if weights is not None:

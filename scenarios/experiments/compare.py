@@ -12,6 +12,7 @@ from scenarios.loop import REALISTIC, Conditions, design_and_run
 from scenarios.loop.interrupts import InterruptGuard
 from scenarios.loop.runner import ClosedLoopResult
 from suspension import TruckModel
+from suspension.hardware.conditions import check_conditions
 from suspension.metrics import implausible
 from suspension.roads import Road
 from suspension.tables import Table
@@ -72,8 +73,7 @@ def compare(
         On Ctrl-C, at the next controller sample, with the runs finished so far.
     """
     model = TruckModel() if model is None else model
-    if not isinstance(conditions, Conditions):
-        raise TypeError(f"conditions must be Conditions, got {type(conditions).__name__}")
+    check_conditions(conditions)
     check_number("equal_effort", equal_effort, "N", low=0.0, open_low=True, allow_none=True)
     runs: dict[str, ClosedLoopResult] = {}
     names = list(controllers)

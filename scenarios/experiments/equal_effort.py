@@ -20,6 +20,7 @@ from controllers import RideWeights, design_names, get_design
 from scenarios.loop import REALISTIC, Conditions, design_and_run
 from scenarios.loop.runner import ClosedLoopResult
 from suspension import TruckModel, defaults
+from suspension.hardware.conditions import check_conditions
 from suspension.roads import Road
 from suspension.validation import check_positive, check_seed
 
@@ -126,10 +127,6 @@ def _check_inputs(name, target_rms, road, conditions, seed, run_options) -> str:
         )
     if not isinstance(road, Road):
         raise TypeError(f"road must be a Road, got {type(road).__name__}")
-    if not isinstance(conditions, Conditions):
-        raise TypeError(
-            "conditions must be a Conditions (REALISTIC, IDEAL or your own), "
-            f"got {type(conditions).__name__}"
-        )
+    check_conditions(conditions)
     check_seed(seed)
     return key

@@ -15,7 +15,7 @@ from controllers.road_knowledge import MeasuredRoad
 from scenarios.loop.feasibility import infeasibility
 from scenarios.loop.interrupts import InterruptGuard
 from suspension import SimulationResult, Simulator, TruckModel, defaults
-from suspension.hardware.conditions import REALISTIC, Conditions
+from suspension.hardware.conditions import REALISTIC, Conditions, check_conditions
 from suspension.hardware.preview_sensor import PreviewSensor, PreviewSpec
 from suspension.hardware.sensors import SensorReader, SensorSet
 from suspension.metrics import RideScorecard, scorecard
@@ -379,11 +379,7 @@ def _checked_conditions(controller: Controller, conditions: Conditions | None) -
     designed = getattr(controller, "conditions", None)
     if conditions is None:
         return designed if designed is not None else REALISTIC
-    if not isinstance(conditions, Conditions):
-        raise TypeError(
-            "conditions must be a Conditions (REALISTIC, IDEAL or your own), "
-            f"got {type(conditions).__name__}"
-        )
+    check_conditions(conditions)
     if designed is not None and designed != conditions:
         raise ValueError(
             f"controller {controller.name!r} was designed for {designed.mode} conditions "

@@ -115,6 +115,16 @@ IDEAL = Conditions(
 )
 
 
+def check_conditions(conditions) -> Conditions:
+    """``conditions`` if it is a :class:`Conditions`, else a TypeError naming the parameter."""
+    if not isinstance(conditions, Conditions):
+        raise TypeError(
+            "conditions must be a Conditions (REALISTIC, IDEAL or your own), "
+            f"got {type(conditions).__name__}"
+        )
+    return conditions
+
+
 def conditions_for(mode: str | Conditions) -> Conditions:
     """:data:`REALISTIC` or :data:`IDEAL` by name (Conditions are returned as given)."""
     if isinstance(mode, Conditions):
