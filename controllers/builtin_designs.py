@@ -148,7 +148,7 @@ def _whole_preview_samples(sample_time: float) -> None:
     try:
         preview_samples(PREVIEW_TIME, sample_time)
     except ValueError as exc:
-        raise ValueError(f"lq-preview previews whole samples: {exc}") from None
+        raise ValueError(f"previews whole samples: {exc}") from None
 
 
 _MPC_RATE = defaults.MPC_SAMPLE_TIME

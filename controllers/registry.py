@@ -146,7 +146,8 @@ class Design:
         Whether one build serves many runs (``reset`` returns it to its
         designed state) as long as its inputs are the same.
     check_sample_time : callable or None
-        ``check(sample_time)`` raising ValueError for a rate it cannot run at.
+        ``check(sample_time)`` raising ValueError for a rate it cannot run at
+        (its message follows the design's name, :meth:`check_rate`).
     """
 
     name: str
@@ -177,6 +178,14 @@ class Design:
                 f"(RideWeights fields: {list(WEIGHT_FIELDS)})"
             )
         check_sample_time(self.sample_time)
+
+    def check_rate(self, sample_time: float) -> None:
+        """A ValueError naming the design when it cannot run at ``sample_time``."""
+        if self.check_sample_time is not None:
+            try:
+                self.check_sample_time(sample_time)
+            except ValueError as exc:
+                raise ValueError(f"{self.name} {exc}") from None
 
     def needs_road(self, conditions: Conditions) -> bool:
         """Whether a build depends on the road's realisation, not only its statistics."""
@@ -319,8 +328,7 @@ def make_controller(
     else:
         check_sample_time(sample_time)
         conditions.check_latency_fits(sample_time, "sample_time")
-    if design.check_sample_time is not None:
-        design.check_sample_time(sample_time)
+    design.check_rate(sample_time)
     if road is None and design.needs_road(conditions):
         raise ValueError(
             f"controller {design.name!r} previews the road, and these conditions have no "

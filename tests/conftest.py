@@ -34,3 +34,12 @@ def reference_data():
         return json.loads((DATA / name).read_text())
 
     return load
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    """After a whole-suite run: the long modules, a note for the reader, not a failure."""
+    from test_architecture import long_modules
+
+    long = long_modules()
+    if long:
+        terminalreporter.write_line("long modules (split by concept?): " + "; ".join(long))

@@ -3,7 +3,6 @@
 import ast
 import subprocess
 import sys
-import warnings
 from pathlib import Path
 
 import pytest
@@ -123,15 +122,14 @@ def test_the_cycle_check_sees_a_circle():
     assert import_cycles(graph) == [["a", "b", "c"]]
 
 
-def test_long_modules_are_flagged_not_failed():
-    # files are split by concept, not by size: a long one is worth a look, not a failure
-    long = [
+def long_modules() -> list[str]:
+    """Modules over :data:`LONG_MODULE_LINES` lines: worth a look (split by concept?),
+    never a failure; the suite's summary lists them (tests/conftest.py)."""
+    return [
         f"{p.relative_to(ROOT)}: {n} lines"
         for p in _modules()
         if (n := len(p.read_text().splitlines())) > LONG_MODULE_LINES
     ]
-    if long:
-        warnings.warn("long modules (split by concept?): " + "; ".join(long), stacklevel=1)
 
 
 @pytest.mark.parametrize(

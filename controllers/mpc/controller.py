@@ -78,6 +78,8 @@ class MPC(Controller):
         How the compiled library was obtained (path, cached, build time).
     deadline : float or None
         The enforced update deadline (s); None when ``settings.time_budget`` is None.
+    deadline_clock : str
+        ``settings.deadline_clock``: modelled or wall-clock.
     nominal_deadline : float
         The deadline misses are counted against: the enforced one, else the
         sample time less the margin.
@@ -134,6 +136,7 @@ class MPC(Controller):
         self.fallback = StateFeedback(self.design, self.sample_time)
         self.problem = OptimalControlProblem(model, settings, self.sample_time, self.design)
         self.deadline = settings.deadline(self.sample_time)
+        self.deadline_clock = settings.deadline_clock  # what decides that an update is late
         if self.deadline is not None and self.deadline > self.sample_time:
             raise ValueError(
                 f"time_budget must be at most the sample time ({self.sample_time:g} s): an "

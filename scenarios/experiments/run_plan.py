@@ -60,11 +60,10 @@ def check_run_plan(
         except ValueError as exc:
             key = "duration" if str(exc).startswith("t_end") else "sample_time"
             raise PlanError(key, str(exc).replace("t_end", "duration")) from None
-        if design.check_sample_time is not None:
-            try:
-                design.check_sample_time(period)
-            except ValueError as exc:
-                raise PlanError("sample_time", str(exc).replace("lq-preview", name, 1)) from None
+        try:
+            design.check_rate(period)
+        except ValueError as exc:
+            raise PlanError("sample_time", str(exc)) from None
     return tuple(names)
 
 

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-import numbers
 import time
 import weakref
 from dataclasses import dataclass, field
@@ -24,6 +22,7 @@ from suspension.simulation.buffered_function import BufferedFunction
 from suspension.simulation.engine import checked_forces
 from suspension.simulation.simulator import ENGINE_FORMULATIONS, output_grid, warn_if_the_road_ends
 from suspension.truck.signals import signal_function
+from suspension.validation import check_number
 
 
 @dataclass
@@ -58,13 +57,7 @@ def samples_per_period(
     act only once in the run.
     """
     for name, value in (("t_end", t_end), ("sample_time", sample_time), ("dt_out", dt_out)):
-        if not (
-            isinstance(value, numbers.Real)
-            and not isinstance(value, bool)
-            and math.isfinite(value)
-            and value > 0
-        ):
-            raise ValueError(f"{name} must be a finite number > 0 s, got {value!r}")
+        check_number(name, value, "s", low=0.0, open_low=True)
     if t_end / dt_out + 1 > defaults.MAX_OUTPUT_POINTS:
         raise ValueError(
             f"t_end = {t_end:g} s at dt_out = {dt_out:g} s would make more than "
@@ -302,8 +295,7 @@ def _check_controller(model: TruckModel, controller: Controller, force_limit: fl
             f"controller {controller.name!r} drives actuators "
             f"{controller.model.actuators}, the plant has {model.actuators}"
         )
-    if not (np.isfinite(force_limit) and force_limit > 0):
-        raise ValueError(f"force_limit must be a finite number > 0 N, got {force_limit!r}")
+    check_number("force_limit", force_limit, "N", low=0.0, open_low=True)
 
 
 def _sensor_reader(controller: Controller, sensors: SensorSet | None, seed: int):
@@ -350,7 +342,7 @@ def run_conditions(model: TruckModel, controller: Controller, conditions: Condit
         # the MPC's: how its update ran and the deadline it was held to (None: not enforced)
         "backend": getattr(controller, "backend", None),
         "deadline_s": getattr(controller, "deadline", None),
-        "deadline_clock": getattr(getattr(controller, "settings", None), "deadline_clock", None),
+        "deadline_clock": getattr(controller, "deadline_clock", None),
     }
 
 
