@@ -118,12 +118,14 @@ def _mpc(r: DesignRequest, *, prediction: str = "nonlinear", look_ahead: bool = 
         backend=FACTORY_BACKEND,
         # realistic: a late update is not used; ideal: an ideal computer, misses only counted
         time_budget="auto" if r.sensed else None,
+        # the prediction knows the actuators lag their commands
+        actuator_tau=r.actuator_tau,
         **limit,
     )
     ekf = None
     if r.sensed:
         sigma = r.conditions.sensors.design_sigma(EKF_SENSORS, f"controller {r.name!r}")
-        ekf = ExtendedKalmanFilter(r.model, EKF_SENSORS, sigma, r.sample_time)
+        ekf = ExtendedKalmanFilter(r.model, EKF_SENSORS, sigma, r.sample_time, r.actuator_tau)
     # with a preview sensor even "no preview" has wheelbase preview (the rear meets
     # what the front met); the ideal one without look-ahead reads the road at the wheels
     previews = look_ahead or r.conditions.preview is not None

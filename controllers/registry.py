@@ -89,8 +89,14 @@ class DesignRequest:
 
     @property
     def latency(self) -> float:
-        """The latency (s) from the sample to the force that the design accounts for."""
+        """The latency (s) from the sample to the force that the design accounts for.
+
+        A ValueError naming ``sample_time`` when it is a sample or more: the
+        designs that read it predict across it to the next sample (those that
+        do not, passive and skyhook, run with any).
+        """
         actuation = self.conditions.actuation
+        self.conditions.check_latency_fits(self.sample_time, "sample_time")
         return 0.0 if actuation.ideal else actuation.latency
 
     @property
@@ -278,6 +284,7 @@ def make_controller(
     weights: RideWeights | None = None,
     force_limit: float | None = None,
     disturbance: RoadDisturbance | None = None,
+    design_conditions: Conditions | None = None,
 ) -> Controller:
     """Design ``name`` for ``model`` and ``road`` under ``conditions``.
 
@@ -304,15 +311,24 @@ def make_controller(
         The run's actuator force limit (N), for the designs that bound it (MPC).
     disturbance : RoadDisturbance, optional
         Overrides the road model of the linear designs.
+    design_conditions : Conditions, optional
+        What the design is told of the loop, when that is not the truth
+        (default ``conditions``): a latency or an actuator it does not know,
+        sensors noisier or more biased than it assumes.  It must read the
+        same kinds of signal (sensors, preview sensor, or neither) as
+        ``conditions`` give.
 
     The controller comes back named ``name`` and stamped with
     ``conditions``; :func:`scenarios.loop.run_closed_loop` runs it under
-    those conditions only.
+    those conditions only.  ``controller.design_conditions`` keeps what it
+    was designed for.
     """
     design = get_design(name)
     if not isinstance(model, TruckModel):
         raise TypeError(f"model must be a TruckModel, got {type(model).__name__}")
     check_conditions(conditions)
+    told = conditions if design_conditions is None else check_conditions(design_conditions)
+    _check_same_signals(told, conditions)
     if road is not None and not isinstance(road, Road):
         raise TypeError(f"road must be a Road or None, got {type(road).__name__}")
     if weights is not None:
@@ -327,9 +343,8 @@ def make_controller(
         sample_time = default_sample_time(design.name, conditions)
     else:
         check_sample_time(sample_time)
-        conditions.check_latency_fits(sample_time, "sample_time")
     design.check_rate(sample_time)
-    if road is None and design.needs_road(conditions):
+    if road is None and design.needs_road(told):
         raise ValueError(
             f"controller {design.name!r} previews the road, and these conditions have no "
             "preview sensor: give make_controller the road it will drive (road=...), or "
@@ -338,7 +353,7 @@ def make_controller(
     request = DesignRequest(
         design.name,
         model,
-        conditions,
+        told,
         float(sample_time),
         road,
         design.weights if weights is None else weights,
@@ -353,4 +368,16 @@ def make_controller(
         raise TypeError(
             f"design {design.name!r} built a {type(controller).__name__}, not a Controller"
         )
+    controller.design_conditions = told
     return controller.designed_as(design.name, conditions)
+
+
+def _check_same_signals(told: Conditions, conditions: Conditions) -> None:
+    """A ValueError when a design would be told of other kinds of signal than it gets."""
+    for field, what in (("sensors", "sensors"), ("preview", "a preview sensor")):
+        if (getattr(told, field) is None) != (getattr(conditions, field) is None):
+            has = "has" if getattr(conditions, field) is not None else "has no"
+            raise ValueError(
+                f"design_conditions must agree with conditions on whether there are "
+                f"{what}: the loop {has} {what}, the design would be told otherwise"
+            )

@@ -6,6 +6,12 @@ by RK4 over one sample with the forces and road inputs held, and the
 measurement function of the named sensors (:mod:`suspension.truck.signals`).
 Its Jacobians are CasADi's exact ones.  The road inputs come from the
 controller's road knowledge, never from the plant.
+
+Two kinds of state join the truck's where the loop needs them: the actuator
+forces, when the actuators lag their commands (ḟ = (c − f)/τ, driven by the
+command the controller knows), and a slowly wandering bias of every
+accelerometer the filter reads (a random walk), so that a constant offset
+is learnt instead of being taken for a motion of the truck.
 """
 
 from __future__ import annotations
@@ -17,14 +23,22 @@ import numpy as np
 
 from suspension import TruckModel
 from suspension.analysis.linearization import state_names
+from suspension.hardware.sensors import ACCELEROMETERS
 from suspension.truck.signals import signal_function
-from suspension.validation import check_sample_time
+from suspension.validation import check_positive, check_sample_time
 
 #: Process noise σ per sample: coordinates (m, rad) and velocities (m/s, rad/s);
 #: the axles' velocities carry the road's unmodelled part and get more.
 PROCESS_NOISE = {"q": 1e-5, "v": 5e-3, "v_axle": 0.05}
 #: RK4 steps per sample in the prediction.
 SUBSTEPS = 2
+#: Random walk of an accelerometer's bias (SI units per √s): a constant bias is
+#: learnt in a few seconds, slower than any motion of the truck.
+BIAS_DRIFT = 3e-3
+#: A priori σ of an accelerometer's bias (SI units) and of an actuator force (N).
+BIAS_PRIOR, FORCE_PRIOR = 0.05, 1.0
+#: Process noise σ of an actuator force per sample (N): the rate limit, unmodelled.
+FORCE_NOISE = 20.0
 
 
 class ExtendedKalmanFilter:
@@ -40,54 +54,108 @@ class ExtendedKalmanFilter:
         Noise σ of each sensor (SI units).
     sample_time : float
         Sampling interval (s).
+    actuator_tau : float
+        Time constant (s) of the actuators' lag, >= 0: the actuator forces
+        are then states, driven by the commands (0: the force is the command).
+    bias : bool
+        Estimate a bias of every accelerometer in ``sensors``
+        (:data:`~suspension.hardware.sensors.ACCELEROMETERS`).
+
+    Attributes
+    ----------
+    x : ndarray
+        The estimate: the truck's 20 states (:attr:`names`), then the actuator
+        forces (N, with a lag), then the accelerometer biases
+        (:attr:`biased` names their sensors).
     """
 
     name = "ekf"
 
     def __init__(
-        self, model: TruckModel, sensors: Sequence[str], sigma, sample_time: float
+        self,
+        model: TruckModel,
+        sensors: Sequence[str],
+        sigma,
+        sample_time: float,
+        actuator_tau: float = 0.0,
+        bias: bool = True,
     ) -> None:
         self.model, self.sensors = model, tuple(sensors)
         self.sample_time = check_sample_time(sample_time)
+        self.actuator_tau = check_positive("actuator_tau", actuator_tau, "s", allow_zero=True)
         sigma = np.asarray(sigma, dtype=float)
         if sigma.shape != (len(self.sensors),) or not np.all(np.isfinite(sigma) & (sigma > 0)):
             raise ValueError(f"sigma must be {len(self.sensors)} finite values > 0, got {sigma}")
         self.R = np.diag(sigma**2)
         self.names = state_names(model)
+        self.n_force = model.n_a if self.actuator_tau > 0 else 0
+        self.biased = tuple(s for s in self.sensors if s in ACCELEROMETERS) if bias else ()
         self.Q = np.diag(self._process_sigma() ** 2)
         self._build()
         self.reset()
+
+    @property
+    def n_truck(self) -> int:
+        """Truck states at the head of :attr:`x`."""
+        return len(self.names)
+
+    @property
+    def forces(self) -> np.ndarray:
+        """The estimated actuator forces (N); empty without an actuator lag."""
+        return self.x[self.n_truck : self.n_truck + self.n_force]
+
+    @property
+    def biases(self) -> dict[str, float]:
+        """The estimated bias of each accelerometer in :attr:`biased` (SI units)."""
+        return dict(zip(self.biased, self.x[self.n_truck + self.n_force :].tolist()))
 
     def _process_sigma(self) -> np.ndarray:
         nq = len(self.names) // 2
         s = np.r_[np.full(nq, PROCESS_NOISE["q"]), np.full(nq, PROCESS_NOISE["v"])]
         for axle in ("v1", "v2"):
             s[self.names.index(axle)] = PROCESS_NOISE["v_axle"]
-        return s
+        bias_step = BIAS_DRIFT * np.sqrt(self.sample_time)
+        return np.r_[s, np.full(self.n_force, FORCE_NOISE), np.full(len(self.biased), bias_step)]
 
     def _build(self) -> None:
         m = self.model
-        nq = len(m.state_space_indices)
-        x = ca.SX.sym("x", 2 * nq)
+        nq, nt, nf = len(m.state_space_indices), self.n_truck, self.n_force
+        x = ca.SX.sym("x", nt + nf + len(self.biased))
         a = ca.SX.sym("a", m.n_a)
         u = ca.SX.sym("u", m.n_road)
-        p, v = m.full_coordinates(x[:nq], x[nq:])
-        y = signal_function(m, self.sensors)(p, v, u, a)
+        p, v = m.full_coordinates(x[:nq], x[nq:nt])
+        # with a lag the truck feels the force states; a is then the command
+        force = x[nt : nt + nf] if nf else a
+        y = signal_function(m, self.sensors)(p, v, u, force)
+        offset = np.zeros((len(self.sensors), len(self.biased)))
+        for j, name in enumerate(self.biased):
+            offset[self.sensors.index(name), j] = 1.0
+        y = y + ca.mtimes(ca.DM(offset), x[nt + nf :])
         self._measure = ca.Function("ekf_measure", [x, a, u], [y, ca.jacobian(y, x)])
         self._symbols = (x, a, u)
         self._steps: dict[float, ca.Function] = {}
+
+    def _rhs(self, x: ca.SX, a: ca.SX, u: ca.SX) -> ca.SX:
+        """ẋ of the filter's state: the truck, the lagging forces, the (constant) biases."""
+        m, nt, nf = self.model, self.n_truck, self.n_force
+        nq = nt // 2
+        force = x[nt : nt + nf] if nf else a
+        parts = [m.state_space_rhs(x[:nq], x[nq:nt], u, force)]
+        if nf:
+            parts.append((a - force) / self.actuator_tau)
+        parts.append(ca.SX.zeros(len(self.biased)))
+        return ca.vertcat(*parts)
 
     def _step(self, duration: float) -> ca.Function:
         """(x, a, u) -> (x after ``duration`` s, its Jacobian): RK4, held inputs."""
         key = round(duration, 12)
         if key not in self._steps:
-            m, (x, a, u) = self.model, self._symbols
-            nq = len(m.state_space_indices)
+            x, a, u = self._symbols
             n = max(1, int(np.ceil(duration / (self.sample_time / SUBSTEPS) - 1e-9)))
             h = duration / n
 
             def f(x):
-                return m.state_space_rhs(x[:nq], x[nq:], u, a)
+                return self._rhs(x, a, u)
 
             xn = x
             for _ in range(n):
@@ -111,14 +179,22 @@ class ExtendedKalmanFilter:
                 self._step(duration)
 
     def reset(self) -> None:
-        """Start at rest with a small uncertainty (the truck starts at equilibrium)."""
-        self.x = np.zeros(len(self.names))
+        """Start at rest with a small uncertainty (the truck starts at equilibrium);
+        the biases are unknown to :data:`BIAS_PRIOR`."""
+        nq = self.n_truck // 2
+        self.x = np.zeros(self.n_truck + self.n_force + len(self.biased))
         self.P = np.diag(
-            np.r_[np.full(len(self.names) // 2, 1e-6), np.full(len(self.names) // 2, 1e-4)]
+            np.r_[
+                np.full(nq, 1e-6),
+                np.full(nq, 1e-4),
+                np.full(self.n_force, FORCE_PRIOR**2),
+                np.full(len(self.biased), BIAS_PRIOR**2),
+            ]
         )
 
     def correct(self, y: np.ndarray, a: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """Take in measurements ``y`` taken under forces ``a`` and road inputs ``u``."""
+        """Take in measurements ``y`` taken under forces ``a`` (the commands, with an
+        actuator lag) and road inputs ``u``."""
         y_hat, H = (np.array(o) for o in self._measure(self.x, a, u))
         S = H @ self.P @ H.T + self.R
         K = np.linalg.solve(S, H @ self.P).T
@@ -147,5 +223,5 @@ class ExtendedKalmanFilter:
         return np.array(self._step(duration)(self.x, a, u)[0]).ravel()
 
     def estimate(self) -> dict[str, float]:
-        """The present estimate by state name (p1 … v11)."""
-        return dict(zip(self.names, self.x.tolist()))
+        """The present estimate of the truck by state name (p1 … v11)."""
+        return dict(zip(self.names, self.x[: self.n_truck].tolist()))

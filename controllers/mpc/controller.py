@@ -64,6 +64,11 @@ class MPC(Controller):
         starts from the estimate predicted across it, under the force still
         in effect.
 
+    With ``settings.actuator_tau`` > 0 the prediction, the terminal cost
+    and the fallback carry the actuator lag: the decisions are commands, and
+    the actuator forces the solve starts from are the estimator's (or, with
+    the exact state, the lag run on the commands sent).
+
     Attributes
     ----------
     problem : OptimalControlProblem
@@ -132,7 +137,12 @@ class MPC(Controller):
         self.preview = bool(preview) and road_knowledge is not None
         prefix = "linear-mpc" if settings.prediction == "linear" else "mpc"
         self.name = prefix if self.preview else f"{prefix}-no-preview"
-        self.design = lqr_design(model, settings.weights)
+        if estimator is not None and estimator.actuator_tau != settings.actuator_tau:
+            raise ValueError(
+                f"the estimator's actuator_tau ({estimator.actuator_tau:g} s) must be the "
+                f"prediction's (settings.actuator_tau = {settings.actuator_tau:g} s)"
+            )
+        self.design = lqr_design(model, settings.weights, actuator_tau=settings.actuator_tau)
         self.fallback = StateFeedback(self.design, self.sample_time)
         self.problem = OptimalControlProblem(model, settings, self.sample_time, self.design)
         self.deadline = settings.deadline(self.sample_time)
@@ -185,6 +195,7 @@ class MPC(Controller):
         self.fallback.reset()
         self.iterate = Iterate.zeros(self.problem.dims)
         self._a = np.zeros(self.model.n_a)
+        self._force = np.zeros(self.model.n_a)  # the actuator forces now (lag, exact state)
         self._plan: list[np.ndarray] = []
         self.iterations: list[int] = []
         self.qp_times: list[float] = []
@@ -238,21 +249,37 @@ class MPC(Controller):
             return np.zeros(self.model.n_road)
         return self.road_knowledge.wheel_inputs(np.array([t]))[0]
 
-    def _state(self, t: float, y: np.ndarray) -> tuple[np.ndarray, float]:
-        """(truck state the solve starts from, measured seat acceleration)."""
+    def _state(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        """(truck state the solve starts from, the actuator forces then (N, empty without
+        a lag), measured seat acceleration)."""
+        dm = self.problem.dims
         if self.estimator is None:
-            dm = self.problem.dims
-            return np.asarray(y[: 2 * dm.nq], dtype=float), float(y[2 * dm.nq])
+            force = self._lagged(self._force, self._a, self.latency)[: dm.nf]
+            return np.asarray(y[: 2 * dm.nq], dtype=float), force, float(y[2 * dm.nq])
         u = self._u = self._road_now(t)  # also the road of the estimator's prediction
         x = self.estimator.correct(y, self._a, u)
         if self.latency > 0:  # where the truck will be when this sample's force acts
             x = self.estimator.ahead(self._a, u, self.latency)
-        return x, float(y[self.measurements.index("seat_acc")])
+        nt = self.estimator.n_truck
+        seat_acc = float(y[self.measurements.index("seat_acc")])
+        return x[:nt], x[nt : nt + dm.nf], seat_acc
+
+    def _lagged(self, force: np.ndarray, command: np.ndarray, duration: float) -> np.ndarray:
+        """The actuator forces ``duration`` s on, under a held ``command`` (the lag alone)."""
+        tau = self.settings.actuator_tau
+        if tau <= 0:
+            return np.asarray(command, dtype=float)
+        return command + (force - command) * np.exp(-duration / tau)
+
+    def _fallback_forces(self, x_truck: np.ndarray, force: np.ndarray) -> np.ndarray:
+        """The LQR's forces, on the actuator forces too where it carries the lag."""
+        return self.fallback.forces(np.r_[x_truck, force / self.settings.weights.force_scale])
 
     def update(self, t, y):
         start = time.perf_counter()
-        x_truck, seat_acc = self._state(t, np.asarray(y, dtype=float))
-        self._warm_start(self.problem.stage_state(x_truck, self.fallback.filter_state, self._a))
+        x_truck, force, seat_acc = self._state(t, np.asarray(y, dtype=float))
+        xt = self.problem.stage_state(x_truck, self.fallback.filter_state, self._a, force)
+        self._warm_start(xt)
         reason = self._solve(t + self.latency, start)
         if reason is None:
             plan = self.iterate.forces(self.problem.dims) * self.settings.weights.force_scale
@@ -262,7 +289,7 @@ class MPC(Controller):
             a = self._plan.pop(0)
             self.record(t, "shifted plan", reason)
         else:
-            a = self.fallback.forces(x_truck)
+            a = self._fallback_forces(x_truck, force)
             self.record(t, "LQR fallback", reason)
             self._started = False
         a = np.clip(a, -self.settings.force_limit, self.settings.force_limit)
@@ -282,6 +309,9 @@ class MPC(Controller):
         if self.estimator is not None:
             # across the latency the old force acts, then the new one
             self.estimator.predict_split(self._a, forces, self.latency, self._u)
+        else:
+            then = self._lagged(self._force, self._a, self.latency)
+            self._force = self._lagged(then, forces, self.sample_time - self.latency)
         self._a = forces
 
     def estimate(self) -> dict[str, float] | None:

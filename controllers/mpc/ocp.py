@@ -10,6 +10,11 @@ Prediction model
     With ``settings.prediction == "linear"`` the same model is replaced by
     its tangent at rest (the CasADi Jacobians of that one right-hand side at
     x = 0, a = 0, road flat), everything else unchanged: the linear MPC.
+    With an actuator lag (``settings.actuator_tau`` > 0) the decisions are
+    the commands and the stage state also carries the actuator forces; a
+    first-order lag under a held command is solved exactly,
+    f(t) = c + (f_k − c) e^{−t/τ}, so the forces need no collocation states
+    and the truck at every collocation point feels the force of that instant.
 Transcription
     Direct collocation (Radau IIA, ``degree`` points per sample) over
     ``horizon`` samples; the road inputs at the start of every sample and at
@@ -22,8 +27,8 @@ Cost and constraints
     with slacks) and force rate.
 
 Everything is written once per stage, as CasADi functions of the stage state
-x̃ = (truck, filter, previous force / force_scale), the stage input
-u = (force / force_scale, two travel slacks), the collocation states K and the
+x̃ = (truck, filter, previous command / force_scale[, actuator force /
+force_scale]), the stage input u = (command / force_scale, two travel slacks), the collocation states K and the
 road r; :attr:`OptimalControlProblem.stage` is the problem itself, for other
 transcriptions, :attr:`OptimalControlProblem.linearisation` adds what a
 Gauss–Newton SQP needs.
@@ -69,12 +74,13 @@ class OCPDims:
     nq: int  # truck coordinates of the state-space form
     nw: int  # W_k filter states
     nx: int  # collocated states: truck (2 nq) and filter
-    nxt: int  # stage state x̃: nx and the previous force
-    nu: int  # stage input u: the forces and two travel slacks
+    nxt: int  # stage state x̃: nx, the previous command and the actuator forces
+    nu: int  # stage input u: the commands and two travel slacks
     na: int  # actuators
     ng: int  # linear constraints per stage (travel up, down, force rate)
     N: int  # horizon (samples)
     d: int  # collocation points per sample
+    nf: int = 0  # actuator force states in x̃ (na with an actuator lag, else 0)
 
     @property
     def nz(self) -> int:
@@ -154,21 +160,26 @@ class OptimalControlProblem:
         design: LQRDesign | None = None,
     ) -> None:
         self.model, self.settings, self.sample_time = model, settings, float(sample_time)
-        self.design = design if design is not None else lqr_design(model, settings.weights)
+        self.actuator_tau = float(settings.actuator_tau)
+        if design is None:
+            design = lqr_design(model, settings.weights, actuator_tau=self.actuator_tau)
+        self.design = design
         Wk = comfort_weight()
         self._Aw, self._Bw, self._Cw, self._Dw = (np.asarray(M) for M in (Wk.A, Wk.B, Wk.C, Wk.D))
         nq, nw, n_a = len(model.state_space_indices), self._Aw.shape[0], model.n_a
         nx = 2 * nq + nw
+        nf = n_a if self.actuator_tau > 0 else 0
         self.dims = OCPDims(
             nq=nq,
             nw=nw,
             nx=nx,
-            nxt=nx + n_a,
+            nxt=nx + n_a + nf,
             nu=n_a + 2,
             na=n_a,
             ng=4 + n_a,
             N=settings.horizon,
             d=settings.degree,
+            nf=nf,
         )
         self._signals = signal_function(model, PERFORMANCE_OUTPUTS)
         self._scales = performance_scales(model, settings.weights)
@@ -176,6 +187,12 @@ class OptimalControlProblem:
         self.tau = np.r_[0.0, np.array(tau)]
         C, D, _ = (np.array(M) for M in ca.collocation_coeff(tau))
         self._C, self._D = C, D.ravel()
+        # the lag's decay from the stage start to each collocation point and to the next stage
+        self._decay = (
+            np.exp(-np.r_[self.tau[1:], 1.0] * self.sample_time / self.actuator_tau)
+            if nf
+            else None
+        )
         self._tangent = self._tangent_at_rest() if settings.prediction == "linear" else None
         self.stage, self.linearisation = self._stage_functions()
         self.dynamics = self._dynamics_function()
@@ -226,25 +243,40 @@ class OptimalControlProblem:
     # ------------------------------------------------------------------ #
     # one stage
     # ------------------------------------------------------------------ #
+    def _force(self, s: _StageSymbols, point: int | None) -> ca.SX:
+        """The force acting (/ force_scale) at collocation point ``point`` (None: the
+        stage start; ``d``: the next stage's start): the command, or with an actuator
+        lag the force relaxing from the stage's towards it."""
+        dm, ak = self.dims, s.u[: self.dims.na]
+        if not dm.nf:
+            return ak
+        f0 = s.xt[dm.nx + dm.na :]
+        if point is None:
+            return f0
+        return ak + (f0 - ak) * self._decay[point]
+
     def _collocation(self, s: _StageSymbols) -> tuple[ca.SX, ca.SX]:
         """Radau collocation equations and the next stage state."""
-        nx, na, h = self.dims.nx, self.dims.na, self.sample_time
-        xk, ak = s.xt[:nx], s.u[:na]
+        dm, h = self.dims, self.sample_time
+        xk, ak = s.xt[: dm.nx], s.u[: dm.na]
         Z = ca.horzcat(xk, s.K)
         colloc = []
-        for j in range(self.dims.d):
-            dx, _ = self._rhs(s.K[:, j], ak, s.r[:, j + 1])
+        for j in range(dm.d):
+            dx, _ = self._rhs(s.K[:, j], self._force(s, j), s.r[:, j + 1])
             colloc.append(ca.mtimes(Z, self._C[:, j]) - h * dx)
-        return ca.vertcat(*colloc), ca.vertcat(ca.mtimes(Z, self._D), ak)
+        x_next = [ca.mtimes(Z, self._D), ak]
+        if dm.nf:
+            x_next.append(self._force(s, dm.d))
+        return ca.vertcat(*colloc), ca.vertcat(*x_next)
 
     def _residual_and_constraints(self, s: _StageSymbols) -> tuple[ca.SX, ca.SX]:
         """Least-squares residuals and linear constraints at the stage start."""
         dm, st = self.dims, self.settings
         w, sc = st.weights.output_weights(), self._scales
         fs, h = st.weights.force_scale, self.sample_time
-        xk, a_prev = s.xt[: dm.nx], s.xt[dm.nx :]
+        xk, a_prev = s.xt[: dm.nx], s.xt[dm.nx : dm.nx + dm.na]
         ak, slack = s.u[: dm.na], s.u[dm.na :]
-        _, y = self._rhs(xk, ak, s.r[:, 0])
+        _, y = self._rhs(xk, self._force(s, None), s.r[:, 0])
         wk_seat = ca.mtimes(self._Cw, xk[2 * dm.nq :]) + self._Dw @ y[:1]
         outputs = [np.sqrt(w[0]) * wk_seat / sc[0]] + [
             np.sqrt(w[i]) * y[i] / sc[i] for i in range(1, len(PERFORMANCE_OUTPUTS))
@@ -311,17 +343,23 @@ class OptimalControlProblem:
         return stage, linearisation
 
     def _terminal_cost(self) -> np.ndarray:
-        """P on the truck and filter states from the LQR Riccati solution."""
+        """P on the truck, filter (and actuator force) states from the LQR Riccati solution."""
         dm, S = self.dims, np.asarray(self.design.S)
-        if S.shape != (dm.nx, dm.nx):
+        n = dm.nx + dm.nf
+        if S.shape != (n, n) or self.design.plant.n_actuator != dm.nf:
             raise ValueError(
-                f"the LQR design has {S.shape[0]} states, the prediction model "
-                f"{dm.nx} (truck and W_k filter, no road states)"
+                f"the LQR design has {S.shape[0]} states ({self.design.plant.n_actuator} "
+                f"actuator forces), the prediction model {n} (truck, W_k filter and "
+                f"{dm.nf} actuator forces, no road states)"
             )
+        # the design's order is truck, actuator forces, filter; x̃'s is truck, filter,
+        # previous command, forces
+        nt = 2 * dm.nq
+        where = np.r_[np.arange(nt), dm.nx + dm.na + np.arange(dm.nf), nt + np.arange(dm.nw)]
         P = np.zeros((dm.nxt, dm.nxt))
         # the Riccati solution prices the integral of the cost; the stage cost is a
         # sum over samples, so the cost-to-go in those units is S / h
-        P[: dm.nx, : dm.nx] = (S + S.T) / (2 * self.sample_time)
+        P[np.ix_(where, where)] = (S + S.T) / (2 * self.sample_time)
         return P
 
     # ------------------------------------------------------------------ #
@@ -378,11 +416,22 @@ class OptimalControlProblem:
         return r
 
     def stage_state(
-        self, x_truck: np.ndarray, filter_state: np.ndarray, previous_force: np.ndarray
+        self,
+        x_truck: np.ndarray,
+        filter_state: np.ndarray,
+        previous_force: np.ndarray,
+        actuator_force: np.ndarray | None = None,
     ) -> np.ndarray:
-        """The stage state x̃ from the truck state, the W_k filter state and the last force (N)."""
-        return np.r_[
+        """The stage state x̃ from the truck state, the W_k filter state, the last
+        command (N) and, with an actuator lag, the actuator forces (N) at the stage start."""
+        fs = self.settings.weights.force_scale
+        parts = [
             np.asarray(x_truck, dtype=float),
             np.asarray(filter_state, dtype=float),
-            np.asarray(previous_force, dtype=float) / self.settings.weights.force_scale,
+            np.asarray(previous_force, dtype=float) / fs,
         ]
+        if self.dims.nf:
+            if actuator_force is None:
+                raise ValueError("actuator_force is needed: the prediction has an actuator lag")
+            parts.append(np.asarray(actuator_force, dtype=float) / fs)
+        return np.concatenate(parts)

@@ -103,6 +103,11 @@ class MPCSettings:
         One of :data:`PREDICTIONS`: ``"nonlinear"``, the plant's own equations;
         ``"linear"``, their linearisation at rest (the same OCP, solver, cost
         and constraints otherwise: what nonlinear prediction adds).
+    actuator_tau : float
+        Time constant (s) of the first-order actuator lag the prediction
+        carries, >= 0: the decisions are then the commands and the forces
+        follow them with this lag (0: the force is the command, an ideal
+        actuator).
     """
 
     horizon: int = 25
@@ -123,6 +128,7 @@ class MPCSettings:
     sqp_step_cost: float = SQP_STEP_COST
     prediction: str = "nonlinear"
     backend: str = "python"
+    actuator_tau: float = 0.0
 
     def __post_init__(self) -> None:
         check_integer("horizon", self.horizon, low=2)
@@ -155,6 +161,7 @@ class MPCSettings:
                 raise ValueError(
                     f"{name} must be one of {', '.join(map(repr, allowed))}, got {value!r}"
                 )
+        check_positive("actuator_tau", self.actuator_tau, "s", allow_zero=True)
         check_integer("max_iter", self.max_iter, low=1)
         check_bool("jit", self.jit)
         budget = self.time_budget

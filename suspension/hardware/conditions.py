@@ -77,8 +77,9 @@ class Conditions:
                 f"tyre_contact must be one of {TYRE_CONTACTS}, got {self.tyre_contact!r}"
             )
         if self.sample_time is not None:
+            # a latency of a sample or more is a plant the loop can run; a design
+            # that cannot model it says so (check_latency_fits, at design time)
             check_sample_time(self.sample_time)
-            self.check_latency_fits(self.sample_time, "sample_time")
 
     @property
     def mode(self) -> str:
@@ -94,8 +95,10 @@ class Conditions:
     def check_latency_fits(self, sample_time: float, flag: str) -> None:
         """A ValueError naming ``flag`` when ``sample_time`` is within the latency.
 
-        The estimators predict across the latency to the next sample, so it
-        must be shorter than a sample.
+        The estimators predict across the latency to the next sample, so a
+        design must be told a latency shorter than a sample (the plant may
+        have a longer one: :func:`controllers.make_controller`'s
+        ``design_conditions``).
         """
         latency = self.actuation.latency
         if self.sensors is not None and latency > 0 and sample_time <= latency:

@@ -129,6 +129,10 @@ SENSOR_CATALOGUE: dict[str, Sensor] = {
 }
 
 
+#: The accelerometers of the catalogue: the sensors whose bias the estimators learn.
+ACCELEROMETERS = ("seat_acc", "cabin_acc", "chassis_acc", "chassis_pitch_acc", "a1", "a2")
+
+
 class SensorSet:
     """The sensors a truck carries: the only window controllers have on the plant.
 

@@ -261,3 +261,33 @@ def test_a_previewing_design_without_a_road_to_read_is_refused(name):
     # in the ideal loop the previewing designs read the road itself: without one, refused
     with pytest.raises(ValueError, match=f"controller '{name}' previews the road"):
         make_controller(name, truck(), conditions=IDEAL)
+
+
+def test_a_design_told_other_conditions_runs_under_the_true_ones():
+    """design_conditions: the LQG designed for 10 ms runs where the latency is 20 ms
+    (a whole sample, which no design may be told); it is stamped with the conditions it
+    runs under and remembers what it was told."""
+    later = REALISTIC.replace(actuation=Actuation(latency=0.02))
+    assert_refuses(
+        lambda: make_controller("lqg", truck(), flat_road(), conditions=later),
+        ValueError,
+        ("latency", "sample_time = 0.02"),
+    )
+    c = make_controller("lqg", truck(), flat_road(), conditions=later, design_conditions=REALISTIC)
+    assert c.conditions == later and c.design_conditions == REALISTIC
+    assert c.estimator.latency == pytest.approx(REALISTIC.actuation.latency)
+    run = design_and_run("passive", truck(), flat_road(), 0.2, later)
+    assert run.conditions["latency_s"] == pytest.approx(0.02)
+
+
+@pytest.mark.parametrize(
+    "told, fragment",
+    [(IDEAL, "sensors"), (REALISTIC.replace(preview=None), "preview sensor")],
+    ids=["ideal-told-of-a-realistic-loop", "no-preview-sensor"],
+)
+def test_design_conditions_must_read_the_same_kinds_of_signal(told, fragment):
+    assert_refuses(
+        lambda: make_controller("lqg", truck(), flat_road(), design_conditions=told),
+        ValueError,
+        ("design_conditions", fragment),
+    )
