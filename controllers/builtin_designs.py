@@ -193,7 +193,9 @@ register_design(
     road_knowledge="preview",
     check_sample_time=_whole_preview_samples,
 )
-_NMPC_TUNING = ()  # a nonlinear program per update: a tune's many closed loops would take hours
+# the MPC is tuned like the others (its weights are compiled into its C step: some 10 s
+# a trial more); only the weights the ride cost trades, not the scales
+_NMPC_TUNING = ("comfort", "cabin", "road_holding", "travel", "effort", "rate")
 register_design(
     "mpc",
     _mpc,

@@ -2,8 +2,10 @@
 
 The filter runs on the same CasADi model as the plant and the MPC's
 prediction: the state-space form x = (q, q̇) (p10 eliminated), discretised
-by RK4 over one sample with the forces and road inputs held, and the
-measurement function of the named sensors (:mod:`suspension.truck.signals`).
+by RK4 over one sample with the forces held and the road read at every RK4
+stage (a road held over a sample is half a sample behind: at 20 Hz and
+20 m/s half a metre, more than the axles forgive), and the measurement
+function of the named sensors (:mod:`suspension.truck.signals`).
 Its Jacobians are CasADi's exact ones.  The road inputs come from the
 controller's road knowledge, never from the plant.
 
@@ -16,7 +18,7 @@ is learnt instead of being taken for a motion of the truck.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import casadi as ca
 import numpy as np
@@ -30,8 +32,8 @@ from suspension.validation import check_positive, check_sample_time
 #: Process noise σ per sample: coordinates (m, rad) and velocities (m/s, rad/s);
 #: the axles' velocities carry the road's unmodelled part and get more.
 PROCESS_NOISE = {"q": 1e-5, "v": 5e-3, "v_axle": 0.05}
-#: RK4 steps per sample in the prediction.
-SUBSTEPS = 2
+#: Longest RK4 step of the prediction (s): the axles' modes need it at any sample rate.
+MAX_STEP = 0.01
 #: Random walk of an accelerometer's bias (SI units per √s): a constant bias is
 #: learnt in a few seconds, slower than any motion of the truck.
 BIAS_DRIFT = 3e-3
@@ -39,6 +41,24 @@ BIAS_DRIFT = 3e-3
 BIAS_PRIOR, FORCE_PRIOR = 0.05, 1.0
 #: Process noise σ of an actuator force per sample (N): the rate limit, unmodelled.
 FORCE_NOISE = 20.0
+
+
+#: The road a prediction reads: inputs at times after the sample (rows), or held.
+RoadAt = Callable[[np.ndarray], np.ndarray] | np.ndarray
+
+
+def _road_columns(road: RoadAt, offsets: np.ndarray, n_road: int) -> np.ndarray:
+    """The road inputs at ``offsets`` as columns (n_road × len(offsets))."""
+    if callable(road):
+        rows = np.asarray(road(offsets), dtype=float)
+    else:
+        rows = np.tile(np.asarray(road, dtype=float).reshape(1, -1), (offsets.size, 1))
+    if rows.shape != (offsets.size, n_road) or not np.all(np.isfinite(rows)):
+        raise RuntimeError(
+            f"the road for the EKF's prediction has shape {rows.shape} (finite: "
+            f"{bool(np.all(np.isfinite(rows)))}), expected ({offsets.size}, {n_road}) finite"
+        )
+    return rows.T
 
 
 class ExtendedKalmanFilter:
@@ -147,25 +167,34 @@ class ExtendedKalmanFilter:
         return ca.vertcat(*parts)
 
     def _step(self, duration: float) -> ca.Function:
-        """(x, a, u) -> (x after ``duration`` s, its Jacobian): RK4, held inputs."""
+        """(x, a, R) -> (x after ``duration`` s, its Jacobian): RK4, the force held, R the
+        road inputs at the RK4 stage times (:meth:`stage_offsets`), one per column."""
         key = round(duration, 12)
         if key not in self._steps:
-            x, a, u = self._symbols
-            n = max(1, int(np.ceil(duration / (self.sample_time / SUBSTEPS) - 1e-9)))
+            x, a, _ = self._symbols
+            n = self._rk4_steps(duration)
             h = duration / n
-
-            def f(x):
-                return self._rhs(x, a, u)
-
+            R = ca.SX.sym("R", self.model.n_road, 2 * n + 1)
             xn = x
-            for _ in range(n):
-                k1 = f(xn)
-                k2 = f(xn + h / 2 * k1)
-                k3 = f(xn + h / 2 * k2)
-                k4 = f(xn + h * k3)
+            for i in range(n):
+                r0, r_half, r1 = R[:, 2 * i], R[:, 2 * i + 1], R[:, 2 * i + 2]
+                k1 = self._rhs(xn, a, r0)
+                k2 = self._rhs(xn + h / 2 * k1, a, r_half)
+                k3 = self._rhs(xn + h / 2 * k2, a, r_half)
+                k4 = self._rhs(xn + h * k3, a, r1)
                 xn = xn + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            self._steps[key] = ca.Function("ekf_step", [x, a, u], [xn, ca.jacobian(xn, x)])
+            self._steps[key] = ca.Function("ekf_step", [x, a, R], [xn, ca.jacobian(xn, x)])
         return self._steps[key]
+
+    @staticmethod
+    def _rk4_steps(duration: float) -> int:
+        return max(1, int(np.ceil(duration / MAX_STEP - 1e-9)))
+
+    def stage_offsets(self, duration: float, start: float = 0.0) -> np.ndarray:
+        """Times (s after the sample) at which a prediction over ``duration`` from
+        ``start`` reads the road: every RK4 stage."""
+        n = self._rk4_steps(duration)
+        return start + np.linspace(0.0, duration, 2 * n + 1)
 
     def prepare(self, latency: float = 0.0) -> None:
         """Build the prediction steps a loop with ``latency`` uses, before it starts.
@@ -174,7 +203,7 @@ class ExtendedKalmanFilter:
         10 ms: a deadline miss that no real controller, set up before the
         drive, would have).
         """
-        for duration in {latency, self.sample_time - latency, self.sample_time}:
+        for duration in {latency, self.sample_time - latency}:
             if duration > 0:
                 self._step(duration)
 
@@ -204,23 +233,29 @@ class ExtendedKalmanFilter:
         self.P = I_KH @ self.P @ I_KH.T + K @ self.R @ K.T
         return self.x
 
-    def _advance(self, a: np.ndarray, u: np.ndarray, duration: float) -> None:
-        xn, F = (np.array(o) for o in self._step(duration)(self.x, a, u))
+    def _advance(self, a: np.ndarray, road: RoadAt, duration: float, start: float = 0.0) -> None:
+        R = _road_columns(road, self.stage_offsets(duration, start), self.model.n_road)
+        xn, F = (np.array(o) for o in self._step(duration)(self.x, a, R))
         self.x = xn.ravel()
         # the process noise grows with the time it acts over
         self.P = F @ self.P @ F.T + self.Q * (duration / self.sample_time)
 
     def predict_split(
-        self, a_old: np.ndarray, a_new: np.ndarray, latency: float, u: np.ndarray
+        self, a_old: np.ndarray, a_new: np.ndarray, latency: float, road: RoadAt
     ) -> None:
-        """Advance one sample: ``a_old`` for ``latency`` s, then ``a_new``."""
-        if latency > 0:
-            self._advance(a_old, u, latency)
-        self._advance(a_new, u, self.sample_time - latency)
+        """Advance one sample: ``a_old`` for ``latency`` s, then ``a_new``.
 
-    def ahead(self, a: np.ndarray, u: np.ndarray, duration: float) -> np.ndarray:
+        ``road(offsets)`` gives the road inputs (rows) at those times after the
+        sample; an array of four is a road held over the sample.
+        """
+        if latency > 0:
+            self._advance(a_old, road, latency)
+        self._advance(a_new, road, self.sample_time - latency, latency)
+
+    def ahead(self, a: np.ndarray, road: RoadAt, duration: float) -> np.ndarray:
         """The estimate predicted ``duration`` s ahead (the filter itself unchanged)."""
-        return np.array(self._step(duration)(self.x, a, u)[0]).ravel()
+        R = _road_columns(road, self.stage_offsets(duration), self.model.n_road)
+        return np.array(self._step(duration)(self.x, a, R)[0]).ravel()
 
     def estimate(self) -> dict[str, float]:
         """The present estimate of the truck by state name (p1 … v11)."""

@@ -244,10 +244,11 @@ class MPC(Controller):
             return measured
         return self.settings.modelled_time(steps)
 
-    def _road_now(self, t: float) -> np.ndarray:
+    def _road_after(self, t: float):
+        """The road inputs at times after ``t`` (rows), as the road knowledge has them."""
         if self.road_knowledge is None:
-            return np.zeros(self.model.n_road)
-        return self.road_knowledge.wheel_inputs(np.array([t]))[0]
+            return lambda offsets: np.zeros((len(offsets), self.model.n_road))
+        return lambda offsets: self.road_knowledge.wheel_inputs(t + np.asarray(offsets))
 
     def _state(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         """(truck state the solve starts from, the actuator forces then (N, empty without
@@ -256,10 +257,10 @@ class MPC(Controller):
         if self.estimator is None:
             force = self._lagged(self._force, self._a, self.latency)[: dm.nf]
             return np.asarray(y[: 2 * dm.nq], dtype=float), force, float(y[2 * dm.nq])
-        u = self._u = self._road_now(t)  # also the road of the estimator's prediction
-        x = self.estimator.correct(y, self._a, u)
+        road = self._road = self._road_after(t)  # also the road of the estimator's prediction
+        x = self.estimator.correct(y, self._a, road(np.zeros(1))[0])
         if self.latency > 0:  # where the truck will be when this sample's force acts
-            x = self.estimator.ahead(self._a, u, self.latency)
+            x = self.estimator.ahead(self._a, road, self.latency)
         nt = self.estimator.n_truck
         seat_acc = float(y[self.measurements.index("seat_acc")])
         return x[:nt], x[nt : nt + dm.nf], seat_acc
@@ -308,7 +309,7 @@ class MPC(Controller):
         forces = np.asarray(forces, dtype=float).copy()
         if self.estimator is not None:
             # across the latency the old force acts, then the new one
-            self.estimator.predict_split(self._a, forces, self.latency, self._u)
+            self.estimator.predict_split(self._a, forces, self.latency, self._road)
         else:
             then = self._lagged(self._force, self._a, self.latency)
             self._force = self._lagged(then, forces, self.sample_time - self.latency)

@@ -28,9 +28,10 @@ Cost and constraints
 
 Everything is written once per stage, as CasADi functions of the stage state
 x̃ = (truck, filter, previous command / force_scale[, actuator force /
-force_scale]), the stage input u = (command / force_scale, two travel slacks), the collocation states K and the
-road r; :attr:`OptimalControlProblem.stage` is the problem itself, for other
-transcriptions, :attr:`OptimalControlProblem.linearisation` adds what a
+force_scale]), the stage input u = (command / force_scale, two travel
+slacks), the collocation states K and the road r;
+:attr:`OptimalControlProblem.stage` is the problem itself, for other
+transcriptions; :attr:`OptimalControlProblem.linearisation` adds what a
 Gauss–Newton SQP needs.
 """
 
@@ -189,9 +190,7 @@ class OptimalControlProblem:
         self._C, self._D = C, D.ravel()
         # the lag's decay from the stage start to each collocation point and to the next stage
         self._decay = (
-            np.exp(-np.r_[self.tau[1:], 1.0] * self.sample_time / self.actuator_tau)
-            if nf
-            else None
+            np.exp(-np.r_[self.tau[1:], 1.0] * self.sample_time / self.actuator_tau) if nf else None
         )
         self._tangent = self._tangent_at_rest() if settings.prediction == "linear" else None
         self.stage, self.linearisation = self._stage_functions()

@@ -61,9 +61,8 @@ def test_every_design_declares_what_it_needs():
     for name, design in DESIGNS.items():
         assert design.name == name and design.road_knowledge in ROAD_KNOWLEDGE
         assert set(design.tunable) <= set(WEIGHT_FIELDS)
-        # every weighted design is tunable but the nonlinear MPCs, declared so
-        untunable = name in ("mpc", "mpc-no-preview", "mpc-nominal")
-        assert (design.weights is None or untunable) == (not design.tunable), name
+        # every weighted design is tunable, the nonlinear MPCs included
+        assert (design.weights is None) == (not design.tunable), name
         if design.nominal_of is not None:
             base = DESIGNS[design.nominal_of]
             assert (design.weights, design.sample_time) == (base.weights, base.sample_time)

@@ -169,8 +169,10 @@ def test_the_mpc_keeps_its_lead_with_latency_it_was_not_told_of_and_biased_senso
     later = REALISTIC.replace(actuation=dataclasses.replace(REALISTIC.actuation, latency=0.02))
     unmodelled = a_w("mpc", later, told=REALISTIC)
     biased = a_w("mpc", REALISTIC.replace(sensors=_biased_sensors(0.05)))
-    cut = {k: r.scorecard.a_w / passive - 1 for k, r in
-           (("matched", matched), ("unmodelled", unmodelled), ("biased", biased))}
+    cut = {
+        k: r.scorecard.a_w / passive - 1
+        for k, r in (("matched", matched), ("unmodelled", unmodelled), ("biased", biased))
+    }
     assert unmodelled.controller == "mpc" and unmodelled.infeasible is None
     assert cut["unmodelled"] <= -0.50, cut
     assert abs(cut["biased"] - cut["matched"]) < 0.03, cut

@@ -9,7 +9,7 @@ from scenarios.tune import TuneError, load_tune, tune_from_dict
 @pytest.mark.parametrize(
     "change, word",
     [
-        ({"controller": "mpc"}, "controller"),
+        ({"controller": "passive"}, "controller"),
         ({"search": {"bogus": {"low": 1, "high": 2}}}, "search.bogus"),
         ({"search": {"effort": {"low": 2, "high": 1}}}, "search.effort"),
         ({"test_seeds": [0]}, "held out"),
@@ -23,5 +23,6 @@ def test_bad_tune_files_name_the_key(change, word):
         tune_from_dict({**SMALL_TUNE, **change}, "bad")
 
 
-def test_the_shipped_tune_file_loads():
+def test_the_shipped_tune_files_load():
     assert load_tune("lqr-iso-c").controller == "lqr"
+    assert load_tune("mpc-iso-c").controller == "mpc"
