@@ -156,3 +156,32 @@ def test_more_workers_than_cores_are_refused_before_any_process_starts(tmp_path)
         study.run(workers=cores + 1, progress=False)
     assert len(multiprocessing.active_children()) == before
     assert not (tmp_path / "s" / "runs").exists()
+
+
+@pytest.mark.slow
+def test_a_realistic_mpc_study_gives_the_same_table_every_time(tmp_path):
+    """The seeds study in small: the MPC and the LQG over two road seeds, on two Dask
+    workers (the MPC and the other worker share the cores) and serially: every score of
+    every row the same to the last bit."""
+    from distributed import Client, LocalCluster
+
+    spec = {**TINY, "controllers": ["lqg", "mpc"], "axes": {"road.seed": [0, 1]}}
+    tables = []
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        for i in range(2):
+            study = Study(study_from_dict(spec, "seeds"), tmp_path / f"dask{i}")
+            tables.append(study.run(client=client, progress=False).results)
+    serial = Study(study_from_dict(spec, "seeds"), tmp_path / "serial")
+    tables.append(serial.run(executor="serial", progress=False).results)
+    # everything but the measured times
+    timed = {"wall_s", "solve_p99_s", "wall_clock_misses"}
+    scores = [c for c in tables[0].columns if c not in timed]
+    assert {"a_w", "actuator_rms", "deadline_misses"} <= set(scores)
+    assert (tables[0]["error"] == "").all()
+    for other in tables[1:]:
+        pd.testing.assert_frame_equal(other[scores], tables[0][scores], check_exact=True)
