@@ -136,7 +136,7 @@ def _mpc(r: DesignRequest, *, prediction: str = "nonlinear", look_ahead: bool = 
         preview=previews,
         sample_time=r.sample_time,
         estimator=ekf,
-        latency=r.latency,
+        latency=r.any_latency,  # predicted across, a sample or longer included
     )
 
 

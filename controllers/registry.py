@@ -95,8 +95,13 @@ class DesignRequest:
         designs that read it predict across it to the next sample (those that
         do not, passive and skyhook, run with any).
         """
-        actuation = self.conditions.actuation
         self.conditions.check_latency_fits(self.sample_time, "sample_time")
+        return self.any_latency
+
+    @property
+    def any_latency(self) -> float:
+        """The latency (s) for designs that model one of any length (the MPC)."""
+        actuation = self.conditions.actuation
         return 0.0 if actuation.ideal else actuation.latency
 
     @property

@@ -203,7 +203,7 @@ class ExtendedKalmanFilter:
         10 ms: a deadline miss that no real controller, set up before the
         drive, would have).
         """
-        for duration in {latency, self.sample_time - latency}:
+        for duration in {latency, self.sample_time - latency, self.sample_time}:
             if duration > 0:
                 self._step(duration)
 
@@ -254,8 +254,16 @@ class ExtendedKalmanFilter:
 
     def ahead(self, a: np.ndarray, road: RoadAt, duration: float) -> np.ndarray:
         """The estimate predicted ``duration`` s ahead (the filter itself unchanged)."""
-        R = _road_columns(road, self.stage_offsets(duration), self.model.n_road)
-        return np.array(self._step(duration)(self.x, a, R)[0]).ravel()
+        return self.ahead_through([(a, duration, 0.0)], road)
+
+    def ahead_through(self, pieces, road: RoadAt) -> np.ndarray:
+        """The estimate predicted through ``pieces`` of (command, duration, start after the
+        sample), one after the other (the filter itself unchanged)."""
+        x = self.x
+        for a, duration, start in pieces:
+            R = _road_columns(road, self.stage_offsets(duration, start), self.model.n_road)
+            x = np.array(self._step(duration)(x, a, R)[0]).ravel()
+        return x
 
     def estimate(self) -> dict[str, float]:
         """The present estimate of the truck by state name (p1 … v11)."""

@@ -35,6 +35,7 @@ from controllers.road_knowledge import RoadKnowledge
 from suspension import TruckModel, defaults
 from suspension.analysis.linearization import state_names
 from suspension.codegen.compiler import CompilationFailed, CompilerNotFound
+from suspension.validation import check_number
 
 
 class MPC(Controller):
@@ -60,9 +61,10 @@ class MPC(Controller):
         Estimate the state from the filter's sensors; None reads the exact
         state (ideal mode).
     latency : float
-        Delay (s) from the sample to the force taking effect: the solve
-        starts from the estimate predicted across it, under the force still
-        in effect.
+        Delay (s) from the sample to the force taking effect, >= 0 and of any
+        length (a sample or more: the commands sent and not yet acting are
+        kept): the solve starts from the estimate predicted across it, under
+        the commands that act until then.
 
     With ``settings.actuator_tau`` > 0 the prediction, the terminal cost
     and the fallback carry the actuator lag: the decisions are commands, and
@@ -120,11 +122,7 @@ class MPC(Controller):
                 "road_knowledge must be a RoadKnowledge (a preview sensor's MeasuredRoad, "
                 f"or ExactRoad in ideal mode), got {type(road_knowledge).__name__}"
             )
-        if not (np.isfinite(latency) and 0 <= latency < sample_time):
-            raise ValueError(
-                f"latency must be a number of seconds in [0, sample_time = {sample_time:g}), "
-                f"got {latency!r}"
-            )
+        check_number("latency", latency, "s", low=0.0)
         if estimator is not None and "seat_acc" not in estimator.sensors:
             raise ValueError("the estimator's sensors must include 'seat_acc' (the W_k filter)")
         names = estimator.sensors if estimator is not None else state_names(model) + ["seat_acc"]
@@ -133,6 +131,10 @@ class MPC(Controller):
         self.estimator = estimator
         self.estimator_name = None if estimator is None else estimator.name
         self.latency = float(latency)
+        # the latency as whole samples and the rest: the commands in flight, and for how long
+        # the oldest of them still acts into a sample
+        self._in_flight = int(np.floor(self.latency / sample_time + 1e-9))
+        self._rest = max(0.0, self.latency - self._in_flight * sample_time)
         self.settings = settings
         self.preview = bool(preview) and road_knowledge is not None
         prefix = "linear-mpc" if settings.prediction == "linear" else "mpc"
@@ -164,7 +166,7 @@ class MPC(Controller):
     def _warm_up(self) -> None:
         """One untimed solve at rest: first-call costs (allocation) are not a deadline miss."""
         if self.estimator is not None:
-            self.estimator.prepare(self.latency)
+            self.estimator.prepare(self._rest)
         dm = self.problem.dims
         try:
             self.sqp.solve(Iterate.zeros(dm), np.zeros((4, dm.N * (dm.d + 1))))
@@ -196,6 +198,8 @@ class MPC(Controller):
         self.iterate = Iterate.zeros(self.problem.dims)
         self._a = np.zeros(self.model.n_a)
         self._force = np.zeros(self.model.n_a)  # the actuator forces now (lag, exact state)
+        # the command acting at the sample, then those sent and not acting yet, oldest first
+        self._sent = [np.zeros(self.model.n_a) for _ in range(self._in_flight + 1)]
         self._plan: list[np.ndarray] = []
         self.iterations: list[int] = []
         self.qp_times: list[float] = []
@@ -255,15 +259,25 @@ class MPC(Controller):
         a lag), measured seat acceleration)."""
         dm = self.problem.dims
         if self.estimator is None:
-            force = self._lagged(self._force, self._a, self.latency)[: dm.nf]
-            return np.asarray(y[: 2 * dm.nq], dtype=float), force, float(y[2 * dm.nq])
+            force = self._force
+            for command, duration, _ in self._until_acting():
+                force = self._lagged(force, command, duration)
+            return np.asarray(y[: 2 * dm.nq], dtype=float), force[: dm.nf], float(y[2 * dm.nq])
         road = self._road = self._road_after(t)  # also the road of the estimator's prediction
-        x = self.estimator.correct(y, self._a, road(np.zeros(1))[0])
+        x = self.estimator.correct(y, self._sent[0], road(np.zeros(1))[0])
         if self.latency > 0:  # where the truck will be when this sample's force acts
-            x = self.estimator.ahead(self._a, road, self.latency)
+            x = self.estimator.ahead_through(self._until_acting(), road)
         nt = self.estimator.n_truck
         seat_acc = float(y[self.measurements.index("seat_acc")])
         return x[:nt], x[nt : nt + dm.nf], seat_acc
+
+    def _until_acting(self) -> list[tuple[np.ndarray, float, float]]:
+        """(command, duration, start after the sample) until this sample's command acts:
+        the one acting now for the rest of the latency, then each in flight for a sample."""
+        T, rest = self.sample_time, self._rest
+        pieces = [(self._sent[0], rest, 0.0)] if rest > 0 else []
+        pieces += [(c, T, rest + i * T) for i, c in enumerate(self._sent[1:])]
+        return pieces
 
     def _lagged(self, force: np.ndarray, command: np.ndarray, duration: float) -> np.ndarray:
         """The actuator forces ``duration`` s on, under a held ``command`` (the lag alone)."""
@@ -307,12 +321,15 @@ class MPC(Controller):
     def applied(self, forces) -> None:
         # the rate constraint and cost start from the force the plant really got
         forces = np.asarray(forces, dtype=float).copy()
+        # over this sample: the acting command for the rest of the latency, then the next
+        # one (the oldest in flight, or with less than a sample of latency this one)
+        now, after = self._sent[0], (self._sent[1] if self._in_flight else forces)
         if self.estimator is not None:
-            # across the latency the old force acts, then the new one
-            self.estimator.predict_split(self._a, forces, self.latency, self._road)
+            self.estimator.predict_split(now, after, self._rest, self._road)
         else:
-            then = self._lagged(self._force, self._a, self.latency)
-            self._force = self._lagged(then, forces, self.sample_time - self.latency)
+            then = self._lagged(self._force, now, self._rest)
+            self._force = self._lagged(then, after, self.sample_time - self._rest)
+        self._sent = [*self._sent[1:], forces]
         self._a = forces
 
     def estimate(self) -> dict[str, float] | None:

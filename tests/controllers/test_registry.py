@@ -235,10 +235,12 @@ REALISM_CASES = [
         id="sensors-a-list",
     ),
     pytest.param(
-        lambda: design_on_flat("mpc", actuation=Actuation(latency=0.02)),
+        lambda: design_on_flat(
+            "lq-preview", sensors=SensorSet(), actuation=Actuation(latency=0.02), preview_m=10.0
+        ),
         ValueError,
         ("latency", "sample_time = 0.02"),
-        id="mpc-latency-equal-to-the-sample-time",
+        id="lq-preview-latency-equal-to-the-sample-time",
     ),
     pytest.param(
         lambda: design_on_flat("lqr", sensors=SensorSet(), actuation=Actuation(latency=0.03)),

@@ -176,3 +176,24 @@ def test_the_mpc_keeps_its_lead_with_latency_it_was_not_told_of_and_biased_senso
     assert unmodelled.controller == "mpc" and unmodelled.infeasible is None
     assert cut["unmodelled"] <= -0.50, cut
     assert abs(cut["biased"] - cut["matched"]) < 0.03, cut
+
+
+@pytest.mark.slow
+def test_the_mpc_models_a_latency_of_two_samples(model):
+    """40 ms of latency at 50 Hz: told of it, the MPC predicts across the two commands in
+    flight and keeps most of its lead; designed for 10 ms it loses it."""
+    scenario = load_scenario("iso-c-20")
+    road, t_end = scenario.road, 8.0
+    slow = REALISTIC.replace(actuation=dataclasses.replace(REALISTIC.actuation, latency=0.04))
+
+    def a_w(name, told=None):
+        c = make_controller(name, model, road, conditions=slow, design_conditions=told)
+        return run_closed_loop(model, road, c, t_end, conditions=slow, skip=2.0).scorecard.a_w
+
+    passive = a_w("passive", told=REALISTIC)
+    told, untold = a_w("mpc"), a_w("mpc", told=REALISTIC)
+    assert told / passive - 1 <= -0.6 and untold / passive - 1 > told / passive - 1 + 0.1, (
+        passive,
+        told,
+        untold,
+    )
