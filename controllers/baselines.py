@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
@@ -10,6 +12,7 @@ import numpy as np
 from controllers.interface import Controller
 from suspension import TruckModel, defaults
 from suspension.simulation.engine import LinearFeedback
+from suspension.validation import check_positive
 
 
 class Passive(Controller):
@@ -25,6 +28,33 @@ class Passive(Controller):
 
     def linear_form(self) -> LinearFeedback:
         return LinearFeedback.build((), self.model.n_a)
+
+
+@dataclass(frozen=True)
+class SkyhookGains:
+    """Skyhook's gains, what a tuner varies for it (N s/m, >= 0).
+
+    Attributes
+    ----------
+    rear, front : float
+        Skyhook damping of the actuator at the rear (element 13) and at the
+        front (23).
+    """
+
+    rear: float = 30e3
+    front: float = 30e3
+
+    def __post_init__(self) -> None:
+        for name in ("rear", "front"):
+            check_positive(name, getattr(self, name), "N s/m", allow_zero=True)
+
+    def replace(self, **changes) -> SkyhookGains:
+        """A copy with some gains changed (validated like the constructor)."""
+        return dataclasses.replace(self, **changes)
+
+    def for_actuators(self, actuators: Sequence[str]) -> tuple[float, ...]:
+        """The gain of each actuator, by element (13: rear, 23: front)."""
+        return tuple(self.rear if e == "13" else self.front for e in actuators)
 
 
 class Skyhook(Controller):

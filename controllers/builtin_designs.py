@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 from functools import partial
 
-from controllers.baselines import Passive, Skyhook
+from controllers.baselines import Passive, Skyhook, SkyhookGains
 from controllers.design.ride_cost import RideWeights
 from controllers.estimation.ekf import ExtendedKalmanFilter
 from controllers.estimation.kalman import DEFAULT_SENSORS
@@ -31,6 +31,8 @@ from suspension import defaults
 ROAD_SENSORS = ("u_rear", "u_front")
 #: Sensors of the MPC's extended Kalman filter in realistic mode.
 EKF_SENSORS = (*DEFAULT_SENSORS, "cabin_acc", "a1", "a2")
+#: Skyhook's gains (N s/m).
+SKYHOOK_GAINS = SkyhookGains(rear=125e3, front=60e3)
 
 
 def _passive(r: DesignRequest) -> Controller:
@@ -38,7 +40,7 @@ def _passive(r: DesignRequest) -> Controller:
 
 
 def _skyhook(r: DesignRequest) -> Controller:
-    return Skyhook(r.model, sample_time=r.sample_time)
+    return Skyhook(r.model, r.weights.for_actuators(r.model.actuators), r.sample_time)
 
 
 def _lqr(r: DesignRequest, *, road_inputs: bool = False) -> Controller:
@@ -106,6 +108,7 @@ def _lq_preview(r: DesignRequest) -> Controller:
         estimator="kalman" if r.sensed else None,
         noise=r.noise(PREVIEW_SENSORS),
         latency=r.latency,
+        actuator_tau=r.actuator_tau,
     )
 
 
@@ -155,7 +158,12 @@ def _whole_preview_samples(sample_time: float) -> None:
 
 _MPC_RATE = defaults.MPC_SAMPLE_TIME
 register_design("passive", _passive, description="no actuator force")
-register_design("skyhook", _skyhook, description="skyhook damping on the chassis velocities")
+register_design(
+    "skyhook",
+    _skyhook,
+    description="skyhook damping on the chassis velocities",
+    weights=SKYHOOK_GAINS,
+)
 register_design(
     "lqr",
     _lqr,

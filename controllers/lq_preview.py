@@ -8,13 +8,18 @@ ahead (and taken as flat beyond) are
 
     a_k = −K x_k − Σ_{j=0..Np} K_j d_{k+j}.
 
+With an actuator lag (``actuator_tau`` > 0) the forces are states of x and
+a is their command (:func:`~controllers.design.plant.design_plant`): the
+gains know that a command reaches the truck late, the prediction across
+the latency and the estimator carry the forces too.
+
 Discretisation
-    Between samples the force is held and each road height moves with its
-    sampled slope (u = u_k + u̇_k τ); one matrix exponential gives Φ, Γ,
-    Γ_d and, by Van Loan's method, the exact integral of the continuous
-    ride cost of :func:`~controllers.lqr.lqr_design` over the sample
-    (state, force and road cross terms included: a tyre load is a tyre
-    deflection).  The Riccati solution P is therefore the cost-to-go in
+    Between samples the force (with a lag, its command) is held and each
+    road height moves with its sampled slope (u = u_k + u̇_k τ); one matrix
+    exponential gives Φ, Γ, Γ_d and, by Van Loan's method, the exact
+    integral of the continuous ride cost of :func:`~controllers.lqr.lqr_design`
+    over the sample (state, force and road cross terms included: a tyre load
+    is a tyre deflection).  The Riccati solution P is therefore the cost-to-go in
     the LQR's own units (P → S as the sample time → 0).
 Feedforward gains
     From the Riccati solution, with R̄ = R + ΓᵀPΓ, A_cl = Φ − ΓK and the
@@ -36,12 +41,20 @@ import scipy.linalg as sla
 
 from controllers.design.plant import ComfortFilter, DesignPlant, design_plant
 from controllers.design.ride_cost import RideWeights
-from controllers.estimation.kalman import filter_gain, sensor_noise
+from controllers.estimation.kalman import (
+    BIAS_DRIFT,
+    FORCE_DRIFT,
+    check_drifts,
+    filter_gain,
+    force_input,
+    sensor_noise,
+    with_offsets,
+)
 from controllers.interface import Controller
 from controllers.road_knowledge import RoadKnowledge
 from suspension import TruckModel, defaults
 from suspension.analysis.linearization import state_names
-from suspension.validation import check_integer, check_positive, check_sample_time
+from suspension.validation import check_integer, check_number, check_positive, check_sample_time
 
 #: Estimators the controller can run on its sensors (None: it reads the state).
 ESTIMATORS = (None, "kalman")
@@ -89,7 +102,8 @@ class PreviewDesign:
     Attributes
     ----------
     plant : DesignPlant
-        The continuous design plant (truck and W_k filter, no road model).
+        The continuous design plant (truck, actuator forces with a lag, W_k
+        filter; no road model).
     Phi, Gamma, Gamma_d : ndarray
         x⁺ = Φ x + Γ a + Γ_d d (a in N).
     Q, R, N, M, L : ndarray
@@ -143,18 +157,28 @@ def sampled_ride_cost(plant: DesignPlant, weights: RideWeights, T: float):
 
 
 def preview_lq_design(
-    model: TruckModel, weights: RideWeights, sample_time: float, preview_samples: int
+    model: TruckModel,
+    weights: RideWeights,
+    sample_time: float,
+    preview_samples: int,
+    actuator_tau: float = 0.0,
 ) -> PreviewDesign:
     """The discrete LQ preview design of the ride cost (see the module docstring).
 
+    With ``actuator_tau`` (s) > 0 the plant has the first-order actuator lag:
+    its forces are states and a is their command.
+
     Raises
     ------
+    ValueError
+        For a bad ``preview_samples``, ``sample_time`` or ``actuator_tau``.
     RuntimeError
         If the state feedback does not stabilise the sampled linear truck.
     """
     check_integer("preview_samples", preview_samples, low=0)
     T = check_sample_time(sample_time)
-    dp = design_plant(model, weights)
+    tau = check_number("actuator_tau", actuator_tau, "s (0: an ideal force source)", low=0.0)
+    dp = design_plant(model, weights, actuator_tau=tau)
     n, n_a, fs = dp.A.shape[0], model.n_a, weights.force_scale
     H, Phi_xi = sampled_ride_cost(dp, weights, T)
     ix, ia, idd = slice(0, n), slice(n, n + n_a), slice(n + n_a, None)
@@ -193,10 +217,25 @@ class PreviewEstimator:
     command acting ``latency`` s after its sample (the previous one until then):
     x̂[k|k] = x̂ + M (y[k] − C x̂ − D a[k−1] − F d[k]) (:meth:`filtered`) and
     x̂[k+1] = Φ x̂[k|k] + Γ_old a[k−1] + Γ a[k] + Γ_d d[k] (L = Φ M).
+
+    The state is x = (truck[, actuator forces], accelerometer biases, force
+    offsets): with ``actuator_tau`` > 0 the forces lag their commands a and
+    are states; the offsets are the LQG's
+    (:mod:`controllers.estimation.kalman`), random walks of ``bias_drift``
+    noise σ and ``force_drift`` N per √s.  ``n_plant`` states come before them.
     """
 
     def __init__(
-        self, model, sensors, noise, road_error, sample_time: float, latency: float = 0.0
+        self,
+        model,
+        sensors,
+        noise,
+        road_error,
+        sample_time: float,
+        latency: float = 0.0,
+        actuator_tau: float = 0.0,
+        bias_drift: float = BIAS_DRIFT,
+        force_drift: float = FORCE_DRIFT,
     ) -> None:
         sigma_road = np.asarray(road_error, dtype=float)
         if sigma_road.shape != (2,) or not np.all(np.isfinite(sigma_road) & (sigma_road > 0)):
@@ -204,18 +243,36 @@ class PreviewEstimator:
                 "road_error must be two finite numbers > 0 (height m, rate m/s), "
                 f"got {road_error!r}"
             )
+        bias_drift, force_drift = check_drifts(bias_drift, force_drift)
+        sensors = tuple(sensors)
+        sigma = sensor_noise(sensors, {**PREVIEW_NOISE, **(noise or {})})
         # a sensor may see the road directly (a wheel accelerometer): the known part
         # enters through F; the correlation of the preview's error is neglected
-        dp = design_plant(model, RideWeights(wk_shaping=False), None, sensors)
-        self.Phi, _, self.Gamma_d = ramp_hold(dp.A, dp.B, dp.E, sample_time)
-        _, G_lat, _ = ramp_hold(dp.A, dp.B, dp.E, latency)
-        Phi_rest, self.Gamma, _ = ramp_hold(dp.A, dp.B, dp.E, sample_time - latency)
+        dp = design_plant(model, RideWeights(wk_shaping=False), None, sensors, actuator_tau)
+        self.n_plant = dp.A.shape[0]
+        A, B, G, self.C, self.offsets = with_offsets(
+            dp.A,
+            dp.B,
+            np.zeros((self.n_plant, 0)),
+            dp.Cy,
+            sensors,
+            sigma,
+            force_input(model, sensors),
+            bias_drift,
+            force_drift,
+        )
+        E = np.vstack([dp.E, np.zeros((self.offsets.n_states, dp.E.shape[1]))])
+        n_a = B.shape[1]
+        self.Phi, held, self.Gamma_d = ramp_hold(A, np.hstack([B, G]), E, sample_time)
+        G_offsets = held[:, n_a:]  # the offsets' noise, held over the sample
+        _, G_lat, _ = ramp_hold(A, B, E, latency)
+        Phi_rest, self.Gamma, _ = ramp_hold(A, B, E, sample_time - latency)
         self.Gamma_old = Phi_rest @ G_lat  # the previous command, until the new one acts
-        self.C, self.D, self.F = dp.Cy, dp.Dy, dp.Fy
-        sigma = sensor_noise(sensors, {**PREVIEW_NOISE, **(noise or {})})
-        Qd = np.diag(np.repeat(sigma_road**2, 2))  # u_rear, u_front, then their rates
+        self.D, self.F = dp.Dy, dp.Fy
+        # u_rear, u_front, then their rates; the offsets' white noise held: W/Δt
+        Qd = np.diag(np.r_[np.repeat(sigma_road**2, 2), self.offsets.intensity / sample_time])
         R = np.diag(sigma**2)
-        L, P, poles = control.dlqe(self.Phi, self.Gamma_d, self.C, Qd, R)
+        L, P, poles = control.dlqe(self.Phi, np.hstack([self.Gamma_d, G_offsets]), self.C, Qd, R)
         self.L, self.poles = np.asarray(L), np.asarray(poles)
         self.M = filter_gain(np.asarray(P), self.C, R)
         if np.max(np.abs(self.poles)) >= 1:
@@ -225,8 +282,18 @@ class PreviewEstimator:
             )
         self.reset()
 
+    @property
+    def biased(self) -> tuple[str, ...]:
+        """The accelerometers whose bias is estimated."""
+        return self.offsets.biased
+
     def reset(self) -> None:
         self.x = np.zeros(self.Phi.shape[0])
+
+    def bias(self, x: np.ndarray | None = None) -> dict[str, float]:
+        """The bias estimate of each accelerometer in ``x`` (default the prediction), by name."""
+        x = self.x if x is None else np.asarray(x)
+        return dict(zip(self.biased, x[self.n_plant : self.n_plant + len(self.biased)].tolist()))
 
     def filtered(self, y, a_measured, d) -> np.ndarray:
         """The estimate at this sample with its measurement ``y`` (under ``a_measured``,
@@ -262,7 +329,7 @@ class LQPreview(Controller):
     model : TruckModel
         The plant (its actuators are the inputs).
     weights : RideWeights
-        The ride cost, the LQR's (``rate`` is not used: the design has no force state).
+        The ride cost, the LQR's (``rate`` is not used).
     road_knowledge : RoadKnowledge
         Where the road ahead comes from (:class:`~controllers.road_knowledge.ExactRoad`
         in ideal mode, :class:`~controllers.road_knowledge.MeasuredRoad` from the
@@ -286,8 +353,16 @@ class LQPreview(Controller):
         and rate (m/s) standard deviations, > 0.
     latency : float
         Delay (s) from the sample to the force taking effect, in [0, sample_time]:
-        the gain acts on the state predicted across it under the force still in
-        effect, with the road from then on (the actuator's lag is not modelled).
+        the gain acts on the state predicted across it under the command still
+        in effect, with the road from then on.
+    actuator_tau : float
+        Time constant (s) of the first-order actuator lag the design, the
+        prediction and the estimator model, >= 0 (0: an ideal force source).
+        The forces are then states: the estimator's, or without one the
+        controller's own model of them, driven by the commands applied.
+    bias_drift, force_drift : float
+        The estimator's accelerometer-bias and force-offset random walks
+        (:class:`PreviewEstimator`), >= 0; 0 leaves them out.
     """
 
     name = "lq-preview"
@@ -304,6 +379,9 @@ class LQPreview(Controller):
         noise: dict[str, float] | None = None,
         road_error: tuple[float, float] = ROAD_ERROR,
         latency: float = 0.0,
+        actuator_tau: float = 0.0,
+        bias_drift: float = BIAS_DRIFT,
+        force_drift: float = FORCE_DRIFT,
     ) -> None:
         if not isinstance(road_knowledge, RoadKnowledge):
             raise TypeError(
@@ -319,6 +397,10 @@ class LQPreview(Controller):
         if not (isinstance(latency, numbers.Real) and 0 <= latency <= T):
             raise ValueError(f"latency must be a number of seconds in [0, {T:g}], got {latency!r}")
         self.latency = float(latency)
+        self.actuator_tau = check_number(
+            "actuator_tau", actuator_tau, "s (0: an ideal force source)", low=0.0
+        )
+        check_drifts(bias_drift, force_drift)
         sensors = tuple(sensors)
         if estimator is None:
             meas = state_names(model) + (["seat_acc"] if weights.wk_shaping else [])
@@ -328,19 +410,40 @@ class LQPreview(Controller):
             meas = list(sensors)
         super().__init__(model, meas, T)
         self.weights, self.road_knowledge = weights, road_knowledge
-        self.design = preview_lq_design(model, weights, T, self.preview_samples)
+        self.design = preview_lq_design(
+            model, weights, T, self.preview_samples, actuator_tau=self.actuator_tau
+        )
         # the road now (for the estimator), then from when the force acts on
         self._ahead = np.r_[0.0, self.latency + T * np.arange(self.preview_samples + 1)]
-        dp, nt = self.design.plant, self.design.plant.n_truck
-        self._predict = ramp_hold(dp.A[:nt, :nt], dp.B[:nt], dp.E[:nt], self.latency)
+        dp = self.design.plant
+        self._n_truck, n = dp.n_truck, dp.n_truck + dp.n_actuator  # truck[, forces]
+        self._n_plant = n
+        self._predict = ramp_hold(dp.A[:n, :n], dp.B[:n], dp.E[:n], self.latency)
+        # without an estimator, the controller's own model of the lagging forces
+        self._lag = None
+        if dp.n_actuator and estimator is None:
+            f = slice(dp.n_truck, n)
+            Af, Bf, Ef = dp.A[f, f], dp.B[f], np.zeros((dp.n_actuator, 4))
+            _, G_lat, _ = ramp_hold(Af, Bf, Ef, self.latency)
+            Phi_rest, G_new, _ = ramp_hold(Af, Bf, Ef, T - self.latency)
+            self._lag = (ramp_hold(Af, Bf, Ef, T)[0], Phi_rest @ G_lat, G_new)
         # the feedforward gains side by side, to act on the road samples stacked row by row
         self._Kd = np.concatenate(list(self.design.Kd), axis=1)
         self.comfort_filter = ComfortFilter(T) if weights.wk_shaping else None
         self.estimator = None
         if estimator == "kalman":
-            self.estimator = PreviewEstimator(model, sensors, noise, road_error, T, self.latency)
+            self.estimator = PreviewEstimator(
+                model,
+                sensors,
+                noise,
+                road_error,
+                T,
+                self.latency,
+                self.actuator_tau,
+                bias_drift,
+                force_drift,
+            )
             self.estimator_name = "kalman"
-        self._n_truck = self.design.plant.n_truck
         self._seat = meas.index("seat_acc") if weights.wk_shaping else None
         self.reset()
 
@@ -351,6 +454,7 @@ class LQPreview(Controller):
             self.estimator.reset()
         self._a = np.zeros(self.model.n_a)
         self._a_before = np.zeros(self.model.n_a)  # the command before the last
+        self._force = np.zeros(self._n_plant - self._n_truck)  # the modelled lagging forces
         self._y = np.zeros(len(self.measurements))
         self._d = np.zeros(4)
         self._estimate = np.zeros(self._n_truck)  # the estimate the last update acted on
@@ -369,24 +473,30 @@ class LQPreview(Controller):
         self._y = np.asarray(y, dtype=float)
         D = self.road_ahead(t)
         self._d = D[0]
+        seat_bias = 0.0
         if self.estimator is None:
-            x = self._y[: self._n_truck]
+            x = np.r_[self._y[: self._n_truck], self._force]
         else:  # this sample's measurement in, before the gain acts
-            x = self.estimator.filtered(self._y, self._seen(), self._d)[: self._n_truck]
-            self._estimate = x.copy()
-        if self.latency > 0:  # where the truck will be when this force acts
+            xf = self.estimator.filtered(self._y, self._seen(), self._d)
+            x = xf[: self._n_plant]  # truck[, forces]: not the offsets
+            self._estimate = xf[: self._n_truck].copy()
+            seat_bias = self.estimator.bias(xf).get("seat_acc", 0.0)
+        if self.latency > 0:  # where the truck will be when this command acts
             Phi, G, Gd = self._predict
             x = Phi @ x + G @ self._a + Gd @ D[0]
         xw = self.comfort_filter.state if self.comfort_filter is not None else np.zeros(0)
         a = -self.design.K @ np.r_[x, xw] - self._Kd @ D[1:].ravel()
         if self.comfort_filter is not None:
-            self.comfort_filter.advance(self._y[self._seat])
+            self.comfort_filter.advance(self._y[self._seat] - seat_bias)
         return a
 
     def applied(self, forces) -> None:
         a = np.asarray(forces, dtype=float)
         if self.estimator is not None:
             self.estimator.advance(a, self._y, self._seen(), self._d, a_held=self._a)
+        if self._lag is not None:  # the old command acts for the latency, then the new one
+            Phi, G_old, G_new = self._lag
+            self._force = Phi @ self._force + G_old @ self._a + G_new @ a
         self._a_before, self._a = self._a, a
 
     def _seen(self) -> np.ndarray:

@@ -6,7 +6,12 @@ import numpy as np
 
 from controllers.design.ride_cost import RideWeights
 from controllers.design.road_model import RoadDisturbance
-from controllers.estimation.kalman import DEFAULT_SENSORS, DiscreteEstimator
+from controllers.estimation.kalman import (
+    BIAS_DRIFT,
+    DEFAULT_SENSORS,
+    FORCE_DRIFT,
+    DiscreteEstimator,
+)
 from controllers.interface import Controller
 from controllers.lqr import StateFeedback, lqr_design
 from suspension import TruckModel, defaults
@@ -16,6 +21,12 @@ from suspension.simulation.engine import LinearFeedback
 
 class LQG(Controller):
     """LQR gain on a Kalman estimate of the truck and road states.
+
+    The estimator also learns the bias of each accelerometer it reads and
+    an unmodelled force at each actuator
+    (:class:`~controllers.estimation.kalman.DiscreteEstimator`); the gain
+    acts on the truck, road and actuator states only, and the W_k filter
+    takes in the seat acceleration less its estimated bias.
 
     Parameters
     ----------
@@ -40,6 +51,12 @@ class LQG(Controller):
     actuator_tau : float
         Time constant (s) of the actuator lag both the gain and the
         estimator are designed with (0: an ideal force source).
+    bias_drift : float
+        How fast the estimator lets each accelerometer's bias wander, in the
+        sensor's noise σ per √s, >= 0; 0: no bias states.
+    force_drift : float
+        How fast the estimator lets the force offset at each actuator wander
+        (N per √s), >= 0; 0: no force offsets.
     """
 
     name = "lqg"
@@ -58,6 +75,8 @@ class LQG(Controller):
         sample_time: float = defaults.SAMPLE_TIME,
         latency: float = 0.0,
         actuator_tau: float = 0.0,
+        bias_drift: float = BIAS_DRIFT,
+        force_drift: float = FORCE_DRIFT,
     ) -> None:
         sensors = tuple(sensors)
         if weights.wk_shaping and "seat_acc" not in sensors:
@@ -69,9 +88,21 @@ class LQG(Controller):
         self.lqr = lqr_design(model, weights, road, actuator_tau)
         self.state_feedback = StateFeedback(self.lqr, self.sample_time)
         self.estimator = DiscreteEstimator(
-            model, sensors, noise, road, self.sample_time, latency, actuator_tau
+            model,
+            sensors,
+            noise,
+            road,
+            self.sample_time,
+            latency,
+            actuator_tau,
+            bias_drift,
+            force_drift,
         )
         self._seat = sensors.index("seat_acc") if "seat_acc" in sensors else None
+        # the row that reads the seat accelerometer's bias from the estimate (zeros: none)
+        self._seat_bias = np.zeros(self.estimator.Ad.shape[0])
+        if "seat_acc" in self.estimator.biased:
+            self._seat_bias[self.estimator.n_plant + self.estimator.biased.index("seat_acc")] = 1
         self.reset()
 
     def reset_state(self) -> None:
@@ -87,9 +118,9 @@ class LQG(Controller):
         x = self._filtered = self.estimator.filtered(self._y, self._a)
         if self.estimator.latency > 0:
             x = self.estimator.ahead(self._a, x)
-        a = self.state_feedback.forces(x)
+        a = self.state_feedback.forces(x[: self.estimator.n_plant])  # not the offsets
         if self._seat is not None:
-            self.state_feedback.take_in(self._y[self._seat])
+            self.state_feedback.take_in(self._y[self._seat] - self._seat_bias @ self._filtered)
         return a
 
     def linear_form(self) -> LinearFeedback | None:
@@ -97,6 +128,8 @@ class LQG(Controller):
 
         Its state is (x̂[k|k−1], W_k state, the force held), the last because
         the filtered estimate reads it: x̂[k|k] = (I − M C) x̂ + M y − M D a[k−1].
+        The estimate's offset states get no gain; the W_k filter takes in
+        y_seat − b̂_seat[k|k].
         """
         est, K = self.estimator, self.lqr.K
         if est.latency > 0:  # the prediction across the latency needs the force held
@@ -105,15 +138,22 @@ class LQG(Controller):
         f = self.state_feedback.comfort_filter
         nw = 0 if f is None else f.n_states
         n = ne + nw + n_a
-        Kx, Kw = K[:, :ne], K[:, ne:]
+        n_plant = est.n_plant
+        Kx = np.hstack([K[:, :n_plant], np.zeros((n_a, ne - n_plant))])  # offsets: no gain
+        Kw = K[:, n_plant:]
         update = np.eye(ne) - est.M @ est.C  # x̂[k|k] from x̂[k|k−1]
         A, B = np.zeros((n, n)), np.zeros((n, ny))
         A[:ne, :ne] = est.Ad @ update
         A[:ne, ne + nw :] = -est.Ad @ est.M @ est.D
         B[:ne] = est.Ad @ est.M
         if f is not None:
+            # the seat acceleration less its bias estimate b̂[k|k] = e x̂[k|k]
+            e, seat = self._seat_bias, np.zeros(ny)
+            seat[self._seat] = 1.0
+            A[ne : ne + nw, :ne] = -np.outer(f.B, e @ update)
             A[ne : ne + nw, ne : ne + nw] = f.A
-            B[ne : ne + nw, self._seat] = f.B
+            A[ne : ne + nw, ne + nw :] = np.outer(f.B, e @ est.M @ est.D)
+            B[ne : ne + nw] = np.outer(f.B, seat - e @ est.M)
         C = np.hstack([-Kx @ update, -Kw, Kx @ est.M @ est.D])
         E = np.vstack([est.Bd, np.zeros((nw, n_a)), np.eye(n_a)])
         return LinearFeedback.build(self.measurements, n_a, A=A, B=B, C=C, D=-Kx @ est.M, E=E)

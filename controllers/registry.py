@@ -48,6 +48,14 @@ ROAD_KNOWLEDGE = ("none", "statistics", "present", "preview")
 WEIGHT_FIELDS = tuple(f.name for f in dataclasses.fields(RideWeights) if f.name != "wk_shaping")
 
 
+def weight_fields(weights) -> tuple[str, ...]:
+    """What a tuner or a study may vary in ``weights``: the ride cost's
+    :data:`WEIGHT_FIELDS`, or every field of a design's own gains."""
+    if isinstance(weights, RideWeights):
+        return WEIGHT_FIELDS
+    return tuple(f.name for f in dataclasses.fields(weights))
+
+
 @dataclass(frozen=True)
 class DesignRequest:
     """What a design is told: everything it may use to build its controller.
@@ -65,7 +73,7 @@ class DesignRequest:
     road : Road or None
         The road the run drives on; designs use what their ``road_knowledge``
         allows (the statistics, or in the ideal loop the road ahead).
-    weights : RideWeights or None
+    weights : RideWeights, a design's own gains, or None
         The ride-cost weights (the design's default unless asked otherwise).
     force_limit : float or None
         The actuator force limit (N) of the run, for designs that bound it.
@@ -142,7 +150,7 @@ class Design:
         ``build(request: DesignRequest) -> Controller``.
     description : str
         One line for listings.
-    weights : RideWeights or None
+    weights : RideWeights, a design's own gains (a frozen dataclass with replace()), or None
         Default ride-cost weights; None for designs that take none.
     sample_time : float
         Its own sample time (s), used where the conditions set none (ideal).
@@ -180,13 +188,18 @@ class Design:
                 f"design {self.name!r}: road_knowledge must be one of {ROAD_KNOWLEDGE}, "
                 f"got {self.road_knowledge!r}"
             )
-        if self.weights is not None and not isinstance(self.weights, RideWeights):
-            raise TypeError(f"design {self.name!r}: weights must be RideWeights or None")
-        bad = [k for k in self.tunable if self.weights is None or k not in WEIGHT_FIELDS]
+        w = self.weights
+        if w is not None and not (dataclasses.is_dataclass(w) and hasattr(w, "replace")):
+            raise TypeError(
+                f"design {self.name!r}: weights must be RideWeights, a frozen dataclass of "
+                "its own gains with a replace() method, or None"
+            )
+        fields = () if w is None else weight_fields(w)
+        bad = [k for k in self.tunable if k not in fields]
         if bad:
             raise ValueError(
                 f"design {self.name!r}: tunable {bad} are not weights it takes "
-                f"(RideWeights fields: {list(WEIGHT_FIELDS)})"
+                f"({type(w).__name__} fields: {list(fields)})"
             )
         check_sample_time(self.sample_time)
 
@@ -197,6 +210,11 @@ class Design:
                 self.check_sample_time(sample_time)
             except ValueError as exc:
                 raise ValueError(f"{self.name} {exc}") from None
+
+    @property
+    def has_effort_weight(self) -> bool:
+        """Whether its weights have the ride cost's effort weight (equal-effort runs scale it)."""
+        return isinstance(self.weights, RideWeights)
 
     def needs_road(self, conditions: Conditions) -> bool:
         """Whether a build depends on the road's realisation, not only its statistics."""
@@ -234,7 +252,7 @@ def register_design(
     if nominal_of is not None and nominal_of not in DESIGNS:
         raise ValueError(f"design {key!r}: nominal_of {nominal_of!r} is not a design")
     if tunable is None:
-        tunable = WEIGHT_FIELDS if weights is not None else ()
+        tunable = weight_fields(weights) if weights is not None else ()
     design = Design(
         key,
         build,
@@ -310,7 +328,7 @@ def make_controller(
         the exact state, the road itself, instant forces.
     sample_time : float, optional
         Default: the conditions' (realistic: 0.02 s), else the design's own.
-    weights : RideWeights, optional
+    weights : RideWeights or the design's own gains, optional
         Default: the design's (:attr:`Design.weights`).
     force_limit : float, optional
         The run's actuator force limit (N), for the designs that bound it (MPC).
@@ -339,8 +357,12 @@ def make_controller(
     if weights is not None:
         if design.weights is None:
             raise ValueError(f"controller {design.name!r} has no ride-cost weights to set")
-        if not isinstance(weights, RideWeights):
-            raise TypeError(f"weights must be RideWeights, got {type(weights).__name__}")
+        kind = type(design.weights)
+        if not isinstance(weights, kind):
+            raise TypeError(
+                f"weights of controller {design.name!r} must be {kind.__name__}, "
+                f"got {type(weights).__name__}"
+            )
     if disturbance is not None and not isinstance(disturbance, RoadDisturbance):
         raise TypeError(f"disturbance must be a RoadDisturbance, got {type(disturbance).__name__}")
     check_number("force_limit", force_limit, "N", low=0.0, open_low=True, allow_none=True)

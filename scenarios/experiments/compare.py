@@ -83,7 +83,7 @@ def compare(
             for name in bar:
                 bar.set_postfix_str(name)
                 guard.check()
-                if equal_effort is not None and get_design(name).weights is not None:
+                if equal_effort is not None and get_design(name).has_effort_weight:
                     runs[name] = _at_effort(
                         name,
                         equal_effort,

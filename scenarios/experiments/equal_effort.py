@@ -112,7 +112,7 @@ def tune_effort(
 def _check_inputs(name, target_rms, road, conditions, seed, run_options) -> str:
     """The controller's key; the errors of :func:`tune_effort`'s arguments."""
     key = str(name).strip().lower()
-    weighted = [n for n in design_names() if get_design(n).weights is not None]
+    weighted = [n for n in design_names() if get_design(n).has_effort_weight]
     if key not in weighted:
         raise ValueError(
             f"controller {name!r} has no effort weight to tune; choose from {', '.join(weighted)}"

@@ -76,7 +76,7 @@ def check_conditions(plan: RunPlan, conditions, equal_effort: float | None) -> N
             raise PlanError("sample_time", f"{exc} (--ideal)") from None
     if equal_effort is None:
         return
-    weighted = [n for n in design_names() if get_design(n).weights is not None]
+    weighted = [n for n in design_names() if get_design(n).has_effort_weight]
     if not any(n in weighted for n in plan.controllers):
         raise PlanError(
             "equal_effort",

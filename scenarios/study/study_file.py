@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 
 from controllers import DESIGNS
-from controllers.registry import WEIGHT_FIELDS
+from controllers.registry import WEIGHT_FIELDS, weight_fields
 from scenarios import toml_tables as tables
 from scenarios.experiments.scenario_file import (
     DEFAULT_SCENARIO,
@@ -102,7 +102,11 @@ def _axis(path: str, spec, road_type: str, names, where: str) -> Axis:
     valid = (
         (head == "road" and tail in ROAD_KEYS[road_type])
         or (head == "truck" and (tail in PAYLOAD_AXES or tail in TruckParameters.describe()))
-        or (head in names and DESIGNS[head].weights is not None and tail in WEIGHT_FIELDS)
+        or (
+            head in names
+            and DESIGNS[head].weights is not None
+            and tail in weight_fields(DESIGNS[head].weights)
+        )
         or (head == "run" and tail in ("force_limit", "travel_limit"))
     )
     if not valid:

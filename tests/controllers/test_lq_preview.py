@@ -21,6 +21,8 @@ from suspension.roads import CosineBump, FlatRoad, ISO8608Road
 T = 0.01
 WEIGHTS = RideWeights()
 BUMP = CosineBump(height=0.05, length=3.0, start=1.0, speed=20.0)
+#: The realistic actuator's time constant (s): 10 Hz.
+TAU = 1 / (2 * np.pi * 10)
 
 
 @pytest.fixture(scope="module")
@@ -42,12 +44,12 @@ class SpyRoad(RoadKnowledge):
 def _augmented_gains(d, model):
     """The LQR of the state with a shift register of the road ahead (python-control dlqr)."""
     n, na, np_ = d.Phi.shape[0], model.n_a, d.preview_samples
-    nd, fs = 4 * (np_ + 1), WEIGHTS.force_scale
+    nd, fs = 4 * (np_ + 1), d.weights.force_scale
     A = np.zeros((n + nd, n + nd))
     A[:n, :n], A[:n, n : n + 4] = d.Phi, d.Gamma_d
     A[n : n + nd - 4, n + 4 :] = np.eye(nd - 4)  # the register shifts; flat beyond the preview
     B = np.vstack([d.Gamma, np.zeros((nd, na))])
-    H, _ = sampled_ride_cost(d.plant, WEIGHTS, T)
+    H, _ = sampled_ride_cost(d.plant, d.weights, d.sample_time)
     Q = np.zeros((n + nd, n + nd))
     Q[:n, :n], Q[:n, n : n + 4], Q[n : n + 4, :n] = d.Q, d.M, d.M.T
     Q[n : n + 4, n : n + 4] = H[n + na :, n + na :]
@@ -57,16 +59,53 @@ def _augmented_gains(d, model):
     return np.asarray(K) * fs
 
 
-@pytest.mark.slow
-def test_feedforward_gains_match_the_lqr_of_the_state_with_a_road_register(model):
-    d = preview_lq_design(model, WEIGHTS, T, 30)
+def _check_against_the_register(d, model, tol=1e-8):
     K = _augmented_gains(d, model)
     n = d.Phi.shape[0]
     Kd = np.concatenate(list(d.Kd), axis=1)
-    assert np.abs(K[:, :n] - d.K).max() <= 1e-8 * np.abs(d.K).max()
-    assert np.abs(K[:, n:] - Kd).max() <= 1e-8 * np.abs(Kd).max()
+    assert np.abs(K[:, :n] - d.K).max() <= tol * np.abs(d.K).max()
+    assert np.abs(K[:, n:] - Kd).max() <= tol * np.abs(Kd).max()
+
+
+@pytest.mark.slow
+def test_feedforward_gains_match_the_lqr_of_the_state_with_a_road_register(model):
+    d = preview_lq_design(model, WEIGHTS, T, 30)
+    _check_against_the_register(d, model)
     # the gains are not trivially zero: the road 0.1 s ahead still counts
     assert np.abs(d.Kd[10]).max() > 0.1 * np.abs(d.Kd).max()
+
+
+def test_lag_aware_gains_match_the_register_lqr_and_know_the_force_comes_late(model):
+    # the realistic loop's design: 50 Hz, the forces lagging their commands
+    Ts = 0.02
+    d = preview_lq_design(model, WEIGHTS, Ts, 12, actuator_tau=TAU)
+    assert d.plant.n_actuator == model.n_a and d.K.shape[1] == d.Phi.shape[0]
+    _check_against_the_register(d, model)
+    # on the lagging truck the lag-aware gains ride a bump at a lower cost than the
+    # gains of an instant force (measured: 0.77 of it with 0.5 s of preview)
+    aware = preview_lq_design(model, WEIGHTS, Ts, 25, actuator_tau=TAU)
+    instant = preview_lq_design(model, WEIGHTS, Ts, 25)
+    H, _ = sampled_ride_cost(aware.plant, WEIGHTS, Ts)
+    nt, na = aware.plant.n_truck, model.n_a
+    road = np.asarray(BUMP.wheel_inputs(Ts * np.arange(330), model.wheelbase))
+    cost = {}
+    for name, design in (("aware", aware), ("instant", instant)):
+        x, J = np.zeros(aware.Phi.shape[0]), 0.0
+        for k in range(300):
+            # the instant design reads the truck and W_k states, not the forces
+            seen = x if name == "aware" else np.r_[x[:nt], x[nt + na :]]
+            a = -design.K @ seen - np.einsum("jad,jd->a", design.Kd, road[k : k + 26])
+            xi = np.r_[x, a, road[k]]
+            J += xi @ H @ xi
+            x = aware.Phi @ x + aware.Gamma @ a + aware.Gamma_d @ road[k]
+        cost[name] = J
+    assert cost["aware"] < 0.9 * cost["instant"], cost
+
+
+def test_lag_aware_design_tends_to_the_continuous_lqr_with_the_lag(model):
+    lq = lqr_design(model, WEIGHTS, actuator_tau=TAU)
+    d = preview_lq_design(model, WEIGHTS, 0.0005, 0, actuator_tau=TAU)
+    assert np.linalg.norm(d.K - lq.K) < 0.02 * np.linalg.norm(lq.K)
 
 
 def test_sampled_design_tends_to_the_continuous_lqr(model):
@@ -158,10 +197,16 @@ def test_kalman_mode_reads_only_its_sensors_and_estimates(model):
     assert a_w["kalman"] < 1.15 * a_w["ideal"]
 
 
-def test_the_estimator_converges_on_its_own_linear_model(model):
-    c = LQPreview(model, WEIGHTS, SpyRoad(), estimator="kalman")
+@pytest.mark.parametrize("tau", [0.0, TAU])
+def test_the_estimator_converges_on_its_own_linear_model(model, tau):
+    c = LQPreview(model, WEIGHTS, SpyRoad(), estimator="kalman", actuator_tau=tau)
     est, rng = c.estimator, np.random.default_rng(0)
-    x = rng.normal(0, 0.01, 20)  # the truck displaced, the estimate at rest
+    assert est.biased == ("seat_acc", "a1", "a2")
+    assert est.n_plant == 20 + (model.n_a if tau else 0)
+    assert est.Phi.shape[0] == est.n_plant + 3 + model.n_a
+    # the truck displaced, the forces at rest, a biased seat accelerometer and force
+    # offsets of 300 and −200 N; the estimate at rest
+    x = np.r_[rng.normal(0, 0.01, 20), np.zeros(est.n_plant - 20), 0.05, 0, 0, 0.03, -0.02]
     a_prev, errors = np.zeros(model.n_a), []
     for k in range(2000):
         d = np.array([0.01 * np.sin(0.1 * k), 0.0, 0.001 * np.cos(0.1 * k), 0.0])
@@ -171,9 +216,13 @@ def test_the_estimator_converges_on_its_own_linear_model(model):
         x = est.Phi @ x + est.Gamma @ a + est.Gamma_d @ d
         a_prev = a
         errors.append(np.abs(est.x - x).max())
-    # the slowest estimator pole is the engine's 7.3 Hz mode (damping 0.005)
-    assert np.max(np.abs(est.poles)) < 0.999
     assert errors[-1] < 1e-2 * errors[0]
+    assert est.bias()["seat_acc"] == pytest.approx(0.05, abs=1e-3)
+    # the slowest estimator poles are the axle accelerometers' biases (a time constant
+    # of some 100 s: the preview's error drowns the axles' low frequencies), then the
+    # engine's 7.3 Hz mode (damping 0.005)
+    slow = np.sort(np.abs(est.poles))[::-1]
+    assert slow[0] < 1 and slow[2] < 0.999
 
 
 @pytest.mark.parametrize(
@@ -194,6 +243,11 @@ def test_the_estimator_converges_on_its_own_linear_model(model):
         ({"estimator": "kalman", "road_error": 0.01}, ValueError, "road_error must be two"),
         ({"latency": -0.001}, ValueError, "latency must be a number of seconds in \\[0, 0.01\\]"),
         ({"latency": 0.02}, ValueError, "latency must be a number of seconds in \\[0, 0.01\\]"),
+        ({"actuator_tau": -0.01}, ValueError, "actuator_tau must be a finite number >= 0 s"),
+        ({"actuator_tau": float("nan")}, ValueError, "actuator_tau must be a finite number >= 0"),
+        ({"actuator_tau": "fast"}, ValueError, "actuator_tau must be a finite number >= 0"),
+        ({"bias_drift": -1.0}, ValueError, "bias_drift must be a finite number >= 0"),
+        ({"force_drift": float("inf")}, ValueError, "force_drift must be a finite number >= 0"),
     ],
 )
 def test_bad_inputs_are_refused_with_the_parameter_named(model, kwargs, error, match):
@@ -257,3 +311,25 @@ def test_kalman_mode_holds_under_the_mpc_ride_cost(model):
     }
     # with the chassis accelerometers as sensors it ran away: 0.35 against 0.037
     assert a_w["kalman"] < 1.6 * a_w[None]
+
+
+@pytest.mark.parametrize(("estimator", "gain"), [(None, 0.96), ("kalman", 0.85)])
+def test_the_lag_aware_controller_rides_the_lagging_truck_better(model, estimator, gain):
+    """The 10 Hz actuator, no latency: modelled, the lag costs less ride comfort.
+
+    Without an estimator the controller runs its own model of the forces from the
+    commands it applied; the estimator carries them as states.
+    """
+    road = ISO8608Road("C", speed=20.0, seed=2)
+    know = ExactRoad(road, model.wheelbase)
+    sensors = None if estimator is None else SensorSet(noise_scale=0.0)
+    conditions = IDEAL.replace(actuation=Actuation(latency=0.0), sensors=sensors)
+    a_w = {}
+    for tau in (0.0, TAU):
+        c = LQPreview(model, WEIGHTS, know, estimator=estimator, actuator_tau=tau)
+        run = run_closed_loop(
+            model, road, c, 4.0, engine="fixed-step", skip=0.5, conditions=conditions
+        )
+        a_w[tau] = run.scorecard.a_w
+    # measured: 0.0807 against 0.0858 without an estimator, 0.0819 against 0.110 with
+    assert a_w[TAU] < gain * a_w[0.0], a_w

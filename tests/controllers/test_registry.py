@@ -60,7 +60,8 @@ def test_every_design_declares_what_it_needs():
     assert design_names()[:2] == ("passive", "skyhook")
     for name, design in DESIGNS.items():
         assert design.name == name and design.road_knowledge in ROAD_KNOWLEDGE
-        assert set(design.tunable) <= set(WEIGHT_FIELDS)
+        own = design.weights is not None and not isinstance(design.weights, RideWeights)
+        assert set(design.tunable) <= set(WEIGHT_FIELDS) or (own and design.tunable)
         # every weighted design is tunable, the nonlinear MPCs included
         assert (design.weights is None) == (not design.tunable), name
         if design.nominal_of is not None:

@@ -41,11 +41,12 @@ def test_a_diverged_or_saturated_run_says_why(passive_card, changes, saturated, 
 
 
 @pytest.mark.slow
-def test_the_ideal_lqr_gain_on_a_kalman_estimate_is_flagged_not_scored():
-    # the realistic LQR at the effort weight of its ideal design: it saturates more than
-    # half the time on ISO C (and with ten times the force limit its travel runs away)
+def test_a_lqr_gain_held_by_the_saturation_is_flagged_not_scored():
+    # the realistic LQR at a tenth of the effort weight of the old one's (which, before the
+    # estimators learnt the springs' mean force, saturated 73 % of the time): it saturates
+    # more than half the time on ISO C, and with ten times the force limit its travel runs away
     model, road = TruckModel(), ISO8608Road("C", speed=20.0, seed=0)
-    weights = RideWeights(effort=0.1)
+    weights = RideWeights(effort=0.01)
     runs = {
         "passive": design_and_run("passive", model, road, 20.0, engine="fixed-step"),
         "lqr": design_and_run("lqr", model, road, 20.0, weights=weights, engine="fixed-step"),
