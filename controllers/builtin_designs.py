@@ -168,7 +168,9 @@ register_design(
     "lqr",
     _lqr,
     description="LQR on the exact state (ideal) or on a Kalman estimate (realistic)",
-    weights=RideWeights(),
+    # tuned as the LQG (lqr-iso-c): on a Kalman estimate it is the LQG, and the same
+    # search under the same constraints finds the same weights
+    weights=LQG.DEFAULT_WEIGHTS,
     road_knowledge="statistics",
 )
 register_design(

@@ -60,10 +60,10 @@ class LQG(Controller):
     """
 
     name = "lqg"
-    #: The estimate carries the road states, so the regulator sees the road
-    #: coming through the tyres; a higher effort weight than the LQR's keeps
-    #: the forces moderate.
-    DEFAULT_WEIGHTS = RideWeights(effort=0.7)
+    #: Tuned in the realistic loop on ISO C at 20 m/s (``truck-suspension tune
+    #: lqg-iso-c``: the lowest a_w with the force RMS ≤ 8 kN, the travel ≤ 100 mm
+    #: and the tyre loads ≤ passive + 10 %, on held-out seeds −38 %).
+    DEFAULT_WEIGHTS = RideWeights(comfort=4.033, road_holding=4.387, travel=0.2654, effort=0.1136)
 
     def __init__(
         self,

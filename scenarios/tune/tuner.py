@@ -6,8 +6,10 @@ training seed — the road realisation and the sensor noise; the objective is
 the mean a_w.  The constraints are measured on the same runs, as Optuna's
 constrained TPE expects them (``Trial.set_constraint``: ≤ 0 is feasible): a
 violating trial is never the best, and the sampler learns where the feasible
-weights are.  The best feasible weights are then run, with the design's
-default weights beside them, on held-out seeds the tuner never saw.
+weights are.  The first trial is the design's default weights (where the
+search ranges hold them), so the best is never worse on the training seeds.
+The best feasible weights are then run, with the default beside them, on
+held-out seeds the tuner never saw.
 """
 
 from __future__ import annotations
@@ -181,6 +183,10 @@ def tune(spec: TuneSpec, progress=None) -> TuneResult:
     sampler = optuna.samplers.TPESampler(seed=spec.seed)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(direction="minimize", sampler=sampler)
+    start = {k: getattr(base, k) for k in spec.search}
+    if all(r.low <= start[k] <= r.high for k, r in spec.search.items()):
+        # the first trial is the design's default: a tune never ends worse than it
+        study.enqueue_trial(start)
     study.optimize(objective, n_trials=spec.trials)
     feasible = [r for r in history if r["feasible"]]
     best = min(feasible, key=lambda r: r["a_w"]) if feasible else None

@@ -2,12 +2,15 @@
 held-out seeds reported.
 """
 
+import dataclasses
 import math
 
 import pytest
 from tune_files import SMALL_TUNE
 
-from scenarios.tune import constraint_values, tune, tune_from_dict
+from controllers import get_design
+from scenarios.tune import constraint_values, load_tune, tune, tune_from_dict
+from scenarios.tune.spec import TUNE_LIBRARY
 
 
 @pytest.fixture(scope="module")
@@ -59,3 +62,29 @@ def test_constraint_values_are_computed():
         {"tyre_load_increase": 0.1, "travel_limit": 0.1, "force_rms": 200.0, "lift_off": False},
     )
     assert cons == pytest.approx([1 / 1.1 - 1, 0.12 / 0.11 - 1, -0.5, -0.5, 1.0])
+
+
+@pytest.mark.slow
+def test_the_first_trial_is_the_default(first):
+    assert first.history[0]["effort"] == get_design("lqr").weights.effort
+    # a default outside the ranges is not tried
+    outside = {**SMALL_TUNE, "trials": 1, "search": {"effort": {"low": 2.0, "high": 5.0}}}
+    assert tune(tune_from_dict(outside, "outside")).history[0]["effort"] >= 2.0
+
+
+SHIPPED = sorted(p.stem for p in TUNE_LIBRARY.glob("*.toml"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_shipped_tune_runs_in_short(name):
+    """Each shipped tune, two trials on one short training and one held-out run: the
+    defaults it shipped come from a tune that still runs, its first trial the default."""
+    spec = dataclasses.replace(
+        load_tune(name), trials=2, duration=3.0, train_seeds=(0,), test_seeds=(100,)
+    )
+    result = tune(spec)
+    assert len(result.history) == 2 and set(result.held_out) >= {"passive", "default"}
+    default = get_design(spec.controller).weights
+    assert all(result.history[0][k] == getattr(default, k) for k in spec.search)
+    assert all(math.isfinite(m["a_w"]) for m in result.held_out.values())
