@@ -31,8 +31,9 @@ from suspension import defaults
 ROAD_SENSORS = ("u_rear", "u_front")
 #: Sensors of the MPC's extended Kalman filter in realistic mode.
 EKF_SENSORS = (*DEFAULT_SENSORS, "cabin_acc", "a1", "a2")
-#: Skyhook's gains (N s/m).
-SKYHOOK_GAINS = SkyhookGains(rear=125e3, front=60e3)
+#: Skyhook's gains (N s/m), from ``truck-suspension tune skyhook-iso-c`` (realistic, ISO C
+#: at 20 m/s, the constraints also held on large-bump, iso-c-10 and iso-c-30).
+SKYHOOK_GAINS = SkyhookGains(rear=127.9e3, front=43.59e3)
 
 
 def _passive(r: DesignRequest) -> Controller:
@@ -80,13 +81,17 @@ def _payload_lqg(r: DesignRequest) -> Controller:
 
 
 def _hinf_options(r: DesignRequest) -> dict:
+    actuation = r.conditions.actuation
     return dict(
         weights=r.weights,
         noise=r.noise(DEFAULT_SENSORS),
         road=r.disturbance,
         sample_time=r.sample_time,
         actuator_tau=r.actuator_tau,
-        sampled=r.sensed,  # realistic: designed for the sampled loop
+        # designed for the sampled loop (ideal too), its latency in the plant
+        sampled=True,
+        latency=r.latency,
+        rate_limit=None if actuation.ideal else actuation.actuator.rate_limit,
     )
 
 

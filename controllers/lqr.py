@@ -46,7 +46,7 @@ def lqr_design(
     Raises
     ------
     RuntimeError
-        If the design does not stabilise the linear plant.
+        If the Riccati solver fails or the design does not stabilise the linear plant.
     """
     dp = design_plant(model, weights, road, actuator_tau=actuator_tau)
     W = np.diag(weights.output_weights())
@@ -54,7 +54,12 @@ def lqr_design(
     R = dp.Dz.T @ W @ dp.Dz + weights.effort * np.eye(model.n_a) / weights.force_scale**2
     N = dp.Cz.T @ W @ dp.Dz
     Q, R = (Q + Q.T) / 2, (R + R.T) / 2  # symmetric to rounding, as care() insists
-    K, S, E = (np.asarray(M) for M in control.lqr(dp.A, dp.B, Q, R, N))
+    try:
+        K, S, E = (np.asarray(M) for M in control.lqr(dp.A, dp.B, Q, R, N))
+    except (Warning, ArithmeticError, np.linalg.LinAlgError) as exc:
+        # SLICOT reports an inaccurate Riccati solution as a SlycotResultWarning raised
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise RuntimeError(f"LQR design failed for weights {weights}: {first}") from None
     if np.any(np.real(E) >= 0):
         raise RuntimeError(f"LQR design is not stabilising: poles {E}")
     return LQRDesign(dp, weights, K, S, E)

@@ -47,7 +47,15 @@ from controllers.design.payload_cover import WEIGHT_ORDERS, payload_cover
 from controllers.design.ride_cost import RideWeights
 from controllers.design.road_model import RoadDisturbance
 from controllers.estimation.kalman import DEFAULT_SENSORS
-from controllers.hinf import HINF_WEIGHTS, HInfinity, HInfShaping, loop_plant, verified_hinfsyn
+from controllers.hinf import (
+    HINF_SHAPING,
+    HINF_WEIGHTS,
+    HInfinity,
+    HInfShaping,
+    check_latency,
+    loop_plant,
+    verified_hinfsyn,
+)
 from controllers.payload_lqg import paper_truck
 from suspension import TruckModel, defaults
 from suspension.truck.payload import PAPER_PAYLOAD, PAYLOAD_RANGE, levelled_parameters, with_payload
@@ -211,6 +219,8 @@ def _loop_plant(model: TruckModel, options: dict) -> control.StateSpace:
         options["actuator_tau"],
         options["sampled"],
         options["sample_time"],
+        options.get("latency", 0.0),
+        options.get("rate_limit"),
     )
 
 
@@ -256,8 +266,9 @@ class RobustHInfinity(HInfinity):
     model : TruckModel
         The truck; the design uses its parameters at the cover's payloads
         (m7, I7 by :func:`~suspension.truck.payload.with_payload`), not its own load.
-    weights, shaping, sensors, noise, road, sample_time, actuator_tau, sampled
-        As for :class:`~controllers.hinf.HInfinity`.
+    weights, shaping, sensors, noise, road, sample_time, actuator_tau, sampled, latency, rate_limit
+        As for :class:`~controllers.hinf.HInfinity` (the shaping's ``gamma_margin``
+        is not used: the robust synthesis sets its own performance level).
     payloads : sequence of float
         The payloads covered (kg, two or more in PAYLOAD_RANGE).
     nominal : float or None
@@ -283,13 +294,15 @@ class RobustHInfinity(HInfinity):
         self,
         model: TruckModel,
         weights: RideWeights = HINF_WEIGHTS,
-        shaping: HInfShaping = HInfShaping(),
+        shaping: HInfShaping = HINF_SHAPING,
         sensors=DEFAULT_SENSORS,
         noise=None,
         road: RoadDisturbance = RoadDisturbance(),
         sample_time: float = defaults.SAMPLE_TIME,
         actuator_tau: float = 0.0,
-        sampled: bool = False,
+        sampled: bool = True,
+        latency: float = 0.0,
+        rate_limit: float | None = None,
         payloads: Sequence[float] = COVER_PAYLOADS,
         nominal: float | None = None,
         weight_order: int = 2,
@@ -309,6 +322,10 @@ class RobustHInfinity(HInfinity):
         sensors = tuple(sensors)
         super(HInfinity, self).__init__(model, sensors, sample_time)
         self.weights, self.shaping, self.road, self.sampled = weights, shaping, road, bool(sampled)
+        self.latency = check_latency(latency, self.sample_time, self.sampled)
+        rate_limit = check_number(
+            "rate_limit", rate_limit, "N/s", low=0.0, open_low=True, allow_none=True
+        )
         self.cover, self.design, self.cover_plants = _design(
             # one key whatever the truck carries, levelled or not
             with_payload(levelled_parameters(model.parameters), PAPER_PAYLOAD),
@@ -326,10 +343,12 @@ class RobustHInfinity(HInfinity):
             sample_time=self.sample_time,
             actuator_tau=actuator_tau,
             sampled=self.sampled,
+            latency=self.latency,
+            rate_limit=rate_limit,
         )
         self.nominal_payload = self.cover.nominal
         self.plant = self.cover_plants[self.cover.payloads.index(self.nominal_payload)]
-        self.gamma = 1.0 / self.design.performance_scale
+        self.gamma = self.optimal_gamma = 1.0 / self.design.performance_scale
         self.closed_loop_norm = self.design.nominal_norm
         self.full_order = self.design.K.nstates
         self._use(self.design.K, noise)
@@ -342,8 +361,8 @@ def robust_hinf_controller(key: str, model: TruckModel, **options) -> HInfinity:
     paper's full truck whatever this one carries (what a design for the one
     nominal mass does on another load: plain ``hinf`` designs on the truck it
     is given, the exact-knowledge reference); ``hinf-robust`` is
-    :class:`RobustHInfinity`.  ``options`` are HInfinity's (weights, sensors,
-    noise, road, sample_time, actuator_tau, sampled).
+    :class:`RobustHInfinity`.  ``options`` are HInfinity's (weights, shaping,
+    sensors, noise, road, sample_time, actuator_tau, sampled, latency, rate_limit).
     """
     if key not in ROBUST_HINF_CONTROLLERS:
         raise ValueError(

@@ -36,6 +36,11 @@ def _line(name: str, m: dict) -> str:
         f"{m['tyre_load_rms_front']:.3f}  travel {1000 * m['travel_peak']:.0f} mm  "
         f"force rms {m['force_rms'] / 1000:.2f} kN  lift-off {'yes' if m['lift_off'] else 'no'}"
         f"  {'feasible' if m['feasible'] else 'VIOLATES'}"
+        + (
+            ""
+            if "holds_elsewhere" not in m
+            else f", {'holds' if m['holds_elsewhere'] else 'VIOLATES'} on also_hold_on"
+        )
     )
 
 

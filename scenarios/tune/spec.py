@@ -14,11 +14,17 @@ A tune file (TOML), e.g. ``scenarios/library/tunes/lqr-iso-c.toml``::
     [search]                    # RideWeights fields: {low, high[, log]}
     comfort = { low = 1.0, high = 100.0, log = true }
     effort = { low = 0.05, high = 5.0, log = true }
+    also_hold_on = ["large-bump"]   # scenarios where the constraints must hold too
     [constraints]
     tyre_load_increase = 0.10   # tyre-load RMS <= passive's x (1 + 0.10), each wheel
     travel_limit = 0.1          # peak suspension travel <= 0.1 m
     force_rms = 8000.0          # actuator RMS force <= 8 kN
     lift_off = false            # no wheel may leave the road
+
+On an ``also_hold_on`` scenario (one run, seed 0, its own duration) the
+tyre-load, travel and feasibility constraints hold against that scenario's
+passive run, and no lift-off where the passive truck keeps its wheels on the
+road; the force budget is the training road's (a faster road needs more force).
 """
 
 from __future__ import annotations
@@ -45,6 +51,7 @@ _TOP_KEYS = (
     "seed",
     "search",
     "constraints",
+    "also_hold_on",
 )
 _CONSTRAINT_KEYS = ("tyre_load_increase", "travel_limit", "force_rms", "lift_off")
 #: Most closed loops one tune may run.
@@ -80,6 +87,7 @@ class TuneSpec:
     search: dict[str, Range] = field(default_factory=dict)
     constraints: dict = field(default_factory=dict)
     description: str = ""
+    also_hold_on: tuple[str, ...] = ()
 
 
 def _search(table, controller: str, where: str) -> dict[str, Range]:
@@ -162,7 +170,22 @@ def tune_from_dict(data: dict, name: str = "tune", where: str = "tune") -> TuneS
         search=_search(data.get("search"), controller, where),
         constraints=_constraints(data.get("constraints", {}), where),
         description=tables.string(data.get("description", ""), "description", where, TuneError),
+        also_hold_on=_also_hold_on(data.get("also_hold_on", []), where),
     )
+
+
+def _also_hold_on(names, where: str) -> tuple[str, ...]:
+    """The scenario names of ``also_hold_on``, each one that loads."""
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise TuneError(f"{where}: also_hold_on must be a list of scenario names, got {names!r}")
+    for n in names:
+        try:
+            load_scenario(n)
+        except (ScenarioError, TypeError) as exc:
+            raise TuneError(f"{where}: also_hold_on: {exc}") from None
+    if len(set(names)) != len(names):
+        raise TuneError(f"{where}: also_hold_on names a scenario twice: {names}")
+    return tuple(names)
 
 
 def load_tune(name_or_path: str | Path) -> TuneSpec:

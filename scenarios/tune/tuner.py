@@ -97,6 +97,10 @@ def _metrics(runs) -> dict:
     }
 
 
+#: What a trial whose design or run failed reports: every constraint violated.
+_FAILED = {**{k: math.inf for k in METRICS}, "lift_off": True, "infeasible": True}
+
+
 class _Runner:
     """Closed loops of one tune: the truck built once, a road per seed."""
 
@@ -111,6 +115,25 @@ class _Runner:
 
     def road(self, seed: int):
         return road_from_table({**self.table, "seed": seed}, self.spec.scenario)
+
+    def run_on(self, scenario_name: str, name: str, weights) -> dict:
+        """One run of ``name`` on another scenario (seed 0, its own duration and road)."""
+        scenario = load_scenario(scenario_name)
+        plan = scenario.plan()
+        run = design_and_run(
+            name,
+            self.model,
+            scenario.road,
+            plan.duration,
+            self.conditions,
+            seed=0,
+            weights=weights,
+            sample_time=self.scenario.sample_time,
+            designs=self.designs,
+            engine="fixed-step",
+            skip=plan.skip,
+        )
+        return _metrics([run])
 
     def run(self, name: str, weights: RideWeights | None, seeds) -> dict:
         runs = [
@@ -159,18 +182,32 @@ def tune(spec: TuneSpec, progress=None) -> TuneResult:
     runner = _Runner(spec)
     base = get_design(spec.controller).weights
     passive = runner.run("passive", None, spec.train_seeds)
+    elsewhere = {s: runner.run_on(s, "passive", None) for s in spec.also_hold_on}
     history: list[dict] = []
+
+    def also_holds(weights) -> list[float]:
+        """The constraints on the ``also_hold_on`` scenarios (all of them <= 0 to hold);
+        ``weights`` None: a design that failed, every one violated."""
+        out = []
+        for s, reference in elsewhere.items():
+            rules = {k: v for k, v in spec.constraints.items() if k != "force_rms"}
+            if reference["lift_off"]:  # the passive truck lifts a wheel there
+                rules.pop("lift_off", None)
+            metrics = _FAILED if weights is None else runner.run_on(s, spec.controller, weights)
+            out += constraint_values(metrics, reference, rules)
+        return out
 
     def objective(trial: optuna.Trial) -> float:
         values = {
             k: trial.suggest_float(k, r.low, r.high, log=r.log) for k, r in spec.search.items()
         }
+        weights = base.replace(**values)
         try:
-            metrics = runner.run(spec.controller, base.replace(**values), spec.train_seeds)
+            metrics = runner.run(spec.controller, weights, spec.train_seeds)
+            cons = constraint_values(metrics, passive, spec.constraints) + also_holds(weights)
         except (RuntimeError, ValueError):  # a design that fails: infeasible, not fatal
-            metrics = {k: math.inf for k in METRICS}
-            metrics["lift_off"] = True
-        cons = constraint_values(metrics, passive, spec.constraints)
+            metrics = dict(_FAILED)
+            cons = constraint_values(metrics, passive, spec.constraints) + also_holds(None)
         for i, value in enumerate(cons):  # constrained TPE: <= 0 is feasible
             trial.set_constraint(f"c{i}", value)
         row = {"trial": trial.number, **values, **metrics, "constraints": cons}
@@ -204,6 +241,9 @@ def tune(spec: TuneSpec, progress=None) -> TuneResult:
             metrics, result.held_out["passive"], spec.constraints
         )
         metrics["feasible"] = all(c <= 0 for c in metrics["constraints"])
+    for key, w in (("default", base), ("tuned", weights)):
+        if elsewhere and key in result.held_out:
+            result.held_out[key]["holds_elsewhere"] = all(c <= 0 for c in also_holds(w))
     return result
 
 

@@ -13,7 +13,7 @@ from refusals import assert_refuses
 
 from controllers import HInfinity
 from controllers.estimation.kalman import DEFAULT_SENSORS
-from controllers.hinf import HInfShaping, generalized_plant
+from controllers.hinf import HINF_WEIGHTS, HInfShaping, delayed_zoh, generalized_plant
 from suspension.analysis.linearization import linearize
 
 INF, NAN = math.inf, math.nan
@@ -61,6 +61,61 @@ API_CASES = [
         ValueError,
         "actuator_bandwidth_hz",
         id="hinf-bandwidth-inf",
+    ),
+    pytest.param(
+        lambda: HInfShaping(gamma_margin=0.9),
+        ValueError,
+        ("gamma_margin", ">= 1"),
+        id="hinf-gamma-margin-below-1",
+    ),
+    pytest.param(
+        lambda: HInfShaping(washout_hz=-0.1), ValueError, ("washout_hz", ">= 0"), id="washout-neg"
+    ),
+    pytest.param(
+        lambda: HInfShaping(other_washout_hz=NAN),
+        ValueError,
+        ("other_washout_hz", ">= 0"),
+        id="other-washout-nan",
+    ),
+    pytest.param(
+        lambda: HInfShaping(road_velocity=-1.0),
+        ValueError,
+        ("road_velocity", "or None"),
+        id="hinf-road-velocity-negative",
+    ),
+    pytest.param(
+        lambda: delayed_zoh(np.eye(2), np.ones((2, 1)), np.ones((2, 1)), 0.02, 0.02),
+        ValueError,
+        ("latency", "[0, T = 0.02)"),
+        id="zoh-latency-a-whole-sample",
+    ),
+]
+
+
+def _hinf(**options):
+    from suspension import TruckModel
+
+    return lambda: HInfinity(TruckModel(), **options)
+
+
+API_CASES += [
+    pytest.param(
+        _hinf(latency=0.005, sampled=False), ValueError, ("latency", "sampled=True"), id="late-cont"
+    ),
+    pytest.param(
+        _hinf(latency=0.02, sampled=True, sample_time=0.02),
+        ValueError,
+        ("latency", "[0, sample_time = 0.02)"),
+        id="latency-a-whole-sample",
+    ),
+    pytest.param(
+        _hinf(rate_limit=-1.0, sampled=True), ValueError, ("rate_limit", "> 0"), id="rate-limit-neg"
+    ),
+    pytest.param(
+        _hinf(weights=HINF_WEIGHTS.replace(rate=1.0), rate_limit=1e6, sampled=False),
+        ValueError,
+        ("actuator_tau must be > 0", "weights.rate"),
+        id="rate-weight-without-lag",
     ),
 ]
 

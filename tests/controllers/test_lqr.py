@@ -33,3 +33,15 @@ def test_lqr_with_a_road_model_runs_and_uses_the_road(model):
     }
     # knowing the road height under the wheels is worth something
     assert runs["lqr1"].a_w < 0.9 * runs["lqr0"].a_w
+
+
+def test_a_riccati_failure_is_a_runtime_error_naming_the_weights():
+    """Weights at which SLICOT finds its Riccati solution inaccurate (a tuner met them):
+    a RuntimeError a tuner counts as an infeasible trial, not SLICOT's warning class."""
+    from controllers import RideWeights
+    from controllers.lqr import lqr_design
+    from suspension import TruckModel
+
+    weights = RideWeights(comfort=76.09, effort=0.5174, travel=0.1036, road_holding=0.01338)
+    with pytest.raises(RuntimeError, match="LQR design failed for weights"):
+        lqr_design(TruckModel(), weights, RoadDisturbance(), 0.0159)

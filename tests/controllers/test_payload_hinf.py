@@ -56,7 +56,7 @@ def _closed_loop(controller_K, own_design):
 @pytest.mark.slow
 def test_robust_design_stabilises_every_payload_of_the_grid(designs):
     mode, robust, _, own = designs
-    assert robust.name == "hinf-robust" and robust.sampled == (mode == "realistic")
+    assert robust.name == "hinf-robust" and robust.sampled  # the sampled loop in either mode
     for m, design in own.items():
         abscissa = np.max(_closed_loop(robust.K, design).poles().real)
         assert abscissa < 0, f"{mode}: hinf-robust unstable on {m:g} kg ({abscissa:.3g})"
