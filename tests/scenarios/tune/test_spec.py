@@ -16,6 +16,9 @@ from scenarios.tune import TuneError, load_tune, tune_from_dict
         ({"trials": 0}, "trials"),
         ({"constraints": {"force": 1.0}}, "force"),
         ({"mode": "fast"}, "mode"),
+        ({"also_hold_on": "large-bump"}, "also_hold_on must be a list"),
+        ({"also_hold_on": ["no-such-road"]}, "also_hold_on"),
+        ({"also_hold_on": ["large-bump", "large-bump"]}, "twice"),
     ],
 )
 def test_bad_tune_files_name_the_key(change, word):

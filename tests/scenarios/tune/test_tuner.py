@@ -88,3 +88,17 @@ def test_every_shipped_tune_runs_in_short(name):
     default = get_design(spec.controller).weights
     assert all(result.history[0][k] == getattr(default, k) for k in spec.search)
     assert all(math.isfinite(m["a_w"]) for m in result.held_out.values())
+
+
+@pytest.mark.slow
+def test_also_hold_on_scenarios_add_their_constraints(first):
+    """On the large bump the passive truck lifts a wheel, so its rules are the tyre loads,
+    the travel and feasibility: four more per trial; the held-out report says whether the
+    default and the tuned weights hold there."""
+    spec = {**SMALL_TUNE, "trials": 2, "also_hold_on": ["large-bump"]}
+    result = tune(tune_from_dict(spec, "bump"))
+    assert len(result.history[0]["constraints"]) == len(first.history[0]["constraints"]) + 4
+    assert isinstance(result.held_out["default"]["holds_elsewhere"], bool)
+    # a trial feasible on the training road but not on the bump is not feasible
+    for row in result.history:
+        assert row["feasible"] == all(c <= 0 for c in row["constraints"])
