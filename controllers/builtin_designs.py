@@ -34,6 +34,11 @@ EKF_SENSORS = (*DEFAULT_SENSORS, "cabin_acc", "a1", "a2")
 #: Skyhook's gains (N s/m), from ``truck-suspension tune skyhook-iso-c`` (realistic, ISO C
 #: at 20 m/s, the constraints also held on large-bump, iso-c-10 and iso-c-30).
 SKYHOOK_GAINS = SkyhookGains(rear=127.9e3, front=43.59e3)
+#: The LQ preview's: the MPC's cost with the weights of ``tune lq-preview-iso-c`` (the same
+#: rules and scenarios as skyhook's).
+LQ_PREVIEW_WEIGHTS = MPC_WEIGHTS.replace(
+    effort=0.7983, road_holding=7.732, travel=3.884, cabin=3.063
+)
 
 
 def _passive(r: DesignRequest) -> Controller:
@@ -203,8 +208,8 @@ register_design(
     "lq-preview",
     _lq_preview,
     description="LQ optimal preview control with the MPC's cost",
-    # the baselines of the MPC get its cost: what differs is only how they decide
-    weights=MPC_WEIGHTS,
+    # the MPC's cost, tuned for this design (the MPC's own weights saturate it on a bump)
+    weights=LQ_PREVIEW_WEIGHTS,
     road_knowledge="preview",
     check_sample_time=_whole_preview_samples,
 )
@@ -273,7 +278,7 @@ register_design(
     "lq-preview-nominal",
     _nominal,
     description="the LQ preview designed for the paper's full truck whatever it carries",
-    weights=MPC_WEIGHTS,
+    weights=LQ_PREVIEW_WEIGHTS,
     road_knowledge="preview",
     nominal_of="lq-preview",
     check_sample_time=_whole_preview_samples,

@@ -61,9 +61,10 @@ class LQG(Controller):
 
     name = "lqg"
     #: Tuned in the realistic loop on ISO C at 20 m/s (``truck-suspension tune
-    #: lqg-iso-c``: the lowest a_w with the force RMS ≤ 8 kN, the travel ≤ 100 mm
-    #: and the tyre loads ≤ passive + 10 %, on held-out seeds −38 %).
-    DEFAULT_WEIGHTS = RideWeights(comfort=4.033, road_holding=4.387, travel=0.2654, effort=0.1136)
+    #: lqg-iso-c``): the lowest a_w with the force RMS ≤ 8 kN, the travel ≤ 100 mm,
+    #: the tyre loads ≤ passive + 10 % and no lift-off, the same rules holding on the
+    #: large bump and on ISO C at 10 and 30 m/s; on held-out seeds −28 %.
+    DEFAULT_WEIGHTS = RideWeights(comfort=13.88, road_holding=0.7453, travel=5.540, effort=1.326)
 
     def __init__(
         self,

@@ -11,8 +11,17 @@ from suspension.validation import check_bool, check_integer, check_positive, is_
 
 #: The MPC's ride cost: the LQR's with a cabin and a force-rate term and a lighter
 #: travel weight (the travel limit is also a soft constraint).
+#: Its effort, road-holding, travel and cabin weights from ``truck-suspension tune
+#: mpc-iso-c`` (realistic, ISO C at 20 m/s: force RMS ≤ 8 kN, travel ≤ 100 mm, tyre loads
+#: ≤ passive + 10 %, no lift-off); the linear MPC shares them.
 MPC_WEIGHTS = RideWeights(
-    comfort=10.0, cabin=0.5, road_holding=1.0, travel=1.0, effort=0.1, rate=0.01, travel_scale=0.1
+    comfort=10.0,
+    cabin=2.463,
+    road_holding=4.265,
+    travel=2.479,
+    effort=0.6166,
+    rate=0.01,
+    travel_scale=0.1,
 )
 #: QP solvers the MPC can use (CasADi ``conic`` plugins).
 QP_SOLVERS = ("hpipm", "osqp", "qrqp")
