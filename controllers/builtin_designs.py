@@ -179,8 +179,10 @@ register_design(
     _lqr,
     description="LQR on the exact state (ideal) or on a Kalman estimate (realistic)",
     # tuned as the LQG (lqr-iso-c): on a Kalman estimate it is the LQG, and the same
-    # search under the same constraints finds the same weights
+    # search under the same constraints finds the same weights; on the exact state
+    # (ideal) those run the front travel past its limit: the ride cost's own defaults
     weights=LQG.DEFAULT_WEIGHTS,
+    ideal_weights=RideWeights(),
     road_knowledge="statistics",
 )
 register_design(

@@ -167,6 +167,9 @@ class Design:
     check_sample_time : callable or None
         ``check(sample_time)`` raising ValueError for a rate it cannot run at
         (its message follows the design's name, :meth:`check_rate`).
+    ideal_weights : same type as ``weights``, or None
+        Its defaults in the ideal loop, where those of the realistic loop
+        (``weights``, tuned there) are not its best (None: ``weights``).
     """
 
     name: str
@@ -179,6 +182,7 @@ class Design:
     nominal_of: str | None = None
     reusable: bool = True
     check_sample_time: Callable[[float], None] | None = None
+    ideal_weights: object | None = None
 
     def __post_init__(self) -> None:
         if not callable(self.build):
@@ -202,6 +206,15 @@ class Design:
                 f"({type(w).__name__} fields: {list(fields)})"
             )
         check_sample_time(self.sample_time)
+        if self.ideal_weights is not None and type(self.ideal_weights) is not type(w):
+            raise TypeError(f"design {self.name!r}: ideal_weights must be a {type(w).__name__}")
+
+    def default_weights(self, conditions: Conditions):
+        """Its default weights under ``conditions``: :attr:`ideal_weights` in the ideal loop
+        (no sensors: the exact state), else :attr:`weights`."""
+        if conditions.sensors is None and self.ideal_weights is not None:
+            return self.ideal_weights
+        return self.weights
 
     def check_rate(self, sample_time: float) -> None:
         """A ValueError naming the design when it cannot run at ``sample_time``."""
@@ -238,6 +251,7 @@ def register_design(
     reusable: bool = True,
     check_sample_time: Callable[[float], None] | None = None,
     replace: bool = False,
+    ideal_weights=None,
 ) -> Design:
     """Add a design to the registry under ``name`` (case-insensitive); return it.
 
@@ -264,6 +278,7 @@ def register_design(
         nominal_of,
         reusable,
         check_sample_time,
+        ideal_weights,
     )
     DESIGNS[key] = design
     return design
@@ -383,7 +398,7 @@ def make_controller(
         told,
         float(sample_time),
         road,
-        design.weights if weights is None else weights,
+        design.default_weights(told) if weights is None else weights,
         force_limit,
         RoadDisturbance.for_road(road) if disturbance is None else disturbance,
     )

@@ -64,7 +64,7 @@ def tune_effort(
     """
     name = _check_inputs(name, target_rms, road, conditions, seed, run_options)
     model = TruckModel() if model is None else model
-    base = get_design(name).weights
+    base = get_design(name).default_weights(conditions)
     runs: dict[float, ClosedLoopResult] = {}
 
     def miss(log_scale: float) -> float:

@@ -86,7 +86,7 @@ def build(task: dict):
     if road_axes:  # the scenario's road with the point's values
         road = road_from_table({**base["data"]["road"], **road_axes}, base["name"])
     model = _model(truck_parameters(point), scenario.actuators)
-    weights = get_design(name).weights
+    weights = get_design(name).default_weights(conditions_for(task["run"].get("mode", "realistic")))
     changes = {k.split(".", 1)[1]: v for k, v in point.items() if k.startswith(name + ".")}
     if changes:
         weights = weights.replace(**changes)

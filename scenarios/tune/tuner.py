@@ -180,7 +180,7 @@ def tune(spec: TuneSpec, progress=None) -> TuneResult:
     ``progress``, if given, is called with each finished trial's history row.
     """
     runner = _Runner(spec)
-    base = get_design(spec.controller).weights
+    base = get_design(spec.controller).default_weights(runner.conditions)
     passive = runner.run("passive", None, spec.train_seeds)
     elsewhere = {s: runner.run_on(s, "passive", None) for s in spec.also_hold_on}
     history: list[dict] = []

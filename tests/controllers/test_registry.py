@@ -293,3 +293,16 @@ def test_design_conditions_must_read_the_same_kinds_of_signal(told, fragment):
         ValueError,
         ("design_conditions", fragment),
     )
+
+
+def test_a_design_may_default_to_other_weights_in_the_ideal_loop():
+    """The LQR's realistic defaults are the LQG's tuned ones; on the exact state it takes
+    the ride cost's own (the tuned ones run its front travel past the limit there)."""
+    lqr = DESIGNS["lqr"]
+    assert lqr.default_weights(REALISTIC) == lqr.weights != lqr.ideal_weights
+    assert lqr.default_weights(IDEAL) == lqr.ideal_weights == RideWeights()
+    ideal = make_controller("lqr", truck(), flat_road(), conditions=IDEAL)
+    realistic = make_controller("lqr", truck(), flat_road())
+    assert ideal.weights == RideWeights() and realistic.weights == lqr.weights
+    with pytest.raises(TypeError, match="ideal_weights must be a RideWeights"):
+        register_design("bad-ideal", lambda r: None, weights=RideWeights(), ideal_weights=1.0)
