@@ -61,6 +61,18 @@ def test_ideal_mode_reproduces_the_reference_ideal_numbers(reference_data):
 
 
 @pytest.mark.slow
+def test_the_realistic_defaults_reproduce_the_reference_numbers(reference_data):
+    """The main job's linear rows as recorded: the shipped defaults and their estimators."""
+    reference = reference_data("iso_c_20_a_w.json")["realistic"]
+    plan = load_scenario("iso-c-20").plan()
+    names = ["passive", "lqr", "hinf", "lq-preview"]
+    runs = compare(plan.road, names, plan.duration, progress=False, **plan.run_options())
+    for name in names:
+        assert runs[name].scorecard.a_w == pytest.approx(reference[name], rel=1e-9)
+        assert runs[name].conditions["mode"] == "realistic"
+
+
+@pytest.mark.slow
 @pytest.mark.skipif(os.name != "posix", reason="SIGINT delivery is POSIX")
 def test_ctrl_c_stops_with_130_one_line_and_a_partial_report(tmp_path):
     out = tmp_path / "report"
