@@ -117,7 +117,7 @@ def _lq_preview(r: DesignRequest) -> Controller:
         r.sample_time,
         estimator="kalman" if r.sensed else None,
         noise=r.noise(PREVIEW_SENSORS),
-        latency=r.latency,
+        latency=r.any_latency,  # predicted across, a sample or longer included
         actuator_tau=r.actuator_tau,
     )
 

@@ -31,7 +31,6 @@ Feedforward gains
 
 from __future__ import annotations
 
-import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -352,9 +351,10 @@ class LQPreview(Controller):
         What the estimator takes as the preview's error per sample: height (m)
         and rate (m/s) standard deviations, > 0.
     latency : float
-        Delay (s) from the sample to the force taking effect, in [0, sample_time]:
-        the gain acts on the state predicted across it under the command still
-        in effect, with the road from then on.
+        Delay (s) from the sample to the force taking effect, >= 0 and of any
+        length (a sample or more: the commands sent and not yet acting are
+        kept): the gain acts on the state predicted across it under the
+        commands that act until then, with the road from then on.
     actuator_tau : float
         Time constant (s) of the first-order actuator lag the design, the
         prediction and the estimator model, >= 0 (0: an ideal force source).
@@ -394,9 +394,10 @@ class LQPreview(Controller):
             raise TypeError(f"weights must be a RideWeights, got {type(weights).__name__}")
         T = check_sample_time(sample_time)
         self.preview_samples = preview_samples(preview_time, T)
-        if not (isinstance(latency, numbers.Real) and 0 <= latency <= T):
-            raise ValueError(f"latency must be a number of seconds in [0, {T:g}], got {latency!r}")
-        self.latency = float(latency)
+        self.latency = check_number("latency", latency, "s", low=0.0)
+        # the latency as whole samples (commands in flight) and the rest, within a sample
+        self._whole = int(np.floor(self.latency / T + 1e-9))
+        self._rest = max(0.0, self.latency - self._whole * T)
         self.actuator_tau = check_number(
             "actuator_tau", actuator_tau, "s (0: an ideal force source)", low=0.0
         )
@@ -413,19 +414,25 @@ class LQPreview(Controller):
         self.design = preview_lq_design(
             model, weights, T, self.preview_samples, actuator_tau=self.actuator_tau
         )
-        # the road now (for the estimator), then from when the force acts on
-        self._ahead = np.r_[0.0, self.latency + T * np.arange(self.preview_samples + 1)]
+        # the road now (for the estimator), where each command in flight starts to act,
+        # then from when this sample's command acts on
+        self._ahead = np.r_[
+            0.0,
+            self._rest + T * np.arange(self._whole),
+            self.latency + T * np.arange(self.preview_samples + 1),
+        ]
         dp = self.design.plant
         self._n_truck, n = dp.n_truck, dp.n_truck + dp.n_actuator  # truck[, forces]
         self._n_plant = n
-        self._predict = ramp_hold(dp.A[:n, :n], dp.B[:n], dp.E[:n], self.latency)
+        self._predict_rest = ramp_hold(dp.A[:n, :n], dp.B[:n], dp.E[:n], self._rest)
+        self._predict_sample = ramp_hold(dp.A[:n, :n], dp.B[:n], dp.E[:n], T)
         # without an estimator, the controller's own model of the lagging forces
         self._lag = None
         if dp.n_actuator and estimator is None:
             f = slice(dp.n_truck, n)
             Af, Bf, Ef = dp.A[f, f], dp.B[f], np.zeros((dp.n_actuator, 4))
-            _, G_lat, _ = ramp_hold(Af, Bf, Ef, self.latency)
-            Phi_rest, G_new, _ = ramp_hold(Af, Bf, Ef, T - self.latency)
+            _, G_lat, _ = ramp_hold(Af, Bf, Ef, self._rest)
+            Phi_rest, G_new, _ = ramp_hold(Af, Bf, Ef, T - self._rest)
             self._lag = (ramp_hold(Af, Bf, Ef, T)[0], Phi_rest @ G_lat, G_new)
         # the feedforward gains side by side, to act on the road samples stacked row by row
         self._Kd = np.concatenate(list(self.design.Kd), axis=1)
@@ -438,7 +445,7 @@ class LQPreview(Controller):
                 noise,
                 road_error,
                 T,
-                self.latency,
+                self._rest,  # the whole samples of the latency are the commands in flight
                 self.actuator_tau,
                 bias_drift,
                 force_drift,
@@ -453,14 +460,16 @@ class LQPreview(Controller):
         if self.estimator is not None:
             self.estimator.reset()
         self._a = np.zeros(self.model.n_a)
-        self._a_before = np.zeros(self.model.n_a)  # the command before the last
+        # the command acting at the sample, then those sent and not acting yet, oldest first
+        self._sent = [np.zeros(self.model.n_a) for _ in range(self._whole + 1)]
         self._force = np.zeros(self._n_plant - self._n_truck)  # the modelled lagging forces
         self._y = np.zeros(len(self.measurements))
         self._d = np.zeros(4)
         self._estimate = np.zeros(self._n_truck)  # the estimate the last update acted on
 
     def road_ahead(self, t: float) -> np.ndarray:
-        """Road inputs now, then from ``t + latency`` on for ``preview_samples``, (Np + 2, 4)."""
+        """Road inputs now, where each command in flight starts to act, then from
+        ``t + latency`` on for ``preview_samples``: (1 + whole samples + Np + 1, 4)."""
         d = np.asarray(self.road_knowledge.wheel_inputs(t + self._ahead), dtype=float)
         if d.shape != (self._ahead.size, 4) or not np.all(np.isfinite(d)):
             raise RuntimeError(
@@ -481,29 +490,37 @@ class LQPreview(Controller):
             x = xf[: self._n_plant]  # truck[, forces]: not the offsets
             self._estimate = xf[: self._n_truck].copy()
             seat_bias = self.estimator.bias(xf).get("seat_acc", 0.0)
-        if self.latency > 0:  # where the truck will be when this command acts
-            Phi, G, Gd = self._predict
-            x = Phi @ x + G @ self._a + Gd @ D[0]
+        # where the truck will be when this command acts: the acting command for the rest
+        # of the latency, then each command in flight for a sample
+        if self._rest > 0:
+            Phi, G, Gd = self._predict_rest
+            x = Phi @ x + G @ self._sent[0] + Gd @ D[0]
+        Phi, G, Gd = self._predict_sample
+        for j, command in enumerate(self._sent[1:]):
+            x = Phi @ x + G @ command + Gd @ D[1 + j]
         xw = self.comfort_filter.state if self.comfort_filter is not None else np.zeros(0)
-        a = -self.design.K @ np.r_[x, xw] - self._Kd @ D[1:].ravel()
+        a = -self.design.K @ np.r_[x, xw] - self._Kd @ D[1 + self._whole :].ravel()
         if self.comfort_filter is not None:
             self.comfort_filter.advance(self._y[self._seat] - seat_bias)
         return a
 
     def applied(self, forces) -> None:
         a = np.asarray(forces, dtype=float)
+        # over this sample: the acting command for the rest of the latency, then the next
+        # one (the oldest in flight, or with less than a sample of latency this one)
+        now, after = self._sent[0], (self._sent[1] if self._whole else a)
         if self.estimator is not None:
-            self.estimator.advance(a, self._y, self._seen(), self._d, a_held=self._a)
-        if self._lag is not None:  # the old command acts for the latency, then the new one
+            self.estimator.advance(after, self._y, now, self._d, a_held=now)
+        if self._lag is not None:
             Phi, G_old, G_new = self._lag
-            self._force = Phi @ self._force + G_old @ self._a + G_new @ a
-        self._a_before, self._a = self._a, a
+            self._force = Phi @ self._force + G_old @ now + G_new @ after
+        self._sent = [*self._sent[1:], a]
+        self._a = a
 
     def _seen(self) -> np.ndarray:
-        """The force the sensors saw at this sample: with a latency of a whole sample the
-        last command only starts to act at this sample."""
-        whole = self.latency >= self.sample_time * (1 - 1e-9)
-        return self._a_before if whole else self._a
+        """The command acting when the sensors read this sample (with a latency of whole
+        samples, the one sent that many samples before the last)."""
+        return self._sent[0]
 
     def estimate(self) -> dict[str, float] | None:
         """The Kalman estimate of :data:`ESTIMATED_STATES` the last update acted on.

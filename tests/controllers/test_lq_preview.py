@@ -241,8 +241,8 @@ def test_the_estimator_converges_on_its_own_linear_model(model, tau):
         ({"weights": "comfort"}, TypeError, "weights must be a RideWeights"),
         ({"estimator": "kalman", "road_error": (0.0, 0.05)}, ValueError, "road_error must be two"),
         ({"estimator": "kalman", "road_error": 0.01}, ValueError, "road_error must be two"),
-        ({"latency": -0.001}, ValueError, "latency must be a number of seconds in \\[0, 0.01\\]"),
-        ({"latency": 0.02}, ValueError, "latency must be a number of seconds in \\[0, 0.01\\]"),
+        ({"latency": -0.001}, ValueError, "latency must be a finite number >= 0 s"),
+        ({"latency": "late"}, ValueError, "latency must be a finite number >= 0 s"),
         ({"actuator_tau": -0.01}, ValueError, "actuator_tau must be a finite number >= 0 s"),
         ({"actuator_tau": float("nan")}, ValueError, "actuator_tau must be a finite number >= 0"),
         ({"actuator_tau": "fast"}, ValueError, "actuator_tau must be a finite number >= 0"),
@@ -287,6 +287,9 @@ def test_latency_is_predicted_across(model):
     prompt, compensated, naive = a_w(0.0, 0.0), a_w(T, T), a_w(T, 0.0)
     assert compensated < 1.015 * prompt  # measured: +0.4 %
     assert naive > 1.03 * prompt  # measured: +5.6 %
+    # three samples and more: the commands in flight predicted across, one by one
+    late = 3.6 * T
+    assert a_w(late, late) < 1.05 * prompt < a_w(late, 0.0) / 1.1
     # the estimator too knows when each force acted (the sensors see the one before)
     assert a_w(T, T, "kalman") < 1.03 * a_w(0.0, 0.0, "kalman")
 

@@ -236,12 +236,10 @@ REALISM_CASES = [
         id="sensors-a-list",
     ),
     pytest.param(
-        lambda: design_on_flat(
-            "lq-preview", sensors=SensorSet(), actuation=Actuation(latency=0.02), preview_m=10.0
-        ),
+        lambda: design_on_flat("hinf", sensors=SensorSet(), actuation=Actuation(latency=0.02)),
         ValueError,
         ("latency", "sample_time = 0.02"),
-        id="lq-preview-latency-equal-to-the-sample-time",
+        id="hinf-latency-equal-to-the-sample-time",
     ),
     pytest.param(
         lambda: design_on_flat("lqr", sensors=SensorSet(), actuation=Actuation(latency=0.03)),
