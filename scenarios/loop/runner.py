@@ -343,6 +343,20 @@ def run_conditions(model: TruckModel, controller: Controller, conditions: Condit
         "backend": getattr(controller, "backend", None),
         "deadline_s": getattr(controller, "deadline", None),
         "deadline_clock": getattr(controller, "deadline_clock", None),
+        # what the design was told, where that was not the truth (make_controller's
+        # design_conditions): its latency and actuator bandwidth; None: the truth
+        "designed_for": _told(controller, conditions),
+    }
+
+
+def _told(controller: Controller, conditions: Conditions) -> dict | None:
+    told = getattr(controller, "design_conditions", None)
+    if told is None or told == conditions:
+        return None
+    return {
+        "mode": told.mode,
+        "latency_s": told.actuation.latency,
+        "actuator_bandwidth_hz": told.actuation.actuator.bandwidth_hz,
     }
 
 

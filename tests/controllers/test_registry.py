@@ -278,6 +278,12 @@ def test_a_design_told_other_conditions_runs_under_the_true_ones():
     assert c.estimator.latency == pytest.approx(REALISTIC.actuation.latency)
     run = design_and_run("passive", truck(), flat_road(), 0.2, later)
     assert run.conditions["latency_s"] == pytest.approx(0.02)
+    assert run.conditions["designed_for"] is None  # told the truth
+    from scenarios.loop.runner import run_closed_loop
+
+    told = run_closed_loop(truck(), flat_road(), c, 0.2, conditions=later).conditions
+    assert told["latency_s"] == pytest.approx(0.02)
+    assert told["designed_for"]["latency_s"] == pytest.approx(REALISTIC.actuation.latency)
 
 
 @pytest.mark.parametrize(
