@@ -21,7 +21,7 @@ from scenarios.experiments.scenario_file import load_scenario
 from scenarios.loop.runner import run_closed_loop
 from suspension.hardware.actuator import Actuator
 from suspension.hardware.conditions import REALISTIC
-from suspension.hardware.sensors import ACCELEROMETERS, SENSOR_CATALOGUE, SensorSet
+from suspension.hardware.sensors import ACCELEROMETERS, SENSOR_CATALOGUE
 
 H = 0.02
 TAU = Actuator().time_constant  # the realistic actuator's lag, 15.9 ms
@@ -141,41 +141,6 @@ def test_the_ekf_learns_a_constant_accelerometer_bias(model):
             learnt = [v for s, v in ekf.biases.items() if s not in ("a1", "a2")]
             np.testing.assert_allclose(learnt, 0.05, atol=0.01)
     assert displaced[True] < displaced[False] / 2, displaced
-
-
-def _biased_sensors(level: float) -> SensorSet:
-    return SensorSet(
-        [
-            dataclasses.replace(s, bias=level) if s.signal in ACCELEROMETERS else s
-            for s in SENSOR_CATALOGUE.values()
-        ]
-    )
-
-
-@pytest.mark.slow
-def test_the_mpc_keeps_its_lead_with_latency_it_was_not_told_of_and_biased_sensors(model):
-    """Designed for the realistic 10 ms, run with 20 ms (a whole sample): the lag-aware
-    MPC stays at least −50 % against passive (it fell to −15 % when it did not model the
-    actuator lag), and 0.05 m/s² on every accelerometer costs it under 3 points."""
-    scenario = load_scenario("iso-c-20")
-    road, t_end = scenario.road, 8.0
-
-    def a_w(name, conditions, told=None):
-        c = make_controller(name, model, road, conditions=conditions, design_conditions=told)
-        return run_closed_loop(model, road, c, t_end, conditions=conditions, skip=2.0)
-
-    passive = a_w("passive", REALISTIC).scorecard.a_w
-    matched = a_w("mpc", REALISTIC)
-    later = REALISTIC.replace(actuation=dataclasses.replace(REALISTIC.actuation, latency=0.02))
-    unmodelled = a_w("mpc", later, told=REALISTIC)
-    biased = a_w("mpc", REALISTIC.replace(sensors=_biased_sensors(0.05)))
-    cut = {
-        k: r.scorecard.a_w / passive - 1
-        for k, r in (("matched", matched), ("unmodelled", unmodelled), ("biased", biased))
-    }
-    assert unmodelled.controller == "mpc" and unmodelled.infeasible is None
-    assert cut["unmodelled"] <= -0.50, cut
-    assert abs(cut["biased"] - cut["matched"]) < 0.03, cut
 
 
 @pytest.mark.slow

@@ -74,6 +74,10 @@ def test_cli_refuses_bad_options(argv, fragments, tmp_path, monkeypatch, capsys)
 def test_unreachable_scheduler_is_one_clear_line(tmp_path, monkeypatch, capsys):
     """A scheduler nobody listens on: exit 2 naming --scheduler and the address."""
     dask = pytest.importorskip("dask")
+    # distributed's defaults first: a config.set of a key it does not have yet would, on
+    # leaving, take away the whole "distributed" table it then adds (later LocalClusters
+    # failed with KeyError: 'distributed' when this test ran first)
+    pytest.importorskip("distributed")
     monkeypatch.chdir(tmp_path)
     make_paths(tmp_path)
     argv = ["study", str(tmp_path / "ok.toml"), "--scheduler", "tcp://127.0.0.1:1", "--json"]

@@ -9,6 +9,7 @@ import pytest
 from tune_files import SMALL_TUNE
 
 from controllers import get_design
+from scenarios.loop import IDEAL
 from scenarios.tune import constraint_values, load_tune, tune, tune_from_dict
 from scenarios.tune.spec import TUNE_LIBRARY
 
@@ -66,7 +67,8 @@ def test_constraint_values_are_computed():
 
 @pytest.mark.slow
 def test_the_first_trial_is_the_default(first):
-    assert first.history[0]["effort"] == get_design("lqr").weights.effort
+    # SMALL_TUNE is an ideal-loop tune: the LQR's ideal-loop default
+    assert first.history[0]["effort"] == get_design("lqr").default_weights(IDEAL).effort
     # a default outside the ranges is not tried
     outside = {**SMALL_TUNE, "trials": 1, "search": {"effort": {"low": 2.0, "high": 5.0}}}
     assert tune(tune_from_dict(outside, "outside")).history[0]["effort"] >= 2.0
@@ -78,13 +80,19 @@ SHIPPED = sorted(p.stem for p in TUNE_LIBRARY.glob("*.toml"))
 @pytest.mark.slow
 @pytest.mark.parametrize("name", SHIPPED)
 def test_every_shipped_tune_runs_in_short(name):
-    """Each shipped tune, two trials on one short training and one held-out run: the
-    defaults it shipped come from a tune that still runs, its first trial the default."""
+    """Each shipped tune, its first trial only (the default) on one short training and one
+    held-out run: the defaults it shipped come from a tune that still runs."""
+    # its also_hold_on scenarios left out: 20 s runs each (the rule is tested on its own)
     spec = dataclasses.replace(
-        load_tune(name), trials=2, duration=3.0, train_seeds=(0,), test_seeds=(100,)
+        load_tune(name),
+        trials=1,
+        duration=3.0,
+        train_seeds=(0,),
+        test_seeds=(100,),
+        also_hold_on=(),
     )
     result = tune(spec)
-    assert len(result.history) == 2 and set(result.held_out) >= {"passive", "default"}
+    assert len(result.history) == 1 and set(result.held_out) >= {"passive", "default"}
     default = get_design(spec.controller).weights
     assert all(result.history[0][k] == getattr(default, k) for k in spec.search)
     assert all(math.isfinite(m["a_w"]) for m in result.held_out.values())
