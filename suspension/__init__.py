@@ -20,7 +20,7 @@ from suspension.hardware.actuator import IDEAL_ACTUATION, Actuation, Actuator
 from suspension.hardware.conditions import IDEAL, REALISTIC, Conditions
 from suspension.hardware.preview_sensor import PreviewSpec
 from suspension.hardware.sensors import Sensor, SensorSet
-from suspension.metrics import ISO2631Weighting, RideScorecard, scorecard
+from suspension.metrics import ImplausibleResultWarning, ISO2631Weighting, RideScorecard, scorecard
 from suspension.roads import (
     CosineBump,
     FlatRoad,
@@ -63,6 +63,7 @@ __all__ = [
     "FourierRoad",
     "ISO2631Weighting",
     "ISO8608Road",
+    "ImplausibleResultWarning",
     "IntegratorSettings",
     "PaperRoad",
     "Pothole",

@@ -162,6 +162,11 @@ class RideScorecard:
         return asdict(self)
 
 
+class ImplausibleResultWarning(UserWarning):
+    """A simulated result no real truck could produce (a travel past the stops, a tyre
+    pulling the wheel onto the road): its numbers are not physical."""
+
+
 def implausible(
     travel_peaks: tuple[float, float], tyre_minima: tuple[float, float], travel_limit: float
 ) -> list[str]:

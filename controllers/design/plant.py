@@ -121,6 +121,11 @@ def design_plant(
     """
     if not (np.isfinite(actuator_tau) and actuator_tau >= 0):
         raise ValueError(f"actuator_tau must be a finite number >= 0 s, got {actuator_tau!r}")
+    if model.n_a == 0:
+        raise ValueError(
+            "model has no actuators (actuators=()): there is no force to design; build it "
+            "with actuators, e.g. TruckModel(actuators=('13', '23')), or run 'passive'"
+        )
     sensors = tuple(sensors)
     names = list(dict.fromkeys(PERFORMANCE_OUTPUTS + sensors))
     lin = linearize(model, outputs=names, road_inputs=True)

@@ -40,6 +40,10 @@ FACTORY_BACKEND = "compiled"
 #: Share of the sample time kept free of the controller update by the default
 #: deadline: the budget is (1 − margin) · sample time, 16 ms at 50 Hz.
 DEADLINE_MARGIN = 0.2
+#: The longest horizon (samples) the MPC builds: its problem grows with every stage
+#: (about 55 ms and 0.4 MB of building per stage here: 2 000 stages took 110 s and
+#: 845 MB before anything ran), and 500 samples are 10 s ahead at 50 Hz.
+MAX_HORIZON = 500
 #: Radau collocation points per sample the transcription supports.
 DEGREES = (1, 2, 3, 4)
 #: What decides whether an update met its deadline: ``"modelled"``, a model of its
@@ -61,7 +65,7 @@ class MPCSettings:
     Attributes
     ----------
     horizon : int
-        Samples predicted, >= 2 (25: 0.5 s at 50 Hz).
+        Samples predicted, 2 to :data:`MAX_HORIZON` (25: 0.5 s at 50 Hz).
     degree : int
         Radau collocation points per sample, 1..4.
     weights : RideWeights
@@ -140,7 +144,7 @@ class MPCSettings:
     actuator_tau: float = 0.0
 
     def __post_init__(self) -> None:
-        check_integer("horizon", self.horizon, low=2)
+        check_integer("horizon", self.horizon, low=2, high=MAX_HORIZON)
         check_integer("degree", self.degree, low=DEGREES[0], high=DEGREES[-1])
         if not isinstance(self.weights, RideWeights):
             raise ValueError(f"weights must be a RideWeights, got {type(self.weights).__name__}")

@@ -11,11 +11,12 @@ import argparse
 import contextlib
 import json
 import sys
+import warnings
 from pathlib import Path
 
 from scenarios.experiments.road_names import make_road
 from suspension import FORMULATIONS, SimulationError, TruckModel, defaults, simulate
-from suspension.metrics import result_implausible
+from suspension.metrics import ImplausibleResultWarning
 from suspension.output_files import check_output_file, check_output_folder, check_plot_file
 from suspension.tables import Table
 from suspension.truck.model import ELEMENTS
@@ -78,15 +79,18 @@ def simulate_command(args: argparse.Namespace) -> int:
     model = TruckModel()
     road = _road(args)
     try:
-        result = simulate(
-            model,
-            road,
-            args.t_end,
-            args.formulation,
-            dt_out=args.dt,
-            rtol=args.rtol,
-            atol=args.atol,
-        )
+        with warnings.catch_warnings():
+            # printed below as the command's own warning lines
+            warnings.simplefilter("ignore", ImplausibleResultWarning)
+            result = simulate(
+                model,
+                road,
+                args.t_end,
+                args.formulation,
+                dt_out=args.dt,
+                rtol=args.rtol,
+                atol=args.atol,
+            )
     except SimulationError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
@@ -101,7 +105,7 @@ def simulate_command(args: argparse.Namespace) -> int:
 def _print_simulation(args: argparse.Namespace, model, road, result) -> None:
     st = result.stats
     summary = result.ride_summary()
-    warnings = result_implausible(result)
+    findings = result.implausible
     if args.json:
         print(
             json.dumps(
@@ -122,7 +126,7 @@ def _print_simulation(args: argparse.Namespace, model, road, result) -> None:
                     **summary,
                     "csv": args.save,
                     "plot": args.plot,
-                    "warnings": warnings,
+                    "warnings": findings,
                 },
                 indent=2,
             )
@@ -155,7 +159,7 @@ def _print_simulation(args: argparse.Namespace, model, road, result) -> None:
         print(f"time histories: {args.save}")
     if args.plot:
         print(f"plot: {args.plot}")
-    for line in warnings:
+    for line in findings:
         print(f"warning: {line}")
 
 

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
 from scenarios.cli.argument_types import integer_at_least
 from scenarios.tune.spec import load_tune
 from scenarios.tune.tuner import plot_history, tune
+from suspension.output_files import check_output_file, check_output_folder
 
 
 def add_parser(sub) -> None:
@@ -48,21 +48,30 @@ def run(args: argparse.Namespace) -> int:
     spec = load_tune(args.tune)
     if args.trials is not None:
         spec.trials = args.trials
-    out = Path(args.out if args.out is not None else f"tune-{spec.name}")
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out: {str(out)!r} exists and is not a folder")
+    # every file it will write checked before the first trial, not after the last
+    out = check_output_folder(args.out if args.out is not None else f"tune-{spec.name}", "--out")
     out.mkdir(parents=True, exist_ok=True)
-    show = (
-        None
-        if args.json
-        else lambda r: print(
-            f"trial {r['trial']}: a_w {r['a_w']:.4f}{'' if r['feasible'] else ' (violates)'}"
+    for name in ("tuned.toml", "history.json", "history.png"):
+        check_output_file(out / name, "--out")
+    rows: list[dict] = []
+
+    def finished(row: dict) -> None:
+        # each trial kept as it finishes: an interrupted tune leaves its history
+        rows.append(row)
+        (out / "history.json").write_text(
+            json.dumps({"history": rows, "held_out": None, "complete": False}, default=str),
+            encoding="utf-8",
         )
-    )
-    result = tune(spec, progress=show)
+        if not args.json:
+            flag = "" if row["feasible"] else " (violates)"
+            print(f"trial {row['trial']}: a_w {row['a_w']:.4f}{flag}")
+
+    result = tune(spec, progress=finished)
     (out / "tuned.toml").write_text(result.toml(), encoding="utf-8")
     (out / "history.json").write_text(
-        json.dumps({"history": result.history, "held_out": result.held_out}, default=str),
+        json.dumps(
+            {"history": result.history, "held_out": result.held_out, "complete": True}, default=str
+        ),
         encoding="utf-8",
     )
     plot_history(result, out / "history.png")

@@ -82,6 +82,10 @@ class SimulationResult:
         Steps, evaluations, failures and wall time.
     formulation : str
         Name of the formulation integrated.
+    implausible : list of str
+        What in the run no real truck could do (:func:`suspension.metrics.implausible`),
+        filled by :func:`~suspension.simulation.simulate`, which also warns of each
+        (:class:`~suspension.metrics.ImplausibleResultWarning`); empty: nothing.
     """
 
     t: np.ndarray
@@ -99,6 +103,7 @@ class SimulationResult:
     model: TruckModel = field(repr=False)
     road_description: str = ""
     tolerances: dict[str, float] = field(default_factory=dict)
+    implausible: list[str] = field(default_factory=list)
 
     _signal_cache: dict[str, np.ndarray] = field(default_factory=dict, init=False, repr=False)
 

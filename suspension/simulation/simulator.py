@@ -215,7 +215,18 @@ def simulate(
     >>> result = simulate(TruckModel(), PaperRoad(), t_end=2.0)
     >>> result.max_constraint_residual < 1e-6
     True
+
+    A run no real truck could follow (a suspension travel past the 100 mm
+    stops, a linear tyre pulling) warns once per finding with
+    :class:`~suspension.metrics.ImplausibleResultWarning`, as the command line
+    does, and lists them in ``result.implausible``.
     """
-    return Simulator(model, road, formulation, **options).run(
+    from suspension.metrics import ImplausibleResultWarning, result_implausible
+
+    result = Simulator(model, road, formulation, **options).run(
         t_end, dt_out=dt_out, forces=forces, p0=p0, v0=v0
     )
+    result.implausible = result_implausible(result)
+    for line in result.implausible:
+        warnings.warn(line, ImplausibleResultWarning, stacklevel=2)
+    return result

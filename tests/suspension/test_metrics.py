@@ -5,7 +5,7 @@ import control
 import numpy as np
 import pytest
 
-from suspension import simulate
+from suspension import ImplausibleResultWarning, simulate
 from suspension.metrics import ISO2631Weighting, running_rms, scorecard, weighted_spectrum
 from suspension.roads import CosineBump, FlatRoad
 
@@ -87,8 +87,11 @@ def test_running_rms_and_vdv_of_a_sine():
 
 def test_scorecard_of_a_passive_bump_run(model):
     road = CosineBump(height=0.03, length=1.0, start=5.0, speed=15.0)
-    res = simulate(model, road, 4.0, "state-space", dt_out=0.002)
+    # a short sharp bump: the linear tyres pull, and the run says so
+    with pytest.warns(ImplausibleResultWarning, match="tyre load falls to"):
+        res = simulate(model, road, 4.0, "state-space", dt_out=0.002)
     sc = scorecard(res, travel_limit=0.1)
+    assert sc.lift_off and res.implausible
     assert sc.a_w > 0 and sc.mtvv >= sc.a_w and sc.crest_factor >= 1.0
     assert sc.vdv >= sc.a_w * 4.0**0.25 * 0.99  # VDV ≥ a_w T^(1/4) for any signal
     assert sc.tyre_load_min_rear == pytest.approx(res.tyre_loads[:, 0].min())

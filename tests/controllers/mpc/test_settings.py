@@ -24,6 +24,8 @@ def _mpc(**kwargs):
     "make, fragment",
     [
         (lambda: MPCSettings(horizon=1), "horizon"),
+        # refused at once, not after minutes of building (2 000 stages: 110 s, 845 MB)
+        (lambda: MPCSettings(horizon=2000), "horizon must be an integer from 2 to 500"),
         (lambda: MPCSettings(degree=7), "degree"),
         (lambda: MPCSettings(weights=MPC_WEIGHTS.replace(effort=-1.0)), "effort"),
         (lambda: MPCSettings(weights={"comfort": 1.0}), "weights"),

@@ -254,3 +254,27 @@ API_CASES = [
 def test_api_refuses_bad_input(call, error, fragments):
     _model()  # built outside the timing
     assert_refuses(call, error, fragments)
+
+
+def test_an_implausible_run_warns_in_python_as_on_the_command_line(model):
+    """A 1 m bump: travel past the stops and tyres pulling, each said once with its own
+    category and kept in the result; a 5 cm bump says nothing."""
+    import warnings
+
+    from suspension import ImplausibleResultWarning, simulate
+    from suspension.roads import CosineBump
+
+    def run(height):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            bump = CosineBump(height=height, length=3.0, start=2.0, speed=20.0)
+            result = simulate(model, bump, t_end=3.0, formulation="state-space")
+        said = [str(w.message) for w in caught if w.category is ImplausibleResultWarning]
+        return result, said
+
+    big, said = run(1.0)
+    assert said == big.implausible and len(said) >= 3
+    assert any("travel" in s and "beyond the 100 mm limit" in s for s in said)
+    assert any("tyre load falls to" in s for s in said)
+    small, quiet = run(0.05)
+    assert small.implausible == [] and quiet == []
