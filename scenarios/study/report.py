@@ -220,4 +220,6 @@ def write_study_report(
             path = out / f"{key}.png"
             if plot(results, path) is not None:
                 files[key] = path
+            elif path.exists():  # an earlier run's picture this one does not draw
+                path.unlink()
     return files

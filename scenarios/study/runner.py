@@ -14,6 +14,7 @@ process (for debugging).
 from __future__ import annotations
 
 import contextlib
+import json
 import logging
 import os
 import time
@@ -72,6 +73,10 @@ class StudyRun:
         )
 
 
+#: The file naming the study a folder holds.
+OWNER_FILE = "study.json"
+
+
 class Study:
     """A study to run (see :mod:`scenarios.study.spec` for what it is).
 
@@ -127,6 +132,7 @@ class Study:
                 f"(allowed: 1 to {cores}); more worker processes only cost memory — "
                 "force_workers=True (--force-workers) starts them anyway"
             )
+        self._claim_folder()
         todo, skipped = self.pending()
         tic = time.perf_counter()
         bar = tqdm(
@@ -172,6 +178,25 @@ class Study:
                     self._keep(future.result(), bar)
         finally:
             client.cancel(list(pending))
+
+    def _claim_folder(self) -> None:
+        """The folder belongs to one study (``study.json`` names it): another one's folder
+        is refused before anything runs; this study's is resumed."""
+        marker = self.out / OWNER_FILE
+        if marker.exists():
+            try:
+                owner = json.loads(marker.read_text(encoding="utf-8")).get("study")
+            except (ValueError, AttributeError, OSError):
+                owner = None
+            if owner != self.spec.name:
+                raise ValueError(
+                    f"study folder {str(self.out)!r} holds the study {owner!r}, not "
+                    f"{self.spec.name!r}: give this study a folder of its own (--out DIR), "
+                    "or delete that one to run it there"
+                )
+            return
+        self.out.mkdir(parents=True, exist_ok=True)
+        marker.write_text(json.dumps({"study": self.spec.name}) + "\n", encoding="utf-8")
 
     def _keep(self, row: dict, bar) -> None:
         """Write one finished run at once (atomically), and count it."""

@@ -4,6 +4,7 @@ describe, Dask against serial, failed runs kept, a resume after Ctrl-C.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import signal
@@ -185,3 +186,37 @@ def test_a_realistic_mpc_study_gives_the_same_table_every_time(tmp_path):
     assert (tables[0]["error"] == "").all()
     for other in tables[1:]:
         pd.testing.assert_frame_equal(other[scores], tables[0][scores], check_exact=True)
+
+
+def test_a_study_folder_belongs_to_one_study(tmp_path):
+    """Another study into a study's folder is refused before it runs anything (it used to
+    replace the first one's summary and leave its plots); the same study resumes."""
+    spec = {
+        **TINY,
+        "controllers": ["passive"],
+        "run": {"duration": 1.0},
+        "axes": {"road.seed": [0]},
+    }
+    first = Study(study_from_dict(spec, "first"), tmp_path).run(executor="serial", progress=False)
+    assert (
+        first.failed == 0 and json.loads((tmp_path / "study.json").read_text())["study"] == "first"
+    )
+    runs_before = sorted(p.name for p in (tmp_path / "runs").glob("*.parquet"))
+    other = Study(study_from_dict({**spec, "axes": {"road.seed": [1]}}, "second"), tmp_path)
+    with pytest.raises(ValueError, match=r"holds the study 'first', not 'second'.*--out"):
+        other.run(executor="serial", progress=False)
+    assert sorted(p.name for p in (tmp_path / "runs").glob("*.parquet")) == runs_before
+    again = Study(study_from_dict(spec, "first"), tmp_path).run(executor="serial", progress=False)
+    assert again.failed == 0 and len(again.results) == 1
+
+
+def test_a_report_removes_the_pictures_an_earlier_run_drew_and_this_one_does_not(
+    tmp_path, tiny_serial
+):
+    from scenarios.study.report import write_study_report
+
+    stale = tmp_path / "sensitivity.png"
+    stale.write_bytes(b"an older study's picture")
+    files = write_study_report(tiny_serial.results, tmp_path)  # seeds only: no sensitivity
+    assert "sensitivity" not in files and not stale.exists()
+    assert (tmp_path / "distributions.png").exists()
