@@ -12,6 +12,9 @@ Scores come from :mod:`suspension.metrics` (ISO 2631-1), generated C and the
 FMU from :mod:`suspension.codegen`.
 """
 
+from importlib.metadata import PackageNotFoundError
+from importlib.metadata import version as _installed_version
+
 from suspension import defaults
 from suspension.analysis.linearization import linearize
 from suspension.analysis.mat_export import export_mat, load_mat
@@ -43,6 +46,11 @@ from suspension.truck.model import (
     TruckModel,
 )
 from suspension.truck.parameters import TruckParameters
+
+try:
+    __version__ = _installed_version("truck-suspension")
+except PackageNotFoundError:  # a source tree that was never installed
+    __version__ = "0+source"
 
 __all__ = [
     "COORDINATES",
@@ -77,6 +85,7 @@ __all__ = [
     "Simulator",
     "TruckModel",
     "TruckParameters",
+    "__version__",
     "defaults",
     "export_mat",
     "get_formulation",

@@ -12,7 +12,7 @@ from controllers import design_names
 from scenarios.cli import commands
 from scenarios.cli.argument_types import integer_at_least, positive_number
 from scenarios.experiments.scenario_file import DEFAULT_SCENARIO
-from suspension import ENGINES, FORMULATIONS, defaults
+from suspension import ENGINES, FORMULATIONS, __version__, defaults
 from suspension.hardware.conditions import REALISTIC_SAMPLE_TIME
 from suspension.truck.model import TYRE_CONTACTS
 
@@ -34,6 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="The nonlinear truck of Simeon et al. (1994): simulate it and design "
         "its active suspension.",
     )
+    parser.add_argument("--version", action="version", version=f"truck-suspension {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     sim = sub.add_parser(

@@ -144,14 +144,10 @@ class StudySpec:
 
 def run_key(base: str, point: dict, controller: str) -> str:
     """The identity of one run: base settings, point, controller and the toolkit's version."""
-    from importlib.metadata import PackageNotFoundError, version
+    from suspension import __version__
 
-    try:
-        toolkit = version("truck-suspension")
-    except PackageNotFoundError:  # pragma: no cover - running from a source tree
-        toolkit = "source"
     text = json.dumps(
-        {"base": base, "point": point, "controller": controller, "version": toolkit},
+        {"base": base, "point": point, "controller": controller, "version": __version__},
         sort_keys=True,
         default=str,
     )
