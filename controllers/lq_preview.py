@@ -38,6 +38,7 @@ import control
 import numpy as np
 import scipy.linalg as sla
 
+from controllers.commands_in_flight import CommandsInFlight
 from controllers.design.plant import ComfortFilter, DesignPlant, design_plant
 from controllers.design.ride_cost import RideWeights
 from controllers.estimation.kalman import (
@@ -394,10 +395,9 @@ class LQPreview(Controller):
             raise TypeError(f"weights must be a RideWeights, got {type(weights).__name__}")
         T = check_sample_time(sample_time)
         self.preview_samples = preview_samples(preview_time, T)
-        self.latency = check_number("latency", latency, "s", low=0.0)
-        # the latency as whole samples (commands in flight) and the rest, within a sample
-        self._whole = int(np.floor(self.latency / T + 1e-9))
-        self._rest = max(0.0, self.latency - self._whole * T)
+        self._flight = CommandsInFlight(latency, T, model.n_a)
+        self.latency = self._flight.latency
+        self._whole, self._rest = self._flight.whole, self._flight.rest
         self.actuator_tau = check_number(
             "actuator_tau", actuator_tau, "s (0: an ideal force source)", low=0.0
         )
@@ -460,8 +460,7 @@ class LQPreview(Controller):
         if self.estimator is not None:
             self.estimator.reset()
         self._a = np.zeros(self.model.n_a)
-        # the command acting at the sample, then those sent and not acting yet, oldest first
-        self._sent = [np.zeros(self.model.n_a) for _ in range(self._whole + 1)]
+        self._flight.reset()
         self._force = np.zeros(self._n_plant - self._n_truck)  # the modelled lagging forces
         self._y = np.zeros(len(self.measurements))
         self._d = np.zeros(4)
@@ -494,9 +493,9 @@ class LQPreview(Controller):
         # of the latency, then each command in flight for a sample
         if self._rest > 0:
             Phi, G, Gd = self._predict_rest
-            x = Phi @ x + G @ self._sent[0] + Gd @ D[0]
+            x = Phi @ x + G @ self._flight.acting + Gd @ D[0]
         Phi, G, Gd = self._predict_sample
-        for j, command in enumerate(self._sent[1:]):
+        for j, command in enumerate(self._flight.sent[1:]):
             x = Phi @ x + G @ command + Gd @ D[1 + j]
         xw = self.comfort_filter.state if self.comfort_filter is not None else np.zeros(0)
         a = -self.design.K @ np.r_[x, xw] - self._Kd @ D[1 + self._whole :].ravel()
@@ -507,20 +506,19 @@ class LQPreview(Controller):
     def applied(self, forces) -> None:
         a = np.asarray(forces, dtype=float)
         # over this sample: the acting command for the rest of the latency, then the next
-        # one (the oldest in flight, or with less than a sample of latency this one)
-        now, after = self._sent[0], (self._sent[1] if self._whole else a)
+        now, after = self._flight.over_this_sample(a)
         if self.estimator is not None:
             self.estimator.advance(after, self._y, now, self._d, a_held=now)
         if self._lag is not None:
             Phi, G_old, G_new = self._lag
             self._force = Phi @ self._force + G_old @ now + G_new @ after
-        self._sent = [*self._sent[1:], a]
+        self._flight.send(a)
         self._a = a
 
     def _seen(self) -> np.ndarray:
         """The command acting when the sensors read this sample (with a latency of whole
         samples, the one sent that many samples before the last)."""
-        return self._sent[0]
+        return self._flight.acting
 
     def estimate(self) -> dict[str, float] | None:
         """The Kalman estimate of :data:`ESTIMATED_STATES` the last update acted on.

@@ -25,6 +25,7 @@ import warnings
 
 import numpy as np
 
+from controllers.commands_in_flight import CommandsInFlight
 from controllers.estimation.ekf import ExtendedKalmanFilter
 from controllers.interface import Controller
 from controllers.lqr import StateFeedback, lqr_design
@@ -131,10 +132,7 @@ class MPC(Controller):
         self.estimator = estimator
         self.estimator_name = None if estimator is None else estimator.name
         self.latency = float(latency)
-        # the latency as whole samples and the rest: the commands in flight, and for how long
-        # the oldest of them still acts into a sample
-        self._in_flight = int(np.floor(self.latency / sample_time + 1e-9))
-        self._rest = max(0.0, self.latency - self._in_flight * sample_time)
+        self._flight = CommandsInFlight(self.latency, sample_time, model.n_a)
         self.settings = settings
         self.preview = bool(preview) and road_knowledge is not None
         prefix = "linear-mpc" if settings.prediction == "linear" else "mpc"
@@ -166,7 +164,7 @@ class MPC(Controller):
     def _warm_up(self) -> None:
         """One untimed solve at rest: first-call costs (allocation) are not a deadline miss."""
         if self.estimator is not None:
-            self.estimator.prepare(self._rest)
+            self.estimator.prepare(self._flight.rest)
         dm = self.problem.dims
         try:
             self.sqp.solve(Iterate.zeros(dm), np.zeros((4, dm.N * (dm.d + 1))))
@@ -198,8 +196,7 @@ class MPC(Controller):
         self.iterate = Iterate.zeros(self.problem.dims)
         self._a = np.zeros(self.model.n_a)
         self._force = np.zeros(self.model.n_a)  # the actuator forces now (lag, exact state)
-        # the command acting at the sample, then those sent and not acting yet, oldest first
-        self._sent = [np.zeros(self.model.n_a) for _ in range(self._in_flight + 1)]
+        self._flight.reset()
         self._plan: list[np.ndarray] = []
         self.iterations: list[int] = []
         self.qp_times: list[float] = []
@@ -260,24 +257,16 @@ class MPC(Controller):
         dm = self.problem.dims
         if self.estimator is None:
             force = self._force
-            for command, duration, _ in self._until_acting():
+            for command, duration, _ in self._flight.until_acting():
                 force = self._lagged(force, command, duration)
             return np.asarray(y[: 2 * dm.nq], dtype=float), force[: dm.nf], float(y[2 * dm.nq])
         road = self._road = self._road_after(t)  # also the road of the estimator's prediction
-        x = self.estimator.correct(y, self._sent[0], road(np.zeros(1))[0])
+        x = self.estimator.correct(y, self._flight.acting, road(np.zeros(1))[0])
         if self.latency > 0:  # where the truck will be when this sample's force acts
-            x = self.estimator.ahead_through(self._until_acting(), road)
+            x = self.estimator.ahead_through(self._flight.until_acting(), road)
         nt = self.estimator.n_truck
         seat_acc = float(y[self.measurements.index("seat_acc")])
         return x[:nt], x[nt : nt + dm.nf], seat_acc
-
-    def _until_acting(self) -> list[tuple[np.ndarray, float, float]]:
-        """(command, duration, start after the sample) until this sample's command acts:
-        the one acting now for the rest of the latency, then each in flight for a sample."""
-        T, rest = self.sample_time, self._rest
-        pieces = [(self._sent[0], rest, 0.0)] if rest > 0 else []
-        pieces += [(c, T, rest + i * T) for i, c in enumerate(self._sent[1:])]
-        return pieces
 
     def _lagged(self, force: np.ndarray, command: np.ndarray, duration: float) -> np.ndarray:
         """The actuator forces ``duration`` s on, under a held ``command`` (the lag alone)."""
@@ -322,14 +311,14 @@ class MPC(Controller):
         # the rate constraint and cost start from the force the plant really got
         forces = np.asarray(forces, dtype=float).copy()
         # over this sample: the acting command for the rest of the latency, then the next
-        # one (the oldest in flight, or with less than a sample of latency this one)
-        now, after = self._sent[0], (self._sent[1] if self._in_flight else forces)
+        now, after = self._flight.over_this_sample(forces)
+        rest = self._flight.rest
         if self.estimator is not None:
-            self.estimator.predict_split(now, after, self._rest, self._road)
+            self.estimator.predict_split(now, after, rest, self._road)
         else:
-            then = self._lagged(self._force, now, self._rest)
-            self._force = self._lagged(then, after, self.sample_time - self._rest)
-        self._sent = [*self._sent[1:], forces]
+            then = self._lagged(self._force, now, rest)
+            self._force = self._lagged(then, after, self.sample_time - rest)
+        self._flight.send(forces)
         self._a = forces
 
     def estimate(self) -> dict[str, float] | None:
