@@ -167,11 +167,12 @@ def _whole_preview_samples(sample_time: float) -> None:
 
 
 _MPC_RATE = defaults.MPC_SAMPLE_TIME
-register_design("passive", _passive, description="no actuator force")
+register_design("passive", _passive, description="no actuator force", covers="any")
 register_design(
     "skyhook",
     _skyhook,
     description="skyhook damping on the chassis velocities",
+    covers="any",
     weights=SKYHOOK_GAINS,
 )
 register_design(
@@ -255,6 +256,7 @@ for _name in PAYLOAD_CONTROLLERS:
         description=f"payload design of the LQG ({_name.split('-')[1]})",
         weights=LQG.DEFAULT_WEIGHTS,
         road_knowledge="statistics",
+        covers="paper" if _name.endswith("nominal") else "payload",
     )
 for _name in ROBUST_HINF_CONTROLLERS:
     # the payload H-infinity designs are H-infinity on other plants: its weights
@@ -264,6 +266,7 @@ for _name in ROBUST_HINF_CONTROLLERS:
         description=f"payload design of H-infinity ({_name.split('-')[1]})",
         weights=HINF_WEIGHTS,
         road_knowledge="statistics",
+        covers="paper" if _name.endswith("nominal") else "payload",
     )
 register_design(
     "mpc-nominal",
@@ -275,6 +278,7 @@ register_design(
     tunable=_NMPC_TUNING,
     nominal_of="mpc",
     reusable=False,
+    covers="paper",
 )
 register_design(
     "lq-preview-nominal",
@@ -284,4 +288,5 @@ register_design(
     road_knowledge="preview",
     nominal_of="lq-preview",
     check_sample_time=_whole_preview_samples,
+    covers="paper",
 )

@@ -63,6 +63,10 @@ class Controller(ABC):
     road_knowledge: RoadKnowledge | None = None
     estimator_name: str | None = None
     conditions: Conditions | None = None
+    #: What its design was told (make_controller sets it; None: not made by it).
+    design_conditions: Conditions | None = None
+    #: The trucks its design declares it is made for (None: any).
+    design_range: object | None = None
 
     def __init__(self, model: TruckModel, measurements: Sequence[str], sample_time: float) -> None:
         if not isinstance(model, TruckModel):

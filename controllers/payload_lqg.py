@@ -213,7 +213,8 @@ def _gains(parameters, actuators, weights, road, actuator_tau, kind: str) -> np.
 
 
 def paper_truck(model: TruckModel) -> TruckModel:
-    """``model``'s truck (actuators, F11 arm, tyre law) carrying the paper's 11 515 kg, levelled.
+    """``model``'s truck (actuators, F11 arm, tyre law, end stops) carrying the paper's
+    11 515 kg, levelled.
 
     What a design "for the one nominal mass" is made on, whatever the truck
     it then runs on carries, and whether or not it levels its load.
@@ -223,6 +224,7 @@ def paper_truck(model: TruckModel) -> TruckModel:
         model.actuators,
         f11_arm=model.f11_arm,
         tyre_contact=model.tyre_contact,
+        end_stops=model.end_stops,
     )
 
 

@@ -33,11 +33,12 @@ from threadpoolctl import threadpool_limits
 
 from controllers.design.ride_cost import RideWeights
 from controllers.design.road_model import RoadDisturbance
+from controllers.design_range import COVERS, DesignRange
 from controllers.interface import Controller
 from controllers.road_knowledge import ExactRoad, MeasuredRoad, RoadKnowledge
 from suspension import TruckModel, defaults
 from suspension.hardware.conditions import REALISTIC, Conditions, check_conditions
-from suspension.roads import Road
+from suspension.roads import Road, iso8608_gd0
 from suspension.validation import check_number, check_sample_time
 
 #: What a design must know of the road: nothing; its statistics (class and speed,
@@ -170,6 +171,12 @@ class Design:
     ideal_weights : same type as ``weights``, or None
         Its defaults in the ideal loop, where those of the realistic loop
         (``weights``, tuned there) are not its best (None: ``weights``).
+    covers : str
+        The trucks it declares it is made for (:data:`~controllers.design_range.COVERS`):
+        ``"model"`` (the truck it is designed on, its payload ±20 %, every
+        other parameter ±20 %), ``"paper"`` (the same about the paper's full
+        truck), ``"payload"`` (the whole payload range) or ``"any"`` (it uses
+        no model of the truck).  A closed loop on a plant outside warns.
     """
 
     name: str
@@ -183,6 +190,7 @@ class Design:
     reusable: bool = True
     check_sample_time: Callable[[float], None] | None = None
     ideal_weights: object | None = None
+    covers: str = "model"
 
     def __post_init__(self) -> None:
         if not callable(self.build):
@@ -208,6 +216,14 @@ class Design:
         check_sample_time(self.sample_time)
         if self.ideal_weights is not None and type(self.ideal_weights) is not type(w):
             raise TypeError(f"design {self.name!r}: ideal_weights must be a {type(w).__name__}")
+        if self.covers not in COVERS:
+            raise ValueError(
+                f"design {self.name!r}: covers must be one of {COVERS}, got {self.covers!r}"
+            )
+
+    def range_of(self, model: TruckModel) -> DesignRange | None:
+        """The trucks its build for ``model`` declares it is made for (None: any)."""
+        return DesignRange.declared(self.covers, model.parameters)
 
     def default_weights(self, conditions: Conditions):
         """Its default weights under ``conditions``: :attr:`ideal_weights` in the ideal loop
@@ -252,11 +268,14 @@ def register_design(
     check_sample_time: Callable[[float], None] | None = None,
     replace: bool = False,
     ideal_weights=None,
+    covers: str = "model",
 ) -> Design:
     """Add a design to the registry under ``name`` (case-insensitive); return it.
 
     ``tunable`` defaults to every weight when ``weights`` are given.  A name
-    already taken is refused unless ``replace``.
+    already taken is refused unless ``replace``.  ``covers`` declares the
+    trucks it is made for (:class:`Design`); a design of your own that uses no
+    model of the truck says ``covers="any"``.
     """
     if not isinstance(name, str) or not name.strip():
         raise ValueError(f"a design's name must be a non-empty string, got {name!r}")
@@ -279,6 +298,7 @@ def register_design(
         reusable,
         check_sample_time,
         ideal_weights,
+        covers,
     )
     DESIGNS[key] = design
     return design
@@ -367,6 +387,8 @@ def make_controller(
     check_conditions(conditions)
     told = conditions if design_conditions is None else check_conditions(design_conditions)
     _check_same_signals(told, conditions)
+    assumed = told.assumed
+    told = told.told()
     if road is not None and not isinstance(road, Road):
         raise TypeError(f"road must be a Road or None, got {type(road).__name__}")
     if weights is not None:
@@ -400,7 +422,7 @@ def make_controller(
         road,
         design.default_weights(told) if weights is None else weights,
         force_limit,
-        RoadDisturbance.for_road(road) if disturbance is None else disturbance,
+        _disturbance(road, assumed) if disturbance is None else disturbance,
     )
     # one BLAS thread: a design's numbers must not depend on how many threads the
     # process gives BLAS (a Dask worker gets one, a notebook all the cores)
@@ -411,7 +433,19 @@ def make_controller(
             f"design {design.name!r} built a {type(controller).__name__}, not a Controller"
         )
     controller.design_conditions = told
+    controller.design_range = design.range_of(model)
     return controller.designed_as(design.name, conditions)
+
+
+def _disturbance(road: Road | None, assumed) -> RoadDisturbance:
+    """The road model of ``road``, with the class and speed the designs assume where set."""
+    base = RoadDisturbance.for_road(road)
+    changes = {}
+    if assumed.road_class is not None:
+        changes["gd0"] = iso8608_gd0(assumed.road_class)
+    if assumed.speed is not None:
+        changes["speed"] = assumed.speed
+    return dataclasses.replace(base, **changes) if changes else base
 
 
 def _check_same_signals(told: Conditions, conditions: Conditions) -> None:

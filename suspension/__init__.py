@@ -36,6 +36,7 @@ from suspension.roads import (
 from suspension.simulation.result import SimulationResult
 from suspension.simulation.simulator import ENGINES, Simulator, simulate
 from suspension.simulation.sundials import IntegratorSettings, SimulationError
+from suspension.truck.end_stops import EndStops
 from suspension.truck.formulations import FORMULATIONS, get_formulation
 from suspension.truck.model import (
     COORDINATE_NAMES,
@@ -66,6 +67,7 @@ __all__ = [
     "Actuator",
     "Conditions",
     "CosineBump",
+    "EndStops",
     "Equilibrium",
     "FlatRoad",
     "FourierRoad",

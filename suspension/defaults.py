@@ -32,6 +32,9 @@ CLOSED_LOOP_FORMULATION = "ggl"
 MAX_SATURATED_FRACTION = 0.05
 #: A peak suspension travel beyond this many travel limits is no truck's: the loop diverged.
 DIVERGED_TRAVEL_FACTOR = 3.0
+#: A velocity estimate off by more than this RMS (m/s) is no estimate of the truck: the
+#: loop diverged (a working estimator's error is of the order of 0.01–0.1 m/s).
+DIVERGED_ESTIMATION_ERROR = 1.0
 #: Tolerances of closed-loop runs.
 CLOSED_LOOP_RTOL = 1e-5
 CLOSED_LOOP_ATOL = 1e-7

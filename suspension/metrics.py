@@ -15,6 +15,7 @@ from scipy import signal as sps
 
 from suspension.defaults import TRAVEL_LIMIT
 from suspension.simulation.result import SimulationResult
+from suspension.truck.end_stops import CONTACT_THRESHOLD, EndStops
 
 #: Corner frequencies (Hz) and quality factors of ISO 2631-1:1997, Annex A.
 ISO2631_PARAMETERS: dict[str, dict[str, float]] = {
@@ -153,6 +154,8 @@ class RideScorecard:
     travel_peak_front: float  # max |x23| (m)
     travel_limit: float  # the limit the peaks are held against (m)
     travel_within_limit: bool
+    stop_impacts: int  # entries into an end stop (force > CONTACT_THRESHOLD), both sides
+    stop_force_peak: float  # largest |end-stop force| (N); 0 without end stops
     actuator_rms: float  # largest RMS over the actuators (N)
     actuator_peak: float  # largest |force| (N)
     actuator_power_mean: float  # mean power the actuators put in (W)
@@ -168,16 +171,35 @@ class ImplausibleResultWarning(UserWarning):
 
 
 def implausible(
-    travel_peaks: tuple[float, float], tyre_minima: tuple[float, float], travel_limit: float
+    travel_peaks: tuple[float, float],
+    tyre_minima: tuple[float, float],
+    travel_limit: float,
+    end_stops: EndStops | None = None,
 ) -> list[str]:
     """A line for every part of a run that a real truck could not do.
 
     Peak suspension travel (rear, front) beyond ``travel_limit`` (the springs
     would hit their stops), and a minimum tyre load (rear, front) below zero
     (the linear tyre pulls the wheel onto the road).
+
+    With ``end_stops`` (the plant has them) a travel past the clearance is
+    physical, the stop is compressed: only a travel past the stops' reach,
+    clearance + stroke (:attr:`EndStops.reach`), where a stop would be
+    crushed solid, is reported, in place of the travel limit's line.
     """
     out = []
     for side, peak in zip(("rear", "front"), travel_peaks):
+        if end_stops is not None:
+            if peak > end_stops.reach:
+                element = "13" if side == "rear" else "23"
+                force = end_stops.static_force(peak - end_stops.clearance, element)
+                out.append(
+                    f"{side} suspension travel {1e3 * peak:.1f} mm is beyond the end stops' "
+                    f"reach of {1e3 * end_stops.reach:g} mm ({1e3 * end_stops.clearance:g} mm "
+                    f"clearance + {1e3 * end_stops.max_penetration:g} mm stroke): the stop "
+                    f"would be crushed solid (its law gives {force / 1e3:.0f} kN)"
+                )
+            continue
         if peak > travel_limit:
             out.append(
                 f"{side} suspension travel {1e3 * peak:.1f} mm is beyond the "
@@ -196,7 +218,7 @@ def result_implausible(result: SimulationResult, travel_limit: float = TRAVEL_LI
     """:func:`implausible` of a whole simulation result."""
     travel = np.max(np.abs(result.signals(["x13", "x23"])), axis=0)
     tyres = np.min(result.tyre_loads, axis=0)
-    return implausible(tuple(travel), tuple(tyres), travel_limit)
+    return implausible(tuple(travel), tuple(tyres), travel_limit, result.model.end_stops)
 
 
 def weighted_seat_acceleration(result: SimulationResult) -> np.ndarray:
@@ -232,6 +254,14 @@ def scorecard(
         pneumatic springs bottom out at −(l + 1/s) ≈ −0.186 m.
     skip : float
         Seconds at the start left out (lead-in transients).
+
+    Notes
+    -----
+    ``stop_impacts`` counts the entries into an end stop over the scored
+    window, rear and front together: the samples where a stop force first
+    exceeds :data:`~suspension.truck.end_stops.CONTACT_THRESHOLD` (a stop in
+    contact at the window's first sample counts once).  Without end stops it
+    is 0, as is ``stop_force_peak``.
     """
     if not (np.isfinite(travel_limit) and travel_limit > 0):
         raise ValueError(f"travel_limit must be a finite number > 0 m, got {travel_limit!r}")
@@ -250,6 +280,8 @@ def scorecard(
             "tyre_load_front",
             "tyre_force_rear",
             "tyre_force_front",
+            "stop13",
+            "stop23",
             *rates,
         ]
     )[keep]
@@ -259,10 +291,12 @@ def scorecard(
     loads, dyn = sig[:, 2:4], sig[:, 4:6]
     a = result.actuator_forces[keep]
     # power the actuators deliver to the truck: −a_j · ẋ_j for actuator j on element j
-    power = -np.sum(a * sig[:, 6:], axis=1)
+    stops = np.abs(sig[:, 6:8])
+    power = -np.sum(a * sig[:, 8:], axis=1)
     peaks = np.max(np.abs(x), axis=0)
     off = loads < model.lift_off_load
     any_off = np.any(off, axis=1)
+    contact = stops > CONTACT_THRESHOLD
     return RideScorecard(
         a_w=a_w,
         vdv=float((np.sum(a_w_t**4) * dt) ** 0.25),
@@ -283,6 +317,8 @@ def scorecard(
         travel_peak_front=float(peaks[1]),
         travel_limit=float(travel_limit),
         travel_within_limit=bool(np.all(peaks <= travel_limit)),
+        stop_impacts=int(np.sum(contact[1:] & ~contact[:-1]) + np.sum(contact[0])),
+        stop_force_peak=float(np.max(stops)),
         actuator_rms=float(np.max(np.sqrt(np.mean(a**2, axis=0)))) if model.n_a else 0.0,
         actuator_peak=float(np.max(np.abs(a))) if model.n_a else 0.0,
         actuator_power_mean=float(np.mean(power)) + 0.0,  # + 0.0: no −0 for no force

@@ -253,10 +253,10 @@ def modes(args: argparse.Namespace) -> int:
 
 
 def compare(args: argparse.Namespace) -> int:
+    from controllers.design_range import OutsideDesignRangeWarning
     from scenarios.experiments.compare import ComparisonInterrupted
     from scenarios.experiments.compare import compare as compare_runs
     from scenarios.experiments.comparison_report import write_report
-    from scenarios.loop import IDEAL, REALISTIC
 
     if args.out:
         check_output_folder(args.out, "--out")
@@ -266,18 +266,21 @@ def compare(args: argparse.Namespace) -> int:
     if args.engine != "adaptive":  # the fixed-step engine integrates the state-space form
         options["formulation"] = None
     try:
-        runs = compare_runs(
-            plan.road,
-            plan.controllers,
-            plan.duration,
-            model=model,
-            progress=not args.json,
-            engine=args.engine,
-            conditions=IDEAL if args.ideal else REALISTIC,
-            seed=args.seed,
-            equal_effort=None if args.equal_effort is None else 1e3 * args.equal_effort,
-            **options,
-        )
+        with warnings.catch_warnings():
+            # said once, in the notes after the table (warnings_for), not as each run ends
+            warnings.simplefilter("ignore", OutsideDesignRangeWarning)
+            runs = compare_runs(
+                plan.road,
+                plan.controllers,
+                plan.duration,
+                model=model,
+                progress=not args.json,
+                engine=args.engine,
+                conditions=_conditions(args, sc),
+                seed=args.seed,
+                equal_effort=None if args.equal_effort is None else 1e3 * args.equal_effort,
+                **options,
+            )
     except SimulationError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
@@ -308,11 +311,26 @@ def _option_notes(args: argparse.Namespace) -> list[str]:
     return []
 
 
+def _conditions(args: argparse.Namespace, scenario):
+    """The loop's conditions: the mode, the scenario's [conditions], then the options'."""
+    from scenarios.cli.condition_options import condition_settings
+    from scenarios.loop import IDEAL, REALISTIC
+    from scenarios.loop.settings import apply_settings
+
+    base = scenario.conditions_for(IDEAL if args.ideal else REALISTIC)
+    chosen = condition_settings(args)
+    try:
+        return apply_settings(base, chosen)
+    except ValueError as exc:
+        flag = next((n for n in chosen if str(exc).startswith(n)), None)
+        where = f"--{flag.replace('plant.', 'plant-').replace('_', '-')}: " if flag else ""
+        raise ValueError(f"{where}{exc}") from None
+
+
 def _plan(args: argparse.Namespace):
     """The scenario and the run plan of ``compare``'s arguments."""
     from scenarios.experiments.run_plan import PlanError, check_conditions
     from scenarios.experiments.scenario_file import load_scenario
-    from scenarios.loop import IDEAL, REALISTIC
 
     sc = load_scenario(args.scenario)
     names = _names(args.controllers, "--controllers") if args.controllers is not None else None
@@ -330,7 +348,7 @@ def _plan(args: argparse.Namespace):
             label=f"--road {args.road}" if args.road else None,
         )
         effort = None if args.equal_effort is None else 1e3 * args.equal_effort
-        check_conditions(plan, IDEAL if args.ideal else REALISTIC, effort)
+        check_conditions(plan, _conditions(args, sc), effort)
     except PlanError as exc:
         raise ValueError(f"{PLAN_FLAGS.get(exc.parameter, exc.parameter)}: {exc}") from None
     return sc, plan

@@ -11,6 +11,7 @@ from collections.abc import Sequence
 from controllers import design_names
 from scenarios.cli import commands
 from scenarios.cli.argument_types import integer_at_least, positive_number
+from scenarios.cli.condition_options import add_condition_options
 from scenarios.experiments.scenario_file import DEFAULT_SCENARIO
 from suspension import ENGINES, FORMULATIONS, __version__, defaults
 from suspension.hardware.conditions import REALISTIC_SAMPLE_TIME
@@ -189,6 +190,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="seed of the sensor and preview noise (default 0)",
     )
     cmp_.add_argument("--json", action="store_true", help="print one JSON object")
+    add_condition_options(cmp_)
     cmp_.set_defaults(func=commands.compare)
 
     scn = sub.add_parser("scenarios", help="list the shipped scenarios")

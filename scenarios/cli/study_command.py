@@ -9,10 +9,11 @@ import os
 import sys
 
 from scenarios.cli.argument_types import integer_at_least
-from scenarios.study.report import summary_table, write_study_report
+from scenarios.study.report import case_tables, summary_table, write_study_report
 from scenarios.study.runner import EXECUTORS, SchedulerError, Study, StudyInterrupted
+from scenarios.study.spec import CASE_COLUMN
 from scenarios.study.study_file import available_studies, load_study
-from scenarios.study.summary import headline, summarize
+from scenarios.study.summary import case_summary, headline, summarize
 from suspension.output_files import OutputPathError
 
 
@@ -96,6 +97,9 @@ def run(args: argparse.Namespace) -> int:
                     "results": str(done.results_path),
                     "files": {k: str(v) for k, v in files.items()},
                     "summary": _json_safe(headline(summary)),
+                    "cases": _json_safe(case_summary(done.results).to_dict("records"))
+                    if CASE_COLUMN in done.results
+                    else None,
                 },
                 indent=2,
             )
@@ -105,7 +109,11 @@ def run(args: argparse.Namespace) -> int:
         f"study {spec.name}: {len(done.results)} runs ({done.skipped} from before, "
         f"{done.failed} failed) in {done.wall_s:.1f} s on {done.workers} worker(s)"
     )
-    print(summary_table(summary).text())
+    if CASE_COLUMN in done.results:
+        for heading, table in case_tables(case_summary(done.results)):
+            print(f"\n{heading}:\n{table.text()}")
+    else:
+        print(summary_table(summary).text())
     print("report: " + ", ".join(str(p) for p in files.values()))
     return status
 

@@ -28,6 +28,8 @@ TABLE_COLUMNS = (
     ("tyre_load_min_rear", "min load R kN", 1e-3, ".1f"),
     ("travel_peak_rear", "travel R mm", 1e3, ".1f"),
     ("travel_peak_front", "travel F mm", 1e3, ".1f"),
+    ("stop_impacts", "stop impacts", 1.0, ".0f"),
+    ("stop_force_peak", "stop peak kN", 1e-3, ".1f"),
     ("actuator_rms", "force rms kN", 1e-3, ".2f"),
     ("actuator_peak", "force peak kN", 1e-3, ".2f"),
     ("actuator_power_mean", "power kW", 1e-3, ".2f"),
@@ -191,10 +193,13 @@ def warnings_for(runs: dict[str, ClosedLoopResult]) -> list[str]:
             (sc.travel_peak_rear, sc.travel_peak_front),
             (sc.tyre_load_min_rear, sc.tyre_load_min_front),
             sc.travel_limit,
+            run.result.model.end_stops,
         )
         out += [f"{name}: {line}" for line in lines]
         if run.infeasible:
             out.append(f"{name}: infeasible, {run.infeasible}: no performance figure")
+        for line in run.conditions.get("outside_design_range") or ():
+            out.append(f"{name}: {line}: outside what it was designed for")
         if run.conditions.get("effort_reached") is False:
             target = run.conditions["effort_target_n"]
             out.append(

@@ -37,13 +37,15 @@ def decomposition_steps(realistic: Conditions = REALISTIC) -> list[tuple[str, Co
         actuation=dataclasses.replace(IDEAL_ACTUATION, latency=realistic.actuation.latency)
     )
     actuated = delayed.replace(actuation=realistic.actuation)
+    lifted = actuated.replace(tyre_contact=realistic.tyre_contact)
     return [
         ("ideal", same_rate),
         ("+ sensors and estimator", sensed),
         ("+ preview sensor", previewed),
         ("+ latency", delayed),
         ("+ actuator dynamics", actuated),
-        ("+ tyre lift-off", actuated.replace(tyre_contact=realistic.tyre_contact)),
+        ("+ tyre lift-off", lifted),
+        ("+ end stops", lifted.replace(end_stops=realistic.end_stops)),
     ]
 
 

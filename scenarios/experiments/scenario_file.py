@@ -13,6 +13,11 @@ Example (``iso-c-20.toml``)::
     speed = 20.0
     [run]
     duration = 20.0
+
+An optional ``[conditions]`` table changes the realistic loop by the
+settings of :mod:`scenarios.loop.settings` (``latency = 0.02``,
+``accelerometer_bias = 0.05``, ``"plant.d13" = 0.2`` or a
+``[conditions.plant]`` table with ``payload`` and parameter errors).
 """
 
 from __future__ import annotations
@@ -22,7 +27,9 @@ from pathlib import Path
 
 from scenarios import toml_tables as tables
 from scenarios.experiments.run_plan import PlanError, RunPlan, check_run_plan
+from scenarios.loop.settings import PLANT, apply_settings
 from suspension import defaults
+from suspension.hardware.conditions import REALISTIC, Conditions
 from suspension.roads import CosineBump, FlatRoad, ISO8608Road, PaperRoad, Pothole, Road
 from suspension.validation import is_number
 
@@ -76,7 +83,7 @@ RUN_KEYS = {
     "formulation": defaults.CLOSED_LOOP_FORMULATION,
 }
 CONTROLLER_KEYS = ("names", "sample_time")
-TOP_KEYS = ("description", "road", "run", "model", "controllers")
+TOP_KEYS = ("description", "road", "run", "model", "controllers", "conditions")
 #: Longest closed-loop run a scenario may ask for (s): its time histories must fit in memory.
 MAX_DURATION = defaults.MAX_OUTPUT_POINTS * defaults.CLOSED_LOOP_OUTPUT_INTERVAL
 
@@ -101,6 +108,14 @@ class Scenario:
     controllers: tuple[str, ...] = ("passive", "skyhook", "lqr", "lqg", "hinf", "lq-preview", "mpc")
     sample_time: float | None = None
     source: Path | None = field(default=None, repr=False)
+    conditions: dict = field(default_factory=dict)  # realism settings by name (settings.py)
+
+    def conditions_for(self, base: Conditions) -> Conditions:
+        """``base`` (REALISTIC or IDEAL) with this scenario's ``[conditions]`` settings."""
+        try:
+            return apply_settings(base, self.conditions)
+        except ValueError as exc:
+            raise ScenarioError(f"{self.name}: [conditions]: {exc}") from None
 
     def plan(
         self,
@@ -176,6 +191,7 @@ class Scenario:
         description = tables.string(
             data.get("description", ""), "description", where, ScenarioError
         )
+        conditions = conditions_table(data.get("conditions", {}), where)
         try:
             check_run_plan(
                 names, run["duration"], sample_time, run["force_limit"], run["travel_limit"]
@@ -194,7 +210,25 @@ class Scenario:
             controllers=names,
             sample_time=sample_time,
             source=source,
+            conditions=conditions,
         )
+
+
+def conditions_table(table, where: str) -> dict:
+    """The ``[conditions]`` table as flat settings, each checked on the realistic loop."""
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{where}: [conditions] must be a table of settings, got {table!r}")
+    flat = {}
+    for key, value in table.items():
+        if key == "plant" and isinstance(value, dict):
+            flat.update({f"{PLANT}{k}": v for k, v in value.items()})
+        else:
+            flat[key] = value
+    try:
+        apply_settings(REALISTIC, flat)
+    except ValueError as exc:
+        raise ScenarioError(f"{where}: [conditions]: {exc}") from None
+    return flat
 
 
 def _plan_skip(duration: float, skip: float | None) -> float:

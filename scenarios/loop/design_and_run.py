@@ -50,7 +50,8 @@ class DesignCache:
         # the road enters a reusable build only through its statistics, unless it reads it
         road_key = id(road) if design.needs_road(conditions) else RoadDisturbance.for_road(road)
         options = tuple(sorted(design_options.items()))
-        key = (design.name, id(model), id(conditions), road_key, options)
+        # what the design is told, not the plant's variation: one build serves every plant
+        key = (design.name, id(model), conditions.told(), road_key, options)
         if key not in self._builds:
             if len(self._builds) >= self.max_size:
                 self._builds.clear()

@@ -8,11 +8,16 @@ from suspension import defaults
 from suspension.metrics import RideScorecard
 
 
-def infeasibility(card: RideScorecard, saturated_fraction: float) -> str | None:
+def infeasibility(
+    card: RideScorecard, saturated_fraction: float, estimation_error: dict | None = None
+) -> str | None:
     """Why a run's scores are no performance figure, or None when they are one.
 
-    A loop that diverged (a score not finite, or a travel beyond
-    :data:`~suspension.defaults.DIVERGED_TRAVEL_FACTOR` travel limits) or that
+    A loop that diverged (a score not finite, a travel beyond
+    :data:`~suspension.defaults.DIVERGED_TRAVEL_FACTOR` travel limits, or an
+    estimator whose velocity estimate is off by more than
+    :data:`~suspension.defaults.DIVERGED_ESTIMATION_ERROR` RMS: its forces act on
+    a truck that is not there) or that
     is held only by the saturation (at the force limit in more than
     :data:`~suspension.defaults.MAX_SATURATED_FRACTION` of its samples) is
     infeasible: its a_w says nothing of the design.
@@ -24,6 +29,16 @@ def infeasibility(card: RideScorecard, saturated_fraction: float) -> str | None:
         return (
             f"diverged: {1e3 * travel:.0f} mm of travel, beyond "
             f"{defaults.DIVERGED_TRAVEL_FACTOR:g} x the {1e3 * card.travel_limit:.0f} mm limit"
+        )
+    errors = estimation_error or {}
+    # a NaN error is the worst of all (max() would pass it over)
+    worst = next(((k, v) for k, v in errors.items() if not np.isfinite(v)), None) or max(
+        errors.items(), key=lambda kv: kv[1], default=None
+    )
+    if worst is not None and not worst[1] <= defaults.DIVERGED_ESTIMATION_ERROR:
+        return (
+            f"diverged: the estimate of {worst[0]} is off by {worst[1]:.3g} m/s RMS, beyond "
+            f"{defaults.DIVERGED_ESTIMATION_ERROR:g} m/s"
         )
     if saturated_fraction > defaults.MAX_SATURATED_FRACTION:
         return (

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import time
+import warnings
 import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from controllers.design_range import OutsideDesignRangeWarning
 from controllers.interface import Controller, ControllerEvent
 from controllers.road_knowledge import MeasuredRoad
 from scenarios.loop.feasibility import infeasibility
@@ -22,6 +24,7 @@ from suspension.simulation.buffered_function import BufferedFunction
 from suspension.simulation.engine import checked_forces
 from suspension.simulation.simulator import ENGINE_FORMULATIONS, output_grid, warn_if_the_road_ends
 from suspension.truck.signals import signal_function
+from suspension.truck.variation import NO_VARIATION
 from suspension.validation import check_number
 
 
@@ -132,7 +135,7 @@ class _Loop:
                 y = self.sensors(y)
         tic = time.perf_counter()
         if self.preview is not None:
-            self.controller.observe_road(self.preview.read(t))
+            self.controller.observe_road(self.preview.read(t, p, model=self.model))
         raw = self.controller.update(t, y)
         self.time += time.perf_counter() - tic
         self._record_estimate(t, p, v)
@@ -237,12 +240,19 @@ def run_closed_loop(
         Seed of the sensor and preview noise.
 
     ``model`` is the truck the controller was designed for; the plant is that
-    truck with the conditions' tyre law (:func:`plant_for`).
+    truck as the conditions make it (:func:`plant_for`): their tyre law, and
+    their ``plant`` variation (parameter errors, another payload), which the
+    design was not told.  A plant outside the range the design declares
+    (:class:`~controllers.design_range.DesignRange`) is warned about
+    (:class:`~controllers.design_range.OutsideDesignRangeWarning`) and named in
+    the result's ``conditions["outside_design_range"]``.
     """
     conditions = _checked_conditions(controller, conditions)
     sensors, preview = conditions.sensors, conditions.preview
     _check_controller(model, controller, force_limit)
-    model = plant_for(model, conditions.tyre_contact)
+    designed = model
+    model = plant_for(model, conditions)
+    outside = _warn_outside_design_range(controller, model)
     hold = samples_per_period(
         t_end, controller.sample_time, dt_out, who=f"controller {controller.name!r}"
     )
@@ -269,6 +279,7 @@ def run_closed_loop(
     res, saturated = _run_engine(sim.engine, grid, hold, controller, loop, force_limit, actuation)
     wall = time.perf_counter() - start
     card = scorecard(res, travel_limit, skip)
+    errors = loop.estimation_error_rms()
     return ClosedLoopResult(
         controller.name,
         res,
@@ -279,9 +290,9 @@ def run_closed_loop(
         list(controller.events),
         controller.timing(),
         skip,
-        run_conditions(model, controller, conditions),
-        loop.estimation_error_rms(),
-        infeasibility(card, saturated),
+        run_conditions(model, controller, conditions, designed, outside),
+        errors,
+        infeasibility(card, saturated, errors),
     )
 
 
@@ -321,8 +332,20 @@ def _preview_sensor(controller: Controller, road: Road, preview: PreviewSpec | N
     return PreviewSensor(road, preview, seed)
 
 
-def run_conditions(model: TruckModel, controller: Controller, conditions: Conditions) -> dict:
-    """What the controller knew and what stood between it and the truck, for reports."""
+def run_conditions(
+    model: TruckModel,
+    controller: Controller,
+    conditions: Conditions,
+    designed: TruckModel | None = None,
+    outside: list[str] | None = None,
+) -> dict:
+    """What the controller knew and what stood between it and the truck, for reports.
+
+    ``model`` is the plant, ``designed`` the truck the design was made for
+    (default the plant), ``outside`` how the plant lies outside the design's
+    declared range.
+    """
+    designed = model if designed is None else designed
     knowledge = controller.road_knowledge
     actuation = conditions.actuation
     if knowledge is None:
@@ -336,48 +359,88 @@ def run_conditions(model: TruckModel, controller: Controller, conditions: Condit
         "latency_s": None if actuation.measured_latency else actuation.latency,
         "actuator_bandwidth_hz": actuation.actuator.bandwidth_hz,
         "tyre_contact": model.tyre_contact,
+        "end_stops": model.end_stops is not None,
         "sensors": list(controller.measurements) if conditions.sensors is not None else None,
         "estimator": controller.estimator_name,
         "preview_m": preview_m,
+        "preview_mounting": None if conditions.preview is None else conditions.preview.mounting,
         # the MPC's: how its update ran and the deadline it was held to (None: not enforced)
         "backend": getattr(controller, "backend", None),
         "deadline_s": getattr(controller, "deadline", None),
         "deadline_clock": getattr(controller, "deadline_clock", None),
         # what the design was told, where that was not the truth (make_controller's
-        # design_conditions): its latency and actuator bandwidth; None: the truth
+        # design_conditions, the conditions' assumptions); None: the truth
         "designed_for": _told(controller, conditions),
+        # the truck the design was made for and how the plant differed from it
+        "design_payload_kg": controller.model.parameters.m7,
+        "plant_payload_kg": model.parameters.m7,
+        "plant_errors": dict(conditions.plant.errors) or None,
+        "parameters_differ": model.parameters != designed.parameters,
+        "outside_design_range": outside or None,
     }
 
 
 def _told(controller: Controller, conditions: Conditions) -> dict | None:
-    told = getattr(controller, "design_conditions", None)
-    if told is None or told == conditions:
+    told = controller.design_conditions
+    truth = conditions.replace(plant=NO_VARIATION)
+    if told is None or told == truth:
         return None
     return {
         "mode": told.mode,
         "latency_s": told.actuation.latency,
         "actuator_bandwidth_hz": told.actuation.actuator.bandwidth_hz,
+        "road_class": told.assumed.road_class,
+        "speed_m_s": told.assumed.speed,
     }
 
 
-#: The plant of each design model under another tyre law: {model: {tyre_contact: plant}}.
+def _warn_outside_design_range(controller: Controller, plant: TruckModel) -> list[str]:
+    """How ``plant`` lies outside ``controller``'s declared range; each line warned once."""
+    declared = controller.design_range
+    if declared is None:
+        return []
+    found = declared.violations(plant.parameters)
+    for line in found:
+        warnings.warn(
+            f"controller {controller.name!r}: {line}: its scores are outside what it was "
+            "designed for",
+            OutsideDesignRangeWarning,
+            stacklevel=3,
+        )
+    return found
+
+
+#: The plant of each design model under other conditions: {model: {(law, variation): plant}}.
 _PLANTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def plant_for(model: TruckModel, tyre_contact: str) -> TruckModel:
-    """``model`` with the tyre law ``tyre_contact`` (the same model if it has it already).
+def plant_for(model: TruckModel, conditions: Conditions | str) -> TruckModel:
+    """The plant a closed loop under ``conditions`` runs for the designed truck ``model``.
 
-    Built once per model and law, so the engines' compiled functions, kept
-    per plant, are built once too.
+    ``model`` with the conditions' tyre law, end stops and ``plant``
+    variation (the same model if that changes nothing); a tyre law by name
+    is that law with no variation and ``model``'s own stops.  Built once per model and
+    conditions, so the engines' compiled functions, kept per plant, are
+    built once too.
     """
-    if model.tyre_contact == tyre_contact:
+    if isinstance(conditions, str):
+        tyre_contact, variation, stops = conditions, NO_VARIATION, model.end_stops
+    else:
+        tyre_contact, variation = conditions.tyre_contact, conditions.plant
+        stops = conditions.end_stops
+    if model.tyre_contact == tyre_contact and variation.none and model.end_stops == stops:
         return model
     plants = _PLANTS.setdefault(model, {})
-    if tyre_contact not in plants:
-        plants[tyre_contact] = TruckModel(
-            model.parameters, model.actuators, model.f11_arm, tyre_contact
+    key = (tyre_contact, variation, stops)
+    if key not in plants:
+        plants[key] = TruckModel(
+            variation.apply(model.parameters),
+            model.actuators,
+            model.f11_arm,
+            tyre_contact,
+            end_stops=stops,
         )
-    return plants[tyre_contact]
+    return plants[key]
 
 
 def _checked_conditions(controller: Controller, conditions: Conditions | None) -> Conditions:
@@ -386,7 +449,8 @@ def _checked_conditions(controller: Controller, conditions: Conditions | None) -
     if conditions is None:
         return designed if designed is not None else REALISTIC
     check_conditions(conditions)
-    if designed is not None and designed != conditions:
+    # the plant's variation is no part of what a design is told: a design runs on any
+    if designed is not None and designed.told() != conditions.told():
         raise ValueError(
             f"controller {controller.name!r} was designed for {designed.mode} conditions "
             f"and cannot run under other ({conditions.mode}) ones: design it for these "

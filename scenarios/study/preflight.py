@@ -14,7 +14,8 @@ from controllers import DESIGNS, design_names
 from scenarios import toml_tables as tables
 from scenarios.experiments.run_plan import PlanError, check_run_plan
 from scenarios.experiments.scenario_file import Scenario, check_skip, road_from_table
-from scenarios.loop import MODES, conditions_for
+from scenarios.loop import MODES, REALISTIC, conditions_for
+from scenarios.loop.settings import apply_settings
 from scenarios.study.spec import ENGINES, RUN_KEYS, SAMPLING_METHODS, Axis, StudyError
 from scenarios.study.worker import truck_parameters
 from suspension.validation import check_positive, is_integer, is_number
@@ -61,10 +62,13 @@ def run_table(table, scenario: Scenario, names, where: str) -> dict:
     return run
 
 
-def axes_table(table, where: str) -> dict:
-    """The [axes] table: dotted parameter paths, written in quotes."""
-    if not isinstance(table, dict) or not table:
-        raise StudyError(f"{where}: an [axes] table with at least one axis is required")
+def axes_table(table, where: str, optional: bool = False) -> dict:
+    """The [axes] table: dotted parameter paths, written in quotes (``optional``: may be empty,
+    a study of [cases])."""
+    if not isinstance(table, dict) or not (table or optional):
+        raise StudyError(
+            f"{where}: an [axes] table with at least one axis (or a [cases] table) is required"
+        )
     for path, spec in table.items():
         if (
             "." not in path
@@ -162,6 +166,10 @@ def axis_values(axis: Axis, scenario: Scenario, where: str) -> None:
                 road_from_table({**road_table, tail: value}, where)
             elif head == "truck":
                 truck_parameters({axis.path: value})
+            elif head == "conditions":
+                apply_settings(scenario.conditions_for(REALISTIC), {tail: value})
+            elif head == "plant":
+                apply_settings(scenario.conditions_for(REALISTIC), {axis.path: value})
             elif head in DESIGNS:
                 DESIGNS[head].weights.replace(**{tail: value})
             else:  # run.force_limit, run.travel_limit

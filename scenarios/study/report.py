@@ -14,7 +14,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from scenarios.study.summary import METRICS, axis_columns, summarize
+from scenarios.study.spec import CASE_COLUMN
+from scenarios.study.summary import METRICS, axis_columns, case_summary, summarize
 from suspension.plot_style import finish, new_figure, style_axes
 from suspension.tables import Table
 
@@ -181,6 +182,108 @@ def axis_table(summary: pd.DataFrame, axis: str, metric: str = "a_w") -> Table:
     return table
 
 
+#: The case tables of a study with cases: column of case_summary, title, cell format.
+CASE_TABLES = (
+    ("a_w_change_pct", "Δa_w against passive (%, mean over the points)", "{:+.1f} %"),
+    ("travel_peak_mm", "peak suspension travel (mm, either axle, worst point)", "{:.0f}"),
+    ("tyre_change_pct", "tyre-load RMS against passive (%, worse axle)", "{:+.1f} %"),
+    ("saturated_pct", "samples at the force limit (%, worst point)", "{:.1f}"),
+)
+
+
+def case_tables(cases: pd.DataFrame) -> list[tuple[str, Table]]:
+    """(title, table) per :data:`CASE_TABLES` entry: cases as rows, controllers as columns.
+
+    A controller infeasible at any point of a case shows ``infeasible (k/n)``
+    in the Δa_w table, never a percentage; one whose plant was outside its
+    declared range is marked ``†``.
+    """
+    names = list(dict.fromkeys(cases["controller"]))
+    order = list(dict.fromkeys(cases[CASE_COLUMN]))
+    by = cases.set_index([CASE_COLUMN, "controller"])
+    out = []
+    for column, title, fmt in CASE_TABLES:
+        table = Table(["case", *names], align_first_left=True)
+        for case in order:
+            cells = [case]
+            for name in names:
+                if (case, name) not in by.index:
+                    cells.append("")
+                    continue
+                r = by.loc[(case, name)]
+                if column == "a_w_change_pct" and r["infeasible_runs"]:
+                    cell = f"infeasible ({int(r['infeasible_runs'])}/{int(r['runs'])})"
+                elif column == "a_w_change_pct" and name == "passive":
+                    cell = "—"
+                else:
+                    cell = fmt.format(r[column]) if np.isfinite(r[column]) else "—"
+                if column == "a_w_change_pct" and r["outside_range_runs"]:
+                    cell += " †"
+                cells.append(cell)
+            table.add(cells)
+        out.append((title, table))
+    return out
+
+
+#: Where the colour scales of the case maps end at least: the travel limit, 5 % saturation.
+_CASE_SCALE_FLOOR = {"travel_peak_mm": 100.0, "saturated_pct": 5.0, "a_w_change_pct": 10.0}
+
+
+def plot_cases(cases: pd.DataFrame, path=None):
+    """The case tables as heat maps: one panel per quantity, cases down, controllers across."""
+    names = list(dict.fromkeys(cases["controller"]))
+    order = list(dict.fromkeys(cases[CASE_COLUMN]))
+    by = cases.set_index([CASE_COLUMN, "controller"])
+    fig, axes = new_figure(
+        path,
+        nrows=1,
+        ncols=len(CASE_TABLES),
+        figsize=(1.0 + 1.0 * len(names) * len(CASE_TABLES), 1.2 + 0.42 * len(order)),
+        squeeze=False,
+    )
+    cmaps = {"a_w_change_pct": "RdYlGn_r", "tyre_change_pct": "RdYlGn_r"}
+    for ax, (column, title, fmt) in zip(axes.ravel(), CASE_TABLES):
+        grid = np.array(
+            [
+                [by.loc[(c, n), column] if (c, n) in by.index else np.nan for n in names]
+                for c in order
+            ],
+            dtype=float,
+        )
+        flagged = np.array(
+            [
+                [(c, n) in by.index and by.loc[(c, n), "infeasible_runs"] > 0 for n in names]
+                for c in order
+            ]
+        )
+        shown = np.where(flagged, np.nan, grid)
+        finite = shown[np.isfinite(shown)]
+        span = float(np.max(np.abs(finite))) if finite.size else 1.0
+        # the scale of a quantity with a limit reaches the limit at least: pale is far from it
+        span = max(span, _CASE_SCALE_FLOOR.get(column, 0.0), 1e-9)
+        low = -span if column in cmaps else 0.0
+        ax.imshow(shown, cmap=cmaps.get(column, "Blues"), vmin=low, vmax=span, aspect="auto")
+        ax.grid(False)
+        for i in range(len(order)):
+            for j in range(len(names)):
+                if flagged[i, j]:
+                    text = "infeasible"
+                elif np.isfinite(grid[i, j]):
+                    text = fmt.format(grid[i, j]).replace(" %", "")
+                else:
+                    text = ""
+                value = shown[i, j]
+                share = (value - low) / (span - low) if np.isfinite(value) else 0.0
+                # text on the dark ends of the scale in white
+                dark = share > 0.8 or (column in cmaps and share < 0.2)
+                color = "white" if dark else "black"
+                ax.text(j, i, text, ha="center", va="center", fontsize=7, color=color)
+        ax.set_xticks(range(len(names)), names, rotation=45, ha="right", fontsize=8)
+        ax.set_yticks(range(len(order)), order if ax is axes.ravel()[0] else [""] * len(order))
+        ax.set_title(title.replace(" (", "\n("), fontsize=9)
+    return finish(fig, path)
+
+
 def write_study_report(
     results: pd.DataFrame, out: Path, title: str = "", reference: str = "passive"
 ) -> dict[str, Path]:
@@ -190,6 +293,8 @@ def write_study_report(
     of every swept parameter; summary.md the overall table and, per swept
     parameter, a_w by value.
     """
+    if CASE_COLUMN in results:
+        return _write_case_report(results, out, title, reference)
     full = per_axis_summary(results, reference)
     files = {
         "results": out / "results.parquet",
@@ -222,4 +327,36 @@ def write_study_report(
                 files[key] = path
             elif path.exists():  # an earlier run's picture this one does not draw
                 path.unlink()
+    return files
+
+
+def _write_case_report(results: pd.DataFrame, out: Path, title: str, reference: str) -> dict:
+    """The report of a study with cases: cases.csv, summary.md with the case tables, cases.png."""
+    cases = case_summary(results, reference)
+    files = {
+        "results": out / "results.parquet",
+        "summary_csv": out / "summary.csv",
+        "summary_md": out / "summary.md",
+    }
+    cases.to_csv(files["summary_csv"], index=False)
+    failed = results[results["error"] != ""] if "error" in results else results.iloc[:0]
+    lines = [f"# {title}" if title else "# study"]
+    for heading, table in case_tables(cases):
+        lines += ["", f"{heading}:", "", table.markdown()]
+    lines += [
+        "",
+        "infeasible: the loop diverged or was held by the saturation at some point of the "
+        "case (no performance figure); †: the plant was outside the range the design "
+        "declares.",
+    ]
+    if len(failed):
+        lines += ["", f"{len(failed)} run(s) failed:", ""]
+        lines += [f"- {r.controller} at {r.key}: {r.error}" for r in failed.itertuples()]
+    files["summary_md"].write_text("\n".join(lines) + "\n")
+    stale = ("distributions", "pareto", "sensitivity")
+    for key in stale:  # the pictures of a study without cases
+        (out / f"{key}.png").unlink(missing_ok=True)
+    if len(results) > len(failed):
+        files["cases"] = out / "cases.png"
+        plot_cases(cases, files["cases"])
     return files

@@ -22,11 +22,28 @@ radius of gyration as the paper's; ``truck.payload``, the same in the
 payload range 2 500–11 515 kg, and ``truck.levelled``, true or false: see
 :mod:`suspension.truck.payload`), ``<controller>.<weight>`` (a
 :class:`~controllers.RideWeights` field of one design, e.g. ``lqr.comfort``)
-and ``run.<key>`` (``force_limit``, ``travel_limit``).  An axis is a list of
+``run.<key>`` (``force_limit``, ``travel_limit``), ``conditions.<setting>``
+(a realism setting of :mod:`scenarios.loop.settings`: ``latency``,
+``actuator_bandwidth``, ``accelerometer_bias``, ``preview_range``,
+``design_latency`` …) and ``plant.<parameter>`` / ``plant.payload`` (how
+the plant differs from the truck its designs are told of: a relative
+parameter error, a payload they do not know).  An axis is a list of
 values, ``{from, to}`` (integers, inclusive), ``{low, high, n}`` (n evenly or,
 with ``log = true``, logarithmically spaced values) or ``{low, high}`` for
 random and Latin-hypercube sampling.  Every controller runs at every point,
 on the same road realisation: comparisons between controllers are paired.
+
+A ``[cases]`` table instead of (or besides) a product of axes runs named
+cases, each a table of parameter paths and values — a one-at-a-time
+robustness study::
+
+    [cases]
+    nominal = {}
+    "dampers +20 %" = { "plant.d13" = 0.2, "plant.d23" = 0.2 }
+    "latency +10 ms" = { "conditions.latency" = 0.02, "conditions.design_latency" = 0.01 }
+
+Every case runs at every point of the grid of ``[axes]`` (e.g. the road
+seeds); the results carry the case's name in the ``case`` column.
 """
 
 from __future__ import annotations
@@ -52,7 +69,9 @@ ENGINES = ("fixed-step", "adaptive")
 MAX_RUNS = 100_000
 #: The payload axes besides the TruckParameters fields.
 PAYLOAD_AXES = ("load_mass", "payload", "levelled")
-_TOP_KEYS = ("description", "scenario", "controllers", "run", "axes", "sampling")
+_TOP_KEYS = ("description", "scenario", "controllers", "run", "axes", "sampling", "cases")
+#: The results' column of a case's name (studies with a [cases] table).
+CASE_COLUMN = "case"
 
 
 class StudyError(ValueError):
@@ -89,9 +108,27 @@ class StudySpec:
     samples: int = 0
     seed: int = 0
     description: str = ""
+    cases: tuple[tuple[str, dict], ...] = ()
 
     def points(self) -> list[dict]:
-        """Every point of the study: {axis path: value}, in a fixed order."""
+        """Every point of the study: {axis path: value}, in a fixed order.
+
+        With cases, every case at every point of the axes: the case's name
+        under :data:`CASE_COLUMN` and every path any case sets (None where this
+        case leaves it at the scenario's value).
+        """
+        if not self.cases:
+            return self._axis_points()
+        paths = list(dict.fromkeys(p for _, values in self.cases for p in values))
+        return [
+            {CASE_COLUMN: name, **dict.fromkeys(paths), **values, **point}
+            for name, values in self.cases
+            for point in self._axis_points()
+        ]
+
+    def _axis_points(self) -> list[dict]:
+        if not self.axes:
+            return [{}]
         if self.method == "grid":
             combos = itertools.product(*(a.values for a in self.axes))
             return [dict(zip((a.path for a in self.axes), c)) for c in combos]

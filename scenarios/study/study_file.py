@@ -20,6 +20,7 @@ from scenarios.experiments.scenario_file import (
     ScenarioError,
     load_scenario,
 )
+from scenarios.loop.settings import PLANT, SETTINGS, setting
 from scenarios.study import preflight as checks
 from scenarios.study.preflight import axis_range
 from scenarios.study.spec import (
@@ -66,11 +67,15 @@ def study_from_dict(data: dict, name: str = "study", where: str = "study") -> St
     description = tables.string(data.get("description", ""), "description", where, StudyError)
     names = checks.controller_names(data.get("controllers", list(scenario.controllers)), where)
     run = checks.run_table(data.get("run", {}), scenario, names, where)
-    axes_table = checks.axes_table(data.get("axes", {}), where)
     kind = _road_type(scenario.road)
+    cases = _cases(data.get("cases"), scenario, kind, names, where)
+    axes_table = checks.axes_table(data.get("axes", {}), where, optional=bool(cases))
     axes = tuple(_axis(path, spec, kind, names, where) for path, spec in axes_table.items())
     method, samples, seed = checks.sampling(data.get("sampling", {}), axes, where)
+    if cases and method != "grid":
+        raise StudyError(f"{where}: [cases] run on a grid of the axes; sampling.method = 'grid'")
     n_points = math.prod(len(a.values) for a in axes) if method == "grid" else samples
+    n_points *= max(len(cases), 1)
     if n_points * len(names) > MAX_RUNS:
         raise StudyError(
             f"{where}: {n_points * len(names)} runs is more than the {MAX_RUNS} a study may hold"
@@ -87,13 +92,42 @@ def study_from_dict(data: dict, name: str = "study", where: str = "study") -> St
         samples=samples,
         seed=seed,
         description=description,
+        cases=cases,
     )
+
+
+def _cases(table, scenario, road_type: str, names, where: str) -> tuple[tuple[str, dict], ...]:
+    """The [cases] table: named cases, each {parameter path: value}, every value checked."""
+    if table is None:
+        return ()
+    if not isinstance(table, dict) or not table:
+        raise StudyError(f"{where}: [cases] must be a table of named cases, got {table!r}")
+    out = []
+    for name, values in table.items():
+        if not isinstance(values, dict):
+            raise StudyError(
+                f"{where}: case {name!r} must be a table of parameter paths and values "
+                f'(e.g. {{ "plant.d13" = 0.2 }}; {{}} for the scenario as it is), got {values!r}'
+            )
+        for path, value in values.items():
+            axis = _axis(path, [value], road_type, names, f"{where}: case {name!r}")
+            checks.axis_values(axis, scenario, f"{where}: case {name!r}")
+        out.append((str(name), dict(values)))
+    return tuple(out)
 
 
 def _road_type(road) -> str:
     from scenarios.experiments.scenario_file import ROAD_CLASSES
 
     return next(k for k, cls in ROAD_CLASSES.items() if type(road) is cls)
+
+
+def _is_setting(name: str) -> bool:
+    try:
+        setting(name)
+    except ValueError:
+        return False
+    return True
 
 
 def _axis(path: str, spec, road_type: str, names, where: str) -> Axis:
@@ -108,14 +142,18 @@ def _axis(path: str, spec, road_type: str, names, where: str) -> Axis:
             and tail in weight_fields(DESIGNS[head].weights)
         )
         or (head == "run" and tail in ("force_limit", "travel_limit"))
+        or (head == "conditions" and tail in SETTINGS and not tail.startswith(PLANT))
+        or (head == "plant" and _is_setting(path))
     )
     if not valid:
         raise StudyError(
             f"{where}: axis {path!r} is not a parameter: use road.<key> (for a "
             f"{road_type!r} road: {sorted(ROAD_KEYS[road_type])}), truck.<parameter>"
             f", truck.payload, truck.levelled or truck.load_mass, <controller>.<weight>"
-            f" for a controller of the study ({list(WEIGHT_FIELDS)}), or "
-            "run.force_limit/run.travel_limit"
+            f" for a controller of the study ({list(WEIGHT_FIELDS)}), "
+            "run.force_limit/run.travel_limit, conditions.<setting> (one of "
+            f"{[n for n in SETTINGS if not n.startswith(PLANT)]}), plant.payload or "
+            "plant.<parameter> (a relative error of a truck parameter)"
         )
     if isinstance(spec, list):
         if not spec:

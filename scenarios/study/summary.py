@@ -13,6 +13,7 @@ import pandas as pd
 from scipy import stats
 
 from controllers import DESIGNS
+from scenarios.study.spec import CASE_COLUMN
 
 #: Scores summarised, with their table headers.
 METRICS = {
@@ -62,8 +63,8 @@ def own_axes(axes: list[str], controller: str) -> list[str]:
 
 
 def axis_columns(results: pd.DataFrame) -> list[str]:
-    """The point's parameter columns of a results table."""
-    return [c for c in results.columns if "." in c]
+    """The point's parameter columns of a results table (a case's name among them)."""
+    return [c for c in results.columns if "." in c or c == CASE_COLUMN]
 
 
 def summarize(
@@ -130,3 +131,68 @@ def headline(summary: pd.DataFrame, metric: str = "a_w") -> dict[str, dict[str, 
         r.controller: {"mean": r.mean, "ci_low": r.ci_low, "ci_high": r.ci_high, "n": int(r.n)}
         for r in part.itertuples()
     }
+
+
+#: The columns of :func:`case_summary`.
+CASE_SUMMARY_COLUMNS = (
+    CASE_COLUMN,
+    "controller",
+    "runs",
+    "a_w",
+    "a_w_change_pct",
+    "travel_peak_mm",
+    "tyre_change_pct",
+    "saturated_pct",
+    "infeasible_runs",
+    "outside_range_runs",
+)
+
+
+def case_summary(results: pd.DataFrame, reference: str = "passive") -> pd.DataFrame:
+    """One row per case and controller of a study with cases (:data:`CASE_COLUMN`).
+
+    ``a_w_change_pct`` is the mean over the case's points of a_w against the
+    reference's at the same point (per cent; NaN where a run is infeasible:
+    such a run has no performance figure); ``travel_peak_mm`` the largest
+    peak travel of either axle; ``tyre_change_pct`` the worse axle's mean
+    tyre-load RMS against the reference's; ``saturated_pct`` the largest
+    share of samples at the force limit; ``infeasible_runs`` and
+    ``outside_range_runs`` how many runs diverged or were held by the
+    saturation, and how many ran a plant outside the design's declared range.
+    """
+    ok = results[results["error"] == ""] if "error" in results else results
+    if ok.empty or CASE_COLUMN not in ok:
+        return pd.DataFrame(columns=CASE_SUMMARY_COLUMNS)
+    seeds = [a for a in axis_columns(ok) if a != CASE_COLUMN and ok[a].nunique(dropna=False) > 1]
+    on = [CASE_COLUMN, *seeds]
+    ref = ok[ok["controller"] == reference].set_index(on)
+    rows = []
+    for (case, name), runs in ok.groupby([CASE_COLUMN, "controller"], sort=False):
+        mine = runs.set_index(on)
+        base = ref.reindex(mine.index)
+        flags = mine["infeasible"] if "infeasible" in mine else pd.Series("", index=mine.index)
+        feasible = flags.fillna("") == ""
+        a_w = mine["a_w"].where(feasible)
+        tyre = [
+            100 * (mine[f"tyre_load_rms_{s}"].mean() / base[f"tyre_load_rms_{s}"].mean() - 1)
+            for s in ("rear", "front")
+        ]
+        travel = np.fmax(mine["travel_peak_rear"], mine["travel_peak_front"])
+        outside = mine.get("outside_design_range", pd.Series("", index=mine.index)).fillna("")
+        rows.append(
+            {
+                CASE_COLUMN: case,
+                "controller": name,
+                "runs": len(mine),
+                "a_w": float(a_w.mean()),
+                "a_w_change_pct": float((100 * (a_w / base["a_w"] - 1)).mean())
+                if feasible.all()
+                else np.nan,
+                "travel_peak_mm": 1e3 * float(travel.max()),
+                "tyre_change_pct": float(max(tyre)),
+                "saturated_pct": 100 * float(mine["saturated_fraction"].max()),
+                "infeasible_runs": int((~feasible).sum()),
+                "outside_range_runs": int((outside != "").sum()),
+            }
+        )
+    return pd.DataFrame(rows, columns=CASE_SUMMARY_COLUMNS)

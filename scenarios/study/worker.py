@@ -12,10 +12,13 @@ import math
 import threading
 import time
 import traceback
+import warnings
 
 from controllers import get_design
+from controllers.design_range import OutsideDesignRangeWarning
 from scenarios.experiments.scenario_file import Scenario, road_from_table
 from scenarios.loop import DesignCache, conditions_for, design_and_run
+from scenarios.loop.settings import apply_settings
 from suspension import TruckModel, TruckParameters, defaults
 from suspension.metrics import RideScorecard
 from suspension.truck.payload import load_inertia, with_payload
@@ -78,7 +81,9 @@ def _designs() -> DesignCache:
 
 def build(task: dict):
     """(scenario, road, model, the run's design and run settings) of a task."""
-    point, name = task["point"], task["controller"]
+    # a path a case leaves alone is None: the scenario's value
+    point = {k: v for k, v in task["point"].items() if v is not None}
+    name = task["controller"]
     base = task["scenario"]
     scenario = Scenario.from_dict(base["data"], name=base["name"])
     road_axes = {k.split(".", 1)[1]: v for k, v in point.items() if k.startswith("road.")}
@@ -104,16 +109,41 @@ def build(task: dict):
     return scenario, road, model, duration, settings
 
 
+def conditions_of(task: dict, scenario: Scenario):
+    """The task's conditions: its mode, the scenario's [conditions], then the point's
+    ``conditions.<setting>`` and ``plant.<…>`` axes (:mod:`scenarios.loop.settings`)."""
+    base = scenario.conditions_for(conditions_for(task["run"].get("mode", "realistic")))
+    chosen = {}
+    for path, value in task["point"].items():
+        if value is None:  # a path this case leaves alone
+            continue
+        head, _, tail = path.partition(".")
+        if head == "conditions":
+            chosen[tail] = value
+        elif head == "plant":
+            chosen[path] = value
+    return apply_settings(base, chosen)
+
+
 def run_task(task: dict) -> dict:
     """The result row of one task: the point, the controller, every score, or the error."""
     tic = time.perf_counter()
     row = {"key": task["key"], **task["point"], "controller": task["controller"]}
     try:
-        _, road, model, duration, settings = build(task)
-        conditions = conditions_for(task["run"].get("mode", "realistic"))
-        result = design_and_run(
-            task["controller"], model, road, duration, conditions, designs=_designs(), **settings
-        )
+        scenario, road, model, duration, settings = build(task)
+        conditions = conditions_of(task, scenario)
+        with warnings.catch_warnings():
+            # recorded in the row instead (outside_design_range), not printed per run
+            warnings.simplefilter("ignore", OutsideDesignRangeWarning)
+            result = design_and_run(
+                task["controller"],
+                model,
+                road,
+                duration,
+                conditions,
+                designs=_designs(),
+                **settings,
+            )
         row.update(result.scorecard.as_dict())
         row["mode"] = result.conditions.get("mode", "")
         misses = result.solve_times.get("deadline_misses")
@@ -126,6 +156,7 @@ def run_task(task: dict) -> dict:
             deadline_misses=math.nan if misses is None else float(misses),
             wall_clock_misses=math.nan if measured is None else float(measured),
             infeasible=result.infeasible or "",
+            outside_design_range="; ".join(result.conditions.get("outside_design_range") or ()),
             solve_p99_s=result.solve_times.get("p99", math.nan),
             error="",
         )
@@ -137,6 +168,7 @@ def run_task(task: dict) -> dict:
             deadline_misses=math.nan,
             wall_clock_misses=math.nan,
             infeasible="",
+            outside_design_range="",
             solve_p99_s=math.nan,
             mode="",
             error=f"{type(exc).__name__}: {exc}"[:2000],

@@ -109,7 +109,8 @@ class _Runner:
         scenario: Scenario = load_scenario(spec.scenario)
         self.model = TruckModel(actuators=scenario.actuators)
         self.table = scenario_tables(scenario)["road"]
-        self.conditions = conditions_for(spec.mode)
+        # the mode, then the scenario's own [conditions] (a tune for a loop of its own)
+        self.conditions = scenario.conditions_for(conditions_for(spec.mode))
         self.designs = DesignCache()
         self.scenario = scenario
 

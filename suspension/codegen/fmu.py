@@ -39,6 +39,7 @@ from suspension.codegen.model_description import (
     model_description_xml,
 )
 from suspension.output_files import check_output_file
+from suspension.truck.end_stops import EndStops
 from suspension.truck.equations import TruckEquations
 from suspension.truck.model import TruckModel
 from suspension.truck.parameters import PARAMETER_NAMES, SymbolicParameters, TruckParameters
@@ -155,10 +156,14 @@ def _config_header(guid: str, parameters: TruckParameters, n: dict[str, int]) ->
 
 
 def fmu_functions(
-    actuators: Sequence[str], tyre_contact: str, f11_arm: str
+    actuators: Sequence[str], tyre_contact: str, f11_arm: str, end_stops: EndStops | None = None
 ) -> tuple[TruckEquations, tuple[int, ...], ca.Function, ca.Sparsity]:
-    """The parametric truck, its kept coordinates, ``truck_fmu_eval`` and the dependency pattern."""
-    eq = TruckEquations(SymbolicParameters(), actuators, f11_arm, tyre_contact)
+    """The parametric truck, its kept coordinates, ``truck_fmu_eval`` and the dependency pattern.
+
+    ``end_stops`` (if any) are folded in as numbers: they are structure, not
+    FMU parameters.
+    """
+    eq = TruckEquations(SymbolicParameters(), actuators, f11_arm, tyre_contact, end_stops)
     ss = eq.state_space()
     (x, u, a), xdot, y = state_space_expressions(eq, ss)
     fn = ca.Function(
@@ -193,9 +198,11 @@ def build_fmu(
     path : str or Path
         The ``.fmu`` file.
     model : TruckModel, optional
-        The truck whose structure (actuators, tyre contact, F37 arm) the FMU
-        has and whose parameters are the start values of the FMU's
-        parameters; the paper's truck by default.
+        The truck whose structure (actuators, tyre contact, F37 arm, end
+        stops) the FMU has and whose parameters are the start values of the
+        FMU's parameters; the paper's truck by default.  End stops are folded
+        into the code as numbers (not FMU parameters); the stop forces are no
+        FMU output.
     overwrite : bool
         Replace an existing file (else a ValueError).
 
@@ -216,7 +223,9 @@ def build_fmu(
     path = check_fmu_path(path, overwrite)
     find_compiler()
     parameters, tyre_contact, f11_arm = model.parameters, model.tyre_contact, model.f11_arm
-    eq, indices, fn, dependency = fmu_functions(model.actuators, tyre_contact, f11_arm)
+    eq, indices, fn, dependency = fmu_functions(
+        model.actuators, tyre_contact, f11_arm, model.end_stops
+    )
     states = state_layout(indices)
     inputs = input_layout(eq.actuators)
     variables = fmu_variables(states, inputs, list(OUTPUTS), parameters)
@@ -264,7 +273,10 @@ def _write_sources(
     write_casadi_sources([fn], sources, "truck_fmu_model", preamble)
     # the GUID: a hash of the model's code and interface, the same for the same truck
     digest = hashlib.sha256((sources / "truck_fmu_model.c").read_bytes())
-    digest.update(repr((variables, eq.actuators, eq.tyre_contact, eq.f11_arm)).encode())
+    structure = (variables, eq.actuators, eq.tyre_contact, eq.f11_arm)
+    if eq.end_stops is not None:  # the paper's truck keeps the GUID it always had
+        structure = (*structure, eq.end_stops)
+    digest.update(repr(structure).encode())
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, digest.hexdigest())) + "}"
     n_x = sum(v.derivative_of is not None for v in variables)
     n_y = sum(v.causality == "output" for v in variables)
@@ -280,6 +292,8 @@ def _write_sources(
         f"state-space form; actuators at {', '.join(eq.actuators) or 'none'}, "
         f"tyre contact {eq.tyre_contact}, F37 arm {eq.f11_arm}"
     )
+    if eq.end_stops is not None:
+        description += f"; {eq.end_stops.describe()}"
     tool = f"truck-suspension (CasADi {ca.__version__})"
     xml = model_description_xml(variables, guid, dependency, description, tool)
     (sources.parent / "modelDescription.xml").write_text(xml)

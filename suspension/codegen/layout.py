@@ -97,6 +97,7 @@ def header_text(
         f" * with CasADi {ca.__version__} from the toolkit's one symbolic model. SI units.",
         f" * Actuators in parallel with elements {', '.join(model.actuators) or '(none)'};",
         f" * tyre contact {model.tyre_contact!r}; moment arm of F37 on p11 {model.f11_arm!r}.",
+        *_end_stop_rows(model),
         " *",
         " * Calling convention (CasADi): every function f below is",
         " *   int f(const casadi_real **arg, casadi_real **res, casadi_int *iw,",
@@ -133,6 +134,14 @@ def header_text(
         "",
     ]
     return "\n".join(lines)
+
+
+def _end_stop_rows(model: TruckModel) -> list[str]:
+    """The end stops folded into the code, if the truck has them (none: no line)."""
+    if model.end_stops is None:
+        return []
+    text = model.end_stops.describe() + " (beside elements 13 and 23, in the forces of f)."
+    return [f" * {line}" for line in textwrap.wrap(text, 80)]
 
 
 def _parameter_rows(P: TruckParameters) -> list[str]:

@@ -7,13 +7,15 @@ is asked for by name.
 
 from suspension.hardware.actuator import IDEAL_ACTUATION, Actuation, Actuator
 from suspension.hardware.conditions import IDEAL, MODES, REALISTIC, Conditions, conditions_for
-from suspension.hardware.preview_sensor import PreviewSpec
+from suspension.hardware.preview_sensor import BODY_MOUNTED_PREVIEW, MOUNTINGS, PreviewSpec
 from suspension.hardware.sensors import Sensor, SensorSet
 
 __all__ = [
+    "BODY_MOUNTED_PREVIEW",
     "IDEAL",
     "IDEAL_ACTUATION",
     "MODES",
+    "MOUNTINGS",
     "REALISTIC",
     "Actuation",
     "Actuator",

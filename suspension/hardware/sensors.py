@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from suspension.truck.model import COORDINATES, ELEMENTS, ROAD_INPUTS
+from suspension.truck.model import COORDINATES, ELEMENTS, ROAD_INPUTS, STOP_ELEMENTS
 from suspension.validation import check_number, check_positive, check_sample_time, check_seed
 
 #: Every name a sensor may measure: the signal catalogue's names
@@ -40,6 +40,7 @@ KNOWN_SIGNALS: frozenset[str] = frozenset(
         *(f"{kind}{c[0][1:]}" for c in COORDINATES for kind in "pva"),
         *(f"{kind}{e}{tail}" for e in ELEMENTS for kind, tail in (("x", ""), ("x", "_dot"))),
         *(f"F{e}" for e in ELEMENTS),
+        *(f"stop{e}" for e in STOP_ELEMENTS),
         *(f"actuator{e}" for e in ELEMENTS),
     )
 )

@@ -11,7 +11,13 @@ from typing import Any
 import numpy as np
 
 from suspension.output_files import check_output_file, check_plot_file
-from suspension.truck.model import COORDINATE_NAMES, ELEMENTS, ROAD_INPUTS, TruckModel
+from suspension.truck.model import (
+    COORDINATE_NAMES,
+    ELEMENTS,
+    ROAD_INPUTS,
+    STOP_ELEMENTS,
+    TruckModel,
+)
 from suspension.truck.signals import signal_function
 
 
@@ -73,7 +79,8 @@ class SimulationResult:
         Road inputs (u_rear, u_front, u_rear_dot, u_front_dot).
     element_forces : (N, 10) array
         Passive force of every element, in the order of
-        :data:`~suspension.truck.model.ELEMENTS` (N).
+        :data:`~suspension.truck.model.ELEMENTS` (N); end stops, if the model
+        has them, are not in it (the signals ``stop13`` and ``stop23``).
     actuator_forces : (N, n_a) array
         Actuator force in parallel with each of ``model.actuators`` (N).
     g, Gv : (N,) arrays
@@ -186,6 +193,9 @@ class SimulationResult:
         cols["lambda"] = self.lam
         for i, e in enumerate(ELEMENTS):
             cols[f"F{e}"] = self.element_forces[:, i]
+        if self.model.end_stops is not None:  # the paper's truck keeps its columns
+            for e in STOP_ELEMENTS:
+                cols[f"stop{e}"] = self[f"stop{e}"]
         for i, e in enumerate(self.model.actuators):
             cols[f"actuator{e}"] = self.actuator_forces[:, i]
         for i, name in enumerate(ROAD_INPUTS):

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 import casadi as ca
 import numpy as np
 
+from suspension.truck.end_stops import STOP_ELEMENTS, EndStops, check_end_stops
 from suspension.truck.parameters import SymbolicParameters, TruckParameters
 from suspension.truck.state_space import StateSpaceFunctions, eliminate_constraint
 
@@ -62,6 +63,17 @@ def check_options(actuators: Sequence[str], f11_arm: str, tyre_contact: str) -> 
     return actuators
 
 
+def check_stops_before_bottoming(end_stops: EndStops, parameters: TruckParameters) -> None:
+    """A ValueError if a stop would engage only after its pneumatic spring bottoms out."""
+    for e in STOP_ELEMENTS:
+        bottom = getattr(parameters, "l" + e) + 1.0 / parameters.s
+        if end_stops.clearance >= bottom:
+            raise ValueError(
+                f"end_stops: clearance must be below the bottoming of pneumatic spring {e} "
+                f"at l{e} + 1/s = {1e3 * bottom:.1f} mm, got {1e3 * end_stops.clearance:g} mm"
+            )
+
+
 class TruckEquations:
     """The symbolic truck: coordinates p, velocities v, road u, actuator forces a.
 
@@ -70,13 +82,17 @@ class TruckEquations:
     parameters : TruckParameters or SymbolicParameters
         Numbers (the expressions hold them as constants) or symbols (every
         function built by :meth:`function` takes their vector P last).
-    actuators, f11_arm, tyre_contact
+    actuators, f11_arm, tyre_contact, end_stops
         As for :class:`~suspension.truck.model.TruckModel`.
 
     Attributes
     ----------
     x, F : dict
-        Relative displacements and element forces (without actuators) by element.
+        Relative displacements and element forces (without actuators or end
+        stops) by element.
+    stop : dict
+        End-stop force beside elements 13 and 23 (zero without end stops),
+        in the sign of F_ij; it acts on the bodies of its element.
     f, g, G, gamma : casadi.SX
         Applied forces, constraint, its gradient and (∂(G v)/∂p) v.
     w, lam_kkt : casadi.SX
@@ -96,11 +112,15 @@ class TruckEquations:
         actuators: Sequence[str] = DEFAULT_ACTUATORS,
         f11_arm: str = "published",
         tyre_contact: str = "linear",
+        end_stops: EndStops | None = None,
     ) -> None:
         self.P = parameters
         self.symbolic = isinstance(parameters, SymbolicParameters)
         self.actuators = check_options(actuators, f11_arm, tyre_contact)
         self.f11_arm, self.tyre_contact = f11_arm, tyre_contact
+        self.end_stops = check_end_stops(end_stops)
+        if self.end_stops is not None and not self.symbolic:
+            check_stops_before_bottoming(self.end_stops, parameters)
         self.n_a = len(self.actuators)
         p = self.p = ca.SX.sym("p", self.n_p)
         v = self.v = ca.SX.sym("v", self.n_p)
@@ -109,7 +129,11 @@ class TruckEquations:
         self.Feq, self.rest, self.lam_rest = self._solve_equilibrium()
         self.x = self.relative_displacements(p, u)
         self.F = self._element_forces(self.x, p, v, u)
+        self.stop = self._stop_forces(self.x, p, v, u)
         F_total = dict(self.F)
+        if self.end_stops is not None:  # in parallel with the springs: on the same bodies
+            for e in STOP_ELEMENTS:
+                F_total[e] = F_total[e] + self.stop[e]
         for i, e in enumerate(self.actuators):
             F_total[e] = F_total[e] + a[i]
         self.f = self.applied(F_total, p)
@@ -240,6 +264,15 @@ class TruckEquations:
             for e in TYRE_ELEMENTS:
                 F[e] = -contact_load(-F[e])  # F_i0 is tensile-positive: the load is −F_i0
         return F
+
+    def _stop_forces(self, x: dict[str, ca.SX], p: ca.SX, v: ca.SX, u: ca.SX) -> dict[str, ca.SX]:
+        """End-stop forces beside 13 and 23 (:meth:`EndStops.force`); zeros without stops."""
+        if self.end_stops is None:
+            return {e: ca.SX(0.0) for e in STOP_ELEMENTS}
+        return {
+            e: self.end_stops.force(x[e], ca.jtimes(x[e], p, v) + ca.jtimes(x[e], u[:2], u[2:]), e)
+            for e in STOP_ELEMENTS
+        }
 
     # ------------------------------------------------------------------ #
     # functions

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import casadi as ca
 import numpy as np
 
+from suspension.truck.end_stops import STOP_ELEMENTS, EndStops
 from suspension.truck.equations import (
     CONTACT_BLEND,
     DEFAULT_ACTUATORS,
@@ -48,8 +49,10 @@ __all__ = [
     "LINEAR_ELEMENTS",
     "PNEUMATIC_ELEMENTS",
     "ROAD_INPUTS",
+    "STOP_ELEMENTS",
     "TYRE_CONTACTS",
     "TYRE_ELEMENTS",
+    "EndStops",
     "Equilibrium",
     "TruckModel",
     "contact_load",
@@ -121,6 +124,14 @@ class TruckModel:
         ``contact_load(L)``, exactly L above ε = :data:`CONTACT_BLEND`, exactly
         zero below −ε and a C¹ quadratic blend between (at most ε/4 = 25 N
         from max(L, 0)).  The equilibrium is unchanged (static loads ≫ ε).
+    end_stops : EndStops or None
+        None (default): the paper's truck, without stops.  An
+        :class:`~suspension.truck.end_stops.EndStops`: bump and rebound stops
+        in parallel with the pneumatic springs 13 and 23, acting on the same
+        bodies (axle and chassis) in the sign of F_ij.  They are not engaged at
+        rest and join zero with zero slope, so the equilibrium and the
+        linearisation are the paper's; their forces are the signals
+        ``stop13`` and ``stop23``, not part of ``F13`` and ``F23``.
 
     Attributes
     ----------
@@ -139,16 +150,19 @@ class TruckModel:
         actuators: Sequence[str] = DEFAULT_ACTUATORS,
         f11_arm: str = "published",
         tyre_contact: str = "linear",
+        end_stops: EndStops | None = None,
     ) -> None:
         self.parameters = parameters if parameters is not None else TruckParameters()
         if not isinstance(self.parameters, TruckParameters):
             raise TypeError(
                 f"parameters must be a TruckParameters, got {type(self.parameters).__name__}"
             )
-        eq = TruckEquations(self.parameters, actuators, f11_arm, tyre_contact)
+        eq = TruckEquations(self.parameters, actuators, f11_arm, tyre_contact, end_stops)
         self.actuators = eq.actuators
         self.f11_arm = f11_arm
         self.tyre_contact = tyre_contact
+        #: The end stops (None: the paper's truck, without).
+        self.end_stops: EndStops | None = eq.end_stops
         self.n_a = eq.n_a
         self.M = np.diag(self.parameters.masses)
         self._equations = eq
@@ -229,9 +243,10 @@ class TruckModel:
         return np.array(pf).ravel(), np.array(vf).ravel()
 
     def __repr__(self) -> str:
+        stops = "" if self.end_stops is None else f"end_stops={self.end_stops!r}, "
         return (
             f"TruckModel(actuators={self.actuators}, f11_arm={self.f11_arm!r}, "
-            f"tyre_contact={self.tyre_contact!r}, "
+            f"tyre_contact={self.tyre_contact!r}, {stops}"
             f"lambda_rest={self.equilibrium.lam:.4f} N)"
         )
 
@@ -242,6 +257,7 @@ def model_functions(eq: TruckEquations) -> dict[str, ca.Function]:
     lam = ca.SX.sym("lam")
     args, names = [p, v, u, a], ["p", "v", "u", "a"]
     F_vec = ca.vertcat(*(eq.F[e] for e in ELEMENTS))
+    stops = ca.vertcat(*(eq.stop[e] for e in STOP_ELEMENTS))
     Gv = ca.mtimes(eq.G, v)
     w_given = eq.Minv * (eq.f - eq.G.T * lam)
     fn = eq.function
@@ -249,6 +265,7 @@ def model_functions(eq: TruckEquations) -> dict[str, ca.Function]:
     return {
         "relative_displacement": fn("relative_displacement", [p, u], [x], ["p", "u"], ["x"]),
         "element_forces": fn("element_forces", args, [F_vec], names, ["F"]),
+        "stop_forces": fn("stop_forces", [p, v, u], [stops], ["p", "v", "u"], ["stop"]),
         "applied_forces": fn("applied_forces", args, [eq.f], names, ["f"]),
         "constraint": fn("constraint", [p], [eq.g], ["p"], ["g"]),
         "constraint_jacobian": fn("constraint_jacobian", [p], [eq.G], ["p"], ["G"]),

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from suspension.truck.model import COORDINATES, ELEMENTS, ROAD_INPUTS, TruckModel
+from suspension.truck.model import COORDINATES, ELEMENTS, ROAD_INPUTS, STOP_ELEMENTS, TruckModel
 
 ROAD_MEANING = {
     "u_rear": ("m", "road height under the rear wheel"),
@@ -83,10 +83,11 @@ def _motion_signals(model: TruckModel, w: ca.SX) -> list[tuple]:
 
 
 def _element_signals(model: TruckModel) -> list[tuple]:
-    """Element deflections, their rates and forces, tyre loads, road inputs, actuators."""
+    """Element deflections, their rates and forces, end stops, tyre loads, road, actuators."""
     p, v, u, a = model.symbols
     x = model.relative_displacement(p, u)
     F = model.element_forces(p, v, u, a)
+    stops = model.stop_forces(p, v, u)
     rest = model.equilibrium.rest_forces
     out = []
     for i, e in enumerate(ELEMENTS):
@@ -113,6 +114,15 @@ def _element_signals(model: TruckModel) -> list[tuple]:
         ),
         ("tyre_load_rear", "N", "rear tyre load on the road (−F10)", -F[0]),
         ("tyre_load_front", "N", "front tyre load on the road (−F20)", -F[1]),
+    ]
+    out += [
+        (
+            f"stop{e}",
+            "N",
+            f"end-stop force beside element {e}, in the sign of F{e} (0 without end stops)",
+            stops[i],
+        )
+        for i, e in enumerate(STOP_ELEMENTS)
     ]
     out += [(name, *ROAD_MEANING[name], u[i]) for i, name in enumerate(ROAD_INPUTS)]
     out += [

@@ -15,7 +15,12 @@ from controllers import ExactRoad, MeasuredRoad, make_controller
 from scenarios.loop import IDEAL, REALISTIC
 from scenarios.loop.runner import run_closed_loop
 from suspension import TruckModel, roads
-from suspension.hardware.preview_sensor import PreviewReading, PreviewSensor, PreviewSpec
+from suspension.hardware.preview_sensor import (
+    BODY_MOUNTED_PREVIEW,
+    PreviewReading,
+    PreviewSensor,
+    PreviewSpec,
+)
 from suspension.roads import Pothole
 
 
@@ -76,6 +81,29 @@ def test_the_spy_sees_a_controller_that_reads_the_road():
     road.readers.clear()
     run_closed_loop(model, road, ideal, 0.2, engine="fixed-step", conditions=IDEAL)
     assert "controllers.road_knowledge" in road.readers
+
+
+def test_a_body_mounted_sensor_in_the_loop_reads_the_plant(monkeypatch):
+    """The runner hands a body-mounted sensor the plant's coordinates and the plant."""
+    model = TruckModel()
+    road = roads.ISO8608Road("C", speed=20.0, seed=0, length=200.0)
+    conditions = REALISTIC.replace(preview=BODY_MOUNTED_PREVIEW)
+    seen = []
+    read = PreviewSensor.read
+
+    def spy(self, t, p=None, *, model=None):
+        seen.append((t, None if p is None else np.array(p), model))
+        return read(self, t, p, model=model)
+
+    monkeypatch.setattr(PreviewSensor, "read", spy)
+    controller = make_controller("lq-preview", model, road, conditions=conditions)
+    run_closed_loop(model, road, controller, 0.5, engine="fixed-step", conditions=conditions)
+    assert len(seen) == 25  # every sample
+    for _, p, plant in seen:
+        assert p.shape == (model.n_p,)
+        assert plant.tyre_contact == conditions.tyre_contact  # the plant, not the design
+        assert plant.parameters == model.parameters
+    assert np.any([np.any(p != 0) for _, p, _ in seen])  # the truck moved
 
 
 def test_measured_road_gives_the_rear_wheel_what_the_front_met():

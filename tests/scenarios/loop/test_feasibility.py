@@ -40,6 +40,16 @@ def test_a_diverged_or_saturated_run_says_why(passive_card, changes, saturated, 
     assert fragment in infeasibility(card, saturated)
 
 
+def test_an_estimator_that_lost_the_truck_is_diverged(passive_card):
+    working = {"v1": 0.05, "v3": 0.02}
+    assert infeasibility(passive_card, 0.0, working) is None
+    lost = {"v1": 0.05, "v2": 136.0}
+    assert infeasibility(passive_card, 0.0, lost) == (
+        "diverged: the estimate of v2 is off by 136 m/s RMS, beyond 1 m/s"
+    )
+    assert "v3 is off by nan" in infeasibility(passive_card, 0.0, {"v1": 0.1, "v3": math.nan})
+
+
 @pytest.mark.slow
 def test_a_lqr_gain_held_by_the_saturation_is_flagged_not_scored():
     # the realistic LQR at a tenth of the effort weight of the old one's (which, before the

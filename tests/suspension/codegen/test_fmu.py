@@ -272,6 +272,29 @@ def test_lift_off_is_a_structural_choice(tmp_path, capsys):
 
 
 @pytest.mark.slow
+def test_end_stops_are_a_structural_choice(fmu, tmp_path):
+    from suspension import EndStops
+
+    model = TruckModel(end_stops=EndStops())
+    built = build_fmu(tmp_path / "stops.fmu", model)
+    md = read_model_description(str(built.path))
+    assert md.guid != fmu["md"].guid and "end stops 100 mm" in md.description
+    stops = {"md": md, "dir": tmp_path / "stops", "refs": fmu["refs"]}
+    with zipfile.ZipFile(built.path) as zf:
+        zf.extractall(stops["dir"])
+    x = np.zeros(20)
+    x[0] = -0.12  # the rear axle hanging 20 mm into its rebound stop
+    for which, truck in ((stops, model), (fmu, TruckModel())):
+        inst = instance(which)
+        try:
+            dx, _ = derivatives(inst, which["refs"], x, np.zeros(6))
+        finally:
+            inst.freeInstance()
+        expected = np.array(truck.state_space_rhs(x[:10], x[10:], np.zeros(4), np.zeros(2)))
+        assert np.max(np.abs(dx - expected.ravel())) <= 1e-12 * np.max(np.abs(expected))
+
+
+@pytest.mark.slow
 def test_bad_paths_and_a_missing_compiler(fmu, tmp_path, monkeypatch, capsys):
     existing = str(fmu["built"].path)
     for argv, fragment in (

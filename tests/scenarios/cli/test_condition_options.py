@@ -1,0 +1,76 @@
+"""The realism settings on the command line: compare's --latency, --plant-error and the rest."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from cli_run import error_lines, run_cli
+
+from scenarios.cli.condition_options import condition_settings
+from scenarios.cli.parser import build_parser
+
+FAST = ["compare", "--t-end", "2", "--engine", "fixed-step", "--out", ""]
+
+
+def test_the_options_are_the_settings_by_name():
+    args = build_parser().parse_args(
+        [
+            "compare",
+            "--latency",
+            "0.02",
+            "--design-latency",
+            "0.01",
+            "--design-road-class",
+            "D",
+            "--plant-payload",
+            "9000",
+            "--plant-error",
+            "d13=0.2",
+            "--plant-error",
+            "k10=-0.1",
+        ]
+    )
+    assert condition_settings(args) == {
+        "latency": 0.02,
+        "design_latency": 0.01,
+        "design_road_class": "D",
+        "plant.payload": 9000.0,
+        "plant.d13": 0.2,
+        "plant.k10": -0.1,
+    }
+    assert condition_settings(build_parser().parse_args(["compare"])) == {}
+
+
+def test_a_plant_the_design_was_not_told_of_is_run_and_said(capsys):
+    code, raised, _ = run_cli(
+        [*FAST, "--controllers", "passive,lqg", "--json", "--plant-payload", "7000"]
+    )
+    out = capsys.readouterr()
+    assert (code, raised) == (0, "")
+    report = json.loads(out.out)
+    lqg = next(r for r in report["runs"] if r["controller"] == "lqg")
+    assert lqg["plant_payload_kg"] == 7000.0
+    assert lqg["design_payload_kg"] == 11515.0
+    assert any("lqg: the plant carries 7000 kg" in w for w in report["warnings"])
+    assert "warning" not in out.err  # said once, in the report's warnings
+
+
+@pytest.mark.parametrize(
+    ("argv", "fragment"),
+    [
+        (["--plant-error", "dd13=0.1"], "argument --plant-error: unknown setting 'dd13'"),
+        (["--plant-error", "d13"], "argument --plant-error: must be NAME=REL"),
+        (["--plant-error", "d13=2"], "the relative error of d13 must be a finite number in"),
+        (["--latency", "-0.01"], "--latency: latency = -0.01: latency must be a finite number"),
+        (["--design-road-class", "Q"], "--design-road-class: design_road_class = 'Q'"),
+        (["--plant-payload", "500"], "--plant-payload: plant.payload = 500.0"),
+        (["--ideal", "--latency", "0.02"], "needs the realistic loop's actuators"),
+    ],
+)
+def test_a_bad_setting_is_one_line_naming_the_option(capsys, argv, fragment):
+    code, raised, _ = run_cli([*FAST, "--controllers", "passive", *argv])
+    err = capsys.readouterr().err
+    assert (code, raised) == (2, "")
+    lines = error_lines(err)
+    assert len(lines) == 1 and fragment in lines[0], err
