@@ -35,9 +35,10 @@ EKF_SENSORS = (*DEFAULT_SENSORS, "cabin_acc", "a1", "a2")
 #: at 20 m/s, the constraints also held on large-bump, iso-c-10 and iso-c-30).
 SKYHOOK_GAINS = SkyhookGains(rear=127.9e3, front=43.59e3)
 #: The LQ preview's: the MPC's cost with the weights of ``tune lq-preview-iso-c`` (the same
-#: rules and scenarios as skyhook's).
+#: rules and scenarios as skyhook's), tuned again for the road held beyond the preview
+#: (issue 21: with the realistic body-mounted preview sensor).
 LQ_PREVIEW_WEIGHTS = MPC_WEIGHTS.replace(
-    effort=0.7983, road_holding=7.732, travel=3.884, cabin=3.063
+    effort=0.8115, road_holding=8.303, travel=0.3090, cabin=2.446
 )
 
 

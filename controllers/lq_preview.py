@@ -4,9 +4,20 @@ The classical discrete linear-quadratic preview controller (Tomizuka 1976,
 for vehicles Hać 1992): on the linearised truck x⁺ = Φ x + Γ a + Γ_d d_k,
 with d the four road inputs (u_rear, u_front, u̇_rear, u̇_front), the
 forces minimising the sampled ride cost with the road known ``Np`` samples
-ahead (and taken as flat beyond) are
+ahead are
 
-    a_k = −K x_k − Σ_{j=0..Np} K_j d_{k+j}.
+    a_k = −K x_k − Σ_{j=0..Np} K_j d_{k+j} − K_∞ d̄_{k+Np},
+
+where beyond the preview the road follows its expected course under the
+linear designs' road model (:class:`~controllers.design.road_model.RoadDisturbance`):
+the last previewed heights d̄ (slopes zero), leaking back by ρ = e^{−2π f T}
+a sample (f = 0.05 Hz, a 3 s time constant).  K_∞ = R̄⁻¹Γᵀ(I −
+ρA_clᵀ)⁻¹(A_clᵀ)^{Np}V sums every later sample's gain.  The classical
+controller takes the road as zero beyond, and so answers a road raised by
+a constant — a drifting or body-mounted preview sensor's offset — with a
+constant force (with 20 mm of drift it saturated a fifth of the time);
+with K_∞ the truck raised with the road is all but a steady state without
+force (exactly one for ρ = 1: a road held flat).
 
 With an actuator lag (``actuator_tau`` > 0) the forces are states of x and
 a is their command (:func:`~controllers.design.plant.design_plant`): the
@@ -26,7 +37,8 @@ Feedforward gains
     stage cross terms M (state–road) and L (force–road):
     K_0 = R̄⁻¹(ΓᵀPΓ_d + L), K_j = R̄⁻¹ Γᵀ (A_clᵀ)^{j−1} (M − KᵀL + A_clᵀPΓ_d).
     A test checks them against the LQR of the state augmented with a shift
-    register of the road.
+    register of the road (zero beyond it), and K_∞ by the steady state of a
+    raised road.
 """
 
 from __future__ import annotations
@@ -41,6 +53,7 @@ import scipy.linalg as sla
 from controllers.commands_in_flight import CommandsInFlight
 from controllers.design.plant import ComfortFilter, DesignPlant, design_plant
 from controllers.design.ride_cost import RideWeights
+from controllers.design.road_model import RoadDisturbance
 from controllers.estimation.kalman import (
     BIAS_DRIFT,
     FORCE_DRIFT,
@@ -70,6 +83,9 @@ PREVIEW_NOISE = {"a1": 0.1, "a2": 0.1}
 #: height (m) and rate (m/s) standard deviations.
 ROAD_ERROR = (0.005, 0.05)
 
+#: How fast the road beyond the preview leaks back from its last heights (Hz): the
+#: linear designs' road model's (RoadDisturbance.leak_hz).
+ROAD_LEAK_HZ = RoadDisturbance().leak_hz
 #: How far ahead the LQ preview controller looks by default (s): the MPC's horizon.
 PREVIEW_TIME = 0.5
 
@@ -131,11 +147,19 @@ class PreviewDesign:
     P: np.ndarray
     K: np.ndarray
     Kd: np.ndarray
+    K_flat: np.ndarray  # K_∞: on the last previewed road, held flat beyond the preview
 
     @property
     def preview_samples(self) -> int:
         """Samples of road ahead used (beyond the present one)."""
         return self.Kd.shape[0] - 1
+
+    @property
+    def feedforward(self) -> np.ndarray:
+        """The gains on each previewed road sample, K_∞ added to the last one's."""
+        gains = self.Kd.copy()
+        gains[-1] += self.K_flat
+        return gains
 
 
 def sampled_ride_cost(plant: DesignPlant, weights: RideWeights, T: float):
@@ -162,11 +186,14 @@ def preview_lq_design(
     sample_time: float,
     preview_samples: int,
     actuator_tau: float = 0.0,
+    beyond_leak_hz: float = ROAD_LEAK_HZ,
 ) -> PreviewDesign:
     """The discrete LQ preview design of the ride cost (see the module docstring).
 
     With ``actuator_tau`` (s) > 0 the plant has the first-order actuator lag:
-    its forces are states and a is their command.
+    its forces are states and a is their command.  ``beyond_leak_hz`` (>= 0)
+    is how fast the road beyond the preview leaks back from its last heights
+    (0: held flat).
 
     Raises
     ------
@@ -198,8 +225,29 @@ def preview_lq_design(
     for _ in range(preview_samples):
         gains.append(np.linalg.solve(Rbar, Gs.T @ V))
         V = Acl.T @ V
+    # every later sample's gain, summed (A_cl is stable), on the last previewed heights:
+    # beyond the preview the road's expected course under the road model of the linear
+    # designs: the last heights, leaking back at RoadDisturbance's leak_hz
+    leak = check_number("beyond_leak_hz", beyond_leak_hz, "Hz (0: the road held flat)", low=0.0)
+    rho = np.exp(-2 * np.pi * leak * T)
+    beyond = np.linalg.solve(Rbar, Gs.T @ np.linalg.solve(np.eye(n) - rho * Acl.T, V))
+    flat = beyond @ np.diag([1.0, 1.0, 0.0, 0.0])
     return PreviewDesign(
-        dp, weights, T, Phi, Gamma, Gamma_d, Q, R, N, M, L, P, Ks * fs, np.array(gains) * fs
+        dp,
+        weights,
+        T,
+        Phi,
+        Gamma,
+        Gamma_d,
+        Q,
+        R,
+        N,
+        M,
+        L,
+        P,
+        Ks * fs,
+        np.array(gains) * fs,
+        flat * fs,
     )
 
 
@@ -435,7 +483,7 @@ class LQPreview(Controller):
             Phi_rest, G_new, _ = ramp_hold(Af, Bf, Ef, T - self._rest)
             self._lag = (ramp_hold(Af, Bf, Ef, T)[0], Phi_rest @ G_lat, G_new)
         # the feedforward gains side by side, to act on the road samples stacked row by row
-        self._Kd = np.concatenate(list(self.design.Kd), axis=1)
+        self._Kd = np.concatenate(list(self.design.feedforward), axis=1)
         self.comfort_filter = ComfortFilter(T) if weights.wk_shaping else None
         self.estimator = None
         if estimator == "kalman":

@@ -21,6 +21,7 @@ from suspension.analysis.mat_export import export_mat, load_mat
 from suspension.analysis.modes import modes
 from suspension.hardware.actuator import IDEAL_ACTUATION, Actuation, Actuator
 from suspension.hardware.conditions import IDEAL, REALISTIC, Conditions
+from suspension.hardware.design_assumptions import DesignAssumptions
 from suspension.hardware.preview_sensor import PreviewSpec
 from suspension.hardware.sensors import Sensor, SensorSet
 from suspension.metrics import ImplausibleResultWarning, ISO2631Weighting, RideScorecard, scorecard
@@ -47,6 +48,7 @@ from suspension.truck.model import (
     TruckModel,
 )
 from suspension.truck.parameters import TruckParameters
+from suspension.truck.variation import PlantVariation
 
 try:
     __version__ = _installed_version("truck-suspension")
@@ -67,6 +69,7 @@ __all__ = [
     "Actuator",
     "Conditions",
     "CosineBump",
+    "DesignAssumptions",
     "EndStops",
     "Equilibrium",
     "FlatRoad",
@@ -76,6 +79,7 @@ __all__ = [
     "ImplausibleResultWarning",
     "IntegratorSettings",
     "PaperRoad",
+    "PlantVariation",
     "Pothole",
     "PreviewSpec",
     "RideScorecard",

@@ -18,16 +18,19 @@ everywhere; :data:`IDEAL` is asked for by name.
 from scenarios.loop.design_and_run import DesignCache, design_and_run
 from scenarios.loop.interrupts import InterruptGuard
 from scenarios.loop.runner import ClosedLoopResult, plant_for, run_closed_loop
+from scenarios.loop.settings import SETTINGS, apply_settings
 from suspension.hardware.conditions import IDEAL, MODES, REALISTIC, Conditions, conditions_for
 
 __all__ = [
     "IDEAL",
     "MODES",
     "REALISTIC",
+    "SETTINGS",
     "ClosedLoopResult",
     "Conditions",
     "DesignCache",
     "InterruptGuard",
+    "apply_settings",
     "conditions_for",
     "design_and_run",
     "plant_for",

@@ -371,6 +371,8 @@ def run_conditions(
         # what the design was told, where that was not the truth (make_controller's
         # design_conditions, the conditions' assumptions); None: the truth
         "designed_for": _told(controller, conditions),
+        # the road class of the designs' road model (None: the run road's)
+        "design_road_class": conditions.assumed.road_class,
         # the truck the design was made for and how the plant differed from it
         "design_payload_kg": controller.model.parameters.m7,
         "plant_payload_kg": model.parameters.m7,

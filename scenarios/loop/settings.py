@@ -26,6 +26,7 @@ preview_compensation       —       whether it compensates the body's motion
 design_latency             s       the latency the designs assume
 design_actuator_bandwidth  Hz      the actuator bandwidth the designs assume
 design_road_class          —       the ISO 8608 class the road models assume
+                                   (realistic: C; "road": the run road's)
 design_speed               m/s     the speed the road models assume
 end_stops                  —       bump and rebound stops in the plant (true/false)
 plant.payload              kg      the load the plant carries, unknown to designs
@@ -125,6 +126,8 @@ def _mounting(c: Conditions, value) -> Conditions:
 
 def _assumed(field: str) -> Callable[[Conditions, object], Conditions]:
     def apply(c: Conditions, value) -> Conditions:
+        if field == "road_class" and isinstance(value, str) and value.lower() == "road":
+            value = None  # the run road's own class
         return c.replace(assumed=dataclasses.replace(c.assumed, **{field: value}))
 
     return apply
@@ -189,7 +192,7 @@ _SETTINGS = (
     Setting(
         "design_road_class",
         "",
-        "the ISO 8608 class the road models assume",
+        "the ISO 8608 class the road models assume (realistic: C; 'road': the run road's)",
         _assumed("road_class"),
         str,
     ),

@@ -234,11 +234,14 @@ def plot_cases(cases: pd.DataFrame, path=None):
     names = list(dict.fromkeys(cases["controller"]))
     order = list(dict.fromkeys(cases[CASE_COLUMN]))
     by = cases.set_index([CASE_COLUMN, "controller"])
+    # two panels a row: four side by side would make a strip no page can hold
+    cols = 2 if len(names) > 3 else len(CASE_TABLES)
+    rows = -(-len(CASE_TABLES) // cols)
     fig, axes = new_figure(
         path,
-        nrows=1,
-        ncols=len(CASE_TABLES),
-        figsize=(1.0 + 1.0 * len(names) * len(CASE_TABLES), 1.2 + 0.42 * len(order)),
+        nrows=rows,
+        ncols=cols,
+        figsize=(2.2 + 0.85 * len(names) * cols, rows * (1.3 + 0.3 * len(order))),
         squeeze=False,
     )
     cmaps = {"a_w_change_pct": "RdYlGn_r", "tyre_change_pct": "RdYlGn_r"}
@@ -279,9 +282,29 @@ def plot_cases(cases: pd.DataFrame, path=None):
                 color = "white" if dark else "black"
                 ax.text(j, i, text, ha="center", va="center", fontsize=7, color=color)
         ax.set_xticks(range(len(names)), names, rotation=45, ha="right", fontsize=8)
-        ax.set_yticks(range(len(order)), order if ax is axes.ravel()[0] else [""] * len(order))
+        first = list(axes.ravel()).index(ax) % cols == 0
+        ax.set_yticks(range(len(order)), order if first else [""] * len(order), fontsize=8)
         ax.set_title(title.replace(" (", "\n("), fontsize=9)
     return finish(fig, path)
+
+
+def _report_files(out: Path) -> dict[str, Path]:
+    return {
+        "results": out / "results.parquet",
+        "summary_csv": out / "summary.csv",
+        "summary_md": out / "summary.md",
+    }
+
+
+def _failed(results: pd.DataFrame) -> pd.DataFrame:
+    return results[results["error"] != ""] if "error" in results else results.iloc[:0]
+
+
+def _failure_lines(failed: pd.DataFrame) -> list[str]:
+    if not len(failed):
+        return []
+    lines = ["", f"{len(failed)} run(s) failed:", ""]
+    return lines + [f"- {r.controller} at {r.key}: {r.error}" for r in failed.itertuples()]
 
 
 def write_study_report(
@@ -296,14 +319,10 @@ def write_study_report(
     if CASE_COLUMN in results:
         return _write_case_report(results, out, title, reference)
     full = per_axis_summary(results, reference)
-    files = {
-        "results": out / "results.parquet",
-        "summary_csv": out / "summary.csv",
-        "summary_md": out / "summary.md",
-    }
+    files = _report_files(out)
     full.to_csv(files["summary_csv"], index=False)
     overall = full[full["axis"] == "all"]
-    failed = results[results["error"] != ""] if "error" in results else results.iloc[:0]
+    failed = _failed(results)
     lines = [f"# {title}" if title else "# study", "", summary_table(overall, reference).markdown()]
     for axis in swept_axes(results):
         lines += [
@@ -312,9 +331,7 @@ def write_study_report(
             "",
             axis_table(full, axis).markdown(),
         ]
-    if len(failed):
-        lines += ["", f"{len(failed)} run(s) failed:", ""]
-        lines += [f"- {r.controller} at {r.key}: {r.error}" for r in failed.itertuples()]
+    lines += _failure_lines(failed)
     files["summary_md"].write_text("\n".join(lines) + "\n")
     if len(results) > len(failed):
         for key, plot in (
@@ -333,13 +350,9 @@ def write_study_report(
 def _write_case_report(results: pd.DataFrame, out: Path, title: str, reference: str) -> dict:
     """The report of a study with cases: cases.csv, summary.md with the case tables, cases.png."""
     cases = case_summary(results, reference)
-    files = {
-        "results": out / "results.parquet",
-        "summary_csv": out / "summary.csv",
-        "summary_md": out / "summary.md",
-    }
+    files = _report_files(out)
     cases.to_csv(files["summary_csv"], index=False)
-    failed = results[results["error"] != ""] if "error" in results else results.iloc[:0]
+    failed = _failed(results)
     lines = [f"# {title}" if title else "# study"]
     for heading, table in case_tables(cases):
         lines += ["", f"{heading}:", "", table.markdown()]
@@ -349,9 +362,7 @@ def _write_case_report(results: pd.DataFrame, out: Path, title: str, reference: 
         "case (no performance figure); †: the plant was outside the range the design "
         "declares.",
     ]
-    if len(failed):
-        lines += ["", f"{len(failed)} run(s) failed:", ""]
-        lines += [f"- {r.controller} at {r.key}: {r.error}" for r in failed.itertuples()]
+    lines += _failure_lines(failed)
     files["summary_md"].write_text("\n".join(lines) + "\n")
     stale = ("distributions", "pareto", "sensitivity")
     for key in stale:  # the pictures of a study without cases

@@ -6,11 +6,20 @@ is asked for by name.
 """
 
 from suspension.hardware.actuator import IDEAL_ACTUATION, Actuation, Actuator
-from suspension.hardware.conditions import IDEAL, MODES, REALISTIC, Conditions, conditions_for
+from suspension.hardware.conditions import (
+    ABSOLUTE_PREVIEW,
+    IDEAL,
+    MODES,
+    REALISTIC,
+    Conditions,
+    conditions_for,
+)
+from suspension.hardware.design_assumptions import DesignAssumptions
 from suspension.hardware.preview_sensor import BODY_MOUNTED_PREVIEW, MOUNTINGS, PreviewSpec
 from suspension.hardware.sensors import Sensor, SensorSet
 
 __all__ = [
+    "ABSOLUTE_PREVIEW",
     "BODY_MOUNTED_PREVIEW",
     "IDEAL",
     "IDEAL_ACTUATION",
@@ -20,6 +29,7 @@ __all__ = [
     "Actuation",
     "Actuator",
     "Conditions",
+    "DesignAssumptions",
     "PreviewSpec",
     "Sensor",
     "SensorSet",

@@ -48,6 +48,10 @@ DEFAULT_SENSORS = SensorSet()
 DEFAULT_PREVIEW = BODY_MOUNTED_PREVIEW
 ABSOLUTE_PREVIEW = PreviewSpec(look_ahead=PREVIEW_RANGE)
 DEFAULT_ACTUATION = Actuation()
+#: The road class the realistic designs are made for, whatever road the truck then drives:
+#: a design team designs once for its typical road (the speed it knows from the odometry).
+DESIGN_ROAD_CLASS = "C"
+DEFAULT_ASSUMED = DesignAssumptions(road_class=DESIGN_ROAD_CLASS)
 #: The realistic plant's end stops (their defaults and sources: suspension.truck.end_stops).
 DEFAULT_END_STOPS = EndStops()
 
@@ -72,8 +76,10 @@ class Conditions:
         How the plant differs from the truck the designs are made for
         (:data:`~suspension.truck.variation.NO_VARIATION`: not at all).
     assumed : DesignAssumptions
-        What the designs assume of the loop where it is not the truth
-        (:data:`~suspension.hardware.design_assumptions.TRUTH`: nothing).
+        What the designs assume of the loop where it is not the truth:
+        realistic, the road class :data:`DESIGN_ROAD_CLASS` whatever the road
+        (:data:`~suspension.hardware.design_assumptions.TRUTH`: nothing, the
+        ideal loop's).
     end_stops : EndStops or None
         The plant's bump and rebound stops at the travel limit
         (:class:`~suspension.truck.end_stops.EndStops`, realistic); None: the
@@ -87,7 +93,7 @@ class Conditions:
     tyre_contact: str = "lift-off"
     sample_time: float | None = REALISTIC_SAMPLE_TIME
     plant: PlantVariation = NO_VARIATION
-    assumed: DesignAssumptions = TRUTH
+    assumed: DesignAssumptions = DEFAULT_ASSUMED
     end_stops: EndStops | None = DEFAULT_END_STOPS
 
     def __post_init__(self) -> None:
@@ -181,6 +187,7 @@ IDEAL = Conditions(
     tyre_contact="linear",
     sample_time=None,
     end_stops=None,
+    assumed=TRUTH,
 )
 
 

@@ -7,7 +7,13 @@ import numpy as np
 import pytest
 
 from controllers.design.ride_cost import RideWeights
-from controllers.lq_preview import ESTIMATED_STATES, LQPreview, preview_lq_design, sampled_ride_cost
+from controllers.lq_preview import (
+    ESTIMATED_STATES,
+    ROAD_LEAK_HZ,
+    LQPreview,
+    preview_lq_design,
+    sampled_ride_cost,
+)
 from controllers.lqr import LQR, lqr_design
 from controllers.mpc import MPC_WEIGHTS
 from controllers.road_knowledge import ExactRoad, RoadKnowledge
@@ -167,7 +173,7 @@ def test_forces_come_from_the_road_knowledge_alone(model, design):
     a = c.update(0.3, y)
     assert np.allclose(spy.asked[0], np.r_[0.3, 0.3 + T * np.arange(51)])  # now, then ahead
     x = np.r_[y[:20], np.zeros(design.K.shape[1] - 20)]
-    expected = -design.K @ x - design.Kd.sum(axis=0) @ spy.value
+    expected = -design.K @ x - design.feedforward.sum(axis=0) @ spy.value
     assert np.allclose(a, expected, rtol=1e-10, atol=1e-9)
     flat = LQPreview(model, WEIGHTS, SpyRoad())
     assert np.allclose(flat.update(0.3, y), -design.K @ x)
@@ -336,3 +342,22 @@ def test_the_lag_aware_controller_rides_the_lagging_truck_better(model, estimato
         a_w[tau] = run.scorecard.a_w
     # measured: 0.0807 against 0.0858 without an estimator, 0.0819 against 0.110 with
     assert a_w[TAU] < gain * a_w[0.0], a_w
+
+
+@pytest.mark.parametrize("tau", [0.0, TAU])
+@pytest.mark.parametrize(("leak", "share"), [(0.0, 1e-6), (ROAD_LEAK_HZ, 0.05)])
+def test_a_road_raised_by_a_constant_is_a_steady_state_without_force(model, tau, leak, share):
+    """Beyond the preview the road keeps its last heights (K_∞; held flat without a leak):
+    the truck raised with a raised road, which the passive truck settles to, asks for no
+    force (with the road model's 0.05 Hz leak: a few per cent of it) — where the classical
+    gains, taking the road as zero beyond the preview, push against a drifting sensor's
+    offset (11 kN for 30 mm)."""
+    d = preview_lq_design(model, WEIGHTS, 0.02, 12, actuator_tau=tau, beyond_leak_hz=leak)
+    raised = np.array([0.03, 0.03, 0.0, 0.0])  # 30 mm, both wheels, no slope
+    n = d.Phi.shape[0]
+    x = np.linalg.solve(np.eye(n) - d.Phi, d.Gamma_d @ raised)  # no force: all raised
+    assert x[:2] == pytest.approx([0.03, 0.03], rel=1e-6)  # the axles sit 30 mm higher
+    force = -d.K @ x - np.einsum("jad,d->a", d.feedforward, raised)
+    classical = -d.K @ x - np.einsum("jad,d->a", d.Kd, raised)
+    assert np.abs(force).max() < share * np.abs(classical).max()
+    assert np.abs(classical).max() > 100.0  # newtons the zero-beyond design would push

@@ -42,6 +42,13 @@ def _wait_for(proc: subprocess.Popen, text: str, timeout: float) -> str:
     return seen
 
 
+#: How close a run must come to its recorded a_w: the numerical libraries' versions
+#: (SUNDIALS in casadi, LAPACK under SciPy and SLICOT) move the recorded numbers by up
+#: to 1e-6 (measured between two installs, every row); any change of a design or of the
+#: loop moves them by far more (the body-mounted preview sensor: 1e-2).
+REFERENCE_RTOL = 1e-5
+
+
 def _flat() -> roads.Road:
     return roads.FlatRoad(20.0)
 
@@ -56,7 +63,7 @@ def test_ideal_mode_reproduces_the_reference_ideal_numbers(reference_data):
         plan.road, names, plan.duration, conditions=IDEAL, progress=False, **plan.run_options()
     )
     for name in names:
-        assert runs[name].scorecard.a_w == pytest.approx(reference[name], rel=1e-9)
+        assert runs[name].scorecard.a_w == pytest.approx(reference[name], rel=REFERENCE_RTOL)
         assert runs[name].conditions["mode"] == "ideal"
 
 
@@ -68,7 +75,7 @@ def test_the_realistic_defaults_reproduce_the_reference_numbers(reference_data):
     names = ["passive", "lqr", "hinf", "lq-preview"]
     runs = compare(plan.road, names, plan.duration, progress=False, **plan.run_options())
     for name in names:
-        assert runs[name].scorecard.a_w == pytest.approx(reference[name], rel=1e-9)
+        assert runs[name].scorecard.a_w == pytest.approx(reference[name], rel=REFERENCE_RTOL)
         assert runs[name].conditions["mode"] == "realistic"
 
 

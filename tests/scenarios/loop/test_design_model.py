@@ -171,3 +171,18 @@ def test_a_bad_variation_is_refused_naming_it(kwargs, fragment):
 def test_a_bad_assumption_is_refused_naming_it(kwargs, fragment):
     with pytest.raises(ValueError, match=fragment.replace("[", r"\[")):
         DesignAssumptions(**kwargs)
+
+
+def test_the_realistic_designs_are_made_for_class_c_whatever_the_road(nominal):
+    rough = ISO8608Road("D", speed=20.0, length=200.0)
+    smooth = ISO8608Road("C", speed=20.0, length=200.0)
+    on_rough = make_controller("lqg", nominal, rough)
+    on_smooth = make_controller("lqg", nominal, smooth)
+    np.testing.assert_array_equal(on_rough.estimator.L, on_smooth.estimator.L)
+    # told the road's own class (the ideal loop's knowledge), the design changes
+    told = REALISTIC.replace(assumed=DesignAssumptions())
+    assert not np.allclose(
+        make_controller("lqg", nominal, rough, conditions=told).estimator.L, on_rough.estimator.L
+    )
+    run = run_closed_loop(nominal, rough, on_rough, 1.0, engine="fixed-step")
+    assert run.conditions["design_road_class"] == "C"

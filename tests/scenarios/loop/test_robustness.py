@@ -12,6 +12,7 @@ from scenarios.experiments.scenario_file import load_scenario
 from scenarios.loop import REALISTIC
 from scenarios.loop.runner import run_closed_loop
 from suspension import TruckModel
+from suspension.hardware.conditions import ABSOLUTE_PREVIEW
 from suspension.hardware.sensors import ACCELEROMETERS, SENSOR_CATALOGUE, SensorSet
 
 T_END, SKIP = 8.0, 2.0
@@ -62,3 +63,15 @@ def test_ten_ms_of_latency_the_preview_designs_were_not_told_of(setting, name):
     """Designed for the realistic 10 ms, run with 20 ms: both keep a cut of 50 % or more
     (before they modelled the actuator lag: −15 % for the MPC)."""
     assert _cut(setting, name, LATER, "later", told=REALISTIC) <= -0.50
+
+
+ABSOLUTE = REALISTIC.replace(preview=ABSOLUTE_PREVIEW)
+
+
+@pytest.mark.parametrize("name", ["lq-preview", pytest.param("mpc", marks=pytest.mark.slow)])
+def test_the_body_mounted_preview_sensor_keeps_the_cut_within_five_points(setting, name):
+    """The realistic sensor on the chassis, compensated by its IMU, against the idealised
+    one of absolute heights (passive reads no preview: one passive run for both)."""
+    body = _cut(setting, name, REALISTIC, "plain")
+    absolute = _cut(setting, name, ABSOLUTE, "plain")
+    assert absolute < -0.5 and abs(body - absolute) < 0.05, (body, absolute)
