@@ -23,7 +23,9 @@ Cost and constraints
     Gauss–Newton least squares on the W_k-weighted seat and the cabin
     acceleration, dynamic tyre loads, travel, force and force rate, each
     normalised as :func:`controllers.design.ride_cost.performance_scales` says; a terminal
-    cost from the LQR Riccati solution; linear constraints on travel (soft,
+    cost from the LQR Riccati solution, on the last state against the state the truck
+    rests at on the last road heights (:meth:`OptimalControlProblem.terminal_state`:
+    a road raised by a constant asks for no force); linear constraints on travel (soft,
     with slacks) and force rate.
 
 Everything is written once per stage, as CasADi functions of the stage state
@@ -197,6 +199,7 @@ class OptimalControlProblem:
         self.dynamics = self._dynamics_function()
         self.stage_map = BufferedFunction(self.linearisation.map(settings.horizon))
         self.terminal_cost = self._terminal_cost()
+        self.terminal_reference = self._terminal_reference()
 
     # ------------------------------------------------------------------ #
     # the model
@@ -360,6 +363,25 @@ class OptimalControlProblem:
         # sum over samples, so the cost-to-go in those units is S / h
         P[np.ix_(where, where)] = (S + S.T) / (2 * self.sample_time)
         return P
+
+    def _terminal_reference(self) -> np.ndarray:
+        """T (nxt × 2): the stage state the truck rests at on a road raised by (u_rear,
+        u_front) and held, x̃ = T (u_rear, u_front) — what the terminal cost prices the
+        last state against, so that a road raised by a constant (a preview sensor's
+        offset) asks for no force: x̃_ss = −A⁻¹E d at rest, no force, filter at rest."""
+        x, a, r = ca.SX.sym("x", self.dims.nx), ca.SX.sym("a", self.dims.na), ca.SX.sym("r", 4)
+        dx, _ = self._nonlinear_rhs(x, a, r)
+        jac = ca.Function("mpc_rest_jacobians", [x, a, r], [ca.jacobian(dx, x), ca.jacobian(dx, r)])
+        A, E = (
+            np.asarray(M) for M in jac(np.zeros(self.dims.nx), np.zeros(self.dims.na), np.zeros(4))
+        )
+        T = np.zeros((self.dims.nxt, 2))
+        T[: self.dims.nx] = -np.linalg.solve(A, E[:, :2])
+        return T
+
+    def terminal_state(self, road: np.ndarray) -> np.ndarray:
+        """The terminal cost's reference x̃ for road parameters ``road`` (their last heights)."""
+        return self.terminal_reference @ np.asarray(road)[:2, -1]
 
     # ------------------------------------------------------------------ #
     # parameters and states

@@ -278,7 +278,7 @@ class GaussNewtonSQP:
         dm = self.dims
         lin = self._linearise(it, R)
         sw = np.r_[np.tile(np.r_[self.sx, self.su], dm.N), self.sx]
-        step = sw * self._solve_qp(lin, it.W, sw)
+        step = sw * self._solve_qp(lin, it.W, sw, self.problem.terminal_state(R))
         it.W = it.W + step
         dz = step[: dm.N * dm.nz].reshape(dm.N, dm.nz)
         it.K = it.K + lin.k0 + np.einsum("kij,kj->ki", lin.S, dz)
@@ -303,7 +303,9 @@ class GaussNewtonSQP:
         gap = x_next - np.column_stack([W[(k + 1) * nz : (k + 1) * nz + nxt] for k in range(N)])
         return _Linearisation(Hs, gs, A_gap, gap, g, gz, k0, S)
 
-    def _solve_qp(self, lin: _Linearisation, W: np.ndarray, sw: np.ndarray) -> np.ndarray:
+    def _solve_qp(
+        self, lin: _Linearisation, W: np.ndarray, sw: np.ndarray, x_ref: np.ndarray
+    ) -> np.ndarray:
         """The scaled QP's step w' (w = s ⊙ w'; dynamics rows divided by s_x)."""
         dm, st, P = self.dims, self.settings, self.problem.terminal_cost
         N, nxt, nz = dm.N, dm.nxt, dm.nz
@@ -314,7 +316,7 @@ class GaussNewtonSQP:
             blocks[("gap", k)] = lin.A_gap[k] * sz[None, :] / sx[:, None]
             blocks[("I", k)] = -np.ones(nxt)
             blocks[("con", k)] = lin.gz[:, k * nz : (k + 1) * nz] * sz[None, :]
-        grad = sw * np.r_[lin.gs.T.ravel(), P @ W[N * nz :]]
+        grad = sw * np.r_[lin.gs.T.ravel(), P @ (W[N * nz :] - x_ref)]
         gap_scaled = lin.gap / sx[:, None]
         gval = np.concatenate([np.r_[gap_scaled[:, k], lin.g[:, k]] for k in range(N)])
         lbx, ubx = (self.lbw - W) / sw, (self.ubw - W) / sw

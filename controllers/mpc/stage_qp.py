@@ -180,10 +180,12 @@ def qp_data(sqp: GaussNewtonSQP, W: ca.MX, K: ca.MX, R: ca.MX) -> dict:
     Hqp, Aqp = _qp_matrices(sqp, H, A_gap, gz)
     sw = ca.DM(np.r_[np.tile(np.r_[sqp.sx, sqp.su], N), sqp.sx])
     P = ca.DM(sqp.problem.terminal_cost)
+    # the last state priced against the truck at rest on the last road heights
+    x_ref = ca.mtimes(ca.DM(sqp.problem.terminal_reference), R[:2, -1])
     gval = ca.vec(ca.vertcat(gap, lincon))
     return {
         "h": Hqp,
-        "g": sw * ca.vertcat(ca.vec(g), ca.mtimes(P, W[N * nz :])),
+        "g": sw * ca.vertcat(ca.vec(g), ca.mtimes(P, W[N * nz :] - x_ref)),
         "a": Aqp,
         "lba": sqp.lba - gval,
         "uba": sqp.uba - gval,

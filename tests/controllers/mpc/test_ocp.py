@@ -223,3 +223,35 @@ def test_road_parameters_refuse_bad_road_knowledge(problems):
         p.road_parameters(bump, 0.0)
     with pytest.raises(RuntimeError, match="road knowledge gave road inputs of shape"):
         p.road_parameters(_Fixed(3), 0.0)
+
+
+class _Raised(RoadKnowledge):
+    """A road raised by ``height`` everywhere (a preview sensor's offset), flat."""
+
+    def __init__(self, height):
+        self.height = height
+
+    def wheel_inputs(self, times):
+        return np.tile([self.height, self.height, 0.0, 0.0], (len(times), 1))
+
+
+@pytest.mark.parametrize("prediction", ["nonlinear", "linear"])
+def test_a_truck_at_rest_on_a_raised_road_asks_for_no_force(problems, prediction):
+    """The terminal cost prices the last state against the truck at rest on the last road
+    heights: raised with the road, the plan is no force (against the rest at zero height,
+    the LQR's, it pushed the body toward it: the linear MPC into its end stops on ISO C at
+    10 m/s with a body-mounted preview sensor)."""
+    p, sqp = problems[prediction]
+    dm, c = p.dims, 0.03
+    R = p.road_parameters(_Raised(c), 0.0)
+    rest = p.terminal_state(R)
+    q = rest[: dm.nq]
+    assert q[:2] == pytest.approx([c, c], rel=1e-6)  # both axles 30 mm up
+    assert np.abs(rest[dm.nq : 2 * dm.nq]).max() == 0.0  # at rest
+    it = Iterate.zeros(dm)
+    stage = np.r_[rest, np.zeros(dm.nu)]
+    it.W = np.r_[np.tile(stage, dm.N), rest]
+    it.K = np.tile(np.tile(rest[: dm.nx], dm.d), (dm.N, 1))
+    sqp.solve(it, R)
+    forces = it.forces(dm) * p.settings.weights.force_scale
+    assert np.abs(forces).max() < 20.0, forces  # newtons, for a 30 mm raise
