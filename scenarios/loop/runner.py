@@ -21,7 +21,7 @@ from suspension.hardware.sensors import SensorReader, SensorSet
 from suspension.metrics import RideScorecard, scorecard
 from suspension.roads import Road
 from suspension.simulation.buffered_function import BufferedFunction
-from suspension.simulation.engine import checked_forces
+from suspension.simulation.engine import checked_forces, one_blas_thread
 from suspension.simulation.simulator import ENGINE_FORMULATIONS, output_grid, warn_if_the_road_ends
 from suspension.truck.signals import signal_function
 from suspension.truck.variation import NO_VARIATION
@@ -276,7 +276,10 @@ def run_closed_loop(
     grid = output_grid(0.0, t_end, dt_out)
     warn_if_the_road_ends(road, t_end)
     start = time.perf_counter()
-    res, saturated = _run_engine(sim.engine, grid, hold, controller, loop, force_limit, actuation)
+    with one_blas_thread():  # the same numbers in a notebook and in a Dask worker
+        res, saturated = _run_engine(
+            sim.engine, grid, hold, controller, loop, force_limit, actuation
+        )
     wall = time.perf_counter() - start
     card = scorecard(res, travel_limit, skip)
     errors = loop.estimation_error_rms()

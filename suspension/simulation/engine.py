@@ -19,6 +19,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from suspension.hardware.actuator import Actuation
 from suspension.simulation.result import SimulationResult
@@ -206,3 +207,13 @@ class ClosedLoopEngine(ABC):
         tic = time.perf_counter()
         forces = self._forces(feedback, float(t), p, v, u, a_prev)
         return forces, time.perf_counter() - tic
+
+
+def one_blas_thread():
+    """A context in which NumPy's BLAS runs on one thread.
+
+    A simulated result must depend only on its inputs: a multi-threaded BLAS
+    splits a sum differently with the number of threads (the main process
+    gets every core, a Dask worker one), which moved a passive a_w by 5e-8.
+    """
+    return threadpool_limits(limits=1, user_api="blas")

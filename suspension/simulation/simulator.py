@@ -16,7 +16,7 @@ import numpy as np
 from suspension import defaults
 from suspension.roads import ISO8608Road, Road
 from suspension.simulation.adaptive import AdaptiveEngine
-from suspension.simulation.engine import ClosedLoopEngine, Feedback
+from suspension.simulation.engine import ClosedLoopEngine, Feedback, one_blas_thread
 from suspension.simulation.fixed_step import FixedStepEngine
 from suspension.simulation.open_loop import OpenLoopForces, OpenLoopSimulator
 from suspension.simulation.result import SimulationResult
@@ -162,6 +162,10 @@ class Simulator:
         """
         grid = output_grid(t0, t_end, dt_out)
         warn_if_the_road_ends(self.plant.road, t_end)
+        with one_blas_thread():  # the same numbers whatever the threads BLAS is given
+            return self._run(grid, forces, p0, v0, feedback, hold)
+
+    def _run(self, grid, forces, p0, v0, feedback, hold) -> SimulationResult:
         if feedback is not None:
             if forces is not None or not callable(feedback):
                 raise ValueError("give either forces or a callable feedback, not both")

@@ -357,3 +357,20 @@ def test_api_refuses_bad_realism_input(call, error, fragments):
     truck()  # built outside the timing, as is the controller to be run
     call.design()
     assert_refuses(call, error, fragments)
+
+
+def test_a_run_gives_the_same_numbers_whatever_threads_blas_is_given():
+    """A Dask worker's BLAS has one thread, a notebook's every core: a passive run differed
+    by 5e-8 in a_w between them before the loop ran on one BLAS thread itself."""
+    from threadpoolctl import threadpool_limits
+
+    from scenarios.loop import IDEAL, design_and_run
+    from suspension import ISO8608Road, TruckModel
+
+    road = ISO8608Road("C", speed=20.0, length=100.0, seed=0)
+    scores = []
+    for threads in (1, 4):
+        with threadpool_limits(limits=threads, user_api="blas"):
+            run = design_and_run("passive", TruckModel(), road, 2.0, IDEAL, engine="fixed-step")
+        scores.append(run.scorecard.a_w)
+    assert scores[0] == scores[1]
