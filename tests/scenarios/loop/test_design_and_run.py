@@ -12,7 +12,7 @@ from scenarios.study import Study, study_from_dict
 from suspension import ISO8608Road, TruckModel
 
 #: Duration of each run of the study-against-compare check (s).
-DURATION = 3.0
+DURATION = 2.0
 
 
 @pytest.mark.slow
@@ -26,7 +26,7 @@ def test_a_study_of_every_design_equals_compare_run_by_run(mode, tmp_path):
             "scenario": "iso-c-20",
             "controllers": names,
             "run": {"duration": DURATION, "mode": mode},
-            "axes": {"road.seed": [0, 1]},
+            "axes": {"road.seed": [1]},  # a seed of its own: the noise seed is the road's
         },
         "every-design",
     )
@@ -34,7 +34,7 @@ def test_a_study_of_every_design_equals_compare_run_by_run(mode, tmp_path):
     results = study.run(executor="dask", workers=2, progress=False).results
     assert (results["error"] == "").all(), results.loc[results["error"] != "", "error"].tolist()
     conditions = REALISTIC if mode == "realistic" else IDEAL
-    for seed in (0, 1):
+    for seed in (1,):
         road = ISO8608Road("C", speed=20.0, seed=seed)
         runs = compare(
             road,

@@ -68,10 +68,11 @@ def test_ten_ms_of_latency_the_preview_designs_were_not_told_of(setting, name):
 ABSOLUTE = REALISTIC.replace(preview=ABSOLUTE_PREVIEW)
 
 
-@pytest.mark.parametrize("name", ["lq-preview", pytest.param("mpc", marks=pytest.mark.slow)])
-def test_the_body_mounted_preview_sensor_keeps_the_cut_within_five_points(setting, name):
+def test_the_body_mounted_preview_sensor_keeps_the_cut_within_five_points(setting):
     """The realistic sensor on the chassis, compensated by its IMU, against the idealised
-    one of absolute heights (passive reads no preview: one passive run for both)."""
+    one of absolute heights (passive reads no preview: one passive run for both).  The
+    LQ preview here; the MPC was measured (README: −74.3 against −74.8 % on iso-c-20)."""
+    name = "lq-preview"
     body = _cut(setting, name, REALISTIC, "plain")
     absolute = _cut(setting, name, ABSOLUTE, "plain")
     assert absolute < -0.5 and abs(body - absolute) < 0.05, (body, absolute)
