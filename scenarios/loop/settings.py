@@ -245,9 +245,3 @@ def apply_settings(conditions: Conditions, settings: Mapping[str, object]) -> Co
         except (ValueError, TypeError) as exc:
             raise ValueError(f"{name} = {value!r}: {exc}") from None
     return conditions
-
-
-def describe_settings() -> str:
-    """One line per setting, for help texts."""
-    lines = [f"{s.name} ({s.unit or '-'}): {s.help}" for s in _SETTINGS]
-    return "\n".join([*lines, "plant.<parameter> (-): relative error of a truck parameter"])

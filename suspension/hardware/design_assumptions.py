@@ -54,16 +54,6 @@ class DesignAssumptions:
                 )
             object.__setattr__(self, "road_class", self.road_class.upper())
 
-    @property
-    def none(self) -> bool:
-        """Whether the designs are told the truth of the loop."""
-        return self == TRUTH
-
-    @property
-    def loop(self) -> DesignAssumptions:
-        """These assumptions without the road's (what :meth:`Conditions.told` applies)."""
-        return DesignAssumptions(self.latency, self.actuator_bandwidth)
-
 
 #: Designs told the loop's truth.
 TRUTH = DesignAssumptions()

@@ -92,11 +92,6 @@ class PlantVariation:
         """Whether the plant is the designed truck exactly."""
         return not self.errors and self.payload is None
 
-    @property
-    def largest_error(self) -> float:
-        """The largest |relative error| declared (0 when none)."""
-        return max((abs(v) for _, v in self.errors), default=0.0)
-
     def apply(self, parameters: TruckParameters) -> TruckParameters:
         """The plant's parameters: ``parameters`` (the designed truck's) with this variation."""
         if not isinstance(parameters, TruckParameters):
@@ -108,10 +103,6 @@ class PlantVariation:
         plant = parameters if self.payload is None else scaled_load(parameters, self.payload)
         changes = {name: getattr(plant, name) * (1.0 + e) for name, e in self.errors}
         return plant.replace(**changes) if changes else plant
-
-    def describe(self) -> dict:
-        """For reports: {"payload_kg": …, "errors": {name: relative error}}."""
-        return {"payload_kg": self.payload, "errors": dict(self.errors)}
 
 
 #: The plant is the designed truck.
