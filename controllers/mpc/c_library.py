@@ -25,11 +25,13 @@ import hashlib
 import os
 import re
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import casadi as ca
 
+from suspension import file_digests
 from suspension.codegen.compiler import CompilationFailed, compile_c, find_compiler
 
 #: Environment variable that overrides the cache folder of compiled MPCs.
@@ -138,7 +140,12 @@ def build_library(
 
     The library is ``{stem}_{key}.so`` under ``directory`` (default
     :func:`cache_dir`), ``key`` the SHA-256 of the source, CasADi's version,
-    the compiler and ``flags``: an existing one is reused, not rebuilt.
+    the compiler and ``flags``: an existing one is reused, not rebuilt, if its
+    size and SHA-256 are the ones recorded beside it when it was built
+    (``.so.sha256``).  One that does not match (truncated, corrupted, or never
+    finished) is built again with a
+    :class:`~suspension.file_digests.DamagedFileWarning`: loading a truncated
+    library would end the process with a bus error.
 
     Raises
     ------
@@ -159,6 +166,14 @@ def build_library(
     library = folder / f"{stem}_{key}.so"
     codegen_s = time.perf_counter() - tic
     cached = library.exists()
+    if cached and (why := file_digests.problem(library)) is not None:
+        warnings.warn(
+            f"compiled-MPC cache entry {library} is damaged ({why}): building it again",
+            file_digests.DamagedFileWarning,
+            stacklevel=2,
+        )
+        file_digests.remove_with_record(library)
+        cached = False
     if not cached:
         try:
             folder.mkdir(parents=True, exist_ok=True)
@@ -204,7 +219,9 @@ def _compile(source: str, folder: Path, stem: str, library: Path, flags: list[st
             include_dirs=[_CASADI_DIR / "include"],
             extra_flags=flags,
         )
+        digest = file_digests.Digest.of_file(partial)
         os.replace(partial, library)  # atomic: a concurrent build never sees half a file
+        file_digests.write_record(library, digest)  # after the file: no record, not finished
     finally:
         c_file.unlink(missing_ok=True)
         partial.unlink(missing_ok=True)

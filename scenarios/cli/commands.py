@@ -256,7 +256,8 @@ def compare(args: argparse.Namespace) -> int:
     from controllers.design_range import OutsideDesignRangeWarning
     from scenarios.experiments.compare import ComparisonInterrupted
     from scenarios.experiments.compare import compare as compare_runs
-    from scenarios.experiments.comparison_report import write_report
+    from scenarios.experiments.comparison_report import ReportInterrupted, write_report
+    from scenarios.loop.interrupts import InterruptGuard
 
     if args.out:
         check_output_folder(args.out, "--out")
@@ -265,38 +266,54 @@ def compare(args: argparse.Namespace) -> int:
     options = plan.run_options()
     if args.engine != "adaptive":  # the fixed-step engine integrates the state-space form
         options["formulation"] = None
-    try:
-        with warnings.catch_warnings():
-            # said once, in the notes after the table (warnings_for), not as each run ends
-            warnings.simplefilter("ignore", OutsideDesignRangeWarning)
-            runs = compare_runs(
-                plan.road,
-                plan.controllers,
-                plan.duration,
-                model=model,
-                progress=not args.json,
-                engine=args.engine,
-                conditions=_conditions(args, sc),
-                seed=args.seed,
-                equal_effort=None if args.equal_effort is None else 1e3 * args.equal_effort,
-                **options,
+    conditions = _conditions(args, sc)
+    # one guard from the first run to the last line printed: a Ctrl-C anywhere in
+    # between stops at a safe point, and the report holds every run that finished
+    with InterruptGuard() as guard:
+        try:
+            with warnings.catch_warnings():
+                # said once, in the notes after the table (warnings_for), not as each run ends
+                warnings.simplefilter("ignore", OutsideDesignRangeWarning)
+                runs = compare_runs(
+                    plan.road,
+                    plan.controllers,
+                    plan.duration,
+                    model=model,
+                    progress=not args.json,
+                    engine=args.engine,
+                    conditions=conditions,
+                    seed=args.seed,
+                    equal_effort=None if args.equal_effort is None else 1e3 * args.equal_effort,
+                    **options,
+                )
+        except SimulationError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 1
+        except ComparisonInterrupted as stop:
+            missing = [n for n in stop.planned if n not in stop.runs]
+            where = ""
+            if args.out:
+                try:
+                    write_report(stop.runs, args.out, plan.title, missing=missing, interrupt=guard)
+                    where = f"; partial report in {args.out}"
+                except ReportInterrupted as cut:
+                    where = f"; partial report in {args.out} ({', '.join(cut.cut)} not written)"
+            print(
+                f"interrupted: {len(stop.runs)} of {len(stop.planned)} controllers finished{where}",
+                file=sys.stderr,
             )
-    except SimulationError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    except ComparisonInterrupted as stop:
-        missing = [n for n in stop.planned if n not in stop.runs]
-        where = ""
-        if args.out:
-            write_report(stop.runs, args.out, plan.title, missing=missing)
-            where = f"; partial report in {args.out}"
-        print(
-            f"interrupted: {len(stop.runs)} of {len(stop.planned)} controllers finished{where}",
-            file=sys.stderr,
-        )
-        return 130
-    files = write_report(runs, args.out, plan.title) if args.out else {}
-    _print_comparison(args, sc, plan, runs, files)
+            return 130
+        try:
+            files = write_report(runs, args.out, plan.title, interrupt=guard) if args.out else {}
+        except ReportInterrupted as cut:
+            print(
+                f"interrupted while writing the report: all {len(runs)} controllers finished; "
+                f"{', '.join(cut.written) or 'nothing'} written, {', '.join(cut.cut)} not, "
+                f"in {args.out}",
+                file=sys.stderr,
+            )
+            return 130
+        _print_comparison(args, sc, plan, runs, files)
     return 0
 
 

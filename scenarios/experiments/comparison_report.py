@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from scenarios.experiments.compare import scorecard_table, to_records, warnings_for
+from scenarios.loop.interrupts import InterruptGuard
 from scenarios.loop.runner import ClosedLoopResult
 from suspension.metrics import weighted_seat_acceleration, weighted_spectrum
 from suspension.output_files import check_output_folder
@@ -107,32 +108,68 @@ def plot_scorecard_bars(
     return finish(fig, path)
 
 
+class ReportInterrupted(KeyboardInterrupt):
+    """Ctrl-C while a report was written: ``written`` files are in place, ``cut`` are not
+    (the report says so, in ``scorecard.md`` and ``INCOMPLETE``)."""
+
+    def __init__(self, written: Sequence[str], cut: Sequence[str]) -> None:
+        super().__init__(f"report cut short: {', '.join(cut)} not written")
+        self.written, self.cut = list(written), list(cut)
+
+
 def write_report(
     runs: dict[str, ClosedLoopResult],
     out_dir: str | Path,
     title: str = "",
     reference: str = "passive",
     missing: Sequence[str] = (),
+    interrupt: InterruptGuard | None = None,
 ) -> dict[str, Path]:
     """Write scorecard.csv, scorecard.md, comparison.png and scorecard.png to ``out_dir``.
 
-    The report is written into a fresh folder inside ``out_dir``, then its
-    files replace the report's files in ``out_dir`` under a lock, each by an
-    atomic rename: once two runs writing there at once are done, the folder
-    holds one run's whole report.  Nothing else in ``out_dir`` is touched.
-    ``missing`` names controllers that did not finish (an interrupted run):
-    the report then says it is incomplete, in ``scorecard.md`` and in a file
-    ``INCOMPLETE``.
+    The tables go first, then each plot: every piece is written into a fresh
+    folder inside ``out_dir`` and moved into place by an atomic rename as it
+    is done, under a lock on ``out_dir`` (once two runs writing there at once
+    are done, it holds one run's whole report).  Nothing else in ``out_dir``
+    is touched.  ``missing`` names controllers that did not finish (an
+    interrupted run): the report then says it is incomplete, in
+    ``scorecard.md`` and in a file ``INCOMPLETE``.
+
+    Ctrl-C (through ``interrupt``, or a guard of its own) is looked at between
+    the pieces: the pieces written stay, the report is marked incomplete with
+    the ones cut, and :class:`ReportInterrupted` is raised.  The plots of an
+    older report are removed with its tables, never left beside new ones.
     """
     out = check_output_folder(out_dir, "report folder")
     out.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=".report.", dir=out))
-    try:
-        _write_files(runs, staging, title, reference, missing)
-        with _folder_lock(out):
-            _swap_in(staging, out)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+    plots = list(PLOT_FILES) if runs else []
+    owned = contextlib.nullcontext(interrupt) if interrupt is not None else InterruptGuard()
+    with owned as guard, _folder_lock(out):
+        staging = Path(tempfile.mkdtemp(prefix=".report.", dir=out))
+        written: list[str] = []
+        try:
+            _write_tables(runs, staging, title, reference, missing)
+            _swap_in(staging, out, TABLE_FILES + tuple(PLOT_FILES))  # old plots go too
+            written += [name for name in TABLE_FILES if (out / name).exists()]
+            for name in plots:
+                guard.check()
+                PLOT_FILES[name](runs, staging / name, reference)
+                _swap_in(staging, out, (name,))
+                written.append(name)
+        except KeyboardInterrupt:
+            cut = [name for name in plots if name not in written]
+            if not written:  # what is there is an older report's
+                cut = [*TABLE_FILES[:2], *cut]
+                (out / INCOMPLETE).write_text(
+                    "interrupted before this comparison's report was written: any other "
+                    "file here is from an earlier one\n"
+                )
+            else:  # the tables are in: they say what is missing
+                _write_tables(runs, staging, title, reference, missing, cut)
+                _swap_in(staging, out, TABLE_FILES)
+            raise ReportInterrupted(written, cut) from None
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
     return {k: out / name for k, name in REPORT_FILES.items() if (out / name).exists()}
 
 
@@ -143,29 +180,40 @@ REPORT_FILES = {
     "comparison": "comparison.png",
     "bars": "scorecard.png",
 }
+#: The marker of a report that does not hold everything planned.
+INCOMPLETE = "INCOMPLETE"
+#: The tables of a report (written first, together), with its marker.
+TABLE_FILES = (REPORT_FILES["csv"], REPORT_FILES["markdown"], INCOMPLETE)
+#: The plots of a report, each drawn by its function of (runs, path, reference).
+PLOT_FILES = {
+    REPORT_FILES["comparison"]: lambda runs, path, reference: plot_comparison(runs, path),
+    REPORT_FILES["bars"]: plot_scorecard_bars,
+}
 
 
-def _write_files(runs, folder: Path, title: str, reference: str, missing) -> None:
+def _write_tables(runs, folder: Path, title: str, reference: str, missing, cut=()) -> None:
     write_records_csv(to_records(runs), folder / REPORT_FILES["csv"])
-    note = ""
+    notes = []
     if missing:
-        note = (
+        notes.append(
             f"**Incomplete**: interrupted before {', '.join(missing)} finished; "
-            f"{len(runs)} controller(s) below.\n\n"
+            f"{len(runs)} controller(s) below."
         )
-        (folder / "INCOMPLETE").write_text("interrupted; not run: " + ", ".join(missing) + "\n")
+    if cut:
+        notes.append(f"**Incomplete**: interrupted while writing; {', '.join(cut)} not written.")
+    if notes:
+        lines = [f"not run: {', '.join(missing)}"] if missing else []
+        lines += [f"not written: {', '.join(cut)}"] if cut else []
+        (folder / INCOMPLETE).write_text("interrupted; " + "; ".join(lines) + "\n")
     warn = "".join(f"\n- warning: {line}" for line in warnings_for(runs))
     md = (
         (f"# {title}\n\n" if title else "")
-        + note
+        + "".join(note + "\n\n" for note in notes)
         + markdown_table(runs, reference)
         + "\n"
         + (warn + "\n" if warn else "")
     )
     (folder / REPORT_FILES["markdown"]).write_text(md)
-    if runs:
-        plot_comparison(runs, folder / REPORT_FILES["comparison"])
-        plot_scorecard_bars(runs, folder / REPORT_FILES["bars"], reference)
 
 
 @contextlib.contextmanager
@@ -194,9 +242,9 @@ def _umask() -> int:
     return mask
 
 
-def _swap_in(staging: Path, out: Path) -> None:
-    """Move the report files of ``staging`` into ``out``; drop report files it lacks."""
-    for name in (*REPORT_FILES.values(), "INCOMPLETE"):
+def _swap_in(staging: Path, out: Path, names: Sequence[str]) -> None:
+    """Move the files ``names`` of ``staging`` into ``out``; drop those it lacks."""
+    for name in names:
         new = staging / name
         if new.exists():
             new.chmod(0o666 & ~_umask())

@@ -151,12 +151,13 @@ def sampling(table, axes, where: str) -> tuple[str, int, int]:
 def axis_values(axis: Axis, scenario: Scenario, where: str) -> None:
     """Every value of ``axis`` checked by the validator a run would use.
 
-    For a range only its ends are checked (sampled values lie between them).
+    For a range only its ends are checked (sampled values lie between them),
+    and so for a long list of numbers (:func:`_representatives`).
     """
     head, _, tail = axis.path.partition(".")
     values = axis.values or (axis.low, axis.high - (1 if axis.integer else 0))
     road_table = _road_table(scenario)
-    for value in values:
+    for value in _representatives(values):
         if isinstance(value, (list, dict)) or value is None:
             raise StudyError(
                 f"{where}: axis {axis.path!r}: a value must be a number or a string, got {value!r}"
@@ -177,6 +178,26 @@ def axis_values(axis: Axis, scenario: Scenario, where: str) -> None:
         except (ValueError, TypeError) as exc:
             message = str(exc).replace(f"{where}: ", "")
             raise StudyError(f"{where}: axis {axis.path!r} = {value!r}: {message}") from None
+
+
+#: Above this many numbers on an axis only representatives are checked.
+CHECK_EVERY_VALUE_UP_TO = 32
+
+
+def _representatives(values) -> list:
+    """The values to check: all of a short axis or of one with other than numbers;
+    of a long axis of numbers its least and greatest, and its first value that is
+    not an integer, if any.
+
+    Every check of a number is a range, an integer requirement or both, so these
+    stand for the rest: a 50 000-seed axis is checked in milliseconds, not by
+    building 50 000 roads.
+    """
+    values = list(values)
+    if len(values) <= CHECK_EVERY_VALUE_UP_TO or not all(is_number(v) for v in values):
+        return values
+    fraction = next((v for v in values if not is_integer(v)), None)
+    return [min(values), max(values), *([] if fraction is None else [fraction])]
 
 
 def _road_table(scenario: Scenario) -> dict:

@@ -2,8 +2,11 @@
 
 Each finished run is written at once as its own small Parquet file under
 ``<out>/runs/`` (named by the run's key), so a study interrupted or crashed
-loses nothing that finished, and running it again skips what is there.  At
-the end the runs of the study are gathered into ``<out>/results.parquet``.
+loses nothing that finished, and running it again skips what is there.  Its
+size and SHA-256 go to ``runs/digests.jsonl`` as it is written: a run file
+that does not match (truncated, corrupted, never finished) is run again, with
+one warning, never read as a result.  At the end the runs of the study are
+gathered into ``<out>/results.parquet``.
 
 By default the study starts an embedded Dask ``LocalCluster`` (one worker
 process per core, one thread each) and stops it at the end; ``scheduler``
@@ -14,10 +17,12 @@ process (for debugging).
 from __future__ import annotations
 
 import contextlib
+import io
 import json
 import logging
 import os
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +32,7 @@ from tqdm.auto import tqdm
 from scenarios.loop.interrupts import InterruptGuard
 from scenarios.study.spec import StudySpec
 from scenarios.study.worker import run_task
+from suspension.file_digests import DamagedFileWarning, Digest
 from suspension.output_files import check_output_folder
 
 EXECUTORS = ("dask", "serial")
@@ -75,6 +81,8 @@ class StudyRun:
 
 #: The file naming the study a folder holds.
 OWNER_FILE = "study.json"
+#: The size and checksum of every run file, one JSON line per file written.
+DIGESTS_FILE = "digests.jsonl"
 
 
 class Study:
@@ -92,13 +100,58 @@ class Study:
         self.spec = spec
         self.out = check_output_folder(out, "study folder")
         self.parts = self.out / "runs"
+        self._tasks: list[dict] | None = None
+
+    def tasks(self) -> list[dict]:
+        """The study's tasks (:meth:`StudySpec.tasks`), made once: 100 000 keys take seconds."""
+        if self._tasks is None:
+            self._tasks = self.spec.tasks()
+        return self._tasks
 
     def pending(self) -> tuple[list[dict], int]:
-        """The tasks still to run, and how many already have a result."""
-        tasks = list({t["key"]: t for t in reversed(self.spec.tasks())}.values())[::-1]
-        done = {p.stem for p in self.parts.glob("*.parquet")} if self.parts.exists() else set()
+        """The tasks still to run, and how many already have a result.
+
+        A run file counts as a result when its size is the one recorded as it
+        was written (the checksum is checked when it is read, :meth:`gather`).
+        """
+        tasks = list({t["key"]: t for t in reversed(self.tasks())}.values())[::-1]
+        done, _ = self._scan()
         todo = [t for t in tasks if t["key"] not in done]
         return todo, len(tasks) - len(todo)
+
+    def _scan(self) -> tuple[set[str], dict[str, str]]:
+        """The keys of the run files that match their record, and why the others do not."""
+        recorded = self._digests()
+        done, damaged = set(), {}
+        if not self.parts.exists():
+            return done, damaged
+        with os.scandir(self.parts) as entries:
+            for entry in entries:
+                key, _, suffix = entry.name.partition(".")
+                if suffix != "parquet":
+                    continue
+                digest, size = recorded.get(key), entry.stat().st_size
+                if digest is None:
+                    damaged[key] = "no record of its size and checksum"
+                elif size != digest.size:
+                    damaged[key] = f"{size} bytes where {digest.size} were written"
+                else:
+                    done.add(key)
+        return done, damaged
+
+    def _digests(self) -> dict[str, Digest]:
+        """The recorded digest of each run file (the last one written for a key)."""
+        path = self.parts / DIGESTS_FILE
+        out: dict[str, Digest] = {}
+        if not path.exists():
+            return out
+        for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+            try:  # a line cut short by a crash is no record
+                entry = json.loads(line)
+                out[entry["key"]] = Digest(int(entry["size"]), str(entry["sha256"]))
+            except (ValueError, KeyError, TypeError):
+                continue
+        return out
 
     def run(
         self,
@@ -133,34 +186,49 @@ class Study:
                 "force_workers=True (--force-workers) starts them anyway"
             )
         self._claim_folder()
-        todo, skipped = self.pending()
         tic = time.perf_counter()
+        # the bar first: a large study's keys and files take seconds to go through
         bar = tqdm(
-            total=len(todo) + skipped,
-            initial=skipped,
+            total=len(self.spec.points()) * len(self.spec.controllers),
             desc=f"study {self.spec.name}",
             unit="run",
             disable=not progress,
         )
+        _warn_damaged(self.parts, self._scan()[1])
+        todo, skipped = self.pending()
+        bar.reset(total=len(todo) + skipped)
+        bar.update(skipped)
         n_workers = 1
         try:
             with InterruptGuard() as guard:
-                if executor == "serial" or not todo:
-                    for task in todo:
-                        guard.check()
-                        self._keep(run_task(task), bar)
-                else:
-                    with _dask_client(client, scheduler, workers) as dask_client:
-                        n_workers = max(len(dask_client.scheduler_info()["workers"]), 1)
-                        self._run_on_dask(dask_client, todo, bar, guard)
+                for attempt in range(2):  # a second time for files found damaged
+                    n_workers = self._run_tasks(
+                        todo, executor, workers, scheduler, client, bar, guard
+                    )
+                    results, damaged = self._gather()
+                    if not damaged or attempt:
+                        break
+                    todo = [t for t in self.pending()[0] if t["key"] in damaged]
+                    skipped -= len(damaged)
+                    bar.total += len(todo)
         except KeyboardInterrupt:
-            keys = {t["key"] for t in self.spec.tasks()}
-            done = sum((self.parts / f"{k}.parquet").exists() for k in keys)
-            raise StudyInterrupted(done, len(todo) + skipped, self.out) from None
+            total = len({t["key"] for t in self.tasks()})
+            raise StudyInterrupted(total - len(self.pending()[0]), total, self.out) from None
         finally:
             bar.close()
-        results = self.gather()
         return StudyRun(self.spec, results, self.out, time.perf_counter() - tic, n_workers, skipped)
+
+    def _run_tasks(self, todo, executor, workers, scheduler, client, bar, guard) -> int:
+        """Run ``todo``, keeping each run as it finishes; the number of workers used."""
+        if executor == "serial" or not todo:
+            for task in todo:
+                guard.check()
+                self._keep(run_task(task), bar)
+            return 1
+        with _dask_client(client, scheduler, workers) as dask_client:
+            n_workers = max(len(dask_client.scheduler_info()["workers"]), 1)
+            self._run_on_dask(dask_client, todo, bar, guard)
+        return n_workers
 
     def _run_on_dask(self, client, todo: list[dict], bar, guard: InterruptGuard) -> None:
         from distributed import wait
@@ -199,25 +267,46 @@ class Study:
         marker.write_text(json.dumps({"study": self.spec.name}) + "\n", encoding="utf-8")
 
     def _keep(self, row: dict, bar) -> None:
-        """Write one finished run at once (atomically), and count it."""
+        """Write one finished run at once (atomically), record its digest, and count it."""
         self.parts.mkdir(parents=True, exist_ok=True)
         path = self.parts / f"{row['key']}.parquet"
+        buffer = io.BytesIO()
+        pd.DataFrame([row]).to_parquet(buffer, index=False)
+        data = buffer.getvalue()
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        pd.DataFrame([row]).to_parquet(tmp, index=False)
+        tmp.write_bytes(data)
         os.replace(tmp, path)
+        digest = Digest.of_bytes(data)
+        entry = {"key": row["key"], "size": digest.size, "sha256": digest.sha256}
+        line = (json.dumps(entry) + "\n").encode()
+        # one short line per append: another process appending at once cannot cut into it
+        with open(self.parts / DIGESTS_FILE, "a+b") as f:
+            if f.tell() and (f.seek(-1, os.SEEK_END), f.read(1))[1] != b"\n":
+                line = b"\n" + line  # after a line a crash cut short, not onto it
+            f.write(line)
         bar.update()
 
     def gather(self) -> pd.DataFrame:
         """The study's rows (in task order) from the per-run files; writes results.parquet.
 
         A run shared by several tasks (see :meth:`StudySpec.tasks`) gives each
-        of them a row, with that task's own point.
+        of them a row, with that task's own point.  A run file that fails its
+        checksum is left out (:meth:`run` runs it again).
         """
-        frames = []
-        for task in self.spec.tasks():
-            path = self.parts / f"{task['key']}.parquet"
-            if path.exists():
-                frame = pd.read_parquet(path)
+        return self._gather()[0]
+
+    def _gather(self) -> tuple[pd.DataFrame, set[str]]:
+        """:meth:`gather`, and the keys of the damaged run files it removed."""
+        frames, damaged, read = [], {}, {}
+        recorded = self._digests()
+        for task in self.tasks():
+            key = task["key"]
+            if key not in read:
+                read[key], why = self._read_run(key, recorded.get(key))
+                if why is not None:
+                    damaged[key] = why
+            if read[key] is not None:
+                frame = read[key].copy()
                 for axis, value in task["point"].items():
                     frame[axis] = value
                 frames.append(frame)
@@ -226,7 +315,39 @@ class Study:
         tmp = self.out / f".results.{os.getpid()}.tmp"
         results.to_parquet(tmp, index=False)
         os.replace(tmp, self.out / "results.parquet")
-        return results
+        _warn_damaged(self.parts, damaged)
+        return results, set(damaged)
+
+    def _read_run(self, key: str, digest: Digest | None) -> tuple[pd.DataFrame | None, str | None]:
+        """One run's row from its file (None if there is none or it is damaged), and
+        why it is damaged (then it is removed), or None."""
+        path = self.parts / f"{key}.parquet"
+        try:
+            data = path.read_bytes()
+        except FileNotFoundError:
+            return None, None
+        why = "no record of its size and checksum" if digest is None else digest.problem_with(data)
+        if why is None:
+            try:
+                return pd.read_parquet(io.BytesIO(data)), None
+            except Exception as exc:  # recorded as written, yet unreadable: run it again too
+                why = f"it cannot be read ({type(exc).__name__})"
+        path.unlink(missing_ok=True)
+        return None, why
+
+
+def _warn_damaged(folder: Path, damaged: dict[str, str]) -> None:
+    """One warning line for the damaged run files found, which are run again."""
+    if not damaged:
+        return
+    key, why = next(iter(damaged.items()))
+    more = f" and {len(damaged) - 1} more" if len(damaged) > 1 else ""
+    warnings.warn(
+        f"{len(damaged)} study run file(s) in {folder} damaged ({key}.parquet: {why}{more}): "
+        "running them again",
+        DamagedFileWarning,
+        stacklevel=3,
+    )
 
 
 @contextlib.contextmanager

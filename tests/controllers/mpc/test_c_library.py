@@ -2,6 +2,10 @@
 defaults, no compiler, an unwritable cache, a damaged library.
 """
 
+import warnings
+
+import casadi as ca
+import numpy as np
 import pytest
 from mpc_cases import BUMP, COMPILED, HAS_CC, MIXED
 
@@ -9,6 +13,7 @@ from controllers import MPC, ExactRoad
 from controllers.mpc import c_library, compiled_step
 from controllers.mpc.c_library import with_hpipm_defaults
 from suspension.codegen.compiler import CompilationFailed
+from suspension.file_digests import DamagedFileWarning, record_path
 
 
 def test_hpipm_defaults_are_set_before_casadis_options():
@@ -66,6 +71,52 @@ def test_a_damaged_cached_library_is_built_again(model, cache):
     info = c_library.build_library([compiled_step.step_function(sqp)], "mpc_step", flags)
     info.path.write_bytes(b"")  # truncated, as an interrupted copy leaves it
     builds = c_library.BUILDS["count"]
-    again = MPC(model, None, settings)
+    with pytest.warns(DamagedFileWarning, match="building it again"):
+        again = MPC(model, None, settings)
     assert again.backend == "compiled" and c_library.BUILDS["count"] == builds + 1
     assert again.build_info.path == info.path and info.path.stat().st_size > 0
+
+
+def _tiny_functions() -> list[ca.Function]:
+    x = ca.SX.sym("x", 2)
+    return [ca.Function("tiny_square", [x], [x * x])]
+
+
+def _one_byte_changed(path, rng):
+    data = bytearray(path.read_bytes())
+    data[int(rng.integers(len(data)))] ^= 0xFF
+    path.write_bytes(bytes(data))
+
+
+LIBRARY_DAMAGES = {
+    "emptied": lambda path, rng: path.write_bytes(b""),
+    "cut to its ELF header": lambda path, rng: path.write_bytes(path.read_bytes()[:64]),
+    "cut in half": lambda path, rng: path.write_bytes(
+        path.read_bytes()[: path.stat().st_size // 2]
+    ),
+    **{f"one byte changed (seed {k})": _one_byte_changed for k in range(4)},
+    "its record removed": lambda path, rng: record_path(path).unlink(),
+    "its record garbled": lambda path, rng: record_path(path).write_text("{"),
+}
+
+
+@pytest.mark.skipif(not HAS_CC, reason="no C compiler")
+@pytest.mark.parametrize("damage", LIBRARY_DAMAGES)
+def test_a_damaged_library_is_built_again_never_loaded(tmp_path, damage):
+    """A damaged cache entry — cut short (which dlopen turns into a bus error), any byte
+    changed, its record lost — is never loaded: one warning line, a rebuild, a library
+    that computes, reused afterwards without a word."""
+    flags = c_library.link_flags(None)
+    # built, not loaded: a library mapped by this process must not be cut under it
+    built = c_library.build_library(_tiny_functions(), "tiny", flags, tmp_path)
+    rng = np.random.default_rng(list(LIBRARY_DAMAGES).index(damage))
+    LIBRARY_DAMAGES[damage](built.path, rng)
+    with pytest.warns(DamagedFileWarning) as record:
+        again, (square,) = c_library.build_and_load(_tiny_functions(), "tiny", flags, tmp_path)
+    (message,) = [str(w.message) for w in record]
+    assert "\n" not in message and str(built.path) in message and "building it again" in message
+    assert not again.cached and again.path == built.path
+    assert np.array_equal(np.asarray(square([3.0, -4.0])).ravel(), [9.0, 16.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert c_library.build_library(_tiny_functions(), "tiny", flags, tmp_path).cached

@@ -3,6 +3,7 @@ on one folder leave one consistent report, and the rest of the folder alone.
 """
 
 import csv
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -80,3 +81,90 @@ def test_a_report_leaves_the_rest_of_its_folder_alone(tmp_path):
         "comparison.png",
         "scorecard.png",
     }
+
+
+def _sweep_compare(out: Path, capsys) -> tuple[int, str]:
+    from scenarios.cli import main
+
+    args = ["compare", "--controllers", "passive,skyhook,lqr", "--t-end", "0.4"]
+    code = main([*args, "--engine", "fixed-step", "--ideal", "--out", str(out)])
+    return code, capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_ctrl_c_at_any_safe_point_keeps_every_finished_run_in_a_marked_report(
+    tmp_path, capsys, monkeypatch
+):
+    """Ctrl-C swept over every kind of moment — in a run, between runs, between the
+    report's pieces, after the last: the folder (which held an older, other report)
+    always holds each run finished before it, with the uninterrupted numbers, marked
+    incomplete unless everything was written; exit 130 only when something was cut."""
+    from scenarios.loop.interrupts import InterruptGuard
+
+    planned = ["passive", "skyhook", "lqr"]
+    checks = {"count": 0, "at": None}
+    original = InterruptGuard.check
+
+    def check(self):  # Ctrl-C "arrives" just before the chosen safe point
+        checks["count"] += 1
+        if checks["count"] == checks["at"]:
+            self.requested = True
+        original(self)
+
+    monkeypatch.setattr(InterruptGuard, "check", check)
+    whole = tmp_path / "whole"
+    assert _sweep_compare(whole, capsys)[0] == 0
+    total = checks["count"]
+    reference = {
+        r["controller"]: r["a_w"] for r in csv.DictReader((whole / "scorecard.csv").open())
+    }
+    assert list(reference) == planned
+    older = tmp_path / "older"
+    from scenarios.cli import main
+
+    assert (
+        main(
+            [
+                "compare",
+                "--controllers",
+                "passive",
+                "--road",
+                "pothole",
+                "--t-end",
+                "0.3",
+                "--engine",
+                "fixed-step",
+                "--out",
+                str(older),
+            ]
+        )
+        == 0
+    )
+    capsys.readouterr()
+    for at in sorted(
+        {1, 2, total // 3, total // 2, total - 3, total - 2, total - 1, total, total + 1}
+    ):
+        out = tmp_path / f"at-{at}"
+        shutil.copytree(older, out)
+        checks.update(count=0, at=at)
+        code, err = _sweep_compare(out, capsys)
+        assert "Traceback" not in err
+        rows = list(csv.DictReader((out / "scorecard.csv").open()))
+        names = [r["controller"] for r in rows]
+        assert names == planned[: len(names)], at  # the finished ones, in order
+        assert all(r["a_w"] == reference[r["controller"]] for r in rows), at
+        files = {p.name for p in out.iterdir()}
+        md = (out / "scorecard.md").read_text()
+        assert "pothole" not in md and "--road pothole" not in md  # nothing of the older one
+        if at > total:  # nothing was cut short
+            assert code == 0 and "INCOMPLETE" not in files and "Incomplete" not in md
+            assert files == {"scorecard.csv", "scorecard.md", "comparison.png", "scorecard.png"}
+            continue
+        assert code == 130 and "INCOMPLETE" in files and "Incomplete" in md, (at, err)
+        lines = [ln for ln in err.splitlines() if ln.startswith("interrupted")]
+        assert len(lines) == 1, err
+        marker = (out / "INCOMPLETE").read_text()
+        for name in planned[len(names) :]:
+            assert name in marker
+        for plot in ("comparison.png", "scorecard.png"):  # drawn for these runs, or said missing
+            assert (plot in files or plot in marker) if names else plot not in files, at

@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 
 import numpy as np
 import pandas as pd
@@ -220,3 +221,65 @@ def test_a_report_removes_the_pictures_an_earlier_run_drew_and_this_one_does_not
     files = write_study_report(tiny_serial.results, tmp_path)  # seeds only: no sensitivity
     assert "sensitivity" not in files and not stale.exists()
     assert (tmp_path / "distributions.png").exists()
+
+
+def _cut_in_half(path, rng):
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+
+
+def _one_byte_changed(path, rng):
+    data = bytearray(path.read_bytes())
+    data[int(rng.integers(len(data)))] ^= 0xFF
+    path.write_bytes(bytes(data))
+
+
+def _record_cut(path, rng):
+    digests = path.parent / "digests.jsonl"
+    digests.write_text(digests.read_text()[:-5])  # the last line loses its end
+
+
+RUN_FILE_DAMAGES = {
+    "emptied": lambda path, rng: path.write_bytes(b""),
+    "cut in half": _cut_in_half,
+    "one byte changed (seed 0)": _one_byte_changed,
+    "one byte changed (seed 1)": _one_byte_changed,
+    "one byte changed (seed 2)": _one_byte_changed,
+    "its record cut short": _record_cut,
+    "its records removed": lambda path, rng: (path.parent / "digests.jsonl").unlink(),
+}
+
+
+@pytest.mark.parametrize("damage", RUN_FILE_DAMAGES)
+def test_a_damaged_run_file_is_run_again_with_one_warning_never_read(tmp_path, damage):
+    """Truncation, a changed byte anywhere or a lost record: the run is made again (one
+    warning line), and the study's rows are the undamaged study's to the last bit."""
+    spec = study_from_dict(
+        {
+            **TINY,
+            "controllers": ["passive"],
+            "run": {"duration": 0.5},
+            "axes": {"road.seed": [0, 1]},
+        },
+        "damaged",
+    )
+    first = Study(spec, tmp_path).run(executor="serial", progress=False)
+    files = sorted((tmp_path / "runs").glob("*.parquet"))
+    rng = np.random.default_rng(list(RUN_FILE_DAMAGES).index(damage))
+    victim = files[-1] if damage == "its record cut short" else files[0]
+    if damage == "its record cut short":  # the last line written is the victim's
+        last = json.loads((tmp_path / "runs" / "digests.jsonl").read_text().splitlines()[-1])
+        victim = tmp_path / "runs" / f"{last['key']}.parquet"
+    RUN_FILE_DAMAGES[damage](victim, rng)
+    damaged = 2 if damage == "its records removed" else 1
+    with pytest.warns(UserWarning) as record:
+        again = Study(spec, tmp_path).run(executor="serial", progress=False)
+    (message,) = [str(w.message) for w in record]
+    assert "\n" not in message and f"{damaged} study run file(s)" in message
+    assert "running them again" in message and again.skipped == 2 - damaged
+    columns = ["controller", "road.seed", "a_w", "vdv", "tyre_load_rms_rear"]
+    pd.testing.assert_frame_equal(again.results[columns], first.results[columns])
+    # and the remade files pass: a third run reads them without a word
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert Study(spec, tmp_path).run(executor="serial", progress=False).skipped == 2

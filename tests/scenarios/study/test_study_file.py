@@ -387,3 +387,22 @@ def test_huge_study_refused_from_its_size(contents, tmp_path):
     path = write_study(tmp_path, contents)
     with _address_space_cap():  # the run limit, from arithmetic
         assert_refuses(lambda: load_study(path), StudyError, "100000", within=FAST_STUDY)
+
+
+@pytest.mark.parametrize(
+    "values, named",
+    [
+        ([*range(3000), -1], "-1"),
+        ([*range(100), 2.5, *range(100, 3000)], "2.5"),
+        ([*range(3000), 1.0], "1.0"),
+    ],
+    ids=["negative-last", "fraction-inside", "float-integer-last"],
+)
+def test_a_long_axis_of_numbers_is_still_refused_for_one_bad_value(tmp_path, values, named):
+    """A long axis is checked through representatives (its extremes, its first
+    non-integer), not value by value: one bad value among thousands is still named."""
+    path = write_study(tmp_path, study_text(axes=f'"road.seed" = {values}'))
+    with pytest.raises(StudyError, match=rf"road\.seed.*{named}"):
+        load_study(path)
+    good = write_study(tmp_path, study_text(axes=f'"road.seed" = {list(range(3000))}'))
+    assert len(load_study(good).points()) == 3000
