@@ -7,7 +7,9 @@ message that names it, instead of a traceback after minutes of work.
 
 from __future__ import annotations
 
+import contextlib
 import os
+from collections.abc import Iterator
 from pathlib import Path
 
 #: File types a plot can be written as (matplotlib's raster and vector formats).
@@ -68,3 +70,28 @@ def check_output_folder(path: str | Path, what: str = "output folder") -> Path:
 def check_plot_file(path: str | Path, what: str = "plot file") -> Path:
     """:func:`check_output_file` for a figure: its suffix must be a plot format."""
     return check_output_file(path, what, suffixes=PLOT_SUFFIXES)
+
+
+@contextlib.contextmanager
+def whole_file(path: str | Path) -> Iterator[Path]:
+    """The path to write ``path``'s new content to: it holds all of it, or ``path`` is
+    left as it was.
+
+    The content goes to a hidden file beside ``path`` and replaces it by an
+    atomic rename once written, so a full disk or an interrupt never leaves
+    half a file (nor destroys the older one).  A path that exists and is no
+    regular file (``/dev/stdout``, a pipe) is written directly.  An OSError
+    in the block is raised again naming ``path``.
+    """
+    path = Path(path)
+    direct = path.exists() and not path.is_file()
+    partial = path if direct else path.with_name(f".{path.name}.{os.getpid()}.partial")
+    try:
+        yield partial
+        if not direct:
+            os.replace(partial, path)
+    except OSError as exc:  # named by the file the user asked for, not the hidden one
+        raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
+    finally:
+        if not direct:
+            partial.unlink(missing_ok=True)

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from suspension.output_files import whole_file
+
 #: The toolkit's look, applied to every figure it makes.
 STYLE = {
     "axes.grid": True,
@@ -58,6 +60,9 @@ def style_axes(*axes) -> None:
 def finish(fig, path: str | Path | None = None):
     """Write ``fig`` as PNG to ``path`` (and close it); return the figure."""
     if path is not None:
-        fig.savefig(path, dpi=DPI)
-        pyplot(path).close(fig)
+        try:
+            with whole_file(path) as partial:  # the format from the real name's suffix
+                fig.savefig(partial, dpi=DPI, format=Path(path).suffix.lstrip(".").lower() or None)
+        finally:
+            pyplot(path).close(fig)
     return fig

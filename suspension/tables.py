@@ -12,6 +12,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from suspension.output_files import whole_file
+
 
 @dataclass
 class Table:
@@ -66,7 +68,7 @@ def write_records_csv(records: list[dict], path: str | Path) -> Path:
     """Write dicts as CSV, one column per key seen in any record (in first-seen order)."""
     path = Path(path)
     fields = list(dict.fromkeys(k for r in records for k in r))
-    with path.open("w", newline="") as fh:
+    with whole_file(path) as partial, partial.open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=fields, restval="")
         writer.writeheader()
         writer.writerows(records)

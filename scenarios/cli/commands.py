@@ -94,12 +94,19 @@ def simulate_command(args: argparse.Namespace) -> int:
     except SimulationError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    if args.save:
-        result.to_csv(args.save)
-    if args.plot:
-        result.plot(args.plot)
+    # a file that cannot be written (a full disk) costs that file, not the run's summary
+    unwritten = []
+    for option, write in (("save", result.to_csv), ("plot", result.plot)):
+        if getattr(args, option):
+            try:
+                write(getattr(args, option))
+            except OSError as exc:
+                unwritten.append(f"--{option} {exc.filename}: {exc.strerror or exc}")
+                setattr(args, option, None)
     _print_simulation(args, model, road, result)
-    return 0
+    for line in unwritten:
+        print(f"truck-suspension: error: cannot write {line}", file=sys.stderr)
+    return 1 if unwritten else 0
 
 
 def _print_simulation(args: argparse.Namespace, model, road, result) -> None:
@@ -221,13 +228,28 @@ def linearize(args: argparse.Namespace) -> int:
 
 
 def modes(args: argparse.Namespace) -> int:
-    from suspension.analysis.modes import modes, modes_table, plot_modes
+    from suspension.analysis.modes import modes, plot_modes
 
     if args.plot:
         check_plot_file(args.plot, "--plot")
     mode_list = modes(TruckModel())
+    unwritten = None
     if args.plot:
-        plot_modes(mode_list, args.plot)
+        try:
+            plot_modes(mode_list, args.plot)
+        except OSError as exc:  # the table is still shown
+            unwritten = f"--plot {exc.filename}: {exc.strerror or exc}"
+            args.plot = None
+    status = _print_modes(args, mode_list)
+    if unwritten:
+        print(f"truck-suspension: error: cannot write {unwritten}", file=sys.stderr)
+        return 1
+    return status
+
+
+def _print_modes(args: argparse.Namespace, mode_list) -> int:
+    from suspension.analysis.modes import modes_table
+
     if args.json:
         print(
             json.dumps(
@@ -256,7 +278,11 @@ def compare(args: argparse.Namespace) -> int:
     from controllers.design_range import OutsideDesignRangeWarning
     from scenarios.experiments.compare import ComparisonInterrupted
     from scenarios.experiments.compare import compare as compare_runs
-    from scenarios.experiments.comparison_report import ReportInterrupted, write_report
+    from scenarios.experiments.comparison_report import (
+        ReportInterrupted,
+        ReportNotWritten,
+        write_report,
+    )
     from scenarios.loop.interrupts import InterruptGuard
 
     if args.out:
@@ -296,7 +322,7 @@ def compare(args: argparse.Namespace) -> int:
                 try:
                     write_report(stop.runs, args.out, plan.title, missing=missing, interrupt=guard)
                     where = f"; partial report in {args.out}"
-                except ReportInterrupted as cut:
+                except (ReportInterrupted, ReportNotWritten) as cut:
                     where = f"; partial report in {args.out} ({', '.join(cut.cut)} not written)"
             print(
                 f"interrupted: {len(stop.runs)} of {len(stop.planned)} controllers finished{where}",
@@ -305,6 +331,10 @@ def compare(args: argparse.Namespace) -> int:
             return 130
         try:
             files = write_report(runs, args.out, plan.title, interrupt=guard) if args.out else {}
+        except ReportNotWritten as exc:
+            _print_comparison(args, sc, plan, runs, {})  # the numbers, at least, on screen
+            print(f"truck-suspension: error: {exc}", file=sys.stderr)
+            return 1
         except ReportInterrupted as cut:
             print(
                 f"interrupted while writing the report: all {len(runs)} controllers finished; "

@@ -278,6 +278,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         # is still buffered for stdout goes nowhere instead of into a second error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141  # 128 + SIGPIPE
+    except OSError as exc:  # a full disk, a folder gone or made read-only while working
+        where = f" {exc.filename}" if exc.filename else ""
+        print(
+            f"truck-suspension: error: cannot write{where}: {exc.strerror or exc}", file=sys.stderr
+        )
+        return 1
     finally:
         warnings.showwarning = shown
     return 0

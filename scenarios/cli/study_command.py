@@ -75,7 +75,12 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 130
-    files = write_study_report(done.results, done.out, spec.description or spec.name)
+    except OSError as exc:  # a full disk: what finished is on disk, the rest resumes
+        return _not_written(exc, study)
+    try:
+        files = write_study_report(done.results, done.out, spec.description or spec.name)
+    except OSError as exc:
+        return _not_written(exc, study)
     summary = summarize(done.results)
     status = 1 if len(done.results) and done.failed == len(done.results) else 0
     if status:
@@ -116,6 +121,18 @@ def run(args: argparse.Namespace) -> int:
         print(summary_table(summary).text())
     print("report: " + ", ".join(str(p) for p in files.values()))
     return status
+
+
+def _not_written(exc: OSError, study: Study) -> int:
+    """One line for a study stopped by a file it could not write; exit status 1."""
+    todo, kept = study.pending()
+    print(
+        f"truck-suspension: error: cannot write {exc.filename or study.out}: "
+        f"{exc.strerror or exc}; {kept} of {kept + len(todo)} runs are kept in {study.out}: "
+        "make room and run the same command again to resume",
+        file=sys.stderr,
+    )
+    return 1
 
 
 def _json_safe(value):

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 from scenarios.cli.argument_types import integer_at_least
 from scenarios.tune.spec import load_tune
 from scenarios.tune.tuner import plot_history, tune
-from suspension.output_files import check_output_file, check_output_folder
+from suspension.output_files import check_output_file, check_output_folder, whole_file
 
 
 def add_parser(sub) -> None:
@@ -54,27 +55,33 @@ def run(args: argparse.Namespace) -> int:
     for name in ("tuned.toml", "history.json", "history.png"):
         check_output_file(out / name, "--out")
     rows: list[dict] = []
+    unwritten: list[str] = []
 
     def finished(row: dict) -> None:
         # each trial kept as it finishes: an interrupted tune leaves its history
         rows.append(row)
-        (out / "history.json").write_text(
-            json.dumps({"history": rows, "held_out": None, "complete": False}, default=str),
-            encoding="utf-8",
-        )
+        history = {"history": rows, "held_out": None, "complete": False}
+        if not _written(out / "history.json", json.dumps(history, default=str), unwritten):
+            if len(unwritten) == 1:  # said once; the trials go on, printed as they finish
+                print(f"truck-suspension: warning: {unwritten[0]}; tuning on", file=sys.stderr)
         if not args.json:
             flag = "" if row["feasible"] else " (violates)"
             print(f"trial {row['trial']}: a_w {row['a_w']:.4f}{flag}")
 
     result = tune(spec, progress=finished)
-    (out / "tuned.toml").write_text(result.toml(), encoding="utf-8")
-    (out / "history.json").write_text(
-        json.dumps(
-            {"history": result.history, "held_out": result.held_out, "complete": True}, default=str
-        ),
-        encoding="utf-8",
-    )
-    plot_history(result, out / "history.png")
+    unwritten.clear()
+    _written(out / "tuned.toml", result.toml(), unwritten)
+    history = {"history": result.history, "held_out": result.held_out, "complete": True}
+    _written(out / "history.json", json.dumps(history, default=str), unwritten)
+    try:
+        plot_history(result, out / "history.png")
+    except OSError as exc:
+        unwritten.append(f"cannot write {exc.filename}: {exc.strerror or exc}")
+    if unwritten:  # the result on screen, then what could not be kept
+        print(result.toml())
+        for line in unwritten:
+            print(f"truck-suspension: error: {line}", file=sys.stderr)
+        return 1
     if args.json:
         print(json.dumps({"tune": spec.name, "toml": result.toml(), "held_out": result.held_out}))
         return 0
@@ -84,3 +91,15 @@ def run(args: argparse.Namespace) -> int:
         print(_line(name, metrics))
     print(f"written: {out / 'tuned.toml'}, {out / 'history.json'}, {out / 'history.png'}")
     return 0
+
+
+def _written(path, text: str, unwritten: list[str]) -> bool:
+    """Write ``text`` to ``path`` whole (or leave the older file); False, with the reason
+    appended to ``unwritten``, if it cannot be written."""
+    try:
+        with whole_file(path) as partial:
+            partial.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        unwritten.append(f"cannot write {exc.filename}: {exc.strerror or exc}")
+        return False
+    return True

@@ -117,6 +117,18 @@ class ReportInterrupted(KeyboardInterrupt):
         self.written, self.cut = list(written), list(cut)
 
 
+class ReportNotWritten(OSError):
+    """A report only partly written (a full disk, a folder made read-only): ``written``
+    files are in place, ``cut`` are not, and the report says so where it could."""
+
+    def __init__(self, written: Sequence[str], cut: Sequence[str], why: str, out: Path) -> None:
+        kept = ", ".join(written) or "nothing"
+        super().__init__(
+            f"cannot write the report in {out} ({why}): {kept} written, {', '.join(cut)} not"
+        )
+        self.written, self.cut = list(written), list(cut)
+
+
 def write_report(
     runs: dict[str, ClosedLoopResult],
     out_dir: str | Path,
@@ -137,8 +149,9 @@ def write_report(
 
     Ctrl-C (through ``interrupt``, or a guard of its own) is looked at between
     the pieces: the pieces written stay, the report is marked incomplete with
-    the ones cut, and :class:`ReportInterrupted` is raised.  The plots of an
-    older report are removed with its tables, never left beside new ones.
+    the ones cut, and :class:`ReportInterrupted` is raised; an OSError (a full
+    disk) does the same with :class:`ReportNotWritten`.  The plots of an older
+    report are removed with its tables, never left beside new ones.
     """
     out = check_output_folder(out_dir, "report folder")
     out.mkdir(parents=True, exist_ok=True)
@@ -156,18 +169,24 @@ def write_report(
                 PLOT_FILES[name](runs, staging / name, reference)
                 _swap_in(staging, out, (name,))
                 written.append(name)
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, OSError) as exc:
+            stopped = isinstance(exc, KeyboardInterrupt)
+            why = "interrupted" if stopped else f"{exc.strerror or exc}"
             cut = [name for name in plots if name not in written]
-            if not written:  # what is there is an older report's
+            if not written:
                 cut = [*TABLE_FILES[:2], *cut]
-                (out / INCOMPLETE).write_text(
-                    "interrupted before this comparison's report was written: any other "
-                    "file here is from an earlier one\n"
-                )
-            else:  # the tables are in: they say what is missing
-                _write_tables(runs, staging, title, reference, missing, cut)
-                _swap_in(staging, out, TABLE_FILES)
-            raise ReportInterrupted(written, cut) from None
+            with contextlib.suppress(OSError):  # on a full disk even the mark may not fit
+                if not written:  # what is there is an older report's
+                    (out / INCOMPLETE).write_text(
+                        f"{why} before this comparison's report was written: any other "
+                        "file here is from an earlier one\n"
+                    )
+                else:  # the tables are in: they say what is missing
+                    _write_tables(runs, staging, title, reference, missing, cut, why)
+                    _swap_in(staging, out, TABLE_FILES)
+            if stopped:
+                raise ReportInterrupted(written, cut) from None
+            raise ReportNotWritten(written, cut, why, out) from None
         finally:
             shutil.rmtree(staging, ignore_errors=True)
     return {k: out / name for k, name in REPORT_FILES.items() if (out / name).exists()}
@@ -191,7 +210,9 @@ PLOT_FILES = {
 }
 
 
-def _write_tables(runs, folder: Path, title: str, reference: str, missing, cut=()) -> None:
+def _write_tables(
+    runs, folder: Path, title: str, reference: str, missing, cut=(), why="interrupted"
+) -> None:
     write_records_csv(to_records(runs), folder / REPORT_FILES["csv"])
     notes = []
     if missing:
@@ -200,11 +221,11 @@ def _write_tables(runs, folder: Path, title: str, reference: str, missing, cut=(
             f"{len(runs)} controller(s) below."
         )
     if cut:
-        notes.append(f"**Incomplete**: interrupted while writing; {', '.join(cut)} not written.")
+        notes.append(f"**Incomplete**: {why} while writing; {', '.join(cut)} not written.")
     if notes:
         lines = [f"not run: {', '.join(missing)}"] if missing else []
-        lines += [f"not written: {', '.join(cut)}"] if cut else []
-        (folder / INCOMPLETE).write_text("interrupted; " + "; ".join(lines) + "\n")
+        lines += [f"not written ({why}): {', '.join(cut)}"] if cut else []
+        (folder / INCOMPLETE).write_text("incomplete; " + "; ".join(lines) + "\n")
     warn = "".join(f"\n- warning: {line}" for line in warnings_for(runs))
     md = (
         (f"# {title}\n\n" if title else "")

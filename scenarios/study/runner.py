@@ -33,13 +33,17 @@ from scenarios.loop.interrupts import InterruptGuard
 from scenarios.study.spec import StudySpec
 from scenarios.study.worker import run_task
 from suspension.file_digests import DamagedFileWarning, Digest
-from suspension.output_files import check_output_folder
+from suspension.output_files import check_output_folder, whole_file
 
 EXECUTORS = ("dask", "serial")
 
 
 class SchedulerError(ValueError):
     """The Dask scheduler given cannot be reached."""
+
+
+class StudyRunWarning(UserWarning):
+    """A warning one of the study's runs raised (in a worker), relayed once per study."""
 
 
 class StudyInterrupted(KeyboardInterrupt):
@@ -101,6 +105,7 @@ class Study:
         self.out = check_output_folder(out, "study folder")
         self.parts = self.out / "runs"
         self._tasks: list[dict] | None = None
+        self._relayed: set[str] = set()
 
     def tasks(self) -> list[dict]:
         """The study's tasks (:meth:`StudySpec.tasks`), made once: 100 000 keys take seconds."""
@@ -273,9 +278,8 @@ class Study:
         buffer = io.BytesIO()
         pd.DataFrame([row]).to_parquet(buffer, index=False)
         data = buffer.getvalue()
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_bytes(data)
-        os.replace(tmp, path)
+        with whole_file(path) as partial:
+            partial.write_bytes(data)
         digest = Digest.of_bytes(data)
         entry = {"key": row["key"], "size": digest.size, "sha256": digest.sha256}
         line = (json.dumps(entry) + "\n").encode()
@@ -285,6 +289,20 @@ class Study:
                 line = b"\n" + line  # after a line a crash cut short, not onto it
             f.write(line)
         bar.update()
+        self._relay(row)
+
+    def _relay(self, row: dict) -> None:
+        """Each warning a run raised, once per study, as one line naming the run."""
+        for line in filter(None, str(row.get("warnings") or "").split("\n")):
+            if line not in self._relayed:
+                self._relayed.add(line)
+                category, _, message = line.partition(": ")
+                warnings.warn(
+                    f"{row['controller']} run ({category}): {message} — said once per study; "
+                    "each run's warnings are in the results' warnings column",
+                    StudyRunWarning,
+                    stacklevel=2,
+                )
 
     def gather(self) -> pd.DataFrame:
         """The study's rows (in task order) from the per-run files; writes results.parquet.

@@ -129,21 +129,28 @@ def run_task(task: dict) -> dict:
     """The result row of one task: the point, the controller, every score, or the error."""
     tic = time.perf_counter()
     row = {"key": task["key"], **task["point"], "controller": task["controller"]}
+    # a worker's warnings go into its row (the study relays each once, as one line),
+    # never raw onto a worker's stderr, with file and line, into the progress bar
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        # recorded in the row instead (outside_design_range), not printed per run
+        warnings.simplefilter("ignore", OutsideDesignRangeWarning)
+        _run_into(row, task)
+    row["warnings"] = "\n".join(
+        dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught)
+    )
+    row["wall_s"] = time.perf_counter() - tic
+    return row
+
+
+def _run_into(row: dict, task: dict) -> None:
+    """Run the task; its scores, or its error, into ``row``."""
     try:
         scenario, road, model, duration, settings = build(task)
         conditions = conditions_of(task, scenario)
-        with warnings.catch_warnings():
-            # recorded in the row instead (outside_design_range), not printed per run
-            warnings.simplefilter("ignore", OutsideDesignRangeWarning)
-            result = design_and_run(
-                task["controller"],
-                model,
-                road,
-                duration,
-                conditions,
-                designs=_designs(),
-                **settings,
-            )
+        result = design_and_run(
+            task["controller"], model, road, duration, conditions, designs=_designs(), **settings
+        )
         row.update(result.scorecard.as_dict())
         row["mode"] = result.conditions.get("mode", "")
         misses = result.solve_times.get("deadline_misses")
@@ -174,5 +181,3 @@ def run_task(task: dict) -> dict:
             error=f"{type(exc).__name__}: {exc}"[:2000],
         )
         row["traceback"] = traceback.format_exc(limit=5)[-4000:]
-    row["wall_s"] = time.perf_counter() - tic
-    return row

@@ -13,7 +13,7 @@ import control
 import numpy as np
 import scipy.io
 
-from suspension.output_files import check_output_file
+from suspension.output_files import check_output_file, whole_file
 from suspension.truck.model import ELEMENTS, TruckModel
 from suspension.truck.signals import describe_signals
 
@@ -80,7 +80,8 @@ def export_mat(path: str | Path, sys: control.StateSpace, model: TruckModel) -> 
             "eliminated); SI units; x = deviations from rest."
         ),
     }
-    scipy.io.savemat(path, data, format="5", oned_as="column", long_field_names=True)
+    with whole_file(path) as partial, open(partial, "wb") as fh:
+        scipy.io.savemat(fh, data, format="5", oned_as="column", long_field_names=True)
     return path
 
 

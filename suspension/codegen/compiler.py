@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import shlex
 import shutil
+import signal
 import subprocess
 from collections.abc import Sequence
 from pathlib import Path
@@ -86,6 +87,8 @@ def compile_c(
         See :func:`find_compiler`.
     CompilationFailed
         When the compiler exits with an error; the message holds its first lines.
+    KeyboardInterrupt
+        When Ctrl-C stopped the compiler: an interrupt, not a failed compilation.
     """
     command = [*find_compiler(), *CFLAGS]
     if shared:
@@ -96,6 +99,8 @@ def compile_c(
         proc = subprocess.run(command, capture_output=True, text=True, timeout=timeout, check=False)
     except (OSError, subprocess.TimeoutExpired) as exc:
         raise CompilationFailed(f"{shlex.join(command)}: {exc}") from None
+    if proc.returncode == -signal.SIGINT:  # Ctrl-C reached the compiler: an interrupt
+        raise KeyboardInterrupt(f"{command[0]} interrupted while compiling {Path(sources[0]).name}")
     if proc.returncode != 0:
         lines = (proc.stderr or proc.stdout).strip().splitlines()
         detail = " | ".join(lines[:3]) if lines else f"exit status {proc.returncode}"

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from suspension.output_files import check_output_file, check_plot_file
+from suspension.output_files import check_output_file, check_plot_file, whole_file
 from suspension.truck.model import (
     COORDINATE_NAMES,
     ELEMENTS,
@@ -209,7 +209,7 @@ class SimulationResult:
         path = check_output_file(path, "the CSV file")
         cols = self.columns()
         data = np.column_stack(list(cols.values()))
-        with path.open("w", newline="") as fh:
+        with whole_file(path) as partial, partial.open("w", newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow(cols.keys())
             writer.writerows(data.tolist())

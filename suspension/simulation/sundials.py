@@ -88,9 +88,13 @@ class IntegratorSettings:
             if not (isinstance(val, numbers.Real) and math.isfinite(val) and 0 < val < 1e3):
                 raise ValueError(f"{name} must be a finite number in (0, 1e3), got {val!r}")
         if self.rtol > LOOSE_RTOL:
+            bounds = loose_error_bounds(self.rtol)
+            dae = max(bounds[f] for f in bounds if f != "state-space")
             warnings.warn(
-                f"rtol = {self.rtol:g} is loose (above {LOOSE_RTOL:g}): expect errors "
-                "of several per cent in the results",
+                f"rtol = {self.rtol:g} is loose (above {LOOSE_RTOL:g}): measured on the paper "
+                f"road (10 s, against rtol 1e-10), rtol up to {self.rtol:g} put the positions "
+                f"off by up to {100 * dae:.0f} % of their largest swing in the DAE forms and "
+                f"{100 * bounds['state-space']:.0f} % in the state-space ODE; use 1e-3 or less",
                 RuntimeWarning,
                 stacklevel=3,
             )
@@ -104,6 +108,32 @@ class IntegratorSettings:
 
 #: Above this relative tolerance a run is allowed but warned about.
 LOOSE_RTOL = 1e-2
+#: Measured looseness: the paper road, 10 s, atol 1e-5, each formulation at each rtol
+#: against the state-space ODE at rtol 1e-10: the largest position error over the
+#: output grid, as a fraction of the largest swing of any coordinate (17 mm).  None:
+#: the integration failed (index 3).  Re-measured by tests/suspension/simulation.
+LOOSE_RTOL_ERRORS = {
+    "index3": {0.03: None, 0.1: 0.053, 0.3: 0.083, 1.0: 0.131, 3.0: 0.117, 10.0: 0.126,
+               30.0: 0.133, 100.0: 0.126, 999.0: 0.132},
+    "index1": {0.03: 0.018, 0.1: 0.052, 0.3: 0.098, 1.0: 0.128, 3.0: 0.134, 10.0: 0.126,
+               30.0: 0.126, 100.0: 0.126, 999.0: 0.132},
+    "ggl": {0.03: 0.015, 0.1: 0.036, 0.3: 0.091, 1.0: 0.129, 3.0: 0.128, 10.0: 0.136,
+            30.0: 0.132, 100.0: 0.122, 999.0: 0.111},
+    "state-space": {0.03: 0.93, 0.1: 5.6, 0.3: 0.101, 1.0: 0.084, 3.0: 0.096, 10.0: 0.136,
+                    30.0: 0.098, 100.0: 0.099, 999.0: 0.097},
+}  # fmt: skip
+
+
+def loose_error_bounds(rtol: float) -> dict[str, float]:
+    """The largest measured error (:data:`LOOSE_RTOL_ERRORS`) of each formulation at
+    the tabulated tolerances up to the first one at or above ``rtol``."""
+    out = {}
+    for formulation, errors in LOOSE_RTOL_ERRORS.items():
+        grid = sorted(errors)
+        top = next((r for r in grid if r >= rtol), grid[-1])
+        out[formulation] = max(e for r, e in errors.items() if r <= top and e is not None)
+    return out
+
 
 _SUNDIALS_FLAG = re.compile(r'returned "([A-Z_]+)"')
 _AT_T = re.compile(r"At t\s*=\s*([-+0-9.eE]+)(?:,?\s*(?:and\s*)?h\s*=\s*([-+0-9.eE]+))?")

@@ -283,3 +283,43 @@ def test_a_damaged_run_file_is_run_again_with_one_warning_never_read(tmp_path, d
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert Study(spec, tmp_path).run(executor="serial", progress=False).skipped == 2
+
+
+@pytest.mark.parametrize("executor", ["serial", "dask"])
+def test_a_runs_warning_is_kept_in_its_row_and_said_once_per_study(tmp_path, executor):
+    """A warning raised in a run (here: the road ends before the run) goes into the
+    run's row and reaches the caller once as one StudyRunWarning line — not once per
+    run, not raw from a worker's stderr."""
+    from scenarios.study.runner import StudyRunWarning
+
+    spec = study_from_dict(
+        {
+            **TINY,
+            "controllers": ["passive", "skyhook"],
+            "run": {"duration": 1.0},
+            "axes": {"road.seed": [0, 1], "road.length": [10.0]},
+        },
+        "warned",
+    )
+    with pytest.warns(StudyRunWarning) as record:
+        done = Study(spec, tmp_path).run(
+            executor=executor, workers=2 if executor == "dask" else None, progress=False
+        )
+    rows = done.results["warnings"].tolist()
+    assert len(rows) == 4 and all("road is 10 m long" in w for w in rows)
+    messages = [str(w.message) for w in record if w.category is StudyRunWarning]
+    assert len(messages) == 1 and "\n" not in messages[0] and "road is 10 m long" in messages[0]
+    # a clean run leaves the column empty
+    clean = Study(
+        study_from_dict(
+            {
+                **TINY,
+                "controllers": ["passive"],
+                "run": {"duration": 0.5},
+                "axes": {"road.seed": [0]},
+            },
+            "clean",
+        ),
+        tmp_path / "clean",
+    )
+    assert clean.run(executor="serial", progress=False).results["warnings"].tolist() == [""]

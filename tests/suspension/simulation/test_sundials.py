@@ -8,7 +8,11 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
+
+from suspension import TruckModel, simulate
+from suspension.roads import PaperRoad
 
 
 @pytest.mark.slow
@@ -44,3 +48,28 @@ def test_ctrl_c_inside_the_integrator_is_an_interrupt_not_a_solver_failure(tmp_p
     assert proc.returncode == 130, err
     assert err.strip().splitlines()[-1] == "interrupted"
     assert "failed" not in err and "Traceback" not in err
+
+
+@pytest.fixture(scope="module")
+def tight_paper_run():
+    return simulate(TruckModel(), PaperRoad(), 10.0, "state-space", rtol=1e-10, atol=1e-11)
+
+
+@pytest.mark.parametrize("formulation, rtol", [("ggl", 1.0), ("index1", 0.3), ("ggl", 0.1)])
+def test_the_looseness_warning_quotes_what_a_loose_run_really_does(
+    tight_paper_run, formulation, rtol
+):
+    """The warning's bound is measured, not a guess ("several per cent" was 13 %): a
+    loose run is off by the tabulated fraction, within the bound the warning quotes."""
+    from suspension.simulation.sundials import LOOSE_RTOL_ERRORS, loose_error_bounds
+
+    with pytest.warns(RuntimeWarning, match="is loose") as record:
+        loose = simulate(TruckModel(), PaperRoad(), 10.0, formulation, rtol=rtol)
+    ref = tight_paper_run.p
+    measured = np.abs(loose.p - ref).max() / np.ptp(ref, axis=0).max()
+    assert measured == pytest.approx(LOOSE_RTOL_ERRORS[formulation][rtol], rel=0.05)
+    bounds = loose_error_bounds(rtol)
+    assert measured <= bounds[formulation] * 1.05
+    dae = max(v for k, v in bounds.items() if k != "state-space")
+    (message,) = [str(w.message) for w in record if "is loose" in str(w.message)]
+    assert f"up to {100 * dae:.0f} %" in message and "\n" not in message
