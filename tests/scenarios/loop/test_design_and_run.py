@@ -15,12 +15,17 @@ from suspension import ISO8608Road, TruckModel
 DURATION = 2.0
 
 
+#: The ideal loop's check on a design of each kind (every design goes through the
+#: realistic one, the default; the two share the path but for the conditions).
+IDEAL_SAMPLE = ["passive", "lqg", "hinf-robust", "lq-preview", "mpc"]
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("mode", ["ideal", "realistic"])
 def test_a_study_of_every_design_equals_compare_run_by_run(mode, tmp_path):
     """The study's workers (other processes, one BLAS thread each) and compare (this
     process) design and run through the one function, to the same numbers."""
-    names = list(design_names())
+    names = list(design_names()) if mode == "realistic" else IDEAL_SAMPLE
     spec = study_from_dict(
         {
             "scenario": "iso-c-20",
