@@ -49,6 +49,8 @@ def summary_table(summary: pd.DataFrame, reference: str = "passive") -> Table:
         elif name != reference and np.isfinite(rel):
             lo, hi = (100 * a[k] / a["ref_mean"] for k in ("diff_ci_low", "diff_ci_high"))
             cells.append(f"{rel:+.1f} % [{lo:+.1f}, {hi:+.1f}]")
+        elif name != reference and np.isfinite(a.get("ref_mean", np.nan)):
+            cells.append(f"— ({reference} a_w is noise)")
         else:
             cells.append("")
         table.add(cells)

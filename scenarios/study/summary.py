@@ -42,6 +42,11 @@ SUMMARY_COLUMNS = (
 )
 
 
+#: A reference mean below this (in any metric's unit: m/s², m, N, or the tyre load's
+#: fraction) is numerical noise: no relative change is given against it (as in compare).
+NOISE = 1e-6
+
+
 def interval(values) -> tuple[float, float, float, float, int]:
     """(mean, standard deviation, CI low, CI high, n) with a Student-t interval."""
     x = np.asarray(values, dtype=float)
@@ -74,7 +79,8 @@ def summarize(
 
     Columns: n, mean, std, ci_low, ci_high, and — against ``reference`` at
     the same points — diff_mean, diff_ci_low, diff_ci_high (absolute) and
-    rel_mean (the mean difference over the reference's mean, per cent);
+    rel_mean (the mean difference over the reference's mean, per cent; NaN when
+    that mean is below :data:`NOISE`);
     infeasible_runs, how many of the runs diverged or were held by the
     saturation (their scores are no performance figure).
     """
@@ -118,7 +124,8 @@ def summarize(
                         diff_ci_low=d_lo,
                         diff_ci_high=d_hi,
                         ref_mean=ref_mean,
-                        rel_mean=100 * d_mean / ref_mean if ref_mean else np.nan,
+                        # no relative change of noise (a truck that barely moves)
+                        rel_mean=100 * d_mean / ref_mean if abs(ref_mean) >= NOISE else np.nan,
                     )
                 rows.append(row)
     return pd.DataFrame(rows)

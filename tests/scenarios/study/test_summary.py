@@ -96,3 +96,34 @@ def test_a_controller_with_infeasible_runs_gets_the_flag_not_a_percentage():
     assert flagged.to_dict() == {"A": 0, "B": 2, "C": 0}
     cells = {r[0]: r[-1] for r in summary_table(s, reference="A").rows}
     assert cells["B"] == "infeasible in 2 of 4 runs" and cells["C"].startswith("-33.3 %")
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e-9])
+def test_no_relative_change_against_a_reference_that_is_noise(scale):
+    """A truck that barely moves (1e-9 m/s: passive a_w 5e-10) gave "+488956673.5 %":
+    below the noise floor there is no relative change, in the summary or its table."""
+    from scenarios.study.report import summary_table
+
+    metrics = ("tyre_load_rms_rear", "tyre_load_rms_front", "travel_peak_rear")
+    rows = [
+        {
+            "road.seed": i,
+            "controller": c,
+            "error": "",
+            "infeasible": "",
+            "a_w": (0.2 + 0.01 * i) * (scale if c == "passive" else 1.0),
+            **{m: 0.1 for m in (*metrics, "travel_peak_front", "actuator_rms")},
+        }
+        for i in range(3)
+        for c in ("passive", "lqr")
+    ]
+    s = summarize(pd.DataFrame(rows))
+    lqr = s[(s["controller"] == "lqr") & (s["metric"] == "a_w")].iloc[0]
+    text = summary_table(s).text()
+    if scale == 1.0:
+        assert lqr["rel_mean"] == pytest.approx(0.0) and "+0.0 %" in text
+    else:
+        lqr_row = next(ln for ln in text.splitlines() if ln.startswith("lqr"))
+        assert (
+            np.isnan(lqr["rel_mean"]) and "passive a_w is noise" in lqr_row and "%" not in lqr_row
+        )
