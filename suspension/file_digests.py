@@ -16,6 +16,9 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+#: Why a file without a recorded digest is not used.
+NO_RECORD = "no record of its size and checksum: an older version's, or cut short"
+
 
 class DamagedFileWarning(UserWarning):
     """A kept file failed its size or checksum check and is made again."""
@@ -78,7 +81,7 @@ def problem(path: str | Path) -> str | None:
     """
     recorded = read_record(path)
     if recorded is None:
-        return "no record of its size and checksum"
+        return NO_RECORD
     try:
         data = Path(path).read_bytes()
     except OSError as exc:

@@ -168,7 +168,7 @@ def build_library(
     cached = library.exists()
     if cached and (why := file_digests.problem(library)) is not None:
         warnings.warn(
-            f"compiled-MPC cache entry {library} is damaged ({why}): building it again",
+            f"compiled-MPC cache entry {library} failed its check ({why}): building it again",
             file_digests.DamagedFileWarning,
             stacklevel=2,
         )

@@ -300,6 +300,7 @@ def compare(args: argparse.Namespace) -> int:
             with warnings.catch_warnings():
                 # said once, in the notes after the table (warnings_for), not as each run ends
                 warnings.simplefilter("ignore", OutsideDesignRangeWarning)
+                warnings.simplefilter("ignore", ImplausibleResultWarning)
                 runs = compare_runs(
                     plan.road,
                     plan.controllers,

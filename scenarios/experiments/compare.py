@@ -13,7 +13,6 @@ from scenarios.loop.interrupts import InterruptGuard
 from scenarios.loop.runner import ClosedLoopResult
 from suspension import TruckModel
 from suspension.hardware.conditions import check_conditions
-from suspension.metrics import implausible
 from suspension.roads import Road
 from suspension.tables import Table
 from suspension.validation import check_number
@@ -189,13 +188,7 @@ def warnings_for(runs: dict[str, ClosedLoopResult]) -> list[str]:
     out = []
     for name, run in runs.items():
         sc = run.scorecard
-        lines = implausible(
-            (sc.travel_peak_rear, sc.travel_peak_front),
-            (sc.tyre_load_min_rear, sc.tyre_load_min_front),
-            sc.travel_limit,
-            run.result.model.end_stops,
-        )
-        out += [f"{name}: {line}" for line in lines]
+        out += [f"{name}: {line}" for line in run.implausible]
         if run.infeasible:
             out.append(f"{name}: infeasible, {run.infeasible}: no performance figure")
         for line in run.conditions.get("outside_design_range") or ():

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import warnings
 from dataclasses import dataclass
 
 from scipy.optimize import brentq
@@ -21,6 +22,7 @@ from scenarios.loop import REALISTIC, Conditions, design_and_run
 from scenarios.loop.runner import ClosedLoopResult
 from suspension import TruckModel, defaults
 from suspension.hardware.conditions import check_conditions
+from suspension.metrics import ImplausibleResultWarning
 from suspension.roads import Road
 from suspension.validation import check_positive, check_seed
 
@@ -70,17 +72,19 @@ def tune_effort(
     def miss(log_scale: float) -> float:
         scale = math.exp(log_scale)
         weights = base.replace(effort=base.effort * scale)
-        runs[scale] = design_and_run(
-            name,
-            model,
-            road,
-            t_end,
-            conditions,
-            seed=seed,
-            weights=weights,
-            sample_time=sample_time,
-            **run_options,
-        )
+        with warnings.catch_warnings():  # the chosen run lists its own (.implausible)
+            warnings.simplefilter("ignore", ImplausibleResultWarning)
+            runs[scale] = design_and_run(
+                name,
+                model,
+                road,
+                t_end,
+                conditions,
+                seed=seed,
+                weights=weights,
+                sample_time=sample_time,
+                **run_options,
+            )
         # a loop that uses no force at all (a flat road) is as far below as can be
         rms = max(runs[scale].scorecard.actuator_rms, 1e-12 * target_rms)
         return math.log(rms / target_rms)

@@ -18,7 +18,7 @@ from suspension import SimulationResult, Simulator, TruckModel, defaults
 from suspension.hardware.conditions import REALISTIC, Conditions, check_conditions
 from suspension.hardware.preview_sensor import PreviewSensor, PreviewSpec
 from suspension.hardware.sensors import SensorReader, SensorSet
-from suspension.metrics import RideScorecard, scorecard
+from suspension.metrics import ImplausibleResultWarning, RideScorecard, implausible, scorecard
 from suspension.roads import Road
 from suspension.simulation.buffered_function import BufferedFunction
 from suspension.simulation.engine import checked_forces, one_blas_thread
@@ -44,6 +44,9 @@ class ClosedLoopResult:
     conditions: dict = field(default_factory=dict)  # mode, latency, actuator, sensors, preview
     estimation_error_rms: dict | None = None  # state -> RMS of estimate − truth over the scores
     infeasible: str | None = None  # why the run is no performance figure (None: it is one)
+    #: a line for each part of the run no real truck could do (travel past the stops, a
+    #: pulling tyre): each also warned as an ImplausibleResultWarning
+    implausible: list[str] = field(default_factory=list)
 
 
 def samples_per_period(
@@ -283,6 +286,14 @@ def run_closed_loop(
     wall = time.perf_counter() - start
     card = scorecard(res, travel_limit, skip)
     errors = loop.estimation_error_rms()
+    findings = implausible(
+        (card.travel_peak_rear, card.travel_peak_front),
+        (card.tyre_load_min_rear, card.tyre_load_min_front),
+        card.travel_limit,
+        res.model.end_stops,
+    )
+    for line in findings:  # as simulate() does: a Python caller is told too
+        warnings.warn(f"{controller.name}: {line}", ImplausibleResultWarning, stacklevel=2)
     return ClosedLoopResult(
         controller.name,
         res,
@@ -296,6 +307,7 @@ def run_closed_loop(
         run_conditions(model, controller, conditions, designed, outside),
         errors,
         infeasibility(card, saturated, errors),
+        findings,
     )
 
 

@@ -32,7 +32,7 @@ from tqdm.auto import tqdm
 from scenarios.loop.interrupts import InterruptGuard
 from scenarios.study.spec import StudySpec
 from scenarios.study.worker import run_task
-from suspension.file_digests import DamagedFileWarning, Digest
+from suspension.file_digests import NO_RECORD, DamagedFileWarning, Digest
 from suspension.output_files import check_output_folder, whole_file
 
 EXECUTORS = ("dask", "serial")
@@ -137,7 +137,7 @@ class Study:
                     continue
                 digest, size = recorded.get(key), entry.stat().st_size
                 if digest is None:
-                    damaged[key] = "no record of its size and checksum"
+                    damaged[key] = NO_RECORD
                 elif size != digest.size:
                     damaged[key] = f"{size} bytes where {digest.size} were written"
                 else:
@@ -344,7 +344,7 @@ class Study:
             data = path.read_bytes()
         except FileNotFoundError:
             return None, None
-        why = "no record of its size and checksum" if digest is None else digest.problem_with(data)
+        why = NO_RECORD if digest is None else digest.problem_with(data)
         if why is None:
             try:
                 return pd.read_parquet(io.BytesIO(data)), None
@@ -361,8 +361,8 @@ def _warn_damaged(folder: Path, damaged: dict[str, str]) -> None:
     key, why = next(iter(damaged.items()))
     more = f" and {len(damaged) - 1} more" if len(damaged) > 1 else ""
     warnings.warn(
-        f"{len(damaged)} study run file(s) in {folder} damaged ({key}.parquet: {why}{more}): "
-        "running them again",
+        f"{len(damaged)} study run file(s) in {folder} failed their check "
+        f"({key}.parquet: {why}{more}): running them again",
         DamagedFileWarning,
         stacklevel=3,
     )

@@ -20,7 +20,7 @@ from scenarios.experiments.scenario_file import Scenario, road_from_table
 from scenarios.loop import DesignCache, conditions_for, design_and_run
 from scenarios.loop.settings import apply_settings
 from suspension import TruckModel, TruckParameters, defaults
-from suspension.metrics import RideScorecard
+from suspension.metrics import ImplausibleResultWarning, RideScorecard
 from suspension.truck.payload import load_inertia, with_payload
 
 #: Scorecard fields every row carries (NaN in a failed run's row).
@@ -133,8 +133,9 @@ def run_task(task: dict) -> dict:
     # never raw onto a worker's stderr, with file and line, into the progress bar
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        # recorded in the row instead (outside_design_range), not printed per run
+        # recorded in the row instead (outside_design_range, implausible), not per run
         warnings.simplefilter("ignore", OutsideDesignRangeWarning)
+        warnings.simplefilter("ignore", ImplausibleResultWarning)
         _run_into(row, task)
     row["warnings"] = "\n".join(
         dict.fromkeys(f"{w.category.__name__}: {w.message}" for w in caught)
@@ -164,6 +165,7 @@ def _run_into(row: dict, task: dict) -> None:
             wall_clock_misses=math.nan if measured is None else float(measured),
             infeasible=result.infeasible or "",
             outside_design_range="; ".join(result.conditions.get("outside_design_range") or ()),
+            implausible="; ".join(result.implausible),
             solve_p99_s=result.solve_times.get("p99", math.nan),
             error="",
         )
@@ -176,6 +178,7 @@ def _run_into(row: dict, task: dict) -> None:
             wall_clock_misses=math.nan,
             infeasible="",
             outside_design_range="",
+            implausible="",
             solve_p99_s=math.nan,
             mode="",
             error=f"{type(exc).__name__}: {exc}"[:2000],

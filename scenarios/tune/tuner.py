@@ -15,6 +15,7 @@ held-out seeds the tuner never saw.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,6 +31,7 @@ from scenarios.experiments.scenario_file import (
 from scenarios.loop import DesignCache, conditions_for, design_and_run
 from scenarios.tune.spec import TuneSpec
 from suspension import TruckModel, defaults
+from suspension.metrics import ImplausibleResultWarning
 
 #: What a run reports to the tuner, from its scorecard.
 METRICS = (
@@ -121,7 +123,13 @@ class _Runner:
         """One run of ``name`` on another scenario (seed 0, its own duration and road)."""
         scenario = load_scenario(scenario_name)
         plan = scenario.plan()
-        run = design_and_run(
+        with warnings.catch_warnings():  # judged by the constraints, not warned about
+            warnings.simplefilter("ignore", ImplausibleResultWarning)
+            run = self._run_once(name, scenario, plan, weights)
+        return _metrics([run])
+
+    def _run_once(self, name, scenario, plan, weights):
+        return design_and_run(
             name,
             self.model,
             scenario.road,
@@ -134,9 +142,13 @@ class _Runner:
             engine="fixed-step",
             skip=plan.skip,
         )
-        return _metrics([run])
 
     def run(self, name: str, weights: RideWeights | None, seeds) -> dict:
+        with warnings.catch_warnings():  # a trial's travel and tyres are its constraints
+            warnings.simplefilter("ignore", ImplausibleResultWarning)
+            return self._run(name, weights, seeds)
+
+    def _run(self, name: str, weights: RideWeights | None, seeds) -> dict:
         runs = [
             design_and_run(
                 name,

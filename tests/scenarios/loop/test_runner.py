@@ -374,3 +374,28 @@ def test_a_run_gives_the_same_numbers_whatever_threads_blas_is_given():
             run = design_and_run("passive", TruckModel(), road, 2.0, IDEAL, engine="fixed-step")
         scores.append(run.scorecard.a_w)
     assert scores[0] == scores[1]
+
+
+def test_an_implausible_closed_loop_warns_in_python_and_keeps_its_findings():
+    """A 1 m bump in the ideal loop (no stops): a Python caller of run_closed_loop is told
+    with an ImplausibleResultWarning, as simulate() tells, and the result keeps the
+    lines; compare's notes are the same lines; a 5 cm bump says nothing."""
+    import warnings
+
+    from scenarios.experiments.compare import warnings_for
+    from suspension import ImplausibleResultWarning
+
+    def run(height):
+        road = CosineBump(height=height, length=3.0, start=2.0, speed=20.0)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            result = run_closed_loop(truck(), road, Passive(truck()), 1.5, conditions=IDEAL)
+        said = [str(w.message) for w in caught if w.category is ImplausibleResultWarning]
+        return result, said
+
+    big, said = run(1.0)
+    assert said == [f"passive: {line}" for line in big.implausible] and len(said) >= 2
+    assert any("beyond the 100 mm limit" in s for s in said)
+    assert warnings_for({"passive": big})[: len(said)] == said
+    small, quiet = run(0.05)
+    assert small.implausible == [] and quiet == []
