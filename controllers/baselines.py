@@ -81,6 +81,12 @@ class Skyhook(Controller):
         c_sky: float | Sequence[float] = 30e3,
         sample_time: float = defaults.SAMPLE_TIME,
     ) -> None:
+        if not model.actuators:  # as every model-based design says
+            raise ValueError(
+                "model has no actuators (actuators=()): skyhook has no force to command; "
+                "build it with actuators, e.g. TruckModel(actuators=('13', '23')), or run "
+                "'passive'"
+            )
         bad = [e for e in model.actuators if e not in self._VELOCITY]
         if bad:
             raise ValueError(f"skyhook needs actuators on elements 13/23 only, got {bad}")

@@ -17,34 +17,59 @@ and :mod:`scenarios.tune` many runs at once; :mod:`scenarios.cli` the
 ``truck-suspension`` command.
 """
 
-from scenarios.experiments.compare import compare
-from scenarios.experiments.scenario_file import Scenario, load_scenario
-from scenarios.loop import (
-    IDEAL,
-    REALISTIC,
-    ClosedLoopResult,
-    Conditions,
-    DesignCache,
-    design_and_run,
-    run_closed_loop,
-)
+from typing import TYPE_CHECKING
 
-#: Names that load the study machinery (Dask, pandas) only when asked for.
-_STUDY = {
-    "Study": "scenarios.study",
-    "load_study": "scenarios.study",
-    "summarize": "scenarios.study",
+# Every name loads its module when first asked for: ``import scenarios`` (and the
+# command line, which starts under it) costs nothing until something is used, and a
+# Ctrl-C while Python loads the scientific stack reaches the command's own handler.
+_LAZY = {
+    "compare": "scenarios.experiments.compare",
+    "Scenario": "scenarios.experiments.scenario_file",
+    "load_scenario": "scenarios.experiments.scenario_file",
+    **dict.fromkeys(
+        (
+            "IDEAL",
+            "REALISTIC",
+            "ClosedLoopResult",
+            "Conditions",
+            "DesignCache",
+            "design_and_run",
+            "run_closed_loop",
+        ),
+        "scenarios.loop",
+    ),
+    # the study machinery (Dask, pandas, Optuna)
+    **dict.fromkeys(("Study", "load_study", "summarize"), "scenarios.study"),
+    **dict.fromkeys(("tune", "load_tune"), "scenarios.tune"),
 }
-_TUNE = {"tune": "scenarios.tune", "load_tune": "scenarios.tune"}
+
+if TYPE_CHECKING:  # what the names are, for type checkers and editors
+    from scenarios.experiments.compare import compare
+    from scenarios.experiments.scenario_file import Scenario, load_scenario
+    from scenarios.loop import (
+        IDEAL,
+        REALISTIC,
+        ClosedLoopResult,
+        Conditions,
+        DesignCache,
+        design_and_run,
+        run_closed_loop,
+    )
+    from scenarios.study import Study, load_study, summarize
+    from scenarios.tune import load_tune, tune
 
 
 def __getattr__(name: str):
     import importlib
 
-    module = {**_STUDY, **_TUNE}.get(name)
+    module = _LAZY.get(name)
     if module is None:
         raise AttributeError(f"module 'scenarios' has no attribute {name!r}")
     return getattr(importlib.import_module(module), name)
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})
 
 
 __all__ = [

@@ -25,6 +25,10 @@ OUTPUT_INTERVAL = 0.01
 CLOSED_LOOP_OUTPUT_INTERVAL = 0.002
 #: Most output points a run may have: its time histories must fit in memory.
 MAX_OUTPUT_POINTS = 5_000_000
+#: The fastest a road may be driven (m/s, 216 km/h): a truck goes a third of that;
+#: beyond it a road's content moves past the tyre's filtering into the integrator's
+#: step (1e6 m/s ran 70 s per second of a passive run, to a flat-road answer).
+MAX_SPEED = 60.0
 #: Plant formulation of closed-loop runs.
 CLOSED_LOOP_FORMULATION = "ggl"
 #: A loop at the force limit in more than this share of its samples is held by the

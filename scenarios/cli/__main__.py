@@ -1,5 +1,5 @@
 """``python -m scenarios.cli``: the ``truck-suspension`` command."""
 
-from scenarios.cli.parser import main
+from scenarios.cli import main
 
 raise SystemExit(main())

@@ -345,6 +345,12 @@ def compare(args: argparse.Namespace) -> int:
             )
             return 130
         _print_comparison(args, sc, plan, runs, files)
+        if guard.requested:  # it came after the last piece that could be left out
+            print(
+                "Ctrl-C came as the last piece was being written: nothing was cut short, "
+                "the comparison is complete",
+                file=sys.stderr,
+            )
     return 0
 
 
@@ -371,8 +377,16 @@ def _conditions(args: argparse.Namespace, scenario):
         return apply_settings(base, chosen)
     except ValueError as exc:
         flag = next((n for n in chosen if str(exc).startswith(n)), None)
-        where = f"--{flag.replace('plant.', 'plant-').replace('_', '-')}: " if flag else ""
+        where = f"{_option_of(flag)}: " if flag else ""
         raise ValueError(f"{where}{exc}") from None
+
+
+def _option_of(setting: str) -> str:
+    """The command-line option that gives ``setting``."""
+    head, _, parameter = setting.partition(".")
+    if head == "plant" and parameter != "payload":
+        return f"--plant-error {parameter}"
+    return "--" + setting.replace(".", "-").replace("_", "-")
 
 
 def _plan(args: argparse.Namespace):

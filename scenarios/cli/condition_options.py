@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 
 from scenarios.loop.settings import PLANT, SETTINGS, setting
+from suspension.truck.variation import VARIED_PARAMETERS
 
 
 def _flag(name: str) -> str:
@@ -27,11 +28,22 @@ def _parameter_error(text: str) -> tuple[str, float]:
     if not sep:
         raise argparse.ArgumentTypeError(f"must be NAME=REL (e.g. d13=0.2), got {text!r}")
     name = name.strip()
+    if name not in VARIED_PARAMETERS:  # a truck parameter, not one of the loop's settings
+        raise argparse.ArgumentTypeError(
+            f"{name!r} is not a truck parameter the plant may get wrong; choose from "
+            f"{', '.join(VARIED_PARAMETERS)}"
+        )
+    try:
+        error = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{name}={value.strip()}: the relative error must be a number (0.2: 20 % more)"
+        ) from None
     try:
         setting(PLANT + name)
-        return name, float(value)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc).replace(PLANT, "")) from None
+    return name, error
 
 
 def add_condition_options(parser: argparse.ArgumentParser) -> None:

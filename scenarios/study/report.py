@@ -48,7 +48,8 @@ def summary_table(summary: pd.DataFrame, reference: str = "passive") -> Table:
             cells.append(f"infeasible in {flagged} of {int(a['n'])} runs")
         elif name != reference and np.isfinite(rel):
             lo, hi = (100 * a[k] / a["ref_mean"] for k in ("diff_ci_low", "diff_ci_high"))
-            cells.append(f"{rel:+.1f} % [{lo:+.1f}, {hi:+.1f}]")
+            ci = f"[{lo:+.1f}, {hi:+.1f}]" if np.isfinite(lo) else "(one pair: no interval)"
+            cells.append(f"{rel:+.1f} % {ci}")
         elif name != reference and np.isfinite(a.get("ref_mean", np.nan)):
             cells.append(f"— ({reference} a_w is noise)")
         else:

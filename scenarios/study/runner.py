@@ -83,6 +83,8 @@ class StudyRun:
         )
 
 
+#: Seconds to wait for a Dask scheduler given by address.
+SCHEDULER_TIMEOUT = 10.0
 #: The file naming the study a folder holds.
 OWNER_FILE = "study.json"
 #: The size and checksum of every run file, one JSON line per file written.
@@ -261,6 +263,12 @@ class Study:
                 owner = json.loads(marker.read_text(encoding="utf-8")).get("study")
             except (ValueError, AttributeError, OSError):
                 owner = None
+            if not isinstance(owner, str):
+                raise ValueError(
+                    f"study folder {str(self.out)!r} has a {OWNER_FILE} that names no study "
+                    "(damaged or not this toolkit's): give this study a folder of its own "
+                    f"(--out DIR), or delete {OWNER_FILE} there to run it in that folder"
+                )
             if owner != self.spec.name:
                 raise ValueError(
                     f"study folder {str(self.out)!r} holds the study {owner!r}, not "
@@ -377,8 +385,8 @@ def _dask_client(client, scheduler: str | None, workers: int | None):
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        try:
-            c = Client(scheduler)
+        try:  # a refused or silent address is said in seconds, not after Dask's 30 s
+            c = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
         except (OSError, ValueError, TypeError) as exc:  # unreachable, or not an address
             raise SchedulerError(f"cannot connect: {exc}") from None
         with c:

@@ -12,7 +12,7 @@ import math
 from pathlib import Path
 
 from controllers import DESIGNS
-from controllers.registry import WEIGHT_FIELDS, weight_fields
+from controllers.registry import weight_fields
 from scenarios import toml_tables as tables
 from scenarios.experiments.scenario_file import (
     DEFAULT_SCENARIO,
@@ -130,9 +130,22 @@ def _is_setting(name: str) -> bool:
     return True
 
 
+def _study_weights(names) -> str:
+    """The weights each controller of the study takes, as ``name.{a, b}``; or "none"."""
+    parts = [
+        f"{n}.{{{', '.join(weight_fields(DESIGNS[n].weights))}}}"
+        for n in names
+        if DESIGNS[n].weights is not None
+    ]
+    return "; ".join(parts) or "none of them takes weights"
+
+
 def _axis(path: str, spec, road_type: str, names, where: str) -> Axis:
     """One axis from its path and value specification (shape checked; values later)."""
     head, _, tail = path.partition(".")
+    if head.lower() in names:  # a controller's name in any case, as everywhere else
+        head = head.lower()
+        path = f"{head}.{tail}"
     valid = (
         (head == "road" and tail in ROAD_KEYS[road_type])
         or (head == "truck" and (tail in PAYLOAD_AXES or tail in TruckParameters.describe()))
@@ -150,7 +163,7 @@ def _axis(path: str, spec, road_type: str, names, where: str) -> Axis:
             f"{where}: axis {path!r} is not a parameter: use road.<key> (for a "
             f"{road_type!r} road: {sorted(ROAD_KEYS[road_type])}), truck.<parameter>"
             f", truck.payload, truck.levelled or truck.load_mass, <controller>.<weight>"
-            f" for a controller of the study ({list(WEIGHT_FIELDS)}), "
+            f" for a controller of the study ({_study_weights(names)}), "
             "run.force_limit/run.travel_limit, conditions.<setting> (one of "
             f"{[n for n in SETTINGS if not n.startswith(PLANT)]}), plant.payload or "
             "plant.<parameter> (a relative error of a truck parameter)"

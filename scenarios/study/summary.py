@@ -67,6 +67,12 @@ def own_axes(axes: list[str], controller: str) -> list[str]:
     return [a for a in axes if a.split(".")[0] not in DESIGNS or a.split(".")[0] == controller]
 
 
+def _distinct(runs: pd.DataFrame, axes: list[str]) -> pd.DataFrame:
+    """One row per distinct point of ``axes``: a single row when the run uses none
+    (every row is then the same run)."""
+    return runs.drop_duplicates(subset=axes) if axes else runs.iloc[:1]
+
+
 def axis_columns(results: pd.DataFrame) -> list[str]:
     """The point's parameter columns of a results table (a case's name among them)."""
     return [c for c in results.columns if "." in c or c == CASE_COLUMN]
@@ -92,14 +98,17 @@ def summarize(
     rows = []
     for value, part in groups:
         ref_axes = own_axes(axes, reference)
-        ref = part[part["controller"] == reference].drop_duplicates(subset=ref_axes)
+        ref = _distinct(part[part["controller"] == reference], ref_axes)
         for name, runs in part.groupby("controller", sort=False):
             mine = own_axes(axes, name)
             # a controller that does not use an axis ran the same point at each of its
             # values: count each distinct run once
-            runs = runs.drop_duplicates(subset=mine)
+            runs = _distinct(runs, mine)
             common = [a for a in mine if a in ref_axes]
-            paired = runs.merge(ref, on=common, suffixes=("", "_ref")) if len(ref) else None
+            paired = None
+            if len(ref):  # the reference at the same points (at its one point, if none)
+                how = {"on": common} if common else {"how": "cross"}
+                paired = runs.merge(ref, suffixes=("", "_ref"), **how)
             flagged = int((runs["infeasible"] != "").sum()) if "infeasible" in runs else 0
             for metric in METRICS:
                 mean, sd, lo, hi, n = interval(runs[metric])

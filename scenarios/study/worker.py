@@ -22,6 +22,7 @@ from scenarios.loop.settings import apply_settings
 from suspension import TruckModel, TruckParameters, defaults
 from suspension.metrics import ImplausibleResultWarning, RideScorecard
 from suspension.truck.payload import load_inertia, with_payload
+from suspension.validation import check_positive
 
 #: Scorecard fields every row carries (NaN in a failed run's row).
 SCORE_FIELDS = tuple(RideScorecard.__dataclass_fields__)
@@ -41,6 +42,8 @@ def truck_parameters(point: dict) -> TruckParameters:
     changes = {k.split(".", 1)[1]: v for k, v in point.items() if k.startswith("truck.")}
     load_mass, mass = changes.pop("load_mass", None), changes.pop("payload", None)
     levelled = changes.pop("levelled", True)
+    if load_mass is not None:
+        check_positive("truck.load_mass", load_mass, "kg")
     if load_mass is not None and mass is not None:
         raise ValueError("give truck.payload or truck.load_mass, not both")
     if load_mass is not None:

@@ -20,7 +20,8 @@ from abc import ABC, abstractmethod
 import casadi as ca
 import numpy as np
 
-from suspension.validation import check_positive
+from suspension import defaults
+from suspension.validation import InvalidValue, check_positive
 
 
 class Road(ABC):
@@ -33,11 +34,13 @@ class Road(ABC):
     Parameters
     ----------
     speed : float
-        Forward speed v > 0 (m/s).
+        Forward speed v in (0, :data:`~suspension.defaults.MAX_SPEED`] (m/s).
     """
 
     def __init__(self, speed: float) -> None:
         self.speed = check_positive("speed", speed, "m/s")
+        if self.speed > defaults.MAX_SPEED:
+            raise InvalidValue("speed", f"a speed in (0, {defaults.MAX_SPEED:g}] m/s", speed)
         self._fn: ca.Function | None = None
         self._maps: dict[int, ca.Function] = {}
 

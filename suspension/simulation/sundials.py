@@ -87,6 +87,11 @@ class IntegratorSettings:
             val = getattr(self, name)
             if not (isinstance(val, numbers.Real) and math.isfinite(val) and 0 < val < 1e3):
                 raise ValueError(f"{name} must be a finite number in (0, 1e3), got {val!r}")
+        if self.rtol < MIN_RTOL:
+            raise ValueError(
+                f"rtol must be in [{MIN_RTOL:g}, 1e3): below {MIN_RTOL:g} double precision "
+                f"cannot honour it (got {self.rtol!r}); for a tighter run lower atol too"
+            )
         if self.rtol > LOOSE_RTOL:
             bounds = loose_error_bounds(self.rtol)
             dae = max(bounds[f] for f in bounds if f != "state-space")
@@ -106,6 +111,8 @@ class IntegratorSettings:
             raise ValueError(f"solver must be 'idas' or 'cvodes', got {self.solver!r}")
 
 
+#: The tightest relative tolerance: a few units of double precision's 2.2e-16.
+MIN_RTOL = 1e-14
 #: Above this relative tolerance a run is allowed but warned about.
 LOOSE_RTOL = 1e-2
 #: Measured looseness: the paper road, 10 s, atol 1e-5, each formulation at each rtol

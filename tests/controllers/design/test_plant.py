@@ -2,12 +2,13 @@
 
 import pytest
 
-from controllers import make_controller
+from controllers import design_names, make_controller
 from suspension import TruckModel
 
 
-@pytest.mark.parametrize("name", ["lqr", "lqg", "hinf", "mpc"])
-def test_a_truck_without_actuators_is_refused_by_every_model_based_design(name):
-    """Not an IndexError from python-control: a ValueError saying what is missing."""
+@pytest.mark.parametrize("name", [n for n in design_names() if n != "passive"])
+def test_a_truck_without_actuators_is_refused_by_every_active_design(name):
+    """Not an IndexError from python-control, nor a skyhook of no gains: a ValueError
+    saying what is missing."""
     with pytest.raises(ValueError, match=r"model has no actuators \(actuators=\(\)\)"):
         make_controller(name, TruckModel(actuators=()))

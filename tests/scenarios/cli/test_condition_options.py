@@ -59,9 +59,13 @@ def test_a_plant_the_design_was_not_told_of_is_run_and_said(capsys):
 @pytest.mark.parametrize(
     ("argv", "fragment"),
     [
-        (["--plant-error", "dd13=0.1"], "argument --plant-error: unknown setting 'dd13'"),
+        (["--plant-error", "dd13=0.1"], "argument --plant-error: 'dd13' is not a truck param"),
+        # a loop setting is no truck parameter (it was "unknown setting 'latency'; choose
+        # from latency, …"), and a word no relative error (it was Python's float message)
+        (["--plant-error", "latency=0.05"], "'latency' is not a truck parameter"),
+        (["--plant-error", "d13=abc"], "d13=abc: the relative error must be a number"),
         (["--plant-error", "d13"], "argument --plant-error: must be NAME=REL"),
-        (["--plant-error", "d13=2"], "the relative error of d13 must be a finite number in"),
+        (["--plant-error", "d13=2"], "--plant-error d13: plant.d13 = 2.0: the relative error"),
         (["--latency", "-0.01"], "--latency: latency = -0.01: latency must be a finite number"),
         (["--design-road-class", "Q"], "--design-road-class: design_road_class = 'Q'"),
         (["--plant-payload", "500"], "--plant-payload: plant.payload = 500.0"),

@@ -168,3 +168,31 @@ def test_a_ctrl_c_at_any_safe_point_keeps_every_finished_run_in_a_marked_report(
             assert name in marker
         for plot in ("comparison.png", "scorecard.png"):  # drawn for these runs, or said missing
             assert (plot in files or plot in marker) if names else plot not in files, at
+
+
+@pytest.mark.slow
+def test_a_ctrl_c_during_the_last_plot_leaves_a_whole_report_and_says_so(
+    tmp_path, capsys, monkeypatch
+):
+    """Nothing is left to cut once the last plot is being drawn: the report is whole,
+    the exit status 0, and the Ctrl-C is answered (it went unanswered)."""
+    import os
+    import signal
+
+    from scenarios.experiments import comparison_report
+
+    draw = comparison_report.PLOT_FILES["scorecard.png"]
+
+    def pressed_while_drawing(runs, path, reference):
+        os.kill(os.getpid(), signal.SIGINT)  # the guard's handler only takes note
+        return draw(runs, path, reference)
+
+    monkeypatch.setitem(comparison_report.PLOT_FILES, "scorecard.png", pressed_while_drawing)
+    out = tmp_path / "report"
+    code, err = _sweep_compare(out, capsys)
+    assert code == 0 and "Traceback" not in err
+    assert not (out / "INCOMPLETE").exists() and (out / "scorecard.png").exists()
+    assert [ln for ln in err.splitlines() if "Ctrl-C" in ln] == [
+        "Ctrl-C came as the last piece was being written: nothing was cut short, "
+        "the comparison is complete"
+    ]

@@ -209,6 +209,10 @@ def test_a_study_folder_belongs_to_one_study(tmp_path):
     assert sorted(p.name for p in (tmp_path / "runs").glob("*.parquet")) == runs_before
     again = Study(study_from_dict(spec, "first"), tmp_path).run(executor="serial", progress=False)
     assert again.failed == 0 and len(again.results) == 1
+    for damaged in ("xx", '{"study": 5}', "[]"):  # was "holds the study None"
+        (tmp_path / "study.json").write_text(damaged)
+        with pytest.raises(ValueError, match=r"has a study.json that names no study.*--out"):
+            Study(study_from_dict(spec, "first"), tmp_path).run(executor="serial", progress=False)
 
 
 def test_a_report_removes_the_pictures_an_earlier_run_drew_and_this_one_does_not(

@@ -210,6 +210,12 @@ SPEC_CASES = [
         study_text(axes='"road.speed" = [10.0, "fast"]'), ("road.speed", "fast"), id="speed-mixed"
     ),
     pytest.param(study_text(axes='"road.seed" = [1.5]'), ("road.seed", "1.5"), id="seed-float"),
+    # was Python's own "could not convert string to float: 'heavy'"
+    pytest.param(
+        study_text(axes='"truck.load_mass" = ["heavy"]'),
+        ("truck.load_mass", "'heavy'", "a finite number > 0 kg"),
+        id="load-mass-word",
+    ),
     pytest.param(study_text(axes='"road.seed" = [[0, 1]]'), "road.seed", id="seed-nested-list"),
     pytest.param(
         study_text(axes='"road.speed" = [-1.0]'), ("road.speed", "-1"), id="speed-negative"
@@ -406,3 +412,17 @@ def test_a_long_axis_of_numbers_is_still_refused_for_one_bad_value(tmp_path, val
         load_study(path)
     good = write_study(tmp_path, study_text(axes=f'"road.seed" = {list(range(3000))}'))
     assert len(load_study(good).points()) == 3000
+
+
+def test_a_design_weight_axis_takes_the_controller_in_any_case_and_names_its_weights(tmp_path):
+    """Controllers are case-insensitive in a study file; so are their axes ("Skyhook.rear"
+    was refused with the LQR weights listed), and a wrong weight lists the study's own."""
+    head = 'scenario = "iso-c-20"\ncontrollers = ["passive", "Skyhook"]\n'
+    spec = load_study(
+        write_study(tmp_path, study_text(head=head, axes='"Skyhook.rear" = [1e4, 2e4]'))
+    )
+    assert [a.path for a in spec.axes] == ["skyhook.rear"]
+    bad = write_study(tmp_path, study_text(head=head, axes='"skyhook.comfort" = [1.0]'))
+    with pytest.raises(StudyError, match=r"skyhook\.\{rear, front\}") as refused:
+        load_study(bad)
+    assert "comfort', 'cabin'" not in str(refused.value)

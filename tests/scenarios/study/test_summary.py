@@ -127,3 +127,39 @@ def test_no_relative_change_against_a_reference_that_is_noise(scale):
         assert (
             np.isnan(lqr["rel_mean"]) and "passive a_w is noise" in lqr_row and "%" not in lqr_row
         )
+
+
+def test_a_study_whose_only_axis_is_a_design_weight_is_summarised():
+    """passive uses none of the axes (only skyhook's weight): its one run is the reference
+    at every point (pandas' drop_duplicates on no columns crashed the summary)."""
+    from scenarios.study.report import summary_table
+
+    rows = [
+        {
+            "skyhook.rear": rear,
+            "controller": c,
+            "error": "",
+            "infeasible": "",
+            "a_w": 0.2 if c == "passive" else 0.2 - rear * 1e-6,
+            **{
+                m: 0.1
+                for m in (
+                    "tyre_load_rms_rear",
+                    "tyre_load_rms_front",
+                    "travel_peak_rear",
+                    "travel_peak_front",
+                    "actuator_rms",
+                )
+            },
+        }
+        for rear in (1e4, 5e4)
+        for c in ("passive", "skyhook")
+    ]
+    s = summarize(pd.DataFrame(rows))
+    passive = s[(s["controller"] == "passive") & (s["metric"] == "a_w")].iloc[0]
+    skyhook = s[(s["controller"] == "skyhook") & (s["metric"] == "a_w")].iloc[0]
+    assert passive["n"] == 1 and skyhook["n"] == 2
+    assert skyhook["diff_mean"] == pytest.approx(-0.03)  # −0.01 and −0.05
+    one = summarize(pd.DataFrame([r for r in rows if r["skyhook.rear"] == 1e4]))
+    line = next(ln for ln in summary_table(one).text().splitlines() if ln.startswith("skyhook"))
+    assert "-5.0 % (one pair: no interval)" in line and "nan" not in line

@@ -20,7 +20,7 @@ _SLIPPED = [
     pytest.param("passive", "road.speed", -1.0, "speed", id="speed-negative"),
     pytest.param("passive", "road.class", "Z", "road_class", id="class-Z"),
     pytest.param("passive", "truck.m7", 0.0, "m7", id="m7-0"),
-    pytest.param("passive", "truck.load_mass", -5.0, "m7", id="load-mass-negative"),
+    pytest.param("passive", "truck.load_mass", -5.0, "truck.load_mass", id="load-mass-negative"),
     pytest.param("lqr", "lqr.comfort", -1.0, "comfort", id="weight-negative"),
     pytest.param("passive", "run.force_limit", -1.0, "force_limit", id="force-limit-negative"),
 ]

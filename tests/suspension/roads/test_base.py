@@ -53,7 +53,22 @@ def test_symbolic_and_numeric_wheel_inputs_agree():
         assert np.allclose(np.array(f(ti)).ravel(), road.wheel_inputs([ti], WB)[0], atol=1e-15)
 
 
-API_CASES = [pytest.param(lambda: roads.FlatRoad(speed=0), ValueError, "speed", id="flat-speed-0")]
+API_CASES = [
+    pytest.param(lambda: roads.FlatRoad(speed=0), ValueError, "speed", id="flat-speed-0"),
+    # a million m/s passed every check and ran 70 s per simulated second
+    pytest.param(
+        lambda: roads.ISO8608Road("C", speed=1e6),
+        ValueError,
+        ("speed", "60", "1000000.0"),
+        id="iso-speed-1e6",
+    ),
+    pytest.param(
+        lambda: roads.CosineBump(speed=60.001),
+        ValueError,
+        ("speed", "(0, 60]"),
+        id="bump-speed-past-the-limit",
+    ),
+]
 
 
 @pytest.mark.parametrize("call, error, fragments", API_CASES)

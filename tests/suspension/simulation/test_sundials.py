@@ -73,3 +73,13 @@ def test_the_looseness_warning_quotes_what_a_loose_run_really_does(
     dae = max(v for k, v in bounds.items() if k != "state-space")
     (message,) = [str(w.message) for w in record if "is loose" in str(w.message)]
     assert f"up to {100 * dae:.0f} %" in message and "\n" not in message
+
+
+@pytest.mark.parametrize("rtol", [1e-15, 1e-20])
+def test_a_tolerance_below_double_precision_is_refused(rtol):
+    """rtol 1e-20 ran as if it were 1e-4 (atol governed), and said nothing."""
+    from suspension import IntegratorSettings
+
+    with pytest.raises(ValueError, match=r"rtol must be in \[1e-14, 1e3\).*double precision"):
+        IntegratorSettings(rtol=rtol)
+    assert IntegratorSettings(rtol=1e-14).rtol == 1e-14
