@@ -43,7 +43,8 @@ class SchedulerError(ValueError):
 
 
 class StudyRunWarning(UserWarning):
-    """A warning one of the study's runs raised (in a worker), relayed once per study."""
+    """A warning one of the study's runs raised (in a worker), relayed once per study;
+    or what a study found in its folder."""
 
 
 class StudyInterrupted(KeyboardInterrupt):
@@ -258,9 +259,11 @@ class Study:
         """The folder belongs to one study (``study.json`` names it): another one's folder
         is refused before anything runs; this study's is resumed."""
         marker = self.out / OWNER_FILE
+        settings = self.spec.base_hash()
         if marker.exists():
             try:
-                owner = json.loads(marker.read_text(encoding="utf-8")).get("study")
+                held = json.loads(marker.read_text(encoding="utf-8"))
+                owner = held.get("study")
             except (ValueError, AttributeError, OSError):
                 owner = None
             if not isinstance(owner, str):
@@ -275,9 +278,21 @@ class Study:
                     f"{self.spec.name!r}: give this study a folder of its own (--out DIR), "
                     "or delete that one to run it there"
                 )
-            return
+            if held.get("settings", settings) == settings:
+                return
+            # the same name, another base scenario or [run] table: its runs have other
+            # keys, so none is mixed in; said, as the report will be this study's alone
+            warnings.warn(
+                f"study folder {str(self.out)!r} held the study {owner!r} with another "
+                "scenario or [run] table: its runs stay in runs/ but are no part of this "
+                "study's results, and its report is replaced",
+                StudyRunWarning,
+                stacklevel=3,
+            )
         self.out.mkdir(parents=True, exist_ok=True)
-        marker.write_text(json.dumps({"study": self.spec.name}) + "\n", encoding="utf-8")
+        marker.write_text(
+            json.dumps({"study": self.spec.name, "settings": settings}) + "\n", encoding="utf-8"
+        )
 
     def _keep(self, row: dict, bar) -> None:
         """Write one finished run at once (atomically), record its digest, and count it."""

@@ -147,3 +147,40 @@ def test_a_tune_with_no_room_for_its_history_tunes_on_and_shows_its_result(
     assert len(warned) == 1 and "tuning on" in warned[0] and "Traceback" not in err
     assert len(errors) == 1 and "history.json" in errors[0]
     assert (out / "tuned.toml").exists() and not history.exists()
+
+
+def _no_room_under(folder: Path, monkeypatch, method: str = "write_text") -> None:
+    """Every ``Path.<method>`` into ``folder`` fails as on a full disk."""
+    original = getattr(Path, method)
+
+    def full(self, *args, **kwargs):
+        if folder in self.parents:
+            raise OSError(errno.ENOSPC, "No space left on device", str(self))
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, method, full)
+
+
+def test_a_full_disk_under_codegen_is_one_line(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "c"
+    _no_room_under(out, monkeypatch)
+    assert main(["codegen", str(out)]) == 1
+    _one_error_line(capsys.readouterr().err, str(out))
+
+
+def test_a_full_disk_under_an_fmu_is_one_line_and_the_older_fmu_stays(
+    tmp_path, monkeypatch, capsys
+):
+    import zipfile
+
+    fmu = tmp_path / "truck.fmu"
+    fmu.write_bytes(b"an older FMU")
+
+    def full(self, *args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(zipfile.ZipFile, "write", full)
+    assert main(["fmu", str(fmu), "--force"]) == 1
+    _one_error_line(capsys.readouterr().err)
+    assert fmu.read_bytes() == b"an older FMU"  # written whole or not at all
+    assert [p.name for p in tmp_path.iterdir()] == ["truck.fmu"]  # no partial left

@@ -209,6 +209,13 @@ def test_a_study_folder_belongs_to_one_study(tmp_path):
     assert sorted(p.name for p in (tmp_path / "runs").glob("*.parquet")) == runs_before
     again = Study(study_from_dict(spec, "first"), tmp_path).run(executor="serial", progress=False)
     assert again.failed == 0 and len(again.results) == 1
+    # the same name with another [run] table: said (it replaced the report silently)
+    longer = {**spec, "run": {"duration": 1.5}}
+    with pytest.warns(UserWarning, match=r"held the study 'first' with another scenario"):
+        Study(study_from_dict(longer, "first"), tmp_path).run(executor="serial", progress=False)
+    with warnings.catch_warnings():  # and only once: the folder is now this one's
+        warnings.simplefilter("error")
+        Study(study_from_dict(longer, "first"), tmp_path).run(executor="serial", progress=False)
     for damaged in ("xx", '{"study": 5}', "[]"):  # was "holds the study None"
         (tmp_path / "study.json").write_text(damaged)
         with pytest.raises(ValueError, match=r"has a study.json that names no study.*--out"):
