@@ -400,8 +400,15 @@ def _dask_client(client, scheduler: str | None, workers: int | None):
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        try:  # a refused or silent address is said in seconds, not after Dask's 30 s
-            c = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
+        import dask
+
+        # a refused or silent address is said in seconds, not after Dask's 30 s (a
+        # shorter connect timeout in Dask's own configuration is kept)
+        configured = dask.utils.parse_timedelta(
+            dask.config.get("distributed.comm.timeouts.connect", "30s")
+        )
+        try:
+            c = Client(scheduler, timeout=min(SCHEDULER_TIMEOUT, configured))
         except (OSError, ValueError, TypeError) as exc:  # unreachable, or not an address
             raise SchedulerError(f"cannot connect: {exc}") from None
         with c:
