@@ -8,6 +8,15 @@ from scipy import stats
 from scenarios.study import summarize
 from scenarios.study.summary import interval
 
+#: The scores a summary reads besides a_w (constant in these made-up results).
+OTHER_METRICS = (
+    "tyre_load_rms_rear",
+    "tyre_load_rms_front",
+    "travel_peak_rear",
+    "travel_peak_front",
+    "actuator_rms",
+)
+
 
 def test_paired_differences_and_intervals():
     x = np.array([0.30, 0.22, 0.26, 0.35, 0.28])
@@ -22,16 +31,7 @@ def test_paired_differences_and_intervals():
             "controller": c,
             "error": "",
             "a_w": v - (0.05 if c == "B" else 0),
-            **{
-                m: 1.0
-                for m in (
-                    "tyre_load_rms_rear",
-                    "tyre_load_rms_front",
-                    "travel_peak_rear",
-                    "travel_peak_front",
-                    "actuator_rms",
-                )
-            },
+            **dict.fromkeys(OTHER_METRICS, 1.0),
         }
         for i, v in enumerate(x)
         for c in ("A", "B")
@@ -55,16 +55,7 @@ def test_a_run_repeated_across_another_design_s_weights_counts_once():
                         "controller": c,
                         "error": "",
                         "a_w": a_w,
-                        **{
-                            m: 1.0
-                            for m in (
-                                "tyre_load_rms_rear",
-                                "tyre_load_rms_front",
-                                "travel_peak_rear",
-                                "travel_peak_front",
-                                "actuator_rms",
-                            )
-                        },
+                        **dict.fromkeys(OTHER_METRICS, 1.0),
                     }
                 )
     s = summarize(pd.DataFrame(rows))
@@ -77,8 +68,6 @@ def test_a_run_repeated_across_another_design_s_weights_counts_once():
 def test_a_controller_with_infeasible_runs_gets_the_flag_not_a_percentage():
     from scenarios.study.report import summary_table
 
-    metrics = ("tyre_load_rms_rear", "tyre_load_rms_front", "travel_peak_rear")
-    metrics += ("travel_peak_front", "actuator_rms")
     rows = [
         {
             "road.seed": i,
@@ -86,7 +75,7 @@ def test_a_controller_with_infeasible_runs_gets_the_flag_not_a_percentage():
             "error": "",
             "infeasible": "held by the saturation" if (c == "B" and i < 2) else "",
             "a_w": 0.3 - 0.1 * (c != "A"),
-            **dict.fromkeys(metrics, 1.0),
+            **dict.fromkeys(OTHER_METRICS, 1.0),
         }
         for i in range(4)
         for c in ("A", "B", "C")
@@ -104,7 +93,6 @@ def test_no_relative_change_against_a_reference_that_is_noise(scale):
     below the noise floor there is no relative change, in the summary or its table."""
     from scenarios.study.report import summary_table
 
-    metrics = ("tyre_load_rms_rear", "tyre_load_rms_front", "travel_peak_rear")
     rows = [
         {
             "road.seed": i,
@@ -112,7 +100,7 @@ def test_no_relative_change_against_a_reference_that_is_noise(scale):
             "error": "",
             "infeasible": "",
             "a_w": (0.2 + 0.01 * i) * (scale if c == "passive" else 1.0),
-            **{m: 0.1 for m in (*metrics, "travel_peak_front", "actuator_rms")},
+            **dict.fromkeys(OTHER_METRICS, 0.1),
         }
         for i in range(3)
         for c in ("passive", "lqr")
@@ -141,16 +129,7 @@ def test_a_study_whose_only_axis_is_a_design_weight_is_summarised():
             "error": "",
             "infeasible": "",
             "a_w": 0.2 if c == "passive" else 0.2 - rear * 1e-6,
-            **{
-                m: 0.1
-                for m in (
-                    "tyre_load_rms_rear",
-                    "tyre_load_rms_front",
-                    "travel_peak_rear",
-                    "travel_peak_front",
-                    "actuator_rms",
-                )
-            },
+            **dict.fromkeys(OTHER_METRICS, 0.1),
         }
         for rear in (1e4, 5e4)
         for c in ("passive", "skyhook")
