@@ -36,7 +36,6 @@ import math
 import re
 from dataclasses import dataclass
 
-import control
 import numpy as np
 from scipy.linalg import expm
 
@@ -46,6 +45,7 @@ from controllers.design.road_model import RoadDisturbance
 from controllers.estimation.kalman import DEFAULT_SENSORS, sensor_noise
 from controllers.interface import Controller
 from suspension import TruckModel, defaults
+from suspension.lazy_modules import control
 from suspension.simulation.engine import LinearFeedback
 from suspension.validation import check_number, is_number
 

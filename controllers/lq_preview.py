@@ -46,7 +46,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import control
 import numpy as np
 import scipy.linalg as sla
 
@@ -67,6 +66,7 @@ from controllers.interface import Controller
 from controllers.road_knowledge import RoadKnowledge
 from suspension import TruckModel, defaults
 from suspension.analysis.linearization import state_names
+from suspension.lazy_modules import control
 from suspension.validation import check_integer, check_number, check_positive, check_sample_time
 
 #: Estimators the controller can run on its sensors (None: it reads the state).

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from controllers.design.plant import ComfortFilter, DesignPlant, design_plant
@@ -13,6 +12,7 @@ from controllers.design.road_model import RoadDisturbance
 from controllers.interface import Controller
 from suspension import TruckModel, defaults
 from suspension.analysis.linearization import state_names
+from suspension.lazy_modules import control
 from suspension.simulation.engine import LinearFeedback
 
 #: Signals an LQR with a road model reads for the road states: the road under each wheel.

@@ -40,7 +40,6 @@ import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from controllers.design.payload_cover import WEIGHT_ORDERS, payload_cover
@@ -58,6 +57,7 @@ from controllers.hinf import (
 )
 from controllers.payload_lqg import paper_truck
 from suspension import TruckModel, defaults
+from suspension.lazy_modules import control
 from suspension.truck.payload import PAPER_PAYLOAD, PAYLOAD_RANGE, levelled_parameters, with_payload
 from suspension.validation import check_number, is_number
 

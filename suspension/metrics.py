@@ -9,13 +9,15 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-import control
 import numpy as np
-from scipy import signal as sps
 
 from suspension.defaults import TRAVEL_LIMIT
+from suspension.lazy_modules import control, lazy_module
 from suspension.simulation.result import SimulationResult
 from suspension.truck.end_stops import CONTACT_THRESHOLD, EndStops
+
+#: SciPy's signal package (half a second to import), loaded when first used.
+sps = lazy_module("scipy.signal")
 
 #: Corner frequencies (Hz) and quality factors of ISO 2631-1:1997, Annex A.
 ISO2631_PARAMETERS: dict[str, dict[str, float]] = {

@@ -10,9 +10,9 @@ nonlinear closed-loop run is the check.
 
 from __future__ import annotations
 
-import control
 import numpy as np
 
+from suspension.lazy_modules import control
 from suspension.metrics import ISO2631Weighting
 from suspension.roads import ISO8608Road
 

@@ -27,10 +27,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import control
 import numpy as np
 from scipy.optimize import minimize
 
+from suspension.lazy_modules import control
 from suspension.validation import is_number
 
 #: Orders of the weight w(s) accepted.

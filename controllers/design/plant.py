@@ -14,13 +14,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from controllers.design.ride_cost import PERFORMANCE_OUTPUTS, RideWeights, performance_scales
 from controllers.design.road_model import RoadDisturbance
 from suspension import ISO2631Weighting, TruckModel
 from suspension.analysis.linearization import linearize
+from suspension.lazy_modules import control
 
 
 def comfort_weight() -> control.StateSpace:

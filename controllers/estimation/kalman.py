@@ -25,13 +25,13 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from controllers.design.plant import design_plant
 from controllers.design.ride_cost import RideWeights
 from controllers.design.road_model import RoadDisturbance
 from suspension import TruckModel
+from suspension.lazy_modules import control
 from suspension.validation import check_number
 
 #: Sensors of the output-feedback designs: accelerometers and deflection sensors.

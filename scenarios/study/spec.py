@@ -55,7 +55,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import qmc
 
 from controllers import DESIGNS
 from scenarios.experiments.scenario_file import load_scenario, scenario_tables
@@ -135,6 +134,8 @@ class StudySpec:
         if self.method == "random":
             u = np.random.default_rng(self.seed).random((self.samples, len(self.axes)))
         else:
+            from scipy.stats import qmc  # SciPy's statistics load only for this
+
             u = qmc.LatinHypercube(d=len(self.axes), seed=self.seed).random(self.samples)
         return [{a.path: _from_unit(a, ui) for a, ui in zip(self.axes, row)} for row in u]
 

@@ -10,10 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from controllers import DESIGNS
 from scenarios.study.spec import CASE_COLUMN
+from suspension.lazy_modules import lazy_module
+
+#: SciPy's statistics (a quarter of a second to import), loaded when first used.
+stats = lazy_module("scipy.stats")
 
 #: Scores summarised, with their table headers.
 METRICS = {

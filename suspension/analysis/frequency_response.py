@@ -5,9 +5,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import casadi as ca
-import control
 import numpy as np
 
+from suspension.lazy_modules import control
 from suspension.plot_style import finish, new_figure, style_axes
 from suspension.truck.model import TruckModel
 

@@ -9,9 +9,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import casadi as ca
-import control
 import numpy as np
 
+from suspension.lazy_modules import control
 from suspension.truck.model import COORDINATE_NAMES, ROAD_INPUTS, TruckModel
 from suspension.truck.signals import check_signals, signal_function
 

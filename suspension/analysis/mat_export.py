@@ -9,13 +9,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import control
 import numpy as np
-import scipy.io
 
+from suspension.lazy_modules import control, lazy_module
 from suspension.output_files import check_output_file, whole_file
 from suspension.truck.model import ELEMENTS, TruckModel
 from suspension.truck.signals import describe_signals
+
+#: SciPy's MATLAB file reader and writer, loaded when a file is written or read.
+sio = lazy_module("scipy.io")
 
 
 def _cell(strings) -> np.ndarray:
@@ -81,13 +83,13 @@ def export_mat(path: str | Path, sys: control.StateSpace, model: TruckModel) -> 
         ),
     }
     with whole_file(path) as partial, open(partial, "wb") as fh:
-        scipy.io.savemat(fh, data, format="5", oned_as="column", long_field_names=True)
+        sio.savemat(fh, data, format="5", oned_as="column", long_field_names=True)
     return path
 
 
 def load_mat(path: str | Path) -> dict:
     """Read a file written by :func:`export_mat` back into Python types."""
-    raw = scipy.io.loadmat(path, simplify_cells=True)
+    raw = sio.loadmat(path, simplify_cells=True)
     out = {k: v for k, v in raw.items() if not k.startswith("__")}
     for key in (
         "state_names",

@@ -47,12 +47,15 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from scipy.optimize import fsolve
 
+from suspension.lazy_modules import lazy_module
 from suspension.truck.equations import DEFAULT_ACTUATORS, PNEUMATIC_ELEMENTS, TruckEquations
 from suspension.truck.parameters import TruckParameters
 from suspension.truck.state_space import eliminate_constraint
 from suspension.validation import is_number
+
+#: SciPy's optimisers (half a second to import), loaded when a payload is solved.
+optimize = lazy_module("scipy.optimize")
 
 #: The loading area alone (kg): an assumption, the paper gives only the loaded truck.
 EMPTY_PAYLOAD = 2500.0
@@ -151,7 +154,7 @@ def sunk_equilibrium(
     for step in np.linspace(0.0, 1.0, _CONTINUATION_STEPS + 1)[1:]:
         # MINPACK's hybrid Powell method with the exact Jacobian, warm-started from the
         # previous step: a full Newton step from rest overshoots into the springs' singularity
-        sol, info, ok, message = fsolve(
+        sol, info, ok, message = optimize.fsolve(
             lambda zz, s=step: np.array(residual_fn(zz, s)[0]).ravel(),
             sol,
             fprime=lambda zz, s=step: np.array(residual_fn(zz, s)[1]),
