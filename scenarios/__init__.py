@@ -26,6 +26,8 @@ _LAZY = {
     "compare": "scenarios.experiments.compare",
     "Scenario": "scenarios.experiments.scenario_file",
     "load_scenario": "scenarios.experiments.scenario_file",
+    "histories_table": "scenarios.experiments.run_histories",
+    "write_histories": "scenarios.experiments.run_histories",
     **dict.fromkeys(
         (
             "IDEAL",
@@ -45,6 +47,7 @@ _LAZY = {
 
 if TYPE_CHECKING:  # what the names are, for type checkers and editors
     from scenarios.experiments.compare import compare
+    from scenarios.experiments.run_histories import histories_table, write_histories
     from scenarios.experiments.scenario_file import Scenario, load_scenario
     from scenarios.loop import (
         IDEAL,
@@ -82,10 +85,12 @@ __all__ = [
     "Study",
     "compare",
     "design_and_run",
+    "histories_table",
     "load_scenario",
     "load_study",
     "load_tune",
     "run_closed_loop",
     "summarize",
     "tune",
+    "write_histories",
 ]

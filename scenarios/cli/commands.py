@@ -283,10 +283,13 @@ def compare(args: argparse.Namespace) -> int:
         ReportNotWritten,
         write_report,
     )
+    from scenarios.experiments.run_histories import check_histories_file
     from scenarios.loop.interrupts import InterruptGuard
 
     if args.out:
         check_output_folder(args.out, "--out")
+    if args.save_runs:
+        check_histories_file(args.save_runs)
     sc, plan = _plan(args)
     model = TruckModel(actuators=plan.actuators)
     options = plan.run_options()
@@ -319,6 +322,8 @@ def compare(args: argparse.Namespace) -> int:
         except ComparisonInterrupted as stop:
             missing = [n for n in stop.planned if n not in stop.runs]
             where = ""
+            if args.save_runs and stop.runs and _histories_written(args, stop.runs):
+                where = f"; their time histories in {args.save_runs}"
             if args.out:
                 try:
                     write_report(stop.runs, args.out, plan.title, missing=missing, interrupt=guard)
@@ -344,6 +349,11 @@ def compare(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return 130
+        if args.save_runs:
+            if not _histories_written(args, runs):
+                _print_comparison(args, sc, plan, runs, files)
+                return 1
+            files = {**files, "runs": Path(args.save_runs)}
         _print_comparison(args, sc, plan, runs, files)
         if guard.requested:  # it came after the last piece that could be left out
             print(
@@ -352,6 +362,22 @@ def compare(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
     return 0
+
+
+def _histories_written(args: argparse.Namespace, runs) -> bool:
+    """Write the runs' time histories to ``--save-runs``; False (said) if they do not fit."""
+    from scenarios.experiments.run_histories import write_histories
+
+    try:
+        write_histories(runs, args.save_runs)
+    except OSError as exc:
+        print(
+            f"truck-suspension: error: cannot write --save-runs {exc.filename}: "
+            f"{exc.strerror or exc}",
+            file=sys.stderr,
+        )
+        return False
+    return True
 
 
 def _option_notes(args: argparse.Namespace) -> list[str]:

@@ -168,6 +168,13 @@ def build_parser() -> argparse.ArgumentParser:
         "scorecard.png (default report; '' for none)",
     )
     cmp_.add_argument(
+        "--save-runs",
+        metavar="FILE.parquet",
+        default=None,
+        help="every run's time histories, one Parquet table (controller, time, each signal "
+        "with its unit): pandas.read_parquet(FILE)",
+    )
+    cmp_.add_argument(
         "--ideal",
         action="store_true",
         help="the ideal loop: exact state, the MPC reads the road itself, forces act at once "
