@@ -29,8 +29,6 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from threadpoolctl import threadpool_limits
-
 from controllers.design.ride_cost import RideWeights
 from controllers.design.road_model import RoadDisturbance
 from controllers.design_range import COVERS, DesignRange
@@ -39,6 +37,7 @@ from controllers.road_knowledge import ExactRoad, MeasuredRoad, RoadKnowledge
 from suspension import TruckModel, defaults
 from suspension.hardware.conditions import REALISTIC, Conditions, check_conditions
 from suspension.roads import Road, iso8608_gd0
+from suspension.simulation.engine import one_blas_thread
 from suspension.validation import check_number, check_sample_time
 
 #: What a design must know of the road: nothing; its statistics (class and speed,
@@ -426,7 +425,7 @@ def make_controller(
     )
     # one BLAS thread: a design's numbers must not depend on how many threads the
     # process gives BLAS (a Dask worker gets one, a notebook all the cores)
-    with threadpool_limits(limits=1, user_api="blas"):
+    with one_blas_thread():
         controller = design.build(request)
     if not isinstance(controller, Controller):
         raise TypeError(

@@ -95,3 +95,11 @@ def whole_file(path: str | Path) -> Iterator[Path]:
     finally:
         if not direct:
             partial.unlink(missing_ok=True)
+
+
+def cannot_write(exc: OSError, option: str = "", fallback: str | Path = "") -> str:
+    """The one line for a file that could not be written:
+    ``cannot write [option] FILE: reason`` (``fallback`` names it if the error does not)."""
+    name = exc.filename if exc.filename is not None else fallback
+    where = "".join(f" {p}" for p in (option, name) if str(p))
+    return f"cannot write{where}: {exc.strerror or exc}"

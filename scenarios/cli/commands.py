@@ -17,7 +17,12 @@ from pathlib import Path
 from scenarios.experiments.road_names import make_road
 from suspension import FORMULATIONS, SimulationError, TruckModel, defaults, simulate
 from suspension.metrics import ImplausibleResultWarning
-from suspension.output_files import check_output_file, check_output_folder, check_plot_file
+from suspension.output_files import (
+    cannot_write,
+    check_output_file,
+    check_output_folder,
+    check_plot_file,
+)
 from suspension.tables import Table
 from suspension.truck.model import ELEMENTS
 
@@ -101,11 +106,11 @@ def simulate_command(args: argparse.Namespace) -> int:
             try:
                 write(getattr(args, option))
             except OSError as exc:
-                unwritten.append(f"--{option} {exc.filename}: {exc.strerror or exc}")
+                unwritten.append(cannot_write(exc, f"--{option}"))
                 setattr(args, option, None)
     _print_simulation(args, model, road, result)
     for line in unwritten:
-        print(f"truck-suspension: error: cannot write {line}", file=sys.stderr)
+        print(f"truck-suspension: error: {line}", file=sys.stderr)
     return 1 if unwritten else 0
 
 
@@ -238,11 +243,11 @@ def modes(args: argparse.Namespace) -> int:
         try:
             plot_modes(mode_list, args.plot)
         except OSError as exc:  # the table is still shown
-            unwritten = f"--plot {exc.filename}: {exc.strerror or exc}"
+            unwritten = cannot_write(exc, "--plot")
             args.plot = None
     status = _print_modes(args, mode_list)
     if unwritten:
-        print(f"truck-suspension: error: cannot write {unwritten}", file=sys.stderr)
+        print(f"truck-suspension: error: {unwritten}", file=sys.stderr)
         return 1
     return status
 
@@ -371,11 +376,7 @@ def _histories_written(args: argparse.Namespace, runs) -> bool:
     try:
         write_histories(runs, args.save_runs)
     except OSError as exc:
-        print(
-            f"truck-suspension: error: cannot write --save-runs {exc.filename}: "
-            f"{exc.strerror or exc}",
-            file=sys.stderr,
-        )
+        print(f"truck-suspension: error: {cannot_write(exc, '--save-runs')}", file=sys.stderr)
         return False
     return True
 

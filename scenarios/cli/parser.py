@@ -15,6 +15,7 @@ from scenarios.cli.condition_options import add_condition_options
 from scenarios.experiments.scenario_file import DEFAULT_SCENARIO
 from suspension import ENGINES, FORMULATIONS, __version__, defaults
 from suspension.hardware.conditions import REALISTIC_SAMPLE_TIME
+from suspension.output_files import cannot_write
 from suspension.truck.model import TYRE_CONTACTS
 
 
@@ -286,10 +287,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141  # 128 + SIGPIPE
     except OSError as exc:  # a full disk, a folder gone or made read-only while working
-        where = f" {exc.filename}" if exc.filename else ""
-        print(
-            f"truck-suspension: error: cannot write{where}: {exc.strerror or exc}", file=sys.stderr
-        )
+        print(f"truck-suspension: error: {cannot_write(exc)}", file=sys.stderr)
         return 1
     finally:
         warnings.showwarning = shown

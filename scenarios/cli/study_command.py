@@ -14,7 +14,7 @@ from scenarios.study.runner import EXECUTORS, SchedulerError, Study, StudyInterr
 from scenarios.study.spec import CASE_COLUMN
 from scenarios.study.study_file import available_studies, load_study
 from scenarios.study.summary import case_summary, headline, summarize
-from suspension.output_files import OutputPathError
+from suspension.output_files import OutputPathError, cannot_write
 
 
 def add_parser(sub) -> None:
@@ -127,8 +127,8 @@ def _not_written(exc: OSError, study: Study) -> int:
     """One line for a study stopped by a file it could not write; exit status 1."""
     todo, kept = study.pending()
     print(
-        f"truck-suspension: error: cannot write {exc.filename or study.out}: "
-        f"{exc.strerror or exc}; {kept} of {kept + len(todo)} runs are kept in {study.out}: "
+        f"truck-suspension: error: {cannot_write(exc, fallback=study.out)}; "
+        f"{kept} of {kept + len(todo)} runs are kept in {study.out}: "
         "make room and run the same command again to resume",
         file=sys.stderr,
     )

@@ -9,7 +9,7 @@ import sys
 from scenarios.cli.argument_types import integer_at_least
 from scenarios.tune.spec import load_tune
 from scenarios.tune.tuner import plot_history, tune
-from suspension.output_files import check_output_file, check_output_folder, whole_file
+from suspension.output_files import cannot_write, check_output_file, check_output_folder, whole_file
 
 
 def add_parser(sub) -> None:
@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         plot_history(result, out / "history.png")
     except OSError as exc:
-        unwritten.append(f"cannot write {exc.filename}: {exc.strerror or exc}")
+        unwritten.append(cannot_write(exc))
     if unwritten:  # the result on screen, then what could not be kept
         print(result.toml())
         for line in unwritten:
@@ -100,6 +100,6 @@ def _written(path, text: str, unwritten: list[str]) -> bool:
         with whole_file(path) as partial:
             partial.write_text(text, encoding="utf-8")
     except OSError as exc:
-        unwritten.append(f"cannot write {exc.filename}: {exc.strerror or exc}")
+        unwritten.append(cannot_write(exc))
         return False
     return True

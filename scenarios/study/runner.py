@@ -122,8 +122,11 @@ class Study:
         A run file counts as a result when its size is the one recorded as it
         was written (the checksum is checked when it is read, :meth:`gather`).
         """
+        return self._pending(self._scan()[0])
+
+    def _pending(self, done: set[str]) -> tuple[list[dict], int]:
+        """:meth:`pending` given the keys with a result."""
         tasks = list({t["key"]: t for t in reversed(self.tasks())}.values())[::-1]
-        done, _ = self._scan()
         todo = [t for t in tasks if t["key"] not in done]
         return todo, len(tasks) - len(todo)
 
@@ -202,8 +205,9 @@ class Study:
             unit="run",
             disable=not progress,
         )
-        _warn_damaged(self.parts, self._scan()[1])
-        todo, skipped = self.pending()
+        done, damaged = self._scan()  # the folder gone through once
+        _warn_damaged(self.parts, damaged)
+        todo, skipped = self._pending(done)
         bar.reset(total=len(todo) + skipped)
         bar.update(skipped)
         n_workers = 1

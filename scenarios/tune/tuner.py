@@ -123,38 +123,23 @@ class _Runner:
         """One run of ``name`` on another scenario (seed 0, its own duration and road)."""
         scenario = load_scenario(scenario_name)
         plan = scenario.plan()
-        with warnings.catch_warnings():  # judged by the constraints, not warned about
-            warnings.simplefilter("ignore", ImplausibleResultWarning)
-            run = self._run_once(name, scenario, plan, weights)
-        return _metrics([run])
-
-    def _run_once(self, name, scenario, plan, weights):
-        return design_and_run(
-            name,
-            self.model,
-            scenario.road,
-            plan.duration,
-            self.conditions,
-            seed=0,
-            weights=weights,
-            sample_time=self.scenario.sample_time,
-            designs=self.designs,
-            engine="fixed-step",
-            skip=plan.skip,
-        )
+        return _metrics([self._loop(name, scenario.road, plan.duration, 0, weights, plan.skip)])
 
     def run(self, name: str, weights: RideWeights | None, seeds) -> dict:
-        with warnings.catch_warnings():  # a trial's travel and tyres are its constraints
-            warnings.simplefilter("ignore", ImplausibleResultWarning)
-            return self._run(name, weights, seeds)
+        skip = defaults.scoring_skip(self.spec.duration, None)
+        return _metrics(
+            [self._loop(name, self.road(s), self.spec.duration, s, weights, skip) for s in seeds]
+        )
 
-    def _run(self, name: str, weights: RideWeights | None, seeds) -> dict:
-        runs = [
-            design_and_run(
+    def _loop(self, name, road, duration, seed, weights, skip):
+        """One closed loop of the tune, on the fixed-step engine."""
+        with warnings.catch_warnings():  # its travel and tyres are the tune's constraints
+            warnings.simplefilter("ignore", ImplausibleResultWarning)
+            return design_and_run(
                 name,
                 self.model,
-                self.road(seed),
-                self.spec.duration,
+                road,
+                duration,
                 self.conditions,
                 seed=seed,
                 weights=weights,
@@ -162,11 +147,8 @@ class _Runner:
                 # the designs that see the road only through its class and speed: one build
                 designs=self.designs,
                 engine="fixed-step",
-                skip=defaults.scoring_skip(self.spec.duration, None),
+                skip=skip,
             )
-            for seed in seeds
-        ]
-        return _metrics(runs)
 
 
 def constraint_values(metrics: dict, passive: dict, constraints: dict) -> list[float]:
