@@ -21,8 +21,10 @@ are in :mod:`controllers.design`, the estimators in
 
 from __future__ import annotations
 
-# the toolkit's designs register themselves in the registry
-import controllers.builtin_designs  # noqa: F401
+# the toolkit's designs register themselves in the registry; installed packages' designs
+# are found by name through their entry points
+import controllers.builtin_designs
+import controllers.design_sources  # noqa: F401
 from controllers.baselines import Passive, Skyhook
 from controllers.design.ride_cost import RideWeights
 from controllers.design.road_model import RoadDisturbance

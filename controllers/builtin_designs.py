@@ -291,3 +291,7 @@ register_design(
     check_sample_time=_whole_preview_samples,
     covers="paper",
 )
+
+# every design above is the toolkit's own: a design table, file or import never replaces one
+for _name, _design in list(DESIGNS.items()):
+    DESIGNS[_name] = dataclasses.replace(_design, origin="builtin")

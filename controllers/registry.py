@@ -176,6 +176,17 @@ class Design:
         other parameter ±20 %), ``"paper"`` (the same about the paper's full
         truck), ``"payload"`` (the whole payload range) or ``"any"`` (it uses
         no model of the truck).  A closed loop on a plant outside warns.
+    origin : str
+        Where it comes from: ``"builtin"``, ``"python"`` (:func:`register_design`),
+        ``"module:attribute"`` (imported), or the design table or file that
+        made it (:mod:`controllers.design_sources`).
+    builds_as : str or None
+        The design whose builder it shares, told as ``request.name`` (a variant
+        made by a design table: another name, other default weights or rate).
+    own_rate : bool
+        Whether it runs at :attr:`sample_time` whatever the conditions' rate
+        (a design table that asks for its own); else the conditions' rate
+        applies where they set one.
     """
 
     name: str
@@ -190,6 +201,9 @@ class Design:
     check_sample_time: Callable[[float], None] | None = None
     ideal_weights: object | None = None
     covers: str = "model"
+    origin: str = "python"
+    builds_as: str | None = None
+    own_rate: bool = False
 
     def __post_init__(self) -> None:
         if not callable(self.build):
@@ -251,6 +265,10 @@ class Design:
 
 #: Every design by name, in the order listings show them.
 DESIGNS: dict[str, Design] = {}
+#: Where :func:`get_design` looks for a name not registered: ``find(name)`` registers
+#: and returns a design, or None (:mod:`controllers.design_sources` adds the
+#: installed packages' entry points).
+FINDERS: list[Callable[[str], Design | None]] = []
 
 
 def register_design(
@@ -268,6 +286,7 @@ def register_design(
     replace: bool = False,
     ideal_weights=None,
     covers: str = "model",
+    origin: str = "python",
 ) -> Design:
     """Add a design to the registry under ``name`` (case-insensitive); return it.
 
@@ -298,8 +317,33 @@ def register_design(
         check_sample_time,
         ideal_weights,
         covers,
+        origin,
     )
     DESIGNS[key] = design
+    return design
+
+
+def add_design(design: Design, *, replace: bool = False) -> Design:
+    """Put a made :class:`Design` into the registry under its own name; return it.
+
+    A name already taken by another design is refused unless ``replace``;
+    the same design again is a no-op.  A built-in design is never replaced
+    this way.
+    """
+    if not isinstance(design, Design):
+        raise TypeError(f"design must be a Design, got {type(design).__name__}")
+    old = DESIGNS.get(design.name)
+    if old is not None and old != design:
+        if old.origin == "builtin":
+            raise ValueError(
+                f"design {design.name!r} is a built-in design; give yours another name"
+            )
+        if not replace:
+            raise ValueError(
+                f"design {design.name!r} is registered already (from {old.origin}); "
+                "give yours another name"
+            )
+    DESIGNS[design.name] = design
     return design
 
 
@@ -317,18 +361,22 @@ def design_names() -> tuple[str, ...]:
 
 
 def get_design(name: str) -> Design:
-    """The design registered as ``name`` (any case, blanks ignored), or a clear ValueError."""
+    """The design registered as ``name`` (any case, blanks ignored) or declared by an
+    installed package's entry point, or a clear ValueError."""
     key = str(name).strip().lower()
     if key not in DESIGNS:
-        raise ValueError(f"unknown controller {name!r}; choose from {', '.join(DESIGNS)}")
+        if not any(find(key) is not None for find in FINDERS):
+            raise ValueError(f"unknown controller {name!r}; choose from {', '.join(DESIGNS)}")
     return DESIGNS[key]
 
 
 def default_sample_time(name: str, conditions: Conditions = REALISTIC) -> float:
-    """The sample time ``name`` runs at under ``conditions``: theirs, else its own."""
-    if conditions.sample_time is not None:
+    """The sample time ``name`` runs at under ``conditions``: theirs, else its own
+    (its own always for a design that asks for its own rate, :attr:`Design.own_rate`)."""
+    design = get_design(name)
+    if conditions.sample_time is not None and not design.own_rate:
         return conditions.sample_time
-    return get_design(name).sample_time
+    return design.sample_time
 
 
 def make_controller(
@@ -414,7 +462,7 @@ def make_controller(
             "conditions with a preview sensor"
         )
     request = DesignRequest(
-        design.name,
+        design.builds_as or design.name,
         model,
         told,
         float(sample_time),
@@ -426,14 +474,46 @@ def make_controller(
     # one BLAS thread: a design's numbers must not depend on how many threads the
     # process gives BLAS (a Dask worker gets one, a notebook all the cores)
     with one_blas_thread():
-        controller = design.build(request)
+        controller = _build(design, request)
+    _check_built(design, controller, request)
+    controller.design_conditions = told
+    controller.design_range = design.range_of(model)
+    return controller.designed_as(design.name, conditions)
+
+
+class DesignBuildError(ValueError):
+    """A design of the user's that raised while building its controller."""
+
+
+def _build(design: Design, request: DesignRequest) -> Controller:
+    """``design.build(request)``; a user's design that raises is named in the error."""
+    if design.origin == "builtin":  # the toolkit's own errors say what went wrong already
+        return design.build(request)
+    try:
+        return design.build(request)
+    except Exception as exc:
+        raise DesignBuildError(
+            f"design {design.name!r} ({design.origin}) raised while building its "
+            f"controller: {type(exc).__name__}: {exc}"
+        ) from exc
+
+
+def _check_built(design: Design, controller, request: DesignRequest) -> None:
+    """A clear error when a build is not a Controller, samples at another rate than it
+    was asked for, or reads a signal the conditions' sensors do not give."""
     if not isinstance(controller, Controller):
         raise TypeError(
             f"design {design.name!r} built a {type(controller).__name__}, not a Controller"
         )
-    controller.design_conditions = told
-    controller.design_range = design.range_of(model)
-    return controller.designed_as(design.name, conditions)
+    if abs(controller.sample_time - request.sample_time) > 1e-12 * request.sample_time:
+        raise ValueError(
+            f"design {design.name!r} built a controller sampling every "
+            f"{controller.sample_time:g} s; it was asked for {request.sample_time:g} s "
+            "(request.sample_time: the conditions' rate, or the rate the run asks for)"
+        )
+    sensors = request.conditions.sensors
+    if sensors is not None:
+        sensors.check(controller.measurements, f"controller {design.name!r}")
 
 
 def _disturbance(road: Road | None, assumed) -> RoadDisturbance:

@@ -422,7 +422,15 @@ def _plan(args: argparse.Namespace):
     from scenarios.experiments.scenario_file import load_scenario
 
     sc = load_scenario(args.scenario)
-    names = _names(args.controllers, "--controllers") if args.controllers is not None else None
+    names = None
+    if args.controllers is not None:
+        from scenarios.experiments.design_files import command_line_names
+
+        items = _names(args.controllers, "--controllers")
+        try:  # a design file stands for its designs
+            names = command_line_names(items)
+        except ValueError as exc:
+            raise ValueError(f"--controllers: {exc}") from None
     if args.speed and not args.road:
         raise ValueError("--speed needs --road (a scenario fixes its own speed)")
     road = _road(args) if args.road else None

@@ -130,7 +130,9 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument(
         "--controllers",
         default=None,
-        help=f"comma separated, from: {', '.join(design_names())} (default: the scenario's)",
+        help=f"comma separated, from: {', '.join(design_names())}; a design of yours as "
+        "module:attribute (or name=module:attribute), a design file such as a tune's "
+        "tuned.toml (default: the scenario's)",
     )
     cmp_.add_argument(
         "--sample-time",

@@ -8,7 +8,7 @@ from tqdm.auto import tqdm
 
 from controllers import get_design
 from scenarios.experiments.equal_effort import tune_effort
-from scenarios.loop import REALISTIC, Conditions, design_and_run
+from scenarios.loop import REALISTIC, Conditions, DesignCache, design_and_run
 from scenarios.loop.interrupts import InterruptGuard
 from scenarios.loop.runner import ClosedLoopResult
 from suspension import TruckModel
@@ -78,6 +78,7 @@ def compare(
     check_number("equal_effort", equal_effort, "N", low=0.0, open_low=True, allow_none=True)
     runs: dict[str, ClosedLoopResult] = {}
     names = list(controllers)
+    designs = _users_designs_built(names, model, road, conditions, sample_time, run_options)
     bar = tqdm(names, desc="closed-loop runs", unit="controller", disable=not progress)
     with InterruptGuard() as guard:
         try:
@@ -106,6 +107,7 @@ def compare(
                     seed=seed,
                     sample_time=sample_time,
                     interrupt=guard,
+                    designs=designs,
                     **run_options,
                 )
         except KeyboardInterrupt:
@@ -113,6 +115,19 @@ def compare(
         finally:
             bar.close()
     return runs
+
+
+def _users_designs_built(names, model, road, conditions, sample_time, run_options) -> DesignCache:
+    """The designs of the user's among ``names``, built before the first run: one that
+    fails to build, samples at another rate or reads what no sensor gives is refused
+    before any run, not after the built-in ones have run."""
+    designs = DesignCache()
+    for name in names:
+        if get_design(name).origin != "builtin":
+            options = {"sample_time": sample_time, "weights": None}
+            options["force_limit"] = run_options.get("force_limit")
+            designs.controller(name, model, road, conditions, **options)
+    return designs
 
 
 def _at_effort(name, target, road, t_end, model, conditions, seed, guard, run_options):

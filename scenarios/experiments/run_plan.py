@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from controllers import design_names, get_design
+from controllers.design_sources import DesignSourceError, find_design
 from scenarios.loop.runner import samples_per_period
 from suspension.roads import Road
 from suspension.validation import check_positive
@@ -30,20 +31,24 @@ def check_run_plan(
 ) -> tuple[str, ...]:
     """The controller names as a tuple if the plan can run; else a PlanError.
 
-    Names must be known, at least one and none twice; the duration within
+    Names must be designs (registered, an installed package's entry point, or
+    ``module:attribute``: :func:`controllers.design_sources.find_design`), at least
+    one and none twice; the duration within
     the output-point limit; every controller's sample time (``sample_time``
     or its design's default) a multiple of the output interval and shorter
     than the run; the limits finite and positive.
     """
     if isinstance(controllers, str):
         controllers = [controllers]
-    # spelled as make_controller takes them: case and surrounding blanks do not matter
-    names = [n.strip().lower() if isinstance(n, str) else n for n in controllers]
-    known = design_names()
-    if not names or any(not isinstance(n, str) or n not in known for n in names):
+    if not controllers or any(not isinstance(n, str) for n in controllers):
         raise PlanError(
-            "controllers", f"controllers must be some of {', '.join(known)}, got {names}"
+            "controllers",
+            f"controllers must be some of {', '.join(design_names())}, got {list(controllers)}",
         )
+    try:  # spelled as make_controller takes them: case and surrounding blanks do not matter
+        names = [find_design(n).name for n in controllers]
+    except DesignSourceError as exc:
+        raise PlanError("controllers", str(exc)) from None
     repeated = sorted({n for n in names if names.count(n) > 1})
     if repeated:
         raise PlanError("controllers", f"controllers names {repeated} more than once")

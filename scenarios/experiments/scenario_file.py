@@ -14,6 +14,11 @@ Example (``iso-c-20.toml``)::
     [run]
     duration = 20.0
 
+``[controllers]`` names the controllers (``names``: built-in names, a design
+of yours by ``module:attribute``, design files such as the ``tuned.toml`` a
+tune writes) and may define designs of its own, each a
+``[[controllers.design]]`` table (:mod:`scenarios.experiments.design_files`).
+
 An optional ``[conditions]`` table changes the realistic loop by the
 settings of :mod:`scenarios.loop.settings` (``latency = 0.02``,
 ``accelerometer_bias = 0.05``, ``"plant.d13" = 0.2`` or a
@@ -26,6 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from scenarios import toml_tables as tables
+from scenarios.experiments.design_files import controller_names, design_tables
 from scenarios.experiments.run_plan import PlanError, RunPlan, check_run_plan
 from scenarios.loop.settings import PLANT, apply_settings
 from suspension import defaults
@@ -82,7 +88,7 @@ RUN_KEYS = {
     "skip": None,  # the toolkit's scoring rule (defaults.scoring_skip)
     "formulation": defaults.CLOSED_LOOP_FORMULATION,
 }
-CONTROLLER_KEYS = ("names", "sample_time")
+CONTROLLER_KEYS = ("names", "sample_time", "design")
 TOP_KEYS = ("description", "road", "run", "model", "controllers", "conditions")
 #: Longest closed-loop run a scenario may ask for (s): its time histories must fit in memory.
 MAX_DURATION = defaults.MAX_OUTPUT_POINTS * defaults.CLOSED_LOOP_OUTPUT_INTERVAL
@@ -177,11 +183,13 @@ class Scenario:
         )
         ctrl = data.get("controllers", {})
         tables.check_keys(ctrl, CONTROLLER_KEYS, where, "[controllers]", ScenarioError)
-        from controllers import design_names
-
-        names = ctrl.get("names", cls.controllers)
-        names = tables.distinct_names(
-            names, "controllers.names", design_names(), where, ScenarioError
+        names = controller_names(
+            ctrl.get("names", list(cls.controllers)),
+            design_tables(ctrl, where, ScenarioError),
+            "controllers.names",
+            where,
+            ScenarioError,
+            folder=None if source is None else source.parent,
         )
         sample_time = ctrl.get("sample_time")
         if sample_time is not None:

@@ -253,6 +253,7 @@ def run_closed_loop(
     conditions = _checked_conditions(controller, conditions)
     sensors, preview = conditions.sensors, conditions.preview
     _check_controller(model, controller, force_limit)
+    check_number("travel_limit", travel_limit, "m", low=0.0, open_low=True)
     designed = model
     model = plant_for(model, conditions)
     outside = _warn_outside_design_range(controller, model)
@@ -262,21 +263,16 @@ def run_closed_loop(
     skip = defaults.scoring_skip(t_end, skip)
     actuation = conditions.actuation
     actuation.delay_intervals(dt_out)  # refuses a latency off the output grid
+    reader = _sensor_reader(controller, sensors, seed)
+    previewer = _preview_sensor(controller, road, preview, seed)
     controller.reset()
-    loop = _Loop(
-        model,
-        controller,
-        force_limit,
-        interrupt,
-        _sensor_reader(controller, sensors, seed),
-        _preview_sensor(controller, road, preview, seed),
-        skip,
-    )
+    loop = _Loop(model, controller, force_limit, interrupt, reader, previewer, skip)
     formulation = formulation or ENGINE_FORMULATIONS.get(engine, defaults.CLOSED_LOOP_FORMULATION)
     sim = Simulator(
         model, road, formulation, rtol=rtol, atol=atol, engine=engine, **simulator_options
     )
     grid = output_grid(0.0, t_end, dt_out)
+    _check_rate(controller, conditions)  # once every setting of the run is known good
     warn_if_the_road_ends(road, t_end)
     start = time.perf_counter()
     with one_blas_thread():  # the same numbers in a notebook and in a Dask worker
@@ -322,6 +318,24 @@ def _check_controller(model: TruckModel, controller: Controller, force_limit: fl
             f"{controller.model.actuators}, the plant has {model.actuators}"
         )
     check_number("force_limit", force_limit, "N", low=0.0, open_low=True)
+
+
+def _check_rate(controller: Controller, conditions: Conditions) -> None:
+    """A controller made by hand runs at the conditions' rate, unless the run asks for its own.
+
+    (One made by :func:`~controllers.make_controller` runs at the rate it was
+    designed for: the conditions', or the one its caller asked for.)
+    """
+    rate = conditions.sample_time
+    if controller.conditions is not None or rate is None:
+        return
+    if abs(controller.sample_time - rate) > 1e-9 * rate:
+        raise ValueError(
+            f"controller {controller.name!r} samples every {controller.sample_time:g} s; these "
+            f"conditions run every controller every {rate:g} s ({1 / rate:g} Hz): make it with "
+            f"sample_time={rate:g}, or ask for its own rate with "
+            "conditions=conditions.replace(sample_time=None)"
+        )
 
 
 def _sensor_reader(controller: Controller, sensors: SensorSet | None, seed: int):

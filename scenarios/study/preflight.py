@@ -8,10 +8,14 @@ runs on a cluster.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
-from controllers import DESIGNS, design_names
+from controllers import DESIGNS
 from scenarios import toml_tables as tables
+from scenarios.experiments import design_files
+from scenarios.experiments.design_files import design_tables
 from scenarios.experiments.run_plan import PlanError, check_run_plan
 from scenarios.experiments.scenario_file import Scenario, check_skip, road_from_table
 from scenarios.loop import MODES, REALISTIC, conditions_for
@@ -23,11 +27,17 @@ from suspension.validation import check_positive, is_integer, is_number
 _SAMPLING_KEYS = ("method", "samples", "seed")
 
 
-def controller_names(names, where: str) -> tuple[str, ...]:
-    """The study's controllers: a non-empty list of distinct known names."""
-    if isinstance(names, list):  # any case, as the command line takes names
-        names = [n.strip().lower() if isinstance(n, str) else n for n in names]
-    return tables.distinct_names(names, "controllers", design_names(), where, StudyError)
+def controller_names(value, where: str, folder: Path | None = None) -> tuple[str, ...]:
+    """The study's controllers, distinct registered names: ``controllers`` is a list
+    (names, ``module:attribute``, design files), or a table with ``names`` and
+    ``[[controllers.design]]`` tables (:mod:`scenarios.experiments.design_files`)."""
+    if isinstance(value, dict):
+        tables.check_keys(value, ("names", "design"), where, "[controllers]", StudyError)
+        items = value.get("names", [])
+        entries = design_tables(value, where, StudyError)
+    else:
+        items, entries = value, []
+    return design_files.controller_names(items, entries, "controllers", where, StudyError, folder)
 
 
 def run_table(table, scenario: Scenario, names, where: str) -> dict:

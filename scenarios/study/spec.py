@@ -48,7 +48,9 @@ seeds); the results carry the case's name in the ``case`` column.
 
 from __future__ import annotations
 
+import functools
 import hashlib
+import inspect
 import itertools
 import json
 from dataclasses import dataclass, field
@@ -149,7 +151,16 @@ class StudySpec:
         base = self.base_hash()
         # the scenario travels as data, so that remote workers need no file
         base_scenario = load_scenario(self.scenario)
-        scenario = {"name": base_scenario.name, "data": scenario_tables(base_scenario)}
+        data = scenario_tables(base_scenario)
+        # a worker runs the task's controller: the scenario's list (and the design files
+        # it names, relative to a folder the worker may not have) is no part of the run
+        sample_time = data.get("controllers", {}).get("sample_time")
+        data["controllers"] = {} if sample_time is None else {"sample_time": sample_time}
+        scenario = {"name": base_scenario.name, "data": data}
+        # a design of the user's travels with its tasks: a worker process knows only the
+        # toolkit's own (Dask pickles it, a build function in a notebook included)
+        shipped = {n: DESIGNS[n] for n in self.controllers if DESIGNS[n].origin != "builtin"}
+        identity = {n: design_identity(DESIGNS[n]) for n in self.controllers}
         out = []
         for point in self.points():
             for name in self.controllers:
@@ -158,12 +169,13 @@ class StudySpec:
                     for a, v in point.items()
                     if a.split(".")[0] not in DESIGNS or a.split(".")[0] == name
                 }
-                key = run_key(base, used, name)
+                key = run_key(base, used, name, identity[name])
                 out.append(
                     {
                         "key": key,
                         "point": point,
                         "controller": name,
+                        "design": shipped.get(name),
                         "scenario": scenario,
                         "run": dict(self.run),
                     }
@@ -180,16 +192,58 @@ class StudySpec:
         return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
-def run_key(base: str, point: dict, controller: str) -> str:
-    """The identity of one run: base settings, point, controller and the toolkit's version."""
+def _source_text(owner) -> str:
+    """The text of the module ``owner`` is defined in, else its own code's."""
+    try:
+        return inspect.getsource(inspect.getmodule(owner) or owner)
+    except (OSError, TypeError):  # defined in a notebook or a console
+        try:
+            return inspect.getsource(owner)
+        except (OSError, TypeError):
+            return getattr(getattr(owner, "__code__", None), "co_code", b"").hex()
+
+
+def run_key(base: str, point: dict, controller: str, design: str = "") -> str:
+    """The identity of one run: base settings, point, controller (``design``: what a
+    design of the user's is, :func:`design_identity`) and the toolkit's version."""
     from suspension import __version__
 
+    fields = {"base": base, "point": point, "controller": controller, "version": __version__}
+    if design:
+        fields["design"] = design
+    text = json.dumps(fields, sort_keys=True, default=str)
+    return hashlib.sha1(text.encode()).hexdigest()[:20]
+
+
+def design_identity(design) -> str:
+    """What a design of the user's is, for run keys ("" for a built-in one): its
+    origin, defaults and rate, and the text of the module its builder is in, so that
+    an edited design is run again rather than read from an older run's file."""
+    if design.origin == "builtin":
+        return ""
+    owner = design.build
+    if isinstance(owner, functools.partial):  # a Controller subclass's builder
+        owner = owner.args[0] if owner.args else owner.func
+    builtin = design.builds_as is not None and DESIGNS.get(design.builds_as, design).origin == (
+        "builtin"
+    )
+    source = "" if builtin else _source_text(owner)
     text = json.dumps(
-        {"base": base, "point": point, "controller": controller, "version": __version__},
-        sort_keys=True,
+        [design.origin, design.builds_as, repr(design.weights), design.sample_time, source],
         default=str,
     )
-    return hashlib.sha1(text.encode()).hexdigest()[:20]
+    return hashlib.sha1(text.encode()).hexdigest()[:16]
+
+
+def _source_text(owner) -> str:
+    """The text of the module ``owner`` is defined in, else its own code's."""
+    try:
+        return inspect.getsource(inspect.getmodule(owner) or owner)
+    except (OSError, TypeError):  # defined in a notebook or a console
+        try:
+            return inspect.getsource(owner)
+        except (OSError, TypeError):
+            return getattr(getattr(owner, "__code__", None), "co_code", b"").hex()
 
 
 def _from_unit(axis: Axis, u: float):

@@ -43,15 +43,19 @@ def available_studies() -> list[str]:
 def load_study(name_or_path: str | Path) -> StudySpec:
     """A shipped study by name (e.g. ``"seeds-iso-c"``) or any study file by path."""
     data, path = tables.load_table_file(name_or_path, STUDY_LIBRARY, "study", StudyError)
-    return study_from_dict(data, path.stem, where=path.name)
+    return study_from_dict(data, path.stem, where=path.name, folder=path.parent)
 
 
-def study_from_dict(data: dict, name: str = "study", where: str = "study") -> StudySpec:
+def study_from_dict(
+    data: dict, name: str = "study", where: str = "study", folder: Path | None = None
+) -> StudySpec:
     """A :class:`StudySpec` from the tables of a study file, every key and value checked.
 
     Everything a run could trip over is checked here, before any run starts:
     the run settings against the scenario's, every value of every axis with
-    the validators the runs would use, and the study's size.
+    the validators the runs would use, and the study's size.  ``folder`` is
+    where design files the controllers name are looked for (default: the
+    working directory).
     """
     tables.check_keys(data, _TOP_KEYS, where, "top level", StudyError)
     scenario_name = data.get("scenario", DEFAULT_SCENARIO)
@@ -65,7 +69,9 @@ def study_from_dict(data: dict, name: str = "study", where: str = "study") -> St
     except ScenarioError as exc:
         raise StudyError(f"{where}: scenario: {exc}") from None
     description = tables.string(data.get("description", ""), "description", where, StudyError)
-    names = checks.controller_names(data.get("controllers", list(scenario.controllers)), where)
+    names = checks.controller_names(
+        data.get("controllers", list(scenario.controllers)), where, folder
+    )
     run = checks.run_table(data.get("run", {}), scenario, names, where)
     kind = _road_type(scenario.road)
     cases = _cases(data.get("cases"), scenario, kind, names, where)

@@ -14,7 +14,7 @@ import time
 import traceback
 import warnings
 
-from controllers import get_design
+from controllers import DESIGNS, get_design
 from controllers.design_range import OutsideDesignRangeWarning
 from scenarios.experiments.scenario_file import Scenario, road_from_table
 from scenarios.loop import DesignCache, conditions_for, design_and_run
@@ -87,6 +87,8 @@ def build(task: dict):
     # a path a case leaves alone is None: the scenario's value
     point = {k: v for k, v in task["point"].items() if v is not None}
     name = task["controller"]
+    if task.get("design") is not None:  # a design of the user's, shipped with its task
+        DESIGNS[name] = task["design"]
     base = task["scenario"]
     scenario = Scenario.from_dict(base["data"], name=base["name"])
     road_axes = {k.split(".", 1)[1]: v for k, v in point.items() if k.startswith("road.")}

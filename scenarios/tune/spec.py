@@ -4,7 +4,7 @@ A tune file (TOML), e.g. ``scenarios/library/tunes/lqr-iso-c.toml``::
 
     description = "LQR weights on ISO C at 20 m/s, realistic loop"
     scenario = "iso-c-20"
-    controller = "lqr"
+    controller = "lqr"          # or a design of yours: "mypkg.mymodule:MyDesign"
     mode = "realistic"          # or "ideal"
     duration = 6.0              # s per closed loop (fixed-step engine)
     train_seeds = [0, 1, 2]     # road and sensor seeds the tuner sees
@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from controllers import design_names, get_design
+from controllers.design_sources import DesignSourceError, find_design, is_import_path
 from scenarios import toml_tables as tables
 from scenarios.experiments.scenario_file import DEFAULT_SCENARIO, ScenarioError, load_scenario
 from scenarios.loop import MODES
@@ -88,6 +89,8 @@ class TuneSpec:
     constraints: dict = field(default_factory=dict)
     description: str = ""
     also_hold_on: tuple[str, ...] = ()
+    #: How the tuned design file names the design (its name, or its module:attribute).
+    design_source: str = ""
 
 
 def _search(table, controller: str, where: str) -> dict[str, Range]:
@@ -141,11 +144,8 @@ def tune_from_dict(data: dict, name: str = "tune", where: str = "tune") -> TuneS
         load_scenario(scenario)
     except (ScenarioError, TypeError) as exc:
         raise TuneError(f"{where}: scenario: {exc}") from None
-    controller = data.get("controller", "lqr")
-    tunable = [n for n in design_names() if get_design(n).tunable]
-    if isinstance(controller, str):  # any case, as the command line takes names
-        controller = controller.strip().lower()
-    tables.one_of(controller, "controller", tunable, where, TuneError)
+    source = data.get("controller", "lqr")
+    controller = _tunable_design(source, where)
     mode = tables.one_of(data.get("mode", "realistic"), "mode", MODES, where, TuneError)
     trials = tables.integer(data.get("trials", 24), "trials", where, TuneError, low=1)
     seed = tables.integer(data.get("seed", 0), "seed", where, TuneError, low=0)
@@ -161,6 +161,7 @@ def tune_from_dict(data: dict, name: str = "tune", where: str = "tune") -> TuneS
         name=name,
         scenario=scenario,
         controller=controller,
+        design_source=source.strip() if is_import_path(source) else controller,
         mode=mode,
         duration=tables.positive(data.get("duration", 6.0), "duration", where, TuneError),
         train_seeds=train,
@@ -172,6 +173,23 @@ def tune_from_dict(data: dict, name: str = "tune", where: str = "tune") -> TuneS
         description=tables.string(data.get("description", ""), "description", where, TuneError),
         also_hold_on=_also_hold_on(data.get("also_hold_on", []), where),
     )
+
+
+def _tunable_design(source, where: str) -> str:
+    """The registered name of the design a tune file's ``controller`` names, if it has
+    weights a tuner may vary: a built-in name, an entry point or ``module:attribute``."""
+    tunable = [n for n in design_names() if get_design(n).tunable]
+    try:
+        design = find_design(source)
+    except DesignSourceError as exc:
+        raise TuneError(f"{where}: controller: {exc}") from None
+    if not design.tunable:
+        raise TuneError(
+            f"{where}: controller {design.name!r} declares no weights a tuner may vary; "
+            f"tunable are {tunable} (a design of yours declares them: register_design(..., "
+            "weights=..., tunable=...))"
+        )
+    return design.name
 
 
 def _also_hold_on(names, where: str) -> tuple[str, ...]:

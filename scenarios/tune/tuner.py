@@ -14,6 +14,7 @@ held-out seeds the tuner never saw.
 
 from __future__ import annotations
 
+import json
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -22,6 +23,7 @@ import numpy as np
 import optuna
 
 from controllers import RideWeights, get_design
+from controllers.registry import weight_fields
 from scenarios.experiments.scenario_file import (
     Scenario,
     load_scenario,
@@ -70,16 +72,33 @@ class TuneResult:
     held_out: dict = field(default_factory=dict)
 
     def toml(self) -> str:
-        """The tuned weights as a TOML block: a table, and study axes to paste."""
+        """The tuned design as a design file (:mod:`scenarios.experiments.design_files`):
+        ``compare --controllers``, scenario and study files take it as it is."""
         if self.weights is None:
             return "# no feasible trial: nothing tuned\n"
-        name, w = self.spec.controller, self.weights
-        lines = [f"# truck-suspension tune {self.spec.name}: best feasible of {len(self.history)}"]
-        lines.append(f"[tuned.{name}]")
-        lines += [f"{k} = {getattr(w, k)!r}" for k in self.spec.search]
-        lines.append("# the same as study axes (a study file's [axes] table):")
-        lines += [f'# "{name}.{k}" = [{getattr(w, k)!r}]' for k in self.spec.search]
+        from suspension import __version__
+
+        spec, w = self.spec, self.weights
+        held = self.held_out.get("tuned", {}).get("a_w")
+        lines = [
+            f"# truck-suspension tune {spec.name}: best feasible of {len(self.history)} trials"
+            + ("" if held is None else f", held-out a_w {held:.4f}"),
+            f'toolkit_version = "{__version__}"',
+            f"description = {_quoted(f'{spec.controller} tuned on {spec.scenario} ({spec.mode})')}",
+            "",
+            "[[controllers.design]]",
+            f"name = {_quoted(spec.controller + '-tuned')}",
+            f"design = {_quoted(spec.design_source or spec.controller)}",
+            "weights = { " + ", ".join(f"{k} = {getattr(w, k)!r}" for k in weight_fields(w)) + " }",
+            "# the searched weights as study axes (a study file's [axes] table):",
+        ]
+        lines += [f'# "{spec.controller}.{k}" = [{getattr(w, k)!r}]' for k in spec.search]
         return "\n".join(lines) + "\n"
+
+
+def _quoted(text: str) -> str:
+    """``text`` as a TOML basic string."""
+    return json.dumps(text, ensure_ascii=False)
 
 
 def _metrics(runs) -> dict:

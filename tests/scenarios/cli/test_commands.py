@@ -201,7 +201,8 @@ def test_compare_rejects_unknown_controllers(capsys):
     with pytest.raises(SystemExit):
         main(["compare", "--controllers", "passive,fuzzy"])
     err = capsys.readouterr().err
-    assert "--controllers" in err and "must be some of" in err and "fuzzy" in err
+    assert "--controllers" in err and "fuzzy" in err
+    assert "is not a design: choose from passive" in err
 
 
 @pytest.mark.slow
