@@ -292,6 +292,8 @@ register_design(
     covers="paper",
 )
 
+#: The designs whose controller is a linear law (of its measurements and preview readings).
+LINEAR_DESIGNS = frozenset(n for n in DESIGNS if not n.startswith(("mpc", "linear-mpc")))
 # every design above is the toolkit's own: a design table, file or import never replaces one
 for _name, _design in list(DESIGNS.items()):
-    DESIGNS[_name] = dataclasses.replace(_design, origin="builtin")
+    DESIGNS[_name] = dataclasses.replace(_design, origin="builtin", linear=_name in LINEAR_DESIGNS)

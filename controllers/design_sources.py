@@ -26,8 +26,10 @@ A Controller subclass registered directly is built as
 ``cls(model, sample_time, weights)`` (``cls(model, sample_time)`` when it
 declares no ``default_weights``).  It may declare ``design_name``,
 ``default_weights`` (a frozen dataclass with ``replace()``),
-``tunable_weights``, ``covers`` and ``knows_road`` (one of
-:data:`~controllers.registry.ROAD_KNOWLEDGE`) as class attributes.
+``tunable_weights``, ``covers``, ``knows_road`` (one of
+:data:`~controllers.registry.ROAD_KNOWLEDGE`) and ``linear_law`` (True for a
+linear law: its frequency responses on the linearised truck are computed) as
+class attributes.
 """
 
 from __future__ import annotations
@@ -129,6 +131,7 @@ def _class_design(cls: type, origin: str) -> Design:
             tunable=tuple(tunable) if tunable is not None else _all_fields(weights),
             covers=getattr(cls, "covers", "model"),
             origin=origin,
+            linear=bool(getattr(cls, "linear_law", False)),
         )
     except (TypeError, ValueError) as exc:
         raise DesignSourceError(f"{origin}: {exc}") from None

@@ -187,6 +187,10 @@ class Design:
         Whether it runs at :attr:`sample_time` whatever the conditions' rate
         (a design table that asks for its own); else the conditions' rate
         applies where they set one.
+    linear : bool
+        Whether its controller is a linear law of its measurements and
+        readings (then its frequency responses on the linearised truck mean
+        something: :mod:`scenarios.experiments.frequency`).
     """
 
     name: str
@@ -204,6 +208,7 @@ class Design:
     origin: str = "python"
     builds_as: str | None = None
     own_rate: bool = False
+    linear: bool = False
 
     def __post_init__(self) -> None:
         if not callable(self.build):
@@ -287,13 +292,15 @@ def register_design(
     ideal_weights=None,
     covers: str = "model",
     origin: str = "python",
+    linear: bool = False,
 ) -> Design:
     """Add a design to the registry under ``name`` (case-insensitive); return it.
 
     ``tunable`` defaults to every weight when ``weights`` are given.  A name
     already taken is refused unless ``replace``.  ``covers`` declares the
     trucks it is made for (:class:`Design`); a design of your own that uses no
-    model of the truck says ``covers="any"``.
+    model of the truck says ``covers="any"``; one whose controller is a linear
+    law says ``linear=True``.
     """
     if not isinstance(name, str) or not name.strip():
         raise ValueError(f"a design's name must be a non-empty string, got {name!r}")
@@ -318,6 +325,7 @@ def register_design(
         ideal_weights,
         covers,
         origin,
+        linear=bool(linear),
     )
     DESIGNS[key] = design
     return design

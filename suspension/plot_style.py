@@ -24,10 +24,13 @@ DPI = 110
 
 
 def pyplot(path: str | Path | None = None):
-    """matplotlib.pyplot, on the file-only Agg backend when a figure goes to ``path``."""
+    """matplotlib.pyplot, on the file-only Agg backend when a figure goes to ``path``
+    and no backend is chosen yet (a notebook's inline one is kept: its plots still show)."""
+    import sys
+
     import matplotlib
 
-    if path is not None:
+    if path is not None and "matplotlib.pyplot" not in sys.modules:
         matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 

@@ -214,6 +214,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_tune_parser(sub)
 
+    from scenarios.cli.frequency_command import add_parser as add_frequency_parser
+
+    add_frequency_parser(sub)
+
     cg = sub.add_parser(
         "codegen",
         help="the nonlinear truck as C source: state-space right-hand side, GGL residual, "

@@ -15,6 +15,7 @@ from suspension.roads.iso8608 import (
     ISO8608Road,
     iso8608_gd0,
 )
+from suspension.roads.multisine import MultisineRoad
 
 __all__ = [
     "ISO8608_CLASSES",
@@ -24,6 +25,7 @@ __all__ = [
     "FlatRoad",
     "FourierRoad",
     "ISO8608Road",
+    "MultisineRoad",
     "PaperRoad",
     "Pothole",
     "Road",

@@ -1,0 +1,452 @@
+"""Closed-loop frequency responses of any design: on the linearised truck and measured on the
+nonlinear one.
+
+The input is a multisine road (:class:`~suspension.roads.multisine.MultisineRoad`:
+lines on a common period, Schroeder phases, the rear wheel one wheelbase behind
+the front) or, on the linearised truck, a multisine force at one actuator.
+The outputs are those of MATLAB's active-suspension example, in physical
+units: the W_k-weighted seat acceleration (m/s² per m of road), the rear and
+front suspension travel (m/m) and dynamic tyre loads (N/m).  Each response
+is the output's line at the input's frequency (its fundamental) divided by
+the input's, from whole periods after the loop has settled.
+
+Two routes give the same numbers where the truck is linear:
+
+- :func:`linear_response` runs the design's own sampled controller — its
+  ``update``, estimator, preview knowledge and all — against the truck
+  linearised at rest, with the loop's latency and actuator lag, discretised
+  exactly (zero-order hold on the commands, first-order hold on the road);
+- :func:`measured_response` runs the same controller in the realistic closed
+  loop on the nonlinear truck (:func:`~scenarios.loop.runner.run_closed_loop`),
+  the way a test engineer would on a shaker rig.
+
+Both run under :func:`quiet_conditions`: the loop as it is, but without
+sensor noise, bias, preview drift or dropouts (a frequency response is no
+property of the noise), and with the idealised preview sensor; the design is
+told the conditions it is made for.  A rate limit or a saturation reached at
+the amplitude asked for is not in the linear route: keep the amplitude small.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import expm
+
+from controllers import make_controller
+from scenarios.loop.runner import run_closed_loop
+from scenarios.loop.settings import apply_settings
+from suspension import TruckModel, defaults
+from suspension.analysis.linearization import linearize
+from suspension.hardware.conditions import REALISTIC, Conditions
+from suspension.hardware.preview_sensor import PreviewSensor
+from suspension.metrics import ISO2631Weighting
+from suspension.roads.base import FlatRoad
+from suspension.roads.multisine import MultisineRoad
+from suspension.truck.signals import signal_function
+from suspension.validation import check_number
+
+#: The responses' outputs: (key, the signal it is made of, label, unit per input unit).
+OUTPUTS = (
+    ("seat_acc_wk", "seat_acc", "seat acceleration, W_k-weighted", "m/s²"),
+    ("travel_rear", "x13", "rear suspension travel", "m"),
+    ("travel_front", "x23", "front suspension travel", "m"),
+    ("tyre_load_rear", "tyre_force_rear", "rear dynamic tyre load", "N"),
+    ("tyre_load_front", "tyre_force_front", "front dynamic tyre load", "N"),
+)
+_SIGNALS = tuple(signal for _, signal, _, _ in OUTPUTS)
+#: Steps of the linear route per output interval.
+_SUBSTEPS = 4
+#: Settings that take the noise out of a loop (those its conditions have).
+_QUIET_SENSORS = {"noise_scale": 0.0, "accelerometer_bias": 0.0}
+_QUIET_PREVIEW = {
+    "preview_mounting": "absolute",
+    "preview_noise": 0.0,
+    "preview_drift": 0.0,
+    "preview_dropout": 0.0,
+}
+
+
+@dataclass
+class FrequencyResponse:
+    """Closed-loop responses of one controller from one input.
+
+    Attributes
+    ----------
+    controller : str
+    route : str
+        ``"linear"`` (the linearised truck) or ``"measured"`` (the nonlinear one).
+    input : str
+        ``"road"`` (the road profile under the front wheel, the rear one a
+        wheelbase behind) or ``"force 13"`` / ``"force 23"`` (N at that actuator).
+    frequencies : ndarray
+        The lines (Hz).
+    responses : dict
+        Output key (:data:`OUTPUTS`) -> complex response at each line, in the
+        output's unit per metre of road (per newton of force).
+    """
+
+    controller: str
+    route: str
+    input: str
+    frequencies: np.ndarray
+    responses: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def magnitude(self, output: str) -> np.ndarray:
+        """|H| of ``output`` at each line."""
+        return np.abs(self.responses[output])
+
+    def records(self) -> list[dict]:
+        """One row per output and line: controller, route, input, output, f_hz,
+        magnitude, phase_deg, unit."""
+        per = "m" if self.input == "road" else "N"
+        units = {key: f"{unit}/{per}" for key, _, _, unit in OUTPUTS}
+        return [
+            {
+                "controller": self.controller,
+                "route": self.route,
+                "input": self.input,
+                "output": key,
+                "f_hz": float(f),
+                "magnitude": float(abs(h)),
+                "phase_deg": float(np.degrees(np.angle(h))),
+                "unit": units[key],
+            }
+            for key, h_all in self.responses.items()
+            for f, h in zip(self.frequencies, h_all)
+        ]
+
+
+def default_lines(
+    f_min: float = 0.75, f_max: float = 20.0, n: int = 40, base: float = 0.25
+) -> np.ndarray:
+    """About ``n`` log-spaced lines in [f_min, f_max] Hz, each an odd multiple of ``base`` Hz.
+
+    Odd multiples only: the sum or difference of two odd multiples is even, so
+    the truck's second-order distortion (its springs' curvature) falls between
+    the lines, not on them.
+    """
+    check_number("base", base, "Hz", low=0.0, open_low=True)
+    check_number("f_min", f_min, "Hz", low=base)
+    check_number("f_max", f_max, "Hz", low=f_min, open_low=True)
+    odd = np.round((np.geomspace(f_min, f_max, int(n)) / base - 1) / 2).astype(int) * 2 + 1
+    return np.unique(odd) * base
+
+
+def quiet_conditions(conditions: Conditions = REALISTIC) -> Conditions:
+    """``conditions`` without sensor noise, bias, preview drift or dropouts, with the
+    idealised preview sensor (see the module docstring)."""
+    quiet = {}
+    if conditions.sensors is not None:
+        quiet.update(_QUIET_SENSORS)
+    if conditions.preview is not None:
+        quiet.update(_QUIET_PREVIEW)
+    return apply_settings(conditions, quiet)
+
+
+def _lines_period(lines: np.ndarray) -> float:
+    """The common period (s) of the lines: 1 / their greatest common divisor (to 1 mHz)."""
+    milli = np.round(np.asarray(lines) * 1000).astype(int)
+    if np.any(np.abs(milli - np.asarray(lines) * 1000) > 1e-6):
+        raise ValueError("frequencies_hz must be multiples of 1 mHz (a common period)")
+    return 1000.0 / float(np.gcd.reduce(milli))
+
+
+@dataclass(frozen=True)
+class _Setup:
+    """What both routes share: the truck, the road, the controller, the timing."""
+
+    model: TruckModel
+    road: MultisineRoad
+    controller: object
+    conditions: Conditions
+    t_end: float
+    window: float
+    dt_out: float
+
+
+def _setup(name, model, lines, amplitude, speed, conditions, periods, settle) -> _Setup:
+    model = TruckModel() if model is None else model
+    lines = np.asarray(lines, dtype=float)
+    period = _lines_period(lines)
+    check_number("amplitude", amplitude, "m", low=0.0, open_low=True)
+    road = MultisineRoad(lines, amplitude, speed)
+    quiet = quiet_conditions(conditions)
+    # the design is told the loop it is made for; it runs in the quiet one
+    controller = make_controller(name, model, road, conditions=quiet, design_conditions=conditions)
+    window = periods * period
+    lead = road.ramp_length / speed + road.delay(model.wheelbase)
+    # whole samples of the controller, so whole output intervals
+    ts = controller.sample_time
+    t_end = float(np.ceil((lead + max(settle, period) + window) / ts - 1e-9) * ts)
+    return _Setup(
+        model, road, controller, quiet, t_end, window, defaults.CLOSED_LOOP_OUTPUT_INTERVAL
+    )
+
+
+def _lines_of(t: np.ndarray, y: np.ndarray, lines: np.ndarray, window: float) -> np.ndarray:
+    """Complex amplitude Y_i of y(t) = Re Σ Y_i e^{jω_i t} over the last ``window`` s."""
+    n = int(round(window / (t[1] - t[0])))
+    t, y = t[-n - 1 : -1], y[-n - 1 : -1]
+    y = y - y.mean()
+    basis = np.exp(-2j * np.pi * np.outer(lines, t))
+    return 2.0 * basis @ y / n
+
+
+def _responses(t, signals: dict[str, np.ndarray], lines, window, reference) -> dict:
+    """Each output's lines divided by the input's (``reference``, complex per line)."""
+    wk_num, wk_den = ISO2631Weighting("k").coefficients()
+    s = 2j * np.pi * lines
+    wk = np.polyval(wk_num, s) / np.polyval(wk_den, s)
+    out = {}
+    for key, signal, _, _ in OUTPUTS:
+        h = _lines_of(t, signals[signal], lines, window) / reference
+        out[key] = h * wk if key == "seat_acc_wk" else h
+    return out
+
+
+def measured_response(
+    name: str,
+    frequencies_hz: Sequence[float] | None = None,
+    *,
+    amplitude: float = 1e-3,
+    speed: float = 20.0,
+    model: TruckModel | None = None,
+    conditions: Conditions = REALISTIC,
+    periods: int = 2,
+    settle: float = 12.0,
+) -> FrequencyResponse:
+    """The road responses of design ``name`` measured on the nonlinear closed loop.
+
+    Parameters
+    ----------
+    name : str
+        Any design (:func:`controllers.design_names`, or yours).
+    frequencies_hz : sequence of float, optional
+        The lines, multiples of a common base (default :func:`default_lines`).
+    amplitude : float
+        Road height of each line (m): small, so that the truck stays linear.
+    speed : float
+        Forward speed (m/s).
+    conditions : Conditions
+        The loop (realistic by default), made quiet (:func:`quiet_conditions`).
+    periods : int
+        Common periods of the lines the responses are taken over.
+    settle : float
+        Seconds the loop settles for first (at least one common period).
+    """
+    lines = default_lines() if frequencies_hz is None else np.asarray(frequencies_hz, float)
+    setup = _setup(name, model, lines, amplitude, speed, conditions, periods, settle)
+    run = run_closed_loop(
+        setup.model,
+        setup.road,
+        setup.controller,
+        setup.t_end,
+        conditions=setup.conditions,
+        engine="fixed-step",
+        dt_out=setup.dt_out,
+        force_limit=defaults.FORCE_LIMIT,
+    )
+    t = run.result.t
+    signals = dict(zip(_SIGNALS, run.result.signals(list(_SIGNALS)).T))
+    reference = setup.road.front_phasors()
+    responses = _responses(t, signals, lines, setup.window, reference)
+    return FrequencyResponse(setup.controller.name, "measured", "road", lines, responses)
+
+
+def linear_response(
+    name: str,
+    frequencies_hz: Sequence[float] | None = None,
+    *,
+    input: str = "road",
+    amplitude: float | None = None,
+    speed: float = 20.0,
+    model: TruckModel | None = None,
+    conditions: Conditions = REALISTIC,
+    periods: int = 2,
+    settle: float = 12.0,
+) -> FrequencyResponse:
+    """The responses of design ``name`` on the truck linearised at rest.
+
+    The design's own sampled controller runs (as in the realistic loop: its
+    measurements at each sample under the force held so far, its preview
+    readings, its command after the latency, through the actuator lag)
+    against the exact discretisation of the linear truck.  ``input`` is
+    ``"road"`` or ``"force 13"`` / ``"force 23"`` (a multisine force of
+    ``amplitude`` N per line at that actuator, on a flat road; default 100 N);
+    the other arguments are those of :func:`measured_response`.
+    """
+    lines = default_lines() if frequencies_hz is None else np.asarray(frequencies_hz, float)
+    model = TruckModel() if model is None else model
+    forces = [f"force {e}" for e in model.actuators]
+    if input not in ("road", *forces):
+        raise ValueError(f"input must be one of {['road', *forces]}, got {input!r}")
+    if amplitude is None:
+        amplitude = 1e-3 if input == "road" else 100.0
+    road_amplitude = amplitude if input == "road" else 1e-3
+    setup = _setup(name, model, lines, road_amplitude, speed, conditions, periods, settle)
+    road = setup.road if input == "road" else FlatRoad(speed)
+    force_line = None
+    if input != "road":
+        force_line = (forces.index(input), amplitude * np.ones(lines.size), setup.road.phases)
+    t, signals = _linear_loop(setup, road, lines, force_line)
+    if input == "road":
+        reference = setup.road.front_phasors()
+    else:
+        reference = -1j * amplitude * np.exp(1j * setup.road.phases)
+    responses = _responses(t, signals, lines, setup.window, reference)
+    return FrequencyResponse(setup.controller.name, "linear", input, lines, responses)
+
+
+def _linear_loop(setup: _Setup, road, lines, force_line):
+    """The sampled loop on the linearised truck: times and each of :data:`OUTPUTS`' signals."""
+    model, controller, conditions = setup.model, setup.controller, setup.conditions
+    measured = list(controller.measurements)
+    names = list(dict.fromkeys([*measured, *_SIGNALS]))
+    lin = linearize(model, outputs=names, road_inputs=True)
+    A, B, C, D = (np.asarray(m) for m in (lin.A, lin.B, lin.C, lin.D))
+    n_a = model.n_a
+    Ba, Er, Da, Fr = B[:, :n_a], B[:, n_a:], D[:, :n_a], D[:, n_a:]
+    actuation = conditions.actuation
+    latency = 0.0 if actuation.ideal else actuation.latency
+    tau = 0.0 if actuation.ideal else actuation.actuator.time_constant
+    # disturbances: the four road inputs, then a force at each actuator (on the truck)
+    E, F = np.hstack([Er, Ba]), np.hstack([Fr, Da])
+    if tau > 0:  # the force a state: ḟ = (command − f)/τ
+        n = A.shape[0]
+        A = np.block([[A, Ba], [np.zeros((n_a, n)), -np.eye(n_a) / tau]])
+        Bc = np.vstack([np.zeros((n, n_a)), np.eye(n_a) / tau])
+        E = np.vstack([E, np.zeros((n_a, E.shape[1]))])
+        C, Dc = np.hstack([C, Da]), np.zeros_like(Da)
+    else:
+        Bc, Dc = Ba, Da
+    # the road's first-order hold errs by (ω h)²/12: a quarter of the output interval
+    # keeps that below 2e-4 at 15 Hz
+    h = setup.dt_out / _SUBSTEPS
+    Phi, Gc, Ge, Lam = _hold_discretisation(A, Bc, E, h)
+    grid = np.arange(int(round(setup.t_end / h)) + 1) * h
+    d = np.zeros((grid.size, E.shape[1]))
+    d[:, :4] = road.wheel_inputs(grid, model.wheelbase)
+    if force_line is not None:
+        k, amp, phase = force_line
+        d[:, 4 + k] = np.sin(2 * np.pi * np.outer(grid, lines) + phase) @ amp
+    y_rest = _signals_at_rest(model, measured)
+    hold = int(round(controller.sample_time / h))
+    delay = int(round(latency / h))
+    rows = [names.index(m) for m in measured]
+    out_rows = [names.index(s) for s in _SIGNALS]
+    # as the closed-loop runner does: every controller is handed the readings
+    preview = None if conditions.preview is None else PreviewSensor(road, conditions.preview, 0)
+    controller.reset()
+    x = np.zeros(A.shape[0])
+    in_effect = np.zeros(n_a)  # the command acting on the truck (before its lag)
+    pending: list[tuple[int, np.ndarray]] = []
+    outputs = np.zeros((grid.size, len(out_rows)))
+    for i, t in enumerate(grid):
+        y = C @ x + Dc @ in_effect + F @ d[i]
+        outputs[i] = y[out_rows]
+        if i % hold == 0 and i < grid.size - 1:
+            if preview is not None:
+                controller.observe_road(preview.read(float(t)))
+            command = np.asarray(controller.update(float(t), y_rest + y[rows]), dtype=float)
+            controller.applied(command)
+            pending.append((i + delay, command))
+        while pending and pending[0][0] <= i:
+            in_effect = pending.pop(0)[1]
+        if i + 1 < grid.size:
+            x = Phi @ x + Gc @ in_effect + Ge @ d[i] + Lam @ (d[i + 1] - d[i])
+    return grid[::_SUBSTEPS], dict(zip(_SIGNALS, outputs[::_SUBSTEPS].T))
+
+
+def _hold_discretisation(A, Bc, E, h: float):
+    """Φ, Γ_c (zero-order hold on the command), Γ_e and Λ (first-order hold on E's inputs):
+    x⁺ = Φ x + Γ_c c + Γ_e d + Λ (d⁺ − d), exact for a held c and a linear d (Van Loan)."""
+    n, m, q = A.shape[0], Bc.shape[1], E.shape[1]
+    size = n + m + 2 * q
+    M = np.zeros((size, size))
+    M[:n, :n], M[:n, n : n + m], M[:n, n + m : n + m + q] = A, Bc, E
+    M[n + m : n + m + q, n + m + q :] = np.eye(q) / h
+    X = expm(M * h)
+    return X[:n, :n], X[:n, n : n + m], X[:n, n + m : n + m + q], X[:n, n + m + q :]
+
+
+def _signals_at_rest(model: TruckModel, names: Sequence[str]) -> np.ndarray:
+    """The named signals of the truck at rest on a flat road (what a sensor reads there)."""
+    if not names:
+        return np.zeros(0)
+    nq = len(model.state_space_indices)
+    p, v = model.full_coordinates(np.zeros(nq), np.zeros(nq))
+    y = signal_function(model, names)(p, v, np.zeros(model.n_road), np.zeros(model.n_a))
+    return np.asarray(y, dtype=float).ravel()
+
+
+def frequency_analysis(
+    names: Sequence[str],
+    frequencies_hz: Sequence[float] | None = None,
+    *,
+    amplitude: float = 2e-4,
+    force_amplitude: float = 100.0,
+    speed: float = 20.0,
+    model: TruckModel | None = None,
+    conditions: Conditions = REALISTIC,
+    measured: bool = True,
+    progress: bool = True,
+) -> list[FrequencyResponse]:
+    """Every response of each design in ``names`` (the passive truck first, always).
+
+    A linear design (:attr:`controllers.Design.linear`) gets its road and force
+    responses on the linearised truck; with ``measured`` every design gets its
+    road responses measured on the nonlinear loop.  ``amplitude`` is the road
+    height of each line (m), ``force_amplitude`` the force of each line (N).
+    """
+    from tqdm.auto import tqdm
+
+    from controllers import get_design
+
+    names = list(dict.fromkeys(["passive", *(get_design(n).name for n in names)]))
+    lines = default_lines() if frequencies_hz is None else np.asarray(frequencies_hz, float)
+    model = TruckModel() if model is None else model
+    jobs = []
+    for name in names:
+        if get_design(name).linear:
+            jobs.append((name, "linear", "road"))
+            jobs += [(name, "linear", f"force {e}") for e in model.actuators]
+        if measured:
+            jobs.append((name, "measured", "road"))
+    options = dict(speed=speed, model=model, conditions=conditions)
+    out = []
+    bar = tqdm(jobs, desc="frequency responses", unit="response", disable=not progress)
+    for name, route, source in bar:
+        bar.set_postfix_str(f"{name} {route} {source}")
+        if route == "measured":
+            out.append(measured_response(name, lines, amplitude=amplitude, **options))
+        else:
+            size = amplitude if source == "road" else force_amplitude
+            out.append(linear_response(name, lines, input=source, amplitude=size, **options))
+    bar.close()
+    return out
+
+
+def agreement(responses: Sequence[FrequencyResponse], f_max: float = 15.0) -> dict[str, float]:
+    """Per design with both routes: the largest |measured| / |linear| − 1 of the road
+    responses over every output, at the lines below ``f_max`` Hz."""
+    linear = {r.controller: r for r in responses if r.route == "linear" and r.input == "road"}
+    out = {}
+    for r in responses:
+        if r.route != "measured" or r.controller not in linear:
+            continue
+        below = r.frequencies < f_max
+        ref = linear[r.controller]
+        out[r.controller] = max(
+            float(np.max(np.abs(r.magnitude(k)[below] / ref.magnitude(k)[below] - 1)))
+            for k in r.responses
+        )
+    return out
+
+
+def static_wheel_loads(model: TruckModel) -> tuple[float, float]:
+    """The rear and front tyre loads (N) of the truck at rest."""
+    rear, front = _signals_at_rest(model, ["tyre_load_rear", "tyre_load_front"])
+    return float(rear), float(front)

@@ -1,0 +1,132 @@
+"""Closed-loop frequency responses: the linear route against python-control's own response of
+the linearised truck, and the nonlinear loop measured against the linear route."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from controllers.design.linear_ride import road_to_output_response
+from scenarios.cli import main
+from scenarios.experiments.frequency import (
+    OUTPUTS,
+    agreement,
+    default_lines,
+    frequency_analysis,
+    linear_response,
+    measured_response,
+)
+from suspension import TruckModel
+from suspension.analysis.linearization import linearize
+from suspension.metrics import ISO2631Weighting
+from suspension.roads import MultisineRoad
+
+LINES = default_lines(0.75, 14.0, n=14)
+SIGNALS = {key: signal for key, signal, _, _ in OUTPUTS}
+
+
+def _open_loop(model: TruckModel, lines: np.ndarray, speed: float = 20.0):
+    """The passive truck's continuous responses, from python-control's evaluation."""
+    sys = linearize(model, outputs=list(SIGNALS.values()), road_inputs=True)
+    road = road_to_output_response(
+        sys, lines, model.wheelbase / speed, list(sys.input_labels).index("u_rear")
+    )
+    force = np.asarray(sys(2j * np.pi * lines))[:, 0, :]  # the force at element 13
+    return road, force
+
+
+def test_the_passive_trucks_linear_route_is_python_controls_response():
+    """No force acts: the sampled loop's responses are the linear truck's own (to the
+    transients left after 24 s and the road's hold)."""
+    model = TruckModel()
+    road, force = _open_loop(model, LINES)
+    wk = ISO2631Weighting("k")
+    num, den = wk.coefficients()
+    weight = np.polyval(num, 2j * np.pi * LINES) / np.polyval(den, 2j * np.pi * LINES)
+    for source, reference in (("road", road), ("force 13", force)):
+        got = linear_response("passive", LINES, input=source, model=model, settle=24.0)
+        for i, key in enumerate(SIGNALS):
+            expected = reference[i] * (weight if key == "seat_acc_wk" else 1)
+            np.testing.assert_allclose(got.responses[key], expected, rtol=1e-3, err_msg=key)
+
+
+@pytest.mark.parametrize("name", ["lqg", "hinf", "lq-preview"])
+def test_the_nonlinear_loop_measures_the_linear_designs_linear_response(name):
+    """At 0.2 mm a line the nonlinear realistic loop gives the linear route's magnitudes
+    to 1 % at every line below 15 Hz, for every output."""
+    lin = linear_response(name, LINES, amplitude=2e-4)
+    measured = measured_response(name, LINES, amplitude=2e-4)
+    for key in SIGNALS:
+        ratio = measured.magnitude(key) / lin.magnitude(key)
+        assert np.max(np.abs(ratio - 1)) < 0.01, (key, ratio)
+    assert agreement([lin, measured])[name] < 0.01
+
+
+def test_feedback_changes_the_response_and_the_routes_see_it():
+    """The LQ preview's seat response is far from the passive truck's: a route that lost
+    the controller would not be."""
+    passive = linear_response("passive", LINES)
+    preview = linear_response("lq-preview", LINES)
+    below = LINES < 4
+    assert np.all(
+        preview.magnitude("seat_acc_wk")[below] < 0.5 * passive.magnitude("seat_acc_wk")[below]
+    )
+
+
+def test_the_multisine_road_is_its_phasors_once_the_ramp_is_past():
+    road = MultisineRoad(LINES, 1e-3, 20.0, ramp_length=10.0)
+    t = np.linspace(1.0, 3.0, 400)
+    z_front = road.wheel_inputs(t, 4.0)[:, 1]
+    phasor = np.real(np.exp(2j * np.pi * np.outer(t, LINES)) @ road.front_phasors())
+    np.testing.assert_allclose(z_front, phasor, atol=1e-12)
+    with pytest.raises(ValueError, match="frequencies_hz"):
+        MultisineRoad([1.0, 1.0], 1e-3)
+    with pytest.raises(ValueError, match="amplitude"):
+        MultisineRoad([1.0], -1.0)
+
+
+def test_analysis_gives_every_route_and_refuses_bad_input():
+    out = frequency_analysis(["mpc-no-preview"], LINES[:4], measured=False, progress=False)
+    assert [(r.controller, r.route, r.input) for r in out] == [
+        ("passive", "linear", "road"),
+        ("passive", "linear", "force 13"),
+        ("passive", "linear", "force 23"),
+    ]  # the MPC is no linear law: measured only
+    with pytest.raises(ValueError, match="input must be one of"):
+        linear_response("passive", LINES, input="force 99")
+    with pytest.raises(ValueError, match="amplitude"):
+        measured_response("passive", LINES, amplitude=0.0)
+    with pytest.raises(ValueError, match="common period"):
+        linear_response("passive", [1.0, np.pi])
+
+
+def test_the_frequency_command_writes_its_plots_and_curves(tmp_path, capsys):
+    out = tmp_path / "fr"
+    code = main(["frequency", "--controllers", "lqr", "--out", str(out), "--f-max", "6", "--json"])
+    assert code == 0
+    for name in ("frequency.png", "force_response.png", "frequency.csv"):
+        assert (out / name).stat().st_size > 0
+    with (out / "frequency.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert {r["controller"] for r in rows} == {"passive", "lqr"}
+    assert {r["route"] for r in rows} == {"linear", "measured"}
+    assert {r["unit"] for r in rows if r["output"] == "travel_rear"} == {"m/m", "m/N"}
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["--controllers", "nope"], "--controllers: 'nope' is not a design"),
+        (["--f-min", "5", "--f-max", "2"], "--f-max must be above --f-min"),
+        (["--latency", "-1"], "--latency"),
+    ],
+)
+def test_the_frequency_command_refuses_bad_input_in_one_line(tmp_path, capsys, argv, fragment):
+    try:
+        code = main(["frequency", "--out", str(tmp_path / "x"), *argv])
+    except SystemExit as stop:
+        code = stop.code
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1 and fragment in err, err
