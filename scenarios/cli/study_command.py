@@ -52,6 +52,12 @@ def add_parser(sub) -> None:
         default=None,
         help="run on an existing Dask cluster, e.g. tcp://host:8786",
     )
+    st.add_argument(
+        "--keep-histories",
+        action="store_true",
+        help="keep every run's time histories too: runs/<key>.histories.parquet (the "
+        "table of compare --save-runs; the run's key is in results.parquet)",
+    )
     st.add_argument("--json", action="store_true", help="print one JSON object")
     st.set_defaults(func=run)
 
@@ -162,7 +168,11 @@ def _study(args: argparse.Namespace):
         )
     spec = load_study(args.study)
     try:
-        study = Study(spec, args.out if args.out is not None else f"study-{spec.name}")
+        study = Study(
+            spec,
+            args.out if args.out is not None else f"study-{spec.name}",
+            keep_histories=args.keep_histories,
+        )
     except OutputPathError as exc:
         raise ValueError(f"--out: {exc}") from None
     return spec, study

@@ -92,6 +92,11 @@ OWNER_FILE = "study.json"
 DIGESTS_FILE = "digests.jsonl"
 
 
+def histories_path(out: str | Path, key: str) -> Path:
+    """Where a study in ``out`` keeps the time histories of run ``key``."""
+    return Path(out) / "runs" / f"{key}.histories.parquet"
+
+
 class Study:
     """A study to run (see :mod:`scenarios.study.spec` for what it is).
 
@@ -101,12 +106,17 @@ class Study:
         The study.
     out : str or Path
         Its folder: per-run Parquet files, the gathered results, the report.
+    keep_histories : bool
+        Keep every run's time histories too, one Parquet file per run in
+        ``runs/`` (:func:`histories_path`; the table of ``compare --save-runs``).
+        A run from before without its histories is run again.
     """
 
-    def __init__(self, spec: StudySpec, out: str | Path) -> None:
+    def __init__(self, spec: StudySpec, out: str | Path, *, keep_histories: bool = False) -> None:
         self.spec = spec
         self.out = check_output_folder(out, "study folder")
         self.parts = self.out / "runs"
+        self.keep_histories = bool(keep_histories)
         self._tasks: list[dict] | None = None
         self._relayed: set[str] = set()
 
@@ -114,6 +124,9 @@ class Study:
         """The study's tasks (:meth:`StudySpec.tasks`), made once: 100 000 keys take seconds."""
         if self._tasks is None:
             self._tasks = self.spec.tasks()
+            if self.keep_histories:  # the worker writes them (same machine, or shared disk)
+                for task in self._tasks:
+                    task["histories"] = str(histories_path(self.out, task["key"]))
         return self._tasks
 
     def pending(self) -> tuple[list[dict], int]:
@@ -127,6 +140,8 @@ class Study:
     def _pending(self, done: set[str]) -> tuple[list[dict], int]:
         """:meth:`pending` given the keys with a result."""
         tasks = list({t["key"]: t for t in reversed(self.tasks())}.values())[::-1]
+        if self.keep_histories:  # a run kept without its histories is run again
+            done = {k for k in done if histories_path(self.out, k).exists()}
         todo = [t for t in tasks if t["key"] not in done]
         return todo, len(tasks) - len(todo)
 
@@ -197,6 +212,8 @@ class Study:
                 "force_workers=True (--force-workers) starts them anyway"
             )
         self._claim_folder()
+        if self.keep_histories:  # the workers write there
+            self.parts.mkdir(parents=True, exist_ok=True)
         tic = time.perf_counter()
         # the bar first: a large study's keys and files take seconds to go through
         bar = tqdm(

@@ -158,6 +158,10 @@ def _run_into(row: dict, task: dict) -> None:
             task["controller"], model, road, duration, conditions, designs=_designs(), **settings
         )
         row.update(result.scorecard.as_dict())
+        if task.get("histories"):  # on request: the run's time histories, beside its row
+            from scenarios.experiments.run_histories import write_histories
+
+            write_histories({task["controller"]: result}, task["histories"])
         row["mode"] = result.conditions.get("mode", "")
         misses = result.solve_times.get("deadline_misses")
         measured = result.solve_times.get("wall_clock_misses")

@@ -293,3 +293,26 @@ def test_a_controller_subclass_is_a_controller_the_registry_builds(user):
     assert again is DESIGNS["sky-ground"]
     assert isinstance(make_controller("sky-ground", TruckModel()), Controller)
     assert Path(design.origin).name == "mine_designs:SkyGroundhook"
+
+
+def test_a_study_keeps_each_runs_histories_on_request_and_reruns_those_without(user, capsys):
+    """Histories beside each row; a study run first without them runs again for them."""
+    (user / "h-study.toml").write_text(
+        'scenario = "mine.toml"\ncontrollers = ["passive", "mine_designs:SkyGroundhook"]\n'
+        '[run]\nduration = 1.0\n[axes]\n"road.seed" = [0, 1]\n'
+    )
+    argv = ["study", "h-study.toml", "--out", "hs", "--executor", "serial", "--json"]
+    assert main(argv) == 0
+    assert json.loads(capsys.readouterr().out)["skipped"] == 0
+    assert not list((user / "hs" / "runs").glob("*.histories.parquet"))
+    assert main([*argv, "--keep-histories"]) == 0
+    assert json.loads(capsys.readouterr().out)["skipped"] == 0  # none had histories
+    rows = pd.read_parquet(user / "hs" / "results.parquet")
+    for _, row in rows.iterrows():
+        table = pd.read_parquet(user / "hs" / "runs" / f"{row['key']}.histories.parquet")
+        assert set(table["controller"]) == {row["controller"]}
+        # the scorecard's travel peak, from the kept histories
+        peak = table.loc[table["t [s]"] >= 1.0 - 0.8, "x13 [m]"].abs().max()
+        assert peak > 0 and row["travel_peak_rear"] <= peak + 1e-12
+    assert main([*argv, "--keep-histories"]) == 0
+    assert json.loads(capsys.readouterr().out)["skipped"] == 4  # all there now
