@@ -211,7 +211,7 @@ def measured_response(
     name: str,
     frequencies_hz: Sequence[float] | None = None,
     *,
-    amplitude: float = 1e-3,
+    amplitude: float = 2e-4,
     speed: float = 20.0,
     model: TruckModel | None = None,
     conditions: Conditions = REALISTIC,
@@ -227,7 +227,8 @@ def measured_response(
     frequencies_hz : sequence of float, optional
         The lines, multiples of a common base (default :func:`default_lines`).
     amplitude : float
-        Road height of each line (m): small, so that the truck stays linear.
+        Road height of each line (m): small, so that the truck, and the actuators'
+        rate limit, stay linear (0.2 mm: about 1 mm RMS in all).
     speed : float
         Forward speed (m/s).
     conditions : Conditions
@@ -275,7 +276,8 @@ def linear_response(
     readings, its command after the latency, through the actuator lag)
     against the exact discretisation of the linear truck.  ``input`` is
     ``"road"`` or ``"force 13"`` / ``"force 23"`` (a multisine force of
-    ``amplitude`` N per line at that actuator, on a flat road; default 100 N);
+    ``amplitude`` N per line at that actuator, on a flat road; default 100 N;
+    a road's default 0.2 mm a line);
     the other arguments are those of :func:`measured_response`.
     """
     lines = default_lines() if frequencies_hz is None else np.asarray(frequencies_hz, float)
@@ -284,8 +286,8 @@ def linear_response(
     if input not in ("road", *forces):
         raise ValueError(f"input must be one of {['road', *forces]}, got {input!r}")
     if amplitude is None:
-        amplitude = 1e-3 if input == "road" else 100.0
-    road_amplitude = amplitude if input == "road" else 1e-3
+        amplitude = 2e-4 if input == "road" else 100.0
+    road_amplitude = amplitude if input == "road" else 2e-4
     setup = _setup(name, model, lines, road_amplitude, speed, conditions, periods, settle)
     road = setup.road if input == "road" else FlatRoad(speed)
     force_line = None

@@ -192,17 +192,6 @@ class StudySpec:
         return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
-def _source_text(owner) -> str:
-    """The text of the module ``owner`` is defined in, else its own code's."""
-    try:
-        return inspect.getsource(inspect.getmodule(owner) or owner)
-    except (OSError, TypeError):  # defined in a notebook or a console
-        try:
-            return inspect.getsource(owner)
-        except (OSError, TypeError):
-            return getattr(getattr(owner, "__code__", None), "co_code", b"").hex()
-
-
 def run_key(base: str, point: dict, controller: str, design: str = "") -> str:
     """The identity of one run: base settings, point, controller (``design``: what a
     design of the user's is, :func:`design_identity`) and the toolkit's version."""
