@@ -124,17 +124,18 @@ class LQG(Controller):
             self.state_feedback.take_in(self._y[self._seat] - self._seat_bias @ self._filtered)
         return a
 
-    def linear_form(self) -> LinearFeedback | None:
-        """The filter, the W_k state and the gain as one linear law.
+    def linear_form(self) -> LinearFeedback:
+        """The filter, the W_k state, the prediction across the latency and the gain as one
+        linear law.
 
         Its state is (x̂[k|k−1], W_k state, the force held), the last because
-        the filtered estimate reads it: x̂[k|k] = (I − M C) x̂ + M y − M D a[k−1].
-        The estimate's offset states get no gain; the W_k filter takes in
+        the filtered estimate reads it: x̂[k|k] = (I − M C) x̂ + M y − M D a[k−1],
+        and the gain acts on that estimate carried across the latency,
+        Φ_L x̂[k|k] + Γ_L a[k−1] (the identity and zero without one).  The
+        estimate's offset states get no gain; the W_k filter takes in
         y_seat − b̂_seat[k|k].
         """
         est, K = self.estimator, self.lqr.K
-        if est.latency > 0:  # the prediction across the latency needs the force held
-            return None
         ne, ny, n_a = est.Ad.shape[0], len(self.measurements), self.model.n_a
         f = self.state_feedback.comfort_filter
         nw = 0 if f is None else f.n_states
@@ -143,10 +144,11 @@ class LQG(Controller):
         Kx = np.hstack([K[:, :n_plant], np.zeros((n_a, ne - n_plant))])  # offsets: no gain
         Kw = K[:, n_plant:]
         update = np.eye(ne) - est.M @ est.C  # x̂[k|k] from x̂[k|k−1]
+        ahead = Kx @ est.Phi_ahead  # the gain on the estimate carried across the latency
         A, B = np.zeros((n, n)), np.zeros((n, ny))
-        A[:ne, :ne] = est.Ad @ update
-        A[:ne, ne + nw :] = -est.Ad @ est.M @ est.D
-        B[:ne] = est.Ad @ est.M
+        A[:ne, :ne] = est.Ad - est.L @ est.C
+        A[:ne, ne + nw :] = est.B_old - est.L @ est.D
+        B[:ne] = est.L
         if f is not None:
             # the seat acceleration less its bias estimate b̂[k|k] = e x̂[k|k]
             e, seat = self._seat_bias, np.zeros(ny)
@@ -155,9 +157,9 @@ class LQG(Controller):
             A[ne : ne + nw, ne : ne + nw] = f.A
             A[ne : ne + nw, ne + nw :] = np.outer(f.B, e @ est.M @ est.D)
             B[ne : ne + nw] = np.outer(f.B, seat - e @ est.M)
-        C = np.hstack([-Kx @ update, -Kw, Kx @ est.M @ est.D])
-        E = np.vstack([est.Bd, np.zeros((nw, n_a)), np.eye(n_a)])
-        return LinearFeedback.build(self.measurements, n_a, A=A, B=B, C=C, D=-Kx @ est.M, E=E)
+        C = np.hstack([-ahead @ update, -Kw, ahead @ est.M @ est.D - Kx @ est.B_ahead])
+        E = np.vstack([est.B_new, np.zeros((nw, n_a)), np.eye(n_a)])
+        return LinearFeedback.build(self.measurements, n_a, A=A, B=B, C=C, D=-ahead @ est.M, E=E)
 
     estimator_name = "kalman"
 

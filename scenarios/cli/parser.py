@@ -218,6 +218,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_frequency_parser(sub)
 
+    from scenarios.cli.export_command import add_parser as add_export_parser
+
+    add_export_parser(sub)
+
     cg = sub.add_parser(
         "codegen",
         help="the nonlinear truck as C source: state-space right-hand side, GGL residual, "

@@ -175,10 +175,11 @@ def test_the_gain_acts_on_the_plant_states_only(model):
     np.testing.assert_allclose(a, c.state_feedback.design.K[:, : est.n_plant] @ -x[: est.n_plant])
 
 
-def test_the_linear_form_is_the_update(model):
-    # the compiled form (offsets, W_k filter on the seat acceleration less its bias)
-    # and update() give the same forces for the same measurements
-    c = LQG(model, sample_time=0.02, actuator_tau=REALISTIC_TAU)
+@pytest.mark.parametrize("latency", [0.0, 0.01], ids=["no-latency", "10-ms"])
+def test_the_linear_form_is_the_update(model, latency):
+    # the compiled and exported form (offsets, W_k filter on the seat acceleration less
+    # its bias, the prediction across the latency) and update() give the same forces
+    c = LQG(model, sample_time=0.02, actuator_tau=REALISTIC_TAU, latency=latency)
     law = c.linear_form()
     assert law is not None and law.A.shape[0] > c.estimator.n_plant + 3
     c.reset()

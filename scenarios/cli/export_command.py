@@ -1,0 +1,86 @@
+"""The ``truck-suspension export-controller`` command: a designed controller as .mat and C."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from scenarios.cli.condition_options import add_condition_options
+
+
+def add_parser(sub) -> None:
+    """Add the ``export-controller`` command to the command line's sub-parsers."""
+    ex = sub.add_parser(
+        "export-controller",
+        help="a designed linear controller (LQR/LQG, H-infinity, skyhook, yours) as a "
+        "discrete state space in .mat and as C",
+    )
+    ex.add_argument("controller", help="the design, by name or module:attribute")
+    ex.add_argument("--mat", metavar="FILE.mat", default=None, help="the .mat file to write")
+    ex.add_argument("--c", metavar="DIR", default=None, help="folder for <name>.h and <name>.c")
+    ex.add_argument(
+        "--scenario",
+        default="iso-c-20",
+        help="the scenario whose road the design's road model takes its speed from "
+        "(default iso-c-20)",
+    )
+    ex.add_argument("--ideal", action="store_true", help="design for the ideal loop")
+    ex.add_argument("--json", action="store_true", help="print one JSON object")
+    add_condition_options(ex)
+    ex.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from controllers import make_controller
+    from controllers.design_sources import find_design
+    from controllers.export import export_controller_c, export_controller_mat, linear_law
+    from scenarios.cli.commands import _conditions
+    from scenarios.experiments.scenario_file import load_scenario
+    from suspension import TruckModel
+    from suspension.output_files import check_output_file, check_output_folder
+
+    if args.mat is None and args.c is None:
+        raise ValueError("give --mat FILE.mat, --c DIR or both: where the controller goes")
+    if args.mat is not None:
+        check_output_file(args.mat, "--mat", suffix=".mat")
+    if args.c is not None:
+        check_output_folder(args.c, "--c")
+    try:
+        design = find_design(args.controller)
+    except ValueError as exc:
+        raise ValueError(f"controller: {exc}") from None
+    if not design.linear:  # said before an MPC is built and compiled
+        raise ValueError(
+            f"controller {design.name!r} is no linear law: there is no state space to export "
+            "(linear designs: lqr, lqg, hinf, skyhook and their payload variants, or yours "
+            "registered with linear=True)"
+        )
+    name = design.name
+    scenario = load_scenario(args.scenario)
+    conditions = _conditions(args, scenario)
+    model = TruckModel(actuators=scenario.actuators)
+    controller = make_controller(name, model, scenario.road, conditions=conditions)
+    law = linear_law(controller)
+    files = []
+    if args.mat is not None:
+        files.append(str(export_controller_mat(controller, args.mat)))
+    if args.c is not None:
+        header = export_controller_c(controller, args.c)
+        files += [str(header), str(header.with_suffix(".c"))]
+    if args.json:
+        record = {
+            "controller": name,
+            "sample_time": controller.sample_time,
+            "states": int(law.A.shape[0]),
+            "measurements": list(law.measurements),
+            "files": files,
+        }
+        print(json.dumps(record, indent=2))
+        return 0
+    print(
+        f"{name}: a discrete law, {law.A.shape[0]} states, {len(law.measurements)} "
+        f"measurements ({', '.join(law.measurements)}), Ts = {controller.sample_time:g} s, "
+        f"designed for the {conditions.mode} loop"
+    )
+    print(f"written: {', '.join(files)}")
+    return 0
