@@ -93,8 +93,9 @@ def _at_rest(controller: Controller) -> np.ndarray:
 
 
 def output_names(controller: Controller) -> list[str]:
-    """The command outputs, named as the plant's force inputs (``a13``, ``a23``)."""
-    return [f"a{e}" for e in controller.model.actuators]
+    """The command outputs, named as the FMU's and the plant ``.mat``'s force inputs
+    (``actuator13``, ``actuator23``)."""
+    return [f"actuator{e}" for e in controller.model.actuators]
 
 
 def export_controller_mat(controller: Controller, path: str | Path) -> Path:

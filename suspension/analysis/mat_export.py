@@ -16,6 +16,8 @@ from suspension.output_files import check_output_file, whole_file
 from suspension.truck.model import ELEMENTS, TruckModel
 from suspension.truck.signals import describe_signals
 
+#: The FMU's names of the linear model's force inputs.
+FMU_INPUT_NAMES = {f"a{e}": f"actuator{e}" for e in ELEMENTS}
 #: SciPy's MATLAB file reader and writer, loaded when a file is written or read.
 sio = lazy_module("scipy.io")
 
@@ -28,6 +30,23 @@ def _cell(strings) -> np.ndarray:
     return cell
 
 
+def fmi_unit(unit: str) -> str:
+    """A unit as the FMU spells it (``m/s^2`` -> ``m/s2``)."""
+    from suspension.codegen.model_description import UNITS
+
+    return UNITS[unit][0] if unit in UNITS else unit
+
+
+def _at_rest(model: TruckModel, names) -> np.ndarray:
+    """The named signals of the truck at rest: the operating point of the outputs."""
+    from suspension.truck.signals import signal_function
+
+    nq = len(model.state_space_indices)
+    p, v = model.full_coordinates(np.zeros(nq), np.zeros(nq))
+    y = signal_function(model, list(names))(p, v, np.zeros(model.n_road), np.zeros(model.n_a))
+    return np.asarray(y, dtype=float).ravel()
+
+
 def _signal_units(model: TruckModel, names) -> list[str]:
     known = {s.name: s.unit for s in describe_signals(model)}
     return [known[n] for n in names]
@@ -36,8 +55,11 @@ def _signal_units(model: TruckModel, names) -> list[str]:
 def export_mat(path: str | Path, sys: control.StateSpace, model: TruckModel) -> Path:
     """Write the linear model ``sys`` of ``model`` to ``path`` (.mat, MATLAB v5).
 
-    Contents: A, B, C, D; state_names, input_names, output_names (cells);
-    state_units, input_units, output_units (cells); equilibrium (struct with
+    Contents: A, B, C, D (inputs in the FMU's order and names: the road inputs,
+    then ``actuator13``, ``actuator23``), Ts = 0 (continuous) and a note; x0, u0,
+    y0 (the operating point: the truck at rest); state_names, input_names,
+    output_names (cells); state_units, input_units, output_units (cells, spelled
+    as the FMU spells them, ``m/s2``); equilibrium (struct with
     lambda, Feq and rest_forces by element); actuators (cell); parameters and
     parameter_units (structs); f11_arm; description.
     """
@@ -54,19 +76,33 @@ def export_mat(path: str | Path, sys: control.StateSpace, model: TruckModel) -> 
     params = model.parameters.as_dict()
     units = {name: unit for name, (unit, _) in model.parameters.describe().items()}
     road_units = {"u_rear": "m", "u_front": "m", "u_rear_dot": "m/s", "u_front_dot": "m/s"}
-    input_units = [road_units.get(n, "N") for n in sys.input_labels]
+    # the FMU's order and names: the road inputs, then the actuator forces
+    labels = list(sys.input_labels)
+    order = [i for i, n in enumerate(labels) if n in road_units]
+    order += [i for i, n in enumerate(labels) if n not in road_units]
+    inputs = [FMU_INPUT_NAMES.get(labels[i], labels[i]) for i in order]
+    input_units = [road_units.get(labels[i], "N") for i in order]
     state_units = _signal_units(model, sys.state_labels)
     data = {
         "A": np.asarray(sys.A, dtype=float),
-        "B": np.asarray(sys.B, dtype=float),
+        "B": np.asarray(sys.B, dtype=float)[:, order],
         "C": np.asarray(sys.C, dtype=float),
-        "D": np.asarray(sys.D, dtype=float),
+        "D": np.asarray(sys.D, dtype=float)[:, order],
+        "Ts": 0.0,
+        "note": (
+            "continuous time (Ts = 0): x, u and y are deviations from the operating point "
+            "x0, u0, y0 (the truck at rest); c2d(ss(A, B, C, D), h) samples it. Inputs in "
+            "the FMU's order and names."
+        ),
+        "x0": np.zeros((np.asarray(sys.A).shape[0], 1)),
+        "u0": np.zeros((len(order), 1)),
+        "y0": _at_rest(model, sys.output_labels).reshape(-1, 1),
         "state_names": _cell(sys.state_labels),
-        "input_names": _cell(sys.input_labels),
+        "input_names": _cell(inputs),
         "output_names": _cell(sys.output_labels),
-        "state_units": _cell(state_units),
+        "state_units": _cell([fmi_unit(u) for u in state_units]),
         "input_units": _cell(input_units),
-        "output_units": _cell(_signal_units(model, sys.output_labels)),
+        "output_units": _cell([fmi_unit(u) for u in _signal_units(model, sys.output_labels)]),
         "equilibrium": {
             "lambda": eq.lam,
             "Feq": {f"F{e}": eq.Feq[e] for e in ELEMENTS},

@@ -25,9 +25,15 @@ from suspension.truck.formulations import StabilizedIndex2
 from suspension.truck.model import TruckModel
 from suspension.truck.state_space import StateSpaceFunctions
 
-#: Outputs of the generated model and of the FMU: name, unit, meaning.
+#: Outputs of the generated model and of the FMU: name, unit, meaning.  The first eight
+#: are the linear model's default outputs in its order
+#: (:data:`suspension.analysis.linearization.DEFAULT_OUTPUTS`), so that the FMU and the
+#: plant's ``.mat`` name the same outputs in the same order.
 OUTPUTS: tuple[tuple[str, str, str], ...] = (
     ("seat_acc", "m/s2", "driver seat vertical acceleration"),
+    ("cabin_acc", "m/s2", "cabin vertical acceleration"),
+    ("chassis_acc", "m/s2", "chassis vertical acceleration"),
+    ("chassis_pitch_acc", "rad/s2", "chassis pitch acceleration"),
     ("x13", "m", "rear suspension deflection (pneumatic spring 13)"),
     ("x23", "m", "front suspension deflection (pneumatic spring 23)"),
     ("tyre_force_rear", "N", "dynamic rear tyre load (load minus static load)"),
@@ -37,6 +43,10 @@ OUTPUTS: tuple[tuple[str, str, str], ...] = (
     ("seat_displacement", "m", "seat vertical displacement p9"),
     ("p10", "m", "load vertical displacement (from the hinge constraint)"),
     ("lambda", "N", "load hinge constraint force"),
+)
+#: The signal-catalogue name of each output but the last, λ (no catalogue signal).
+OUTPUT_SIGNALS: tuple[str, ...] = tuple(
+    {"seat_displacement": "p9"}.get(name, name) for name, _, _ in OUTPUTS[:-1]
 )
 #: Files :func:`generate_c` writes.
 C_FILES = ("truck_model.c", "truck_model.h", "main.c")
@@ -62,8 +72,12 @@ def state_space_expressions(
     F10, F20, x13, x23 = ca.vertsplit(
         ca.substitute(ca.vertcat(eq.F["10"], eq.F["20"], eq.x["13"], eq.x["23"]), here, there)
     )
+    acc = lambda i: xdot[nq + ss.indices.index(i)]  # the acceleration of p(i+1)
     y = ca.vertcat(
-        xdot[nq + ss.indices.index(8)],  # the seat: p9
+        acc(8),  # the seat: p9
+        acc(6),  # the cabin: p7
+        acc(2),  # the chassis: p3
+        acc(3),  # its pitch: p4
         x13,
         x23,
         -(F10 - eq.rest["10"]),

@@ -12,6 +12,7 @@ system C compiler builds the binary; the sources travel inside the FMU.
 
 from __future__ import annotations
 
+import datetime
 import hashlib
 import os
 import platform
@@ -294,8 +295,11 @@ def _write_sources(
     )
     if eq.end_stops is not None:
         description += f"; {eq.end_stops.describe()}"
-    tool = f"truck-suspension (CasADi {ca.__version__})"
-    xml = model_description_xml(variables, guid, dependency, description, tool)
+    from suspension import __version__
+
+    tool = f"truck-suspension {__version__} (CasADi {ca.__version__})"
+    generated = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+    xml = model_description_xml(variables, guid, dependency, description, tool, generated)
     (sources.parent / "modelDescription.xml").write_text(xml)
 
 

@@ -11,6 +11,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from suspension.truck.parameters import PARAMETER_NAMES, TruckParameters
 
@@ -27,6 +28,7 @@ UNITS: dict[str, tuple[str, dict[str, int]]] = {
     "m/s2": ("m/s2", {"m": 1, "s": -2}),
     "m/s^2": ("m/s2", {"m": 1, "s": -2}),
     "rad/s2": ("rad/s2", {"rad": 1, "s": -2}),
+    "rad/s^2": ("rad/s2", {"rad": 1, "s": -2}),
     "N": ("N", {"kg": 1, "m": 1, "s": -2}),
     "kg": ("kg", {"kg": 1}),
     "kg m^2": ("kg.m2", {"kg": 1, "m": 2}),
@@ -112,6 +114,7 @@ def model_description_xml(
     dependency: ca.Sparsity,
     description: str,
     generation_tool: str,
+    generated: str = "",
 ) -> str:
     """The ``modelDescription.xml`` text.
 
@@ -125,6 +128,7 @@ def model_description_xml(
         guid=guid,
         description=description,
         generationTool=generation_tool,
+        generationDateAndTime=generated,
         variableNamingConvention="flat",
         numberOfEventIndicators="0",
     )
@@ -179,7 +183,9 @@ def _model_variables(root: ET.Element, variables: list[Variable]) -> None:
         if v.derivative_of is not None:
             real["derivative"] = str(v.derivative_of)
         if v.causality == "parameter":
-            real["min"] = repr(float(lower[v.name][0]))
+            # FMI's min is inclusive: a strict bound (> 0) is its next double
+            low, strict = lower[v.name]
+            real["min"] = repr(float(np.nextafter(low, np.inf) if strict else low))
         ET.SubElement(sv, "Real", real)
 
 

@@ -55,7 +55,7 @@ def test_the_mat_file_steps_to_the_toolkits_forces(recorded, tmp_path, name):
     m = scipy.io.loadmat(path, squeeze_me=True)
     assert m["Ts"] == controller.sample_time == 0.02
     assert list(np.atleast_1d(m["input_names"])) == list(controller.measurements)
-    assert list(np.atleast_1d(m["output_names"])) == ["a13", "a23"]
+    assert list(np.atleast_1d(m["output_names"])) == ["actuator13", "actuator23"]
     A, B, C, D = (np.atleast_2d(m[k]) for k in "ABCD")
     x = np.zeros(A.shape[0]) if A.size else np.zeros(0)
     got = []

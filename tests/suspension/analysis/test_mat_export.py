@@ -35,16 +35,22 @@ def _linear_sys():
 def test_mat_export_round_trip(model, sys, tmp_path):
     path = export_mat(tmp_path / "truck_linear.mat", sys, model)
     data = load_mat(path)
-    for key in ("A", "B", "C", "D"):
-        assert np.array_equal(data[key], np.asarray(getattr(sys, key)))
+    # the inputs in the FMU's order and names: the road, then the actuators
+    order = [*range(2, 6), 0, 1]
+    assert np.array_equal(data["A"], np.asarray(sys.A))
+    assert np.array_equal(data["C"], np.asarray(sys.C))
+    assert np.array_equal(data["B"], np.asarray(sys.B)[:, order])
+    assert np.array_equal(data["D"], np.asarray(sys.D)[:, order])
     assert data["state_names"] == sys.state_labels
-    assert data["input_names"] == sys.input_labels
+    assert data["input_names"] == [*sys.input_labels[2:], "actuator13", "actuator23"]
     assert data["output_names"] == sys.output_labels
+    assert data["Ts"] == 0.0 and "continuous" in data["note"]
+    assert np.all(np.asarray(data["x0"]) == 0) and np.all(np.asarray(data["u0"]) == 0)
     assert data["actuators"] == ["F13", "F23"]
     assert data["equilibrium"]["lambda"] == model.equilibrium.lam
     assert data["equilibrium"]["Feq"]["F37"] == model.equilibrium.Feq["37"]
     assert data["parameters"]["m7"] == model.parameters.m7
-    assert data["parameter_units"]["m7"] == "kg" and data["output_units"][0] == "m/s^2"
+    assert data["parameter_units"]["m7"] == "kg" and data["output_units"][0] == "m/s2"
     with pytest.raises(ValueError, match=r"\.mat"):
         export_mat(tmp_path / "truck.txt", sys, model)
 

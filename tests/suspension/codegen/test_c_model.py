@@ -11,6 +11,7 @@ import pytest
 from scenarios.cli import main
 from suspension import PaperRoad
 from suspension.codegen import generate_c
+from suspension.codegen.c_model import OUTPUT_SIGNALS
 from suspension.truck.formulations import StabilizedIndex2
 from suspension.truck.signals import signal_function
 
@@ -109,17 +110,7 @@ def test_ggl_residual_and_jacobians_match_the_formulation(built):
 def test_outputs_agree_with_the_signal_catalogue(built):
     model = built["model"]
     outputs = built["load"]("truck_outputs")
-    names = [
-        "seat_acc",
-        "x13",
-        "x23",
-        "tyre_force_rear",
-        "tyre_force_front",
-        "tyre_load_rear",
-        "tyre_load_front",
-        "p9",
-        "p10",
-    ]
+    names = list(OUTPUT_SIGNALS)
     catalogue = signal_function(model, names)  # accelerations from the index-1 system
     for x, u, a in random_points(5, 2, seed=5):
         p, v = model.full_coordinates(x[:10], x[10:])

@@ -20,6 +20,7 @@ import pytest
 from scenarios.cli import main
 from suspension import PaperRoad, TruckModel, TruckParameters, simulate
 from suspension.codegen import OUTPUTS, build_fmu, compile_c
+from suspension.codegen.c_model import OUTPUT_SIGNALS
 from suspension.truck.equations import TruckEquations
 from suspension.truck.parameters import PARAMETER_NAMES, SymbolicParameters
 from suspension.truck.signals import signal_function
@@ -128,8 +129,7 @@ def random_points(n, seed):
 @pytest.mark.parametrize("changes", [{}, CHANGED], ids=["paper", "changed"])
 def test_derivatives_and_outputs_are_the_models(fmu, changes):
     model = TruckModel(TruckParameters().replace(**changes))
-    names = ["seat_acc", "x13", "x23", "tyre_force_rear", "tyre_force_front"]
-    names += ["tyre_load_rear", "tyre_load_front", "p9", "p10"]
+    names = list(OUTPUT_SIGNALS)
     catalogue = signal_function(model, names)
     inst = instance(fmu)
     try:
@@ -268,7 +268,7 @@ def test_lift_off_is_a_structural_choice(tmp_path, capsys):
         inst.freeInstance()
     expected = np.array(model.state_space_rhs(x[:10], x[10:], np.zeros(4), np.zeros(2))).ravel()
     assert np.max(np.abs(dx - expected)) <= 1e-12 * np.max(np.abs(expected))
-    assert y[5] == 0.0  # the rear tyre's load: off the road
+    assert y[[n for n, _, _ in OUTPUTS].index("tyre_load_rear")] == 0.0  # off the road
 
 
 @pytest.mark.slow
@@ -314,3 +314,29 @@ def test_bad_paths_and_a_missing_compiler(fmu, tmp_path, monkeypatch, capsys):
         "(unset), cc, gcc, clang); install one (e.g. 'apt install gcc') or set CC to its path"
     ]
     assert not (tmp_path / "t.fmu").exists()
+
+
+@pytest.mark.slow
+def test_the_plant_mat_and_the_fmu_name_the_same_signals_in_the_same_order(fmu, tmp_path):
+    from suspension import __version__
+    from suspension.analysis.linearization import linearize
+    from suspension.analysis.mat_export import export_mat, load_mat
+
+    model = TruckModel()
+    mat = load_mat(export_mat(tmp_path / "plant.mat", linearize(model), model))
+    variables = fmu["md"].modelVariables
+    inputs = [(v.name, v.unit) for v in variables if v.causality == "input"]
+    outputs = [(v.name, v.unit) for v in variables if v.causality == "output"]
+    assert inputs == list(zip(mat["input_names"], mat["input_units"]))
+    # the .mat's default outputs are the FMU's first ones, spelled alike
+    assert outputs[: len(mat["output_names"])] == list(
+        zip(mat["output_names"], mat["output_units"])
+    )
+    assert fmu["md"].generationTool.startswith(f"truck-suspension {__version__}")
+    assert fmu["md"].generationDateAndTime.endswith("Z")
+    # a parameter that must be > 0 advertises a minimum above 0, one that may be 0, 0
+    bounds = TruckParameters.bounds()
+    for v in variables:
+        if v.causality == "parameter":
+            low, strict = bounds[v.name]
+            assert (float(v.min) > low) if strict else (float(v.min) == low), v.name
