@@ -42,7 +42,7 @@ UNITS: dict[str, tuple[str, dict[str, int]]] = {
 
 @dataclass(frozen=True)
 class Variable:
-    """One scalar Real of the FMU."""
+    """One scalar variable of the FMU (a Real unless ``kind`` says otherwise)."""
 
     name: str
     causality: str
@@ -52,6 +52,20 @@ class Variable:
     unit: str | None
     description: str
     derivative_of: int | None = None  # 1-based index of the state it is the derivative of
+    kind: str = "Real"  # or "Integer"
+    minimum: float | None = None  # bounds of a variable that is no truck parameter
+    maximum: float | None = None
+
+
+#: The built-in road's parameters (Integer value references 0, 1, 2, then the Real
+#: road_speed after the outputs): name, start, lower, upper, meaning.
+ROAD_INTEGERS: tuple[tuple[str, int, int, int, str], ...] = (
+    ("road", 0, 0, 2, "the road: 0 the road inputs, 1 the paper's road, 2 ISO 8608"),
+    ("road_class", 3, 1, 8, "ISO 8608 class of the built-in road: 1 = A ... 8 = H"),
+    ("road_seed", 0, 0, 2**31 - 1, "seed of the built-in ISO 8608 road's phases"),
+)
+#: Start and largest value (m/s) of the built-in road's speed.
+ROAD_SPEED_START, ROAD_SPEED_MAX = 20.0, 60.0
 
 
 def fmu_variables(
@@ -94,6 +108,23 @@ def fmu_variables(
     out += [
         Variable(n, "output", "continuous", "calculated", None, fmi_unit(u), d)
         for n, u, d in outputs
+    ]
+    out.append(
+        Variable(
+            "road_speed",
+            "parameter",
+            "fixed",
+            "exact",
+            ROAD_SPEED_START,
+            "m/s",
+            "speed of the built-in road (road = 1 or 2)",
+            minimum=float(np.nextafter(0.0, 1.0)),
+            maximum=ROAD_SPEED_MAX,
+        )
+    )
+    out += [
+        Variable(n, "parameter", "fixed", "exact", start, None, doc, None, "Integer", lo, hi)
+        for n, start, lo, hi, doc in ROAD_INTEGERS
     ]
     return out
 
@@ -169,7 +200,9 @@ def _unit_definitions(root: ET.Element, variables: list[Variable]) -> None:
 def _model_variables(root: ET.Element, variables: list[Variable]) -> None:
     lower = TruckParameters.bounds()
     mv = ET.SubElement(root, "ModelVariables")
-    for vr, v in enumerate(variables):
+    counters: dict[str, int] = {}  # value references count per type
+    for v in variables:
+        vr = counters[v.kind] = counters.get(v.kind, -1) + 1
         attrs = {"name": v.name, "valueReference": str(vr), "description": v.description}
         attrs.update(causality=v.causality, variability=v.variability)
         if v.initial is not None:
@@ -182,11 +215,16 @@ def _model_variables(root: ET.Element, variables: list[Variable]) -> None:
             real["unit"] = v.unit
         if v.derivative_of is not None:
             real["derivative"] = str(v.derivative_of)
-        if v.causality == "parameter":
+        if v.minimum is not None:
+            real["min"] = repr(v.minimum) if v.kind == "Real" else str(int(v.minimum))
+            real["max"] = repr(v.maximum) if v.kind == "Real" else str(int(v.maximum))
+            if v.kind == "Integer":
+                real["start"] = str(int(v.start))
+        elif v.causality == "parameter":
             # FMI's min is inclusive: a strict bound (> 0) is its next double
             low, strict = lower[v.name]
             real["min"] = repr(float(np.nextafter(low, np.inf) if strict else low))
-        ET.SubElement(sv, "Real", real)
+        ET.SubElement(sv, v.kind, real)
 
 
 def _model_structure(root: ET.Element, variables: list[Variable], dependency: ca.Sparsity):

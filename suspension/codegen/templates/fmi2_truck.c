@@ -19,6 +19,7 @@
 #include "fmi2Functions.h"
 #include "truck_fmu_config.h"
 #include "truck_fmu_model.h"
+#include "truck_fmu_road.h"
 
 typedef enum { INSTANTIATED, INITIALIZATION, EVENT, CONTINUOUS, TERMINATED, FAILED } Mode;
 
@@ -30,6 +31,9 @@ typedef struct {
     double time;
     int stale; /* derivatives and outputs out of date */
     double r[N_VR];
+    int road[N_INT];      /* road, road_class, road_seed (Integer value references 0..2) */
+    int phases_of;        /* the seed the ISO phases below are of (-1: none yet) */
+    double phase[ISO_N_WAVES];
 } Instance;
 
 static void logf_(Instance *m, fmi2Status status, const char *category, const char *fmt, ...) {
@@ -52,7 +56,41 @@ static fmi2Status fail(Instance *m, const char *fmt, const char *what) {
 static void set_defaults(Instance *m) {
     memset(m->r, 0, sizeof m->r);
     memcpy(m->r + VR_P, parameter_start, sizeof parameter_start);
+    memcpy(m->road, integer_start, sizeof integer_start);
+    m->r[VR_ROAD_SPEED] = ROAD_SPEED_START;
+    m->phases_of = -1;
     m->stale = 1;
+}
+
+/* The road inputs of the built-in road at the present time (road = 1 or 2). */
+static void road_inputs(Instance *m) {
+    const double v = m->r[VR_ROAD_SPEED];
+    /* as Road.wheel_inputs: the rear wheel at v (t - L/v), L = a13 + a23 */
+    const double lag = (m->r[VR_P + P_A13] + m->r[VR_P + P_A23]) / v;
+    const double x[2] = {v * (m->time - lag), v * m->time};
+    double *u = m->r + VR_U;
+    int k;
+    if (m->road[0] == 2 && m->phases_of != m->road[2]) {
+        iso_phases((uint64_t)m->road[2], m->phase);
+        m->phases_of = m->road[2];
+    }
+    for (k = 0; k < 2; k++) {
+        double z = 0.0, dz = 0.0;
+        if (m->road[0] == 2) {
+            iso_height(m->road[1], m->phase, x[k], &z, &dz);
+        } else if (x[k] >= 0.0) {
+            const casadi_real *arg[1];
+            casadi_real *res[2];
+            casadi_int iw[truck_fmu_paper_road_SZ_IW + 1];
+            casadi_real w[truck_fmu_paper_road_SZ_W + 1];
+            arg[0] = &x[k];
+            res[0] = &z;
+            res[1] = &dz;
+            truck_fmu_paper_road(arg, res, iw, w, 0);
+        }
+        u[k] = z;          /* u_rear, u_front */
+        u[2 + k] = v * dz; /* their rates */
+    }
 }
 
 static int evaluate(Instance *m) {
@@ -62,6 +100,7 @@ static int evaluate(Instance *m) {
     casadi_real *res[truck_fmu_eval_SZ_RES + 1];
     int i;
     if (!m->stale) return 0;
+    if (m->road[0] != 0) road_inputs(m);
     arg[0] = m->r + VR_X;
     arg[1] = m->r + VR_U;
     arg[2] = m->r + VR_U + N_ROAD;
@@ -69,7 +108,7 @@ static int evaluate(Instance *m) {
     res[0] = m->r + VR_DX;
     res[1] = m->r + VR_Y;
     if (truck_fmu_eval(arg, res, iw, w, 0)) return 1;
-    for (i = VR_DX; i < N_VR; i++)
+    for (i = VR_DX; i < VR_ROAD_SPEED; i++)
         if (!isfinite(m->r[i]) && (i < VR_U || i >= VR_Y)) return 1;
     m->stale = 0;
     return 0;
@@ -181,7 +220,9 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     if (!m) return fmi2Error;
     for (i = 0; i < nvr; i++) {
         if (vr[i] >= N_VR) return fail(m, "%s: fmi2GetReal: unknown value reference", m->name);
-        if (vr[i] >= VR_DX && (vr[i] < VR_U || vr[i] >= VR_Y) && evaluate(m))
+        /* a state derivative or an output, or an input the built-in road gives */
+        if (vr[i] >= VR_DX && vr[i] < VR_ROAD_SPEED &&
+            (vr[i] < VR_U || vr[i] >= VR_Y || m->road[0] != 0) && evaluate(m))
             return fail(m, "%s: the model evaluated to a value that is not finite", m->name);
         value[i] = m->r[vr[i]];
     }
@@ -220,6 +261,17 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                                "initialization", m->name);
             m->r[vr[i]] = value[i];
         } else if (vr[i] >= VR_U && vr[i] < VR_Y) {
+            m->r[vr[i]] = value[i]; /* with a built-in road, its own values replace these */
+        } else if (vr[i] == VR_ROAD_SPEED) {
+            if (m->mode != INSTANTIATED && m->mode != INITIALIZATION)
+                return fail(m, "%s: road_speed can only be set before the end of "
+                               "initialization", m->name);
+            if (!(isfinite(value[i]) && value[i] > 0.0 && value[i] <= ROAD_SPEED_MAX)) {
+                logf_(m, fmi2Error, "logStatusError",
+                      "road_speed must be a speed in (0, %g] m/s, got %g", ROAD_SPEED_MAX,
+                      value[i]);
+                return fmi2Error;
+            }
             m->r[vr[i]] = value[i];
         } else {
             return fail(m, "%s: fmi2SetReal: the value reference is not settable (a state "
@@ -237,8 +289,14 @@ static fmi2Status none(Instance *m, size_t nvr, const char *what) {
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Integer value[]) {
-    (void)vr, (void)value;
-    return none((Instance *)c, nvr, "fmi2GetInteger");
+    Instance *m = (Instance *)c;
+    size_t i;
+    if (!m) return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] >= N_INT) return fail(m, "%s: fmi2GetInteger: unknown value reference", m->name);
+        value[i] = m->road[vr[i]];
+    }
+    return fmi2OK;
 }
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           fmi2Boolean value[]) {
@@ -252,8 +310,24 @@ fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 }
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Integer value[]) {
-    (void)vr, (void)value;
-    return none((Instance *)c, nvr, "fmi2SetInteger");
+    Instance *m = (Instance *)c;
+    size_t i;
+    if (!m) return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        if (vr[i] >= N_INT) return fail(m, "%s: fmi2SetInteger: unknown value reference", m->name);
+        if (m->mode != INSTANTIATED && m->mode != INITIALIZATION)
+            return fail(m, "parameter '%s' can only be set before the end of initialization",
+                        integer_names[vr[i]]);
+        if (value[i] < integer_lower[vr[i]] || value[i] > integer_upper[vr[i]]) {
+            logf_(m, fmi2Error, "logStatusError", "%s must be an integer from %d to %d (%s), got %d",
+                  integer_names[vr[i]], integer_lower[vr[i]], integer_upper[vr[i]],
+                  integer_docs[vr[i]], value[i]);
+            return fmi2Error;
+        }
+        m->road[vr[i]] = value[i];
+    }
+    m->stale = 1;
+    return fmi2OK;
 }
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
                           const fmi2Boolean value[]) {
@@ -375,7 +449,8 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStat
 
 fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time) {
     if (!c) return fmi2Error;
-    ((Instance *)c)->time = time; /* the truck is autonomous: time enters through u */
+    ((Instance *)c)->time = time; /* time enters through u (the built-in road's, if any) */
+    if (((Instance *)c)->road[0] != 0) ((Instance *)c)->stale = 1;
     return fmi2OK;
 }
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from scenarios.cli import main
-from suspension import PaperRoad, TruckModel, TruckParameters, simulate
+from suspension import ISO8608Road, PaperRoad, TruckModel, TruckParameters, simulate
 from suspension.codegen import OUTPUTS, build_fmu, compile_c
 from suspension.codegen.c_model import OUTPUT_SIGNALS
 from suspension.truck.equations import TruckEquations
@@ -337,6 +337,95 @@ def test_the_plant_mat_and_the_fmu_name_the_same_signals_in_the_same_order(fmu, 
     # a parameter that must be > 0 advertises a minimum above 0, one that may be 0, 0
     bounds = TruckParameters.bounds()
     for v in variables:
-        if v.causality == "parameter":
+        if v.name in bounds:
             low, strict = bounds[v.name]
             assert (float(v.min) > low) if strict else (float(v.min) == low), v.name
+
+
+BUILT_IN_ROADS = [
+    pytest.param(PaperRoad(25.0), {"road": 1, "road_speed": 25.0}, id="paper"),
+    pytest.param(
+        ISO8608Road("D", 20.0, seed=7),
+        {"road": 2, "road_class": 4, "road_seed": 7, "road_speed": 20.0},
+        id="iso-D-seed-7",
+    ),
+    pytest.param(
+        ISO8608Road("B", 30.0, seed=2**31 - 1),
+        {"road": 2, "road_class": 2, "road_seed": 2**31 - 1, "road_speed": 30.0},
+        id="iso-B-largest-seed",
+    ),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("road, start", BUILT_IN_ROADS)
+def test_the_built_in_road_is_the_toolkits(fmu, road, start):
+    """With no input at all the FMU's road inputs are the toolkit's road, to 1e-12."""
+    refs, md = fmu["refs"], fmu["md"]
+    kinds = {v.name: v.type for v in md.modelVariables}
+    inst = instance(fmu)
+    try:
+        inst.setupExperiment(startTime=0.0)
+        for name, value in start.items():
+            if kinds[name] == "Integer":
+                inst.setInteger([refs[name]], [value])
+            else:
+                inst.setReal([refs[name]], [value])
+        inst.enterInitializationMode()
+        inst.exitInitializationMode()
+        inst.enterContinuousTimeMode()
+        times = np.random.default_rng(3).uniform(0.0, 25.0, 40)
+        model = TruckModel()
+        for t in times:
+            inst.setTime(float(t))
+            got = np.array(inst.getReal([refs[n] for n in ROAD]))
+            expected = model.wheel_inputs(road, np.array([t]))[0]
+            scale = max(np.abs(expected).max(), 1e-3)
+            assert np.max(np.abs(got - expected)) <= 1e-12 * scale, (t, got, expected)
+    finally:
+        inst.freeInstance()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("road, start", BUILT_IN_ROADS[:2])
+def test_the_fmu_on_its_built_in_road_runs_as_the_toolkit(fmu, road, start):
+    """FMPy with no input table: the seat's travel is the toolkit's to 1e-8 m."""
+    result = simulate_fmu(
+        str(fmu["built"].path),
+        stop_time=4.0,
+        start_values=start,
+        output=["seat_displacement", "x13"],
+        output_interval=0.01,
+        relative_tolerance=1e-11,
+        record_events=False,
+    )
+    reference = simulate(
+        TruckModel(), road, 4.0, "state-space", dt_out=0.01, rtol=1e-11, atol=1e-13
+    )
+    assert np.allclose(result["time"], reference.t, rtol=0, atol=1e-9)
+    assert np.max(np.abs(reference["p9"])) > 1e-3  # the road moves the seat
+    assert np.max(np.abs(result["seat_displacement"] - reference["p9"])) < 1e-8
+    assert np.max(np.abs(result["x13"] - reference["x13"])) < 1e-8
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "name, value, fragment",
+    [
+        ("road", 3, "road must be an integer from 0 to 2"),
+        ("road_class", 9, "road_class must be an integer from 1 to 8"),
+        ("road_seed", -1, "road_seed must be an integer from 0"),
+        ("road_speed", 0.0, "road_speed must be a speed in (0, 60] m/s"),
+    ],
+)
+def test_a_bad_road_parameter_is_refused_naming_it(fmu, capsys, name, value, fragment):
+    kinds = {v.name: v.type for v in fmu["md"].modelVariables}
+    inst = instance(fmu)
+    try:
+        inst.setupExperiment(startTime=0.0)
+        setter = inst.setInteger if kinds[name] == "Integer" else inst.setReal
+        with pytest.raises(Exception, match=f"fmi2Set{kinds[name]} failed"):
+            setter([fmu["refs"][name]], [value])
+    finally:
+        inst.freeInstance()
+    assert fragment in capsys.readouterr().out
