@@ -13,7 +13,7 @@ def add_parser(sub) -> None:
     ex = sub.add_parser(
         "export-controller",
         help="a designed linear controller (LQR/LQG, H-infinity, skyhook, yours) as a "
-        "discrete state space in .mat and as C",
+        "discrete state space in .mat and as C; an MPC's compiled RTI step as C",
     )
     ex.add_argument("controller", help="the design, by name or module:attribute")
     ex.add_argument("--mat", metavar="FILE.mat", default=None, help="the .mat file to write")
@@ -49,17 +49,19 @@ def run(args: argparse.Namespace) -> int:
         design = find_design(args.controller)
     except ValueError as exc:
         raise ValueError(f"controller: {exc}") from None
-    if not design.linear:  # said before an MPC is built and compiled
+    if not design.linear and args.mat is not None:  # said before an MPC is built
         raise ValueError(
-            f"controller {design.name!r} is no linear law: there is no state space to export "
-            "(linear designs: lqr, lqg, hinf, skyhook and their payload variants, or yours "
-            "registered with linear=True)"
+            f"--mat: controller {design.name!r} is no linear law: there is no state space to "
+            "export (linear designs: lqr, lqg, hinf, skyhook and their payload variants, or "
+            "yours registered with linear=True; an MPC's RTI step goes out as C with --c)"
         )
     name = design.name
     scenario = load_scenario(args.scenario)
     conditions = _conditions(args, scenario)
     model = TruckModel(actuators=scenario.actuators)
     controller = make_controller(name, model, scenario.road, conditions=conditions)
+    if not design.linear:
+        return _mpc_step(args, controller)
     law = linear_law(controller)
     files = []
     if args.mat is not None:
@@ -81,6 +83,28 @@ def run(args: argparse.Namespace) -> int:
         f"{name}: a discrete law, {law.A.shape[0]} states, {len(law.measurements)} "
         f"measurements ({', '.join(law.measurements)}), Ts = {controller.sample_time:g} s, "
         f"designed for the {conditions.mode} loop"
+    )
+    print(f"written: {', '.join(files)}")
+    return 0
+
+
+def _mpc_step(args: argparse.Namespace, controller) -> int:
+    """An MPC's compiled RTI step as C (``--c``), or why a nonlinear design cannot go."""
+    from controllers.mpc import MPC
+    from controllers.mpc.step_export import FILES, export_mpc_step
+
+    if not isinstance(controller, MPC):
+        raise ValueError(
+            f"controller {controller.name!r} is no linear law and no MPC: nothing to export"
+        )
+    layout = export_mpc_step(controller, args.c)
+    files = [str(layout.parent / f) for f in FILES]
+    if args.json:
+        print(json.dumps({"controller": controller.name, "files": files}, indent=2))
+        return 0
+    print(
+        f"{controller.name}: its RTI step as C (HPIPM), the interface in {layout.name}, "
+        "the build command in BUILD.txt"
     )
     print(f"written: {', '.join(files)}")
     return 0

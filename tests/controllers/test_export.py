@@ -236,7 +236,7 @@ def test_the_command_writes_what_python_writes(recorded, tmp_path, capsys):
 @pytest.mark.parametrize(
     "argv, fragment",
     [
-        (["mpc", "--mat", "k.mat"], "'mpc' is no linear law"),
+        (["mpc", "--mat", "k.mat"], "--mat: controller 'mpc' is no linear law"),
         (["lq-preview", "--mat", "k.mat"], "'lq-preview' has no state-space form"),
         (["lqg"], "give --mat FILE.mat, --c DIR or both"),
         (["nope", "--mat", "k.mat"], "controller: 'nope' is not a design"),
