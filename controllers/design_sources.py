@@ -168,8 +168,12 @@ def _checked_name(name, where: str) -> str:
 def _registered(design: Design, where: str) -> Design:
     """``design`` in the registry; a clash with another design named in one line."""
     old = DESIGNS.get(design.name)
-    if old is not None and old.origin != "builtin" and old.origin == design.origin:
-        return add_design(design, replace=True)  # the same source again (a file read twice)
+    if old is not None and old.origin != "builtin":
+        same_source = old.origin == design.origin  # a file read twice
+        # a Design the module registered as it was imported, now named by its path
+        same_design = dataclasses.replace(old, origin=design.origin) == design
+        if same_source or same_design:
+            return add_design(design, replace=True)
     try:
         return add_design(design)
     except ValueError as exc:

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from controllers.interface import Controller
+from suspension import defaults
 from suspension.lazy_modules import lazy_module
 from suspension.output_files import check_output_file, check_output_folder, whole_file
 from suspension.simulation.engine import LinearFeedback
@@ -85,6 +86,8 @@ def _conditions_record(controller: Controller) -> dict:
 def _at_rest(controller: Controller) -> np.ndarray:
     """The measurements of the truck at rest (the operating point the law is made about)."""
     model = controller.model
+    if not controller.measurements:
+        return np.zeros(0)
     nq = len(model.state_space_indices)
     p, v = model.full_coordinates(np.zeros(nq), np.zeros(nq))
     names = list(controller.measurements)
@@ -171,6 +174,11 @@ def export_controller_c(controller: Controller, folder: str | Path, prefix: str 
     nx, ny, na = law.A.shape[0], len(law.measurements), controller.model.n_a
     big = prefix.upper()
     record = _conditions_record(controller)
+    told = controller.design_conditions or controller.conditions
+    actuation = None if told is None or told.actuation.ideal else told.actuation
+    limit = defaults.FORCE_LIMIT
+    rate = None if actuation is None else actuation.actuator.rate_limit
+    rate = float("inf") if rate is None else rate
     inputs = "\n".join(f" *   y[{i}]  {m} [{units[m]}]" for i, m in enumerate(law.measurements))
     outputs = "\n".join(f" *   a[{i}]  {n} [N]" for i, n in enumerate(output_names(controller)))
     header = f"""/* {prefix}.h: controller {controller.name!r} of the truck-suspension toolkit.
@@ -186,7 +194,12 @@ def export_controller_c(controller: Controller, folder: str | Path, prefix: str 
  *
  * Each sample k:  {prefix}_output(x, y, a);  saturate a into a_applied;
  *                 {prefix}_update(x, y, a_applied, a_applied_prev);
- * x starts at zero ({prefix}_reset).
+ * x starts at zero ({prefix}_reset), a_applied_prev at zero (the truck at rest).
+ * A positive force pulls the chassis down towards the axle (tensile positive, as in the
+ * FMU).  The toolkit's loop clips each force to +-{limit:g} N and its rate to
+ * {rate:g} N/s; "act {record.get("latency", 0.0):g} s after the sample" is the delay the
+ * law was designed for (the loop's, not one to add): the command computed from the
+ * sample at t reaches the actuator at t + {record.get("latency", 0.0):g} s.
  */
 #ifndef {big}_H
 #define {big}_H
@@ -194,11 +207,15 @@ def export_controller_c(controller: Controller, folder: str | Path, prefix: str 
 #define {big}_NX {nx}
 #define {big}_NY {ny}
 #define {big}_NA {na}
+/* array sizes: at least 1 (a law without state still passes a state array) */
+#define {big}_NX_ALLOC ({big}_NX > 0 ? {big}_NX : 1)
+#define {big}_NY_ALLOC ({big}_NY > 0 ? {big}_NY : 1)
 #define {big}_TS {controller.sample_time!r}
 
-void {prefix}_reset(double x[{big}_NX]);
-void {prefix}_output(const double x[{big}_NX], const double y[{big}_NY], double a[{big}_NA]);
-void {prefix}_update(double x[{big}_NX], const double y[{big}_NY],
+void {prefix}_reset(double x[{big}_NX_ALLOC]);
+void {prefix}_output(const double x[{big}_NX_ALLOC], const double y[{big}_NY_ALLOC],
+                     double a[{big}_NA]);
+void {prefix}_update(double x[{big}_NX_ALLOC], const double y[{big}_NY_ALLOC],
                      const double a_applied[{big}_NA], const double a_applied_prev[{big}_NA]);
 
 #endif
@@ -214,11 +231,12 @@ void {prefix}_update(double x[{big}_NX], const double y[{big}_NY],
 {_c_array("E", law.E)}
 {_c_array("F", law.F)}
 
-void {prefix}_reset(double x[{big}_NX]) {{
-    memset(x, 0, sizeof(double) * {big}_NX);
+void {prefix}_reset(double x[{big}_NX_ALLOC]) {{
+    memset(x, 0, sizeof(double) * {big}_NX_ALLOC);
 }}
 
-void {prefix}_output(const double x[{big}_NX], const double y[{big}_NY], double a[{big}_NA]) {{
+void {prefix}_output(const double x[{big}_NX_ALLOC], const double y[{big}_NY_ALLOC],
+                     double a[{big}_NA]) {{
     for (int i = 0; i < {big}_NA; ++i) {{
         double s = 0.0;
         for (int j = 0; j < {big}_NX; ++j) s += C[i][j] * x[j];
@@ -227,9 +245,9 @@ void {prefix}_output(const double x[{big}_NX], const double y[{big}_NY], double 
     }}
 }}
 
-void {prefix}_update(double x[{big}_NX], const double y[{big}_NY],
+void {prefix}_update(double x[{big}_NX_ALLOC], const double y[{big}_NY_ALLOC],
                      const double a_applied[{big}_NA], const double a_applied_prev[{big}_NA]) {{
-    double next[{big}_NX > 0 ? {big}_NX : 1];
+    double next[{big}_NX_ALLOC];
     for (int i = 0; i < {big}_NX; ++i) {{
         double s = 0.0;
         for (int j = 0; j < {big}_NX; ++j) s += A[i][j] * x[j];

@@ -29,6 +29,8 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+
 from controllers.design.ride_cost import RideWeights
 from controllers.design.road_model import RoadDisturbance
 from controllers.design_range import COVERS, DesignRange
@@ -510,9 +512,8 @@ def _check_built(design: Design, controller, request: DesignRequest) -> None:
     """A clear error when a build is not a Controller, samples at another rate than it
     was asked for, or reads a signal the conditions' sensors do not give."""
     if not isinstance(controller, Controller):
-        raise TypeError(
-            f"design {design.name!r} built a {type(controller).__name__}, not a Controller"
-        )
+        kind = TypeError if design.origin == "builtin" else DesignBuildError
+        raise kind(f"design {design.name!r} built a {type(controller).__name__}, not a Controller")
     if abs(controller.sample_time - request.sample_time) > 1e-12 * request.sample_time:
         raise ValueError(
             f"design {design.name!r} built a controller sampling every "
@@ -522,6 +523,38 @@ def _check_built(design: Design, controller, request: DesignRequest) -> None:
     sensors = request.conditions.sensors
     if sensors is not None:
         sensors.check(controller.measurements, f"controller {design.name!r}")
+    if design.origin != "builtin":  # the toolkit's own are held to it by their tests
+        _check_linear_form(design, controller)
+
+
+def _check_linear_form(design: Design, controller: Controller, samples: int = 12) -> None:
+    """A ValueError when a user's controller says it is a linear law (``linear_form()``)
+    that is not its ``update()``: engines and exports would use the one it is not."""
+    law = controller.linear_form()
+    if law is None:
+        return
+    rng = np.random.default_rng(0)
+    n_y, n_a = len(controller.measurements), controller.model.n_a
+    x, a_prev, worst, scale = np.zeros(law.A.shape[0]), np.zeros(n_a), 0.0, 0.0
+    controller.reset()
+    try:
+        for k in range(samples):
+            y = rng.normal(0.0, 0.1, n_y)
+            a = np.asarray(controller.update(k * controller.sample_time, y), dtype=float)
+            controller.applied(a)
+            a_law = law.C @ x + law.D @ y
+            x = law.A @ x + law.B @ y + law.E @ a_law + law.F @ a_prev
+            a_prev = a_law
+            worst = max(worst, float(np.max(np.abs(a_law - a))) if a.size else 0.0)
+            scale = max(scale, float(np.max(np.abs(a))) if a.size else 0.0)
+    finally:
+        controller.reset()
+    if worst > 1e-6 * max(scale, 1.0):
+        raise ValueError(
+            f"design {design.name!r}: its controller's linear_form() is not its update() "
+            f"(forces differ by up to {worst:.3g} N on random measurements); fix "
+            "linear_form() or return None from it"
+        )
 
 
 def _disturbance(road: Road | None, assumed) -> RoadDisturbance:

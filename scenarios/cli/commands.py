@@ -199,7 +199,7 @@ PLAN_FLAGS = {
 
 def linearize(args: argparse.Namespace) -> int:
     from suspension.analysis.linearization import linearize
-    from suspension.analysis.mat_export import export_mat
+    from suspension.analysis.mat_export import export_mat, fmu_input_order
 
     check_output_file(args.mat, "--mat", suffix=".mat")
     with _flagged("--actuators"):
@@ -207,13 +207,14 @@ def linearize(args: argparse.Namespace) -> int:
     with _flagged("--outputs"):
         sys = linearize(model, outputs=_names(args.outputs, "--outputs"))
     export_mat(args.mat, sys, model)
+    inputs = fmu_input_order(sys.input_labels)[1]  # as the .mat (and the FMU) order them
     if args.json:
         print(
             json.dumps(
                 {
                     "mat": args.mat,
                     "states": sys.nstates,
-                    "inputs": sys.input_labels,
+                    "inputs": inputs,
                     "outputs": sys.output_labels,
                     "actuators": list(model.actuators),
                 },
@@ -222,7 +223,7 @@ def linearize(args: argparse.Namespace) -> int:
         )
     else:
         print(
-            f"linear model: {sys.nstates} states, inputs {', '.join(sys.input_labels)}; "
+            f"linear model: {sys.nstates} states, inputs {', '.join(inputs)}; "
             f"outputs {', '.join(sys.output_labels)}"
         )
         print(
@@ -455,6 +456,15 @@ def _print_comparison(args: argparse.Namespace, sc, plan, runs, files) -> None:
     from scenarios.experiments.compare import table, to_records, warnings_for
 
     notes = _option_notes(args) + warnings_for(runs)
+    if args.equal_effort is not None:
+        from controllers import get_design
+
+        fixed = [n for n in runs if n != "passive" and not get_design(n).has_effort_weight]
+        if fixed:
+            notes.append(
+                f"--equal-effort: {', '.join(fixed)} ran at their own effort (no effort "
+                "weight to tune)"
+            )
     if args.json:
         print(
             json.dumps(

@@ -45,8 +45,14 @@ def run(args: argparse.Namespace) -> int:
         check_output_file(args.mat, "--mat", suffix=".mat")
     if args.c is not None:
         check_output_folder(args.c, "--c")
+    from scenarios.experiments.design_files import command_line_names
+
+    scenario = load_scenario(args.scenario)  # its [[controllers.design]] tables too
     try:
-        design = find_design(args.controller)
+        names = command_line_names([args.controller])  # a design file: its design
+        if len(names) != 1:
+            raise ValueError(f"{args.controller} holds {len(names)} designs {names}: name one")
+        design = find_design(names[0])
     except ValueError as exc:
         raise ValueError(f"controller: {exc}") from None
     if not design.linear and args.mat is not None:  # said before an MPC is built
@@ -56,7 +62,6 @@ def run(args: argparse.Namespace) -> int:
             "yours registered with linear=True; an MPC's RTI step goes out as C with --c)"
         )
     name = design.name
-    scenario = load_scenario(args.scenario)
     conditions = _conditions(args, scenario)
     model = TruckModel(actuators=scenario.actuators)
     controller = make_controller(name, model, scenario.road, conditions=conditions)

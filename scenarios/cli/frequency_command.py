@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 
-from scenarios.cli.argument_types import positive_number
+from scenarios.cli.argument_types import integer_at_least, positive_number
 from scenarios.cli.condition_options import add_condition_options, condition_settings
+from suspension import defaults
 from suspension.output_files import check_output_folder
 
 DEFAULT_CONTROLLERS = "lqr,lqg,hinf,lq-preview,mpc"
@@ -49,10 +50,20 @@ def add_parser(sub) -> None:
     )
     fr.add_argument("--speed", type=positive_number, default=20.0, help="m/s (default 20)")
     fr.add_argument(
+        "--lines",
+        type=integer_at_least(2),
+        default=40,
+        help="about how many lines between --f-min and --f-max (odd multiples of 0.25 Hz; "
+        "default 40)",
+    )
+    fr.add_argument(
         "--f-min", type=positive_number, default=0.75, help="lowest line, Hz (default 0.75)"
     )
     fr.add_argument(
-        "--f-max", type=positive_number, default=20.0, help="highest line, Hz (default 20)"
+        "--f-max",
+        type=positive_number,
+        default=20.0,
+        help="highest line, Hz (default 20, at most 50)",
     )
     fr.add_argument(
         "--no-measured",
@@ -84,9 +95,12 @@ def run(args: argparse.Namespace) -> int:
     if args.f_max <= args.f_min:
         raise ValueError(f"--f-max must be above --f-min = {args.f_min:g} Hz, got {args.f_max:g}")
     try:
-        lines = fq.default_lines(args.f_min, args.f_max)
+        lines = fq.default_lines(args.f_min, args.f_max, args.lines)
     except ValueError as exc:
-        raise ValueError(f"--f-min: {exc}") from None
+        flag = {"f_min": "--f-min", "f_max": "--f-max", "n": "--lines"}[str(exc).split()[0]]
+        raise ValueError(f"{flag}: {exc}") from None
+    if args.speed > defaults.MAX_SPEED:
+        raise ValueError(f"--speed must be in (0, {defaults.MAX_SPEED:g}] m/s, got {args.speed:g}")
     chosen = condition_settings(args)
     try:
         conditions = apply_settings(IDEAL if args.ideal else REALISTIC, chosen)
@@ -109,11 +123,18 @@ def run(args: argparse.Namespace) -> int:
     write_records_csv(records, out / "frequency.csv")
     plot_road_responses(responses, out / "frequency.png")
     plot_force_responses(responses, out / "force_response.png")
-    agree = fq.agreement(responses)
+    agree = fq.agreement(responses, min(15.0, args.f_max + 1e-9))
     summary = _summary(responses, agree)
+    shown = {r.controller for r in responses}
+    notes = [
+        f"{n}: no response drawn — it is no linear law, and --no-measured asks for the "
+        "linearised truck only"
+        for n in names
+        if n not in shown
+    ]
     files = [str(out / f) for f in FILES]
     if args.json:
-        print(json.dumps({"controllers": summary, "files": files}, indent=2))
+        print(json.dumps({"controllers": summary, "notes": notes, "files": files}, indent=2))
         return 0
     table = Table(
         [
@@ -123,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
             "at Hz",
             "travel R peak m/m",
             "tyre R peak kN/m",
-            "measured vs linear < 15 Hz",
+            f"measured vs linear < {min(15.0, args.f_max):g} Hz",
         ],
         align_first_left=True,
     )
@@ -142,9 +163,12 @@ def run(args: argparse.Namespace) -> int:
         )
     print(
         f"closed-loop responses, {lines.size} lines {lines.min():g}–{lines.max():g} Hz, "
-        f"{args.amplitude:g} mm each at {args.speed:g} m/s ({conditions.mode} loop, quiet sensors)"
+        f"{args.amplitude:g} mm each at {args.speed:g} m/s ({conditions.mode} loop"
+        + (", quiet sensors)" if conditions.sensors is not None else ")")
     )
     print(table.text())
+    for line in notes:
+        print(f"note: {line}")
     print(f"written: {', '.join(files)}")
     return 0
 

@@ -13,7 +13,7 @@ from scenarios.cli import commands
 from scenarios.cli.argument_types import integer_at_least, positive_number
 from scenarios.cli.condition_options import add_condition_options
 from scenarios.experiments.scenario_file import DEFAULT_SCENARIO
-from suspension import ENGINES, FORMULATIONS, __version__, defaults
+from suspension import ENGINES, FORMULATIONS, SimulationError, __version__, defaults
 from suspension.hardware.conditions import REALISTIC_SAMPLE_TIME
 from suspension.output_files import cannot_write
 from suspension.truck.model import TYRE_CONTACTS
@@ -288,6 +288,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return args.func(args)
     except ValueError as exc:
         parser.exit(2, f"truck-suspension: error: {exc}\n")
+    except SimulationError as exc:  # a run that failed (the integrator, a controller's bug)
+        print(f"truck-suspension: error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -95,6 +95,14 @@ def run(args: argparse.Namespace) -> int:
             f"{done.results_path} and {files['summary_md']}",
             file=sys.stderr,
         )
+    elif done.failed:  # each controller's first error, not only a count
+        failed = done.results[done.results["error"] != ""]
+        for name, rows in failed.groupby("controller", sort=False):
+            print(
+                f"truck-suspension: warning: {len(rows)} run(s) of {name} failed, e.g. "
+                f"{rows['error'].iloc[0].splitlines()[0]} (every error: {done.results_path})",
+                file=sys.stderr,
+            )
     if args.json:
         print(
             json.dumps(

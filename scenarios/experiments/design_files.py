@@ -4,7 +4,7 @@ A **design file** is what ``truck-suspension tune`` writes (``tuned.toml``):
 the toolkit version that wrote it and one ``[[controllers.design]]`` table per
 design (:func:`controllers.design_sources.design_from_table`)::
 
-    toolkit_version = "0.4.0"
+    toolkit_version = "0.1.0"          # the version that wrote it (truck-suspension --version)
     description = "lqr tuned on iso-c-20 (tune lqr-iso-c)"
     [[controllers.design]]
     name = "lqr-tuned"
@@ -19,6 +19,7 @@ study file may also hold ``[[controllers.design]]`` tables of its own.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from controllers.design_sources import DesignSourceError, design_from_table, find_design
@@ -67,6 +68,10 @@ def load_design_file(path: str | Path, folder: Path | None = None) -> tuple[str,
     entries = design_tables(data.get("controllers", {}), where, DesignFileError)
     if not entries:
         raise DesignFileError(f"{where}: a design file needs [[controllers.design]] tables")
+    # a design of the user's named by module:attribute is looked for beside the file too
+    beside = str(path.resolve().parent)
+    if beside not in sys.path and any(":" in str(t.get("design", "")) for t in entries):
+        sys.path.append(beside)
     return tuple(_table_design(t, where, DesignFileError) for t in entries)
 
 
@@ -98,6 +103,8 @@ def controller_names(
     """
     if not isinstance(items, (list, tuple)) or not all(isinstance(n, str) for n in items):
         raise error(f"{where}: {key} must be a list of strings, got {items!r}")
+    # the tables first: the list may name their designs
+    defined = [_table_design(t, where, error) for t in entries]
     names: list[str] = []
     for item in items:
         try:
@@ -107,7 +114,10 @@ def controller_names(
                 names.append(find_design(item).name)
         except (DesignSourceError, DesignFileError) as exc:
             raise error(f"{where}: {key}: {exc}") from None
-    names += [n for n in (_table_design(t, where, error) for t in entries) if n not in names]
+    repeated = sorted({n for n in defined if defined.count(n) > 1})
+    if repeated:
+        raise error(f"{where}: [[controllers.design]] defines {repeated} more than once")
+    names += [n for n in defined if n not in names]
     if not names:
         raise error(f"{where}: {key} names no controller")
     repeated = sorted({n for n in names if names.count(n) > 1})

@@ -119,6 +119,10 @@ class FrequencyResponse:
         ]
 
 
+#: Highest line the analysis takes (Hz): the truck's modes lie below 20 Hz.
+MAX_LINE_HZ = 50.0
+
+
 def default_lines(
     f_min: float = 0.75, f_max: float = 20.0, n: int = 40, base: float = 0.25
 ) -> np.ndarray:
@@ -126,13 +130,19 @@ def default_lines(
 
     Odd multiples only: the sum or difference of two odd multiples is even, so
     the truck's second-order distortion (its springs' curvature) falls between
-    the lines, not on them.
+    the lines, not on them.  Lower ``base`` for a finer grid (and a longer
+    period: 1/base s).
     """
     check_number("base", base, "Hz", low=0.0, open_low=True)
     check_number("f_min", f_min, "Hz", low=base)
     check_number("f_max", f_max, "Hz", low=f_min, open_low=True)
-    odd = np.round((np.geomspace(f_min, f_max, int(n)) / base - 1) / 2).astype(int) * 2 + 1
-    return np.unique(odd) * base
+    if f_max > MAX_LINE_HZ:
+        raise ValueError(f"f_max must be at most {MAX_LINE_HZ:g} Hz, got {f_max!r}")
+    if not (isinstance(n, int) and 2 <= n <= 400):
+        raise ValueError(f"n must be an integer from 2 to 400 lines, got {n!r}")
+    odd = np.round((np.geomspace(f_min, f_max, n) / base - 1) / 2).astype(int) * 2 + 1
+    lines = np.unique(odd) * base
+    return lines[(lines >= f_min - 1e-12) & (lines <= f_max + 1e-12)]
 
 
 def quiet_conditions(conditions: Conditions = REALISTIC) -> Conditions:

@@ -14,7 +14,7 @@ from controllers.interface import Controller, ControllerEvent
 from controllers.road_knowledge import MeasuredRoad
 from scenarios.loop.feasibility import infeasibility
 from scenarios.loop.interrupts import InterruptGuard
-from suspension import SimulationResult, Simulator, TruckModel, defaults
+from suspension import SimulationError, SimulationResult, Simulator, TruckModel, defaults
 from suspension.hardware.conditions import REALISTIC, Conditions, check_conditions
 from suspension.hardware.preview_sensor import PreviewSensor, PreviewSpec
 from suspension.hardware.sensors import SensorReader, SensorSet
@@ -47,6 +47,21 @@ class ClosedLoopResult:
     #: a line for each part of the run no real truck could do (travel past the stops, a
     #: pulling tyre): each also warned as an ImplausibleResultWarning
     implausible: list[str] = field(default_factory=list)
+
+
+class ControllerFailed(SimulationError):
+    """A controller that raised in its ``update``: the run failed at that sample."""
+
+    def __init__(self, controller: str, t: float, exc: Exception) -> None:
+        reason = f"{type(exc).__name__}: {exc}"
+        RuntimeError.__init__(self, f"controller {controller!r} raised at t = {t:g} s: {reason}")
+        self.formulation, self.t_fail, self.reason, self.step, self.log = (
+            "closed loop",
+            float(t),
+            reason,
+            None,
+            "",
+        )
 
 
 def samples_per_period(
@@ -139,7 +154,10 @@ class _Loop:
         tic = time.perf_counter()
         if self.preview is not None:
             self.controller.observe_road(self.preview.read(t, p, model=self.model))
-        raw = self.controller.update(t, y)
+        try:
+            raw = self.controller.update(t, y)
+        except Exception as exc:  # a controller's own bug: a failed run, said in one line
+            raise ControllerFailed(self.controller.name, t, exc) from exc
         self.time += time.perf_counter() - tic
         self._record_estimate(t, p, v)
         a = checked_forces(raw, self.model.n_a, t, f"controller {self.controller.name!r}")

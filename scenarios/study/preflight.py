@@ -40,6 +40,30 @@ def controller_names(value, where: str, folder: Path | None = None) -> tuple[str
     return design_files.controller_names(items, entries, "controllers", where, StudyError, folder)
 
 
+def users_designs(names, scenario: Scenario, run: dict, where: str) -> None:
+    """Each design of the user's built once on the scenario: one that raises, samples at
+    another rate than asked or reads what no sensor gives is refused before any run."""
+    from controllers import make_controller
+    from suspension import TruckModel
+
+    users = [n for n in names if DESIGNS[n].origin != "builtin"]
+    if not users:
+        return
+    conditions = scenario.conditions_for(conditions_for(run.get("mode", "realistic")))
+    model = TruckModel(actuators=scenario.actuators)
+    for name in users:
+        try:
+            make_controller(
+                name,
+                model,
+                scenario.road,
+                conditions=conditions,
+                sample_time=run.get("sample_time", scenario.sample_time),
+            )
+        except (TypeError, ValueError, RuntimeError) as exc:
+            raise StudyError(f"{where}: controller {name!r}: {exc}") from None
+
+
 def run_table(table, scenario: Scenario, names, where: str) -> dict:
     """The [run] table, typed and checked against the scenario it overrides."""
     tables.check_keys(table, RUN_KEYS, where, "[run]", StudyError)

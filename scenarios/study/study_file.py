@@ -73,6 +73,7 @@ def study_from_dict(
         data.get("controllers", list(scenario.controllers)), where, folder
     )
     run = checks.run_table(data.get("run", {}), scenario, names, where)
+    checks.users_designs(names, scenario, run, where)
     kind = _road_type(scenario.road)
     cases = _cases(data.get("cases"), scenario, kind, names, where)
     axes_table = checks.axes_table(data.get("axes", {}), where, optional=bool(cases))

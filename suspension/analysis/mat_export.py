@@ -30,6 +30,15 @@ def _cell(strings) -> np.ndarray:
     return cell
 
 
+def fmu_input_order(labels) -> tuple[list[int], list[str]]:
+    """The FMU's order and names of a linear model's inputs: the road inputs, then the
+    actuator forces (``actuator13``): the columns of B and D taken, and their names."""
+    labels = list(labels)
+    order = [i for i, n in enumerate(labels) if n not in FMU_INPUT_NAMES]
+    order += [i for i, n in enumerate(labels) if n in FMU_INPUT_NAMES]
+    return order, [FMU_INPUT_NAMES.get(labels[i], labels[i]) for i in order]
+
+
 def fmi_unit(unit: str) -> str:
     """A unit as the FMU spells it (``m/s^2`` -> ``m/s2``)."""
     from suspension.codegen.model_description import UNITS
@@ -76,11 +85,8 @@ def export_mat(path: str | Path, sys: control.StateSpace, model: TruckModel) -> 
     params = model.parameters.as_dict()
     units = {name: unit for name, (unit, _) in model.parameters.describe().items()}
     road_units = {"u_rear": "m", "u_front": "m", "u_rear_dot": "m/s", "u_front_dot": "m/s"}
-    # the FMU's order and names: the road inputs, then the actuator forces
     labels = list(sys.input_labels)
-    order = [i for i, n in enumerate(labels) if n in road_units]
-    order += [i for i, n in enumerate(labels) if n not in road_units]
-    inputs = [FMU_INPUT_NAMES.get(labels[i], labels[i]) for i in order]
+    order, inputs = fmu_input_order(labels)
     input_units = [road_units.get(labels[i], "N") for i in order]
     state_units = _signal_units(model, sys.state_labels)
     data = {

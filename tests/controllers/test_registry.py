@@ -142,7 +142,7 @@ def test_a_taken_name_is_refused_unless_replaced(user_design):
 def test_a_design_that_builds_no_controller_is_refused(model):
     register_design("not-a-controller", lambda r: object())
     try:
-        with pytest.raises(TypeError, match="built a object, not a Controller"):
+        with pytest.raises(ValueError, match="built a object, not a Controller"):
             make_controller("not-a-controller", model)
     finally:
         unregister_design("not-a-controller")

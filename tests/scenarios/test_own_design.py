@@ -84,6 +84,37 @@ class ReadsTheTruth(SkyGroundhook):
     def __init__(self, model, sample_time, gains):
         Controller.__init__(self, model, ["p3"], sample_time)
         self.gains = gains
+
+
+class LinearWrong(SkyGroundhook):
+    """Says it is a linear law it is not."""
+
+    design_name = "linear-wrong"
+
+    def linear_form(self):
+        from suspension.simulation.engine import LinearFeedback
+
+        return LinearFeedback.build(self.measurements, 2, D=np.zeros((2, 4)))
+
+
+class RaisesInUpdate(SkyGroundhook):
+    design_name = "raises-in-update"
+
+    def update(self, t, y):
+        if t > 0.1:
+            raise ZeroDivisionError("the user's bug")
+        return super().update(t, y)
+
+
+# a design the module registers as it is imported, then named by its path
+from controllers import register_design  # noqa: E402
+
+REGISTERED = register_design(
+    "registered-at-import",
+    lambda r: SkyGroundhook(r.model, r.sample_time, r.weights),
+    weights=HybridGains(),
+    covers="any",
+)
 '''
 
 SCENARIO = """
@@ -219,6 +250,7 @@ def test_a_tune_of_the_users_design_writes_a_file_compare_takes_as_it_is(user, c
         ("mine_designs:TooFast", ["'too-fast'", "sampling every 0.01 s", "asked for 0.02 s"]),
         ("mine_designs:ReadsTheTruth", ["'reads-truth' reads ['p3']", "no sensor measures"]),
         ("lqr=mine_designs:SkyGroundhook", ["'lqr' is a built-in design"]),
+        ("mine_designs:LinearWrong", ["'linear-wrong'", "linear_form() is not its update()"]),
     ],
 )
 def test_compare_refuses_a_bad_design_in_one_line(user, capsys, controllers, fragments):
@@ -316,3 +348,36 @@ def test_a_study_keeps_each_runs_histories_on_request_and_reruns_those_without(u
         assert peak > 0 and row["travel_peak_rear"] <= peak + 1e-12
     assert main([*argv, "--keep-histories"]) == 0
     assert json.loads(capsys.readouterr().out)["skipped"] == 4  # all there now
+
+
+def test_a_controller_that_raises_ends_the_run_in_one_line(user, capsys):
+    err = _one_line_error(
+        # (--json: no progress bar on stderr, the error line alone)
+        ["compare", "--json", "--out", "", "--t-end", "0.4"]
+        + ["--controllers", "mine_designs:RaisesInUpdate"],
+        capsys,
+    )
+    assert "'raises-in-update' raised at t = 0.12 s: ZeroDivisionError: the user's bug" in err
+
+
+def test_a_design_registered_on_import_is_named_by_its_path(user, capsys):
+    got = _compare(["--controllers", "mine_designs:REGISTERED", "--t-end", "0.4"], capsys)
+    assert list(got) == ["registered-at-import"]
+
+
+def test_a_scenario_lists_its_own_variants_where_it_wants_them(user, capsys):
+    text = SCENARIO.replace(
+        'names = ["passive", "mine_designs:SkyGroundhook"]', 'names = ["sg-strong", "passive"]'
+    ).replace("duration = 2.0", "duration = 0.4")
+    (user / "listed.toml").write_text(text)
+    assert list(_compare(["--scenario", "listed.toml"], capsys)) == ["sg-strong", "passive"]
+
+
+def test_a_study_refuses_a_design_that_cannot_run_before_any_run(user, capsys):
+    (user / "bad-study.toml").write_text(
+        'scenario = "mine.toml"\ncontrollers = ["passive", "mine_designs:ReadsTheTruth"]\n'
+        '[axes]\n"road.seed" = [0, 1]\n'
+    )
+    err = _one_line_error(["study", "bad-study.toml", "--out", "bs"], capsys)
+    assert "bad-study.toml: controller 'reads-truth'" in err and "no sensor measures" in err
+    assert not (user / "bs").exists()

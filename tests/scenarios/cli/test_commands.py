@@ -124,8 +124,18 @@ def test_linearize_writes_a_mat_file(tmp_path, capsys):
         == 0
     )
     out = json.loads(capsys.readouterr().out)
-    assert out["states"] == 20 and out["inputs"][:3] == ["a13", "a23", "a56"]
+    assert out["states"] == 20
+    assert out["inputs"] == [
+        "u_rear",
+        "u_front",
+        "u_rear_dot",
+        "u_front_dot",
+        "actuator13",
+        "actuator23",
+        "actuator56",
+    ]
     data = load_mat(path)
+    assert data["input_names"] == out["inputs"]  # what is printed is what is written
     assert data["B"].shape == (20, 7) and data["output_names"] == ["seat_acc", "x13"]
 
 

@@ -50,7 +50,14 @@ def test_held_out_seeds_and_toml(first):
     assert set(first.held_out) >= {"passive", "default"}
     assert all(math.isfinite(m["a_w"]) for m in first.held_out.values())
     if first.weights is not None:
-        assert "[tuned.lqr]" in first.toml() and '"lqr.effort"' in first.toml()
+        # a design file: the tuned weights as a variant of the design, that loads back
+        import tomllib
+
+        data = tomllib.loads(first.toml())
+        (table,) = data["controllers"]["design"]
+        assert table["name"] == "lqr-tuned" and table["design"] == "lqr"
+        assert table["weights"]["effort"] == first.weights.effort
+        assert '"lqr.effort"' in first.toml()  # the study axes to paste
 
 
 def test_constraint_values_are_computed():
