@@ -206,12 +206,22 @@ def axis_values(axis: Axis, scenario: Scenario, where: str) -> None:
             elif head == "plant":
                 apply_settings(scenario.conditions_for(REALISTIC), {axis.path: value})
             elif head in DESIGNS:
-                DESIGNS[head].weights.replace(**{tail: value})
+                _weight_value(DESIGNS[head].weights, tail, value)
             else:  # run.force_limit, run.travel_limit
                 check_positive(tail, value)
         except (ValueError, TypeError) as exc:
             message = str(exc).replace(f"{where}: ", "")
             raise StudyError(f"{where}: axis {axis.path!r} = {value!r}: {message}") from None
+
+
+def _weight_value(weights, field: str, value) -> None:
+    """``value`` for a design's weight ``field``: of the default's type (a number for a
+    number, whatever a design of the user's validates), then as its ``replace`` takes it."""
+    default = getattr(weights, field)
+    number = isinstance(default, (int, float)) and not isinstance(default, bool)
+    if number and (isinstance(value, bool) or not isinstance(value, (int, float))):
+        raise ValueError(f"{field} must be a number, got {value!r}")
+    weights.replace(**{field: value})
 
 
 #: Above this many numbers on an axis only representatives are checked.

@@ -381,3 +381,13 @@ def test_a_study_refuses_a_design_that_cannot_run_before_any_run(user, capsys):
     err = _one_line_error(["study", "bad-study.toml", "--out", "bs"], capsys)
     assert "bad-study.toml: controller 'reads-truth'" in err and "no sensor measures" in err
     assert not (user / "bs").exists()
+
+
+@pytest.mark.parametrize("values", ['["a", 2]', "[true, false]", '["x"]'])
+def test_a_study_refuses_a_weight_axis_value_that_is_no_number(user, capsys, values):
+    (user / "axis-study.toml").write_text(
+        'scenario = "mine.toml"\ncontrollers = ["mine_designs:SkyGroundhook"]\n'
+        f'[axes]\n"sky-ground.gain" = {values}\n'
+    )
+    err = _one_line_error(["study", "axis-study.toml", "--out", "as"], capsys)
+    assert "axis 'sky-ground.gain'" in err and "gain must be a number" in err
