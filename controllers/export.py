@@ -28,7 +28,7 @@ from suspension import defaults
 from suspension.lazy_modules import lazy_module
 from suspension.output_files import check_output_file, check_output_folder, whole_file
 from suspension.simulation.engine import LinearFeedback
-from suspension.truck.signals import describe_signals, signal_function
+from suspension.truck.signals import describe_signals, signals_at_rest
 
 sio = lazy_module("scipy.io")
 
@@ -83,18 +83,6 @@ def _conditions_record(controller: Controller) -> dict:
     return out
 
 
-def _at_rest(controller: Controller) -> np.ndarray:
-    """The measurements of the truck at rest (the operating point the law is made about)."""
-    model = controller.model
-    if not controller.measurements:
-        return np.zeros(0)
-    nq = len(model.state_space_indices)
-    p, v = model.full_coordinates(np.zeros(nq), np.zeros(nq))
-    names = list(controller.measurements)
-    y = signal_function(model, names)(p, v, np.zeros(model.n_road), np.zeros(model.n_a))
-    return np.asarray(y, dtype=float).ravel()
-
-
 def output_names(controller: Controller) -> list[str]:
     """The command outputs, named as the FMU's and the plant ``.mat``'s force inputs
     (``actuator13``, ``actuator23``)."""
@@ -130,7 +118,7 @@ def export_controller_mat(controller: Controller, path: str | Path) -> Path:
         "output_names": _cell(output_names(controller)),
         "output_units": _cell(["N"] * controller.model.n_a),
         "x0": np.zeros((Ac.shape[0], 1)),
-        "y0": _at_rest(controller).reshape(-1, 1),
+        "y0": signals_at_rest(controller.model, controller.measurements).reshape(-1, 1),
         "u0": np.zeros((controller.model.n_a, 1)),
         "law": {k: getattr(law, k) for k in "ABCDEF"},
         "latency": float(record.get("latency", 0.0)),

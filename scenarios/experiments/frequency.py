@@ -45,7 +45,7 @@ from suspension.hardware.preview_sensor import PreviewSensor
 from suspension.metrics import ISO2631Weighting
 from suspension.roads.base import FlatRoad
 from suspension.roads.multisine import MultisineRoad
-from suspension.truck.signals import signal_function
+from suspension.truck.signals import signals_at_rest
 from suspension.validation import check_number
 
 #: The responses' outputs: (key, the signal it is made of, label, unit per input unit).
@@ -344,7 +344,7 @@ def _linear_loop(setup: _Setup, road, lines, force_line):
     if force_line is not None:
         k, amp, phase = force_line
         d[:, 4 + k] = np.sin(2 * np.pi * np.outer(grid, lines) + phase) @ amp
-    y_rest = _signals_at_rest(model, measured)
+    y_rest = signals_at_rest(model, measured)
     hold = int(round(controller.sample_time / h))
     delay = int(round(latency / h))
     rows = [names.index(m) for m in measured]
@@ -382,16 +382,6 @@ def _hold_discretisation(A, Bc, E, h: float):
     M[n + m : n + m + q, n + m + q :] = np.eye(q) / h
     X = expm(M * h)
     return X[:n, :n], X[:n, n : n + m], X[:n, n + m : n + m + q], X[:n, n + m + q :]
-
-
-def _signals_at_rest(model: TruckModel, names: Sequence[str]) -> np.ndarray:
-    """The named signals of the truck at rest on a flat road (what a sensor reads there)."""
-    if not names:
-        return np.zeros(0)
-    nq = len(model.state_space_indices)
-    p, v = model.full_coordinates(np.zeros(nq), np.zeros(nq))
-    y = signal_function(model, names)(p, v, np.zeros(model.n_road), np.zeros(model.n_a))
-    return np.asarray(y, dtype=float).ravel()
 
 
 def frequency_analysis(
@@ -460,5 +450,5 @@ def agreement(responses: Sequence[FrequencyResponse], f_max: float = 15.0) -> di
 
 def static_wheel_loads(model: TruckModel) -> tuple[float, float]:
     """The rear and front tyre loads (N) of the truck at rest."""
-    rear, front = _signals_at_rest(model, ["tyre_load_rear", "tyre_load_front"])
+    rear, front = signals_at_rest(model, ["tyre_load_rear", "tyre_load_front"])
     return float(rear), float(front)

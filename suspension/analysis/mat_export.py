@@ -14,7 +14,7 @@ import numpy as np
 from suspension.lazy_modules import control, lazy_module
 from suspension.output_files import check_output_file, whole_file
 from suspension.truck.model import ELEMENTS, TruckModel
-from suspension.truck.signals import describe_signals
+from suspension.truck.signals import describe_signals, signals_at_rest
 
 #: The FMU's names of the linear model's force inputs.
 FMU_INPUT_NAMES = {f"a{e}": f"actuator{e}" for e in ELEMENTS}
@@ -44,16 +44,6 @@ def fmi_unit(unit: str) -> str:
     from suspension.codegen.model_description import UNITS
 
     return UNITS[unit][0] if unit in UNITS else unit
-
-
-def _at_rest(model: TruckModel, names) -> np.ndarray:
-    """The named signals of the truck at rest: the operating point of the outputs."""
-    from suspension.truck.signals import signal_function
-
-    nq = len(model.state_space_indices)
-    p, v = model.full_coordinates(np.zeros(nq), np.zeros(nq))
-    y = signal_function(model, list(names))(p, v, np.zeros(model.n_road), np.zeros(model.n_a))
-    return np.asarray(y, dtype=float).ravel()
 
 
 def _signal_units(model: TruckModel, names) -> list[str]:
@@ -102,7 +92,7 @@ def export_mat(path: str | Path, sys: control.StateSpace, model: TruckModel) -> 
         ),
         "x0": np.zeros((np.asarray(sys.A).shape[0], 1)),
         "u0": np.zeros((len(order), 1)),
-        "y0": _at_rest(model, sys.output_labels).reshape(-1, 1),
+        "y0": signals_at_rest(model, sys.output_labels).reshape(-1, 1),
         "state_names": _cell(sys.state_labels),
         "input_names": _cell(inputs),
         "output_names": _cell(sys.output_labels),

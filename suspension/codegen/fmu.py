@@ -176,21 +176,18 @@ def _road_config() -> list[str]:
     floats = lambda values: "{" + ", ".join(repr(float(v)) for v in values) + "}"
     return [
         f"#define N_INT {len(ROAD_INTEGERS)}",
-        "static const int integer_start[N_INT] = {"
-        + ", ".join(str(r[1]) for r in ROAD_INTEGERS)
-        + "};",
-        "static const int integer_lower[N_INT] = {"
-        + ", ".join(str(r[2]) for r in ROAD_INTEGERS)
-        + "};",
-        "static const int integer_upper[N_INT] = {"
-        + ", ".join(str(r[3]) for r in ROAD_INTEGERS)
-        + "};",
-        "static const char *const integer_names[N_INT] = {"
-        + ", ".join(quote(r[0]) for r in ROAD_INTEGERS)
-        + "};",
-        "static const char *const integer_docs[N_INT] = {"
-        + ", ".join(quote(r[4]) for r in ROAD_INTEGERS)
-        + "};",
+        *(
+            f"static const {ctype} integer_{name}[N_INT] = {{"
+            + ", ".join(cell(r[column]) for r in ROAD_INTEGERS)
+            + "};"
+            for ctype, name, column, cell in (
+                ("int", "start", 1, str),
+                ("int", "lower", 2, str),
+                ("int", "upper", 3, str),
+                ("char *const", "names", 0, quote),
+                ("char *const", "docs", 4, quote),
+            )
+        ),
         f"#define ROAD_SPEED_START {ROAD_SPEED_START!r}",
         f"#define ROAD_SPEED_MAX {ROAD_SPEED_MAX!r}",
         f"#define P_A13 {PARAMETER_NAMES.index('a13')}",

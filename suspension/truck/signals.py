@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from suspension.truck.model import COORDINATES, ELEMENTS, ROAD_INPUTS, STOP_ELEMENTS, TruckModel
 
@@ -214,3 +215,15 @@ def describe_signals(model: TruckModel, names: Sequence[str] | None = None) -> l
     """The :class:`Signal` entries for ``names`` (all by default)."""
     cat = catalogue(model)
     return [cat[n][0] for n in (names if names is not None else cat)]
+
+
+def signals_at_rest(model: TruckModel, names: Sequence[str]) -> np.ndarray:
+    """The named signals of ``model`` at rest on a flat road, no force acting: the
+    operating point a linearisation, a sensor or an export is made about."""
+    names = list(names)
+    if not names:
+        return np.zeros(0)
+    nq = len(model.state_space_indices)
+    p, v = model.full_coordinates(np.zeros(nq), np.zeros(nq))
+    y = signal_function(model, names)(p, v, np.zeros(model.n_road), np.zeros(model.n_a))
+    return np.asarray(y, dtype=float).ravel()
