@@ -91,6 +91,10 @@ def _layout(controller: MPC, fn: ca.Function) -> str:
     assert fn.nnz_in(0) == n_w + n_k + n_r and fn.nnz_out(0) == n_w + n_k + 1
     scale = st.weights.force_scale
     tau = ", ".join(repr(float(x)) for x in controller.problem.tau)
+    from suspension.analysis.linearization import state_names
+
+    names = state_names(controller.model)
+    states = ", ".join(names[:10]) + ",\n *              " + ", ".join(names[10:])
     return f"""/* mpc_step_layout.h: what mpc_step (mpc_step.h) reads and writes, for the MPC
  * {controller.name!r} of the truck-suspension toolkit: horizon {dm.N} samples of
  * {controller.sample_time:g} s, {dm.d} Radau collocation points per sample.
@@ -102,7 +106,7 @@ def _layout(controller: MPC, fn: ca.Function) -> str:
  * arg[0], v (MPC_NV doubles) = [ W ; K ; R ]:
  *   W (MPC_NW): the iterate, stage by stage: for k = 0..N-1 the stage vector
  *       z_k = [ xt_k (MPC_NXT) ; u_k (MPC_NU) ], then xt_N.
- *       xt = [ x (MPC_NX: the truck's 20 states q, qd of the linearised truck's order,
+ *       xt = [ x (MPC_NX: the truck's states {states},
  *              then the W_k filter's) ; the previous command (MPC_NA) ;
  *              the actuator forces (MPC_NF, with an actuator lag) ], forces / MPC_FORCE_SCALE;
  *       u = [ the commands (MPC_NA) / MPC_FORCE_SCALE ; two travel slacks ].

@@ -88,8 +88,10 @@ def plot_road_responses(
         ax.set_xlabel("frequency (Hz)")
     legend = axes.ravel()[-1]
     legend.axis("off")
-    for name in names:
-        legend.plot([], [], "-", color=colour[name], lw=2, label=name)
+    linear = {r.controller for r in road if r.route == "linear"}
+    for name in names:  # drawn as it is in the panels: a line, or circles only
+        style = "-" if name in linear else "o"
+        legend.plot([], [], style, color=colour[name], lw=2, mfc="none", label=name)
     legend.plot([], [], "k-", label="on the linearised truck")
     legend.plot([], [], "ko", mfc="none", label="measured on the nonlinear loop")
     legend.legend(loc="center", fontsize=10, frameon=False)

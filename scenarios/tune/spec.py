@@ -187,7 +187,8 @@ def _tunable_design(source, where: str) -> str:
         raise TuneError(
             f"{where}: controller {design.name!r} declares no weights a tuner may vary; "
             f"tunable are {tunable} (a design of yours declares them: register_design(..., "
-            "weights=..., tunable=...))"
+            "weights=..., tunable=...), or a Controller subclass's default_weights and "
+            "tunable_weights)"
         )
     return design.name
 
