@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import expm
 
-from controllers import make_controller
+from controllers import Controller, make_controller
 from scenarios.loop.runner import run_closed_loop
 from scenarios.loop.settings import apply_settings
 from suspension import TruckModel, defaults
@@ -221,14 +221,15 @@ def measured_response(
     name: str,
     frequencies_hz: Sequence[float] | None = None,
     *,
-    amplitude: float = 2e-4,
+    input: str = "road",
+    amplitude: float | None = None,
     speed: float = 20.0,
     model: TruckModel | None = None,
     conditions: Conditions = REALISTIC,
     periods: int = 2,
     settle: float = 12.0,
 ) -> FrequencyResponse:
-    """The road responses of design ``name`` measured on the nonlinear closed loop.
+    """The responses of design ``name`` measured on the nonlinear closed loop.
 
     Parameters
     ----------
@@ -236,9 +237,13 @@ def measured_response(
         Any design (:func:`controllers.design_names`, or yours).
     frequencies_hz : sequence of float, optional
         The lines, multiples of a common base (default :func:`default_lines`).
-    amplitude : float
-        Road height of each line (m): small, so that the truck, and the actuators'
-        rate limit, stay linear (0.2 mm: about 1 mm RMS in all).
+    input : str
+        ``"road"`` (a multisine road) or ``"force 13"`` / ``"force 23"`` (a
+        multisine force added to that actuator's command, :func:`force_input`,
+        on a flat road).
+    amplitude : float, optional
+        Each line's road height (m; default 0.2 mm: small, so that the truck,
+        and the actuators' rate limit, stay linear) or force (N; default 100).
     speed : float
         Forward speed (m/s).
     conditions : Conditions
@@ -249,11 +254,18 @@ def measured_response(
         Seconds the loop settles for first (at least one common period).
     """
     lines = default_lines() if frequencies_hz is None else np.asarray(frequencies_hz, float)
-    setup = _setup(name, model, lines, amplitude, speed, conditions, periods, settle)
+    model = TruckModel() if model is None else model
+    source, amplitude = _checked_input(model, input, amplitude)
+    road_amplitude = amplitude if source is None else 2e-4
+    setup = _setup(name, model, lines, road_amplitude, speed, conditions, periods, settle)
+    road, controller = setup.road, setup.controller
+    if source is not None:
+        road = FlatRoad(speed)
+        controller = _Disturbed(controller, force_input(setup, source, amplitude))
     run = run_closed_loop(
         setup.model,
-        setup.road,
-        setup.controller,
+        road,
+        controller,
         setup.t_end,
         conditions=setup.conditions,
         engine="fixed-step",
@@ -262,9 +274,37 @@ def measured_response(
     )
     t = run.result.t
     signals = dict(zip(_SIGNALS, run.result.signals(list(_SIGNALS)).T))
-    reference = setup.road.front_phasors()
+    reference = _reference(setup, source, amplitude)
     responses = _responses(t, signals, lines, setup.window, reference)
-    return FrequencyResponse(setup.controller.name, "measured", "road", lines, responses)
+    return FrequencyResponse(setup.controller.name, "measured", input, lines, responses)
+
+
+class _Disturbed(Controller):
+    """A controller whose commands get ``disturbance(t)`` added; it is not told of it."""
+
+    def __init__(self, inner: Controller, disturbance) -> None:
+        super().__init__(inner.model, inner.measurements, inner.sample_time)
+        self.inner, self.disturbance = inner, disturbance
+        self.name, self.conditions = inner.name, inner.conditions
+        self.road_knowledge = inner.road_knowledge
+        self._last = np.zeros(inner.model.n_a)
+
+    def reset(self) -> None:
+        super().reset()
+        self.inner.reset()
+
+    def observe_road(self, reading) -> None:
+        self.inner.observe_road(reading)
+
+    def update(self, t, y):
+        self._last = self.disturbance(float(t))
+        return np.asarray(self.inner.update(t, y), dtype=float) + self._last
+
+    def applied(self, forces) -> None:
+        self.inner.applied(np.asarray(forces, dtype=float) - self._last)
+
+    def estimate(self):
+        return self.inner.estimate()
 
 
 def linear_response(
@@ -285,47 +325,77 @@ def linear_response(
     measurements at each sample under the force held so far, its preview
     readings, its command after the latency, through the actuator lag)
     against the exact discretisation of the linear truck.  ``input`` is
-    ``"road"`` or ``"force 13"`` / ``"force 23"`` (a multisine force of
-    ``amplitude`` N per line at that actuator, on a flat road; default 100 N;
-    a road's default 0.2 mm a line);
-    the other arguments are those of :func:`measured_response`.
+    ``"road"`` or ``"force 13"`` / ``"force 23"`` (:func:`force_input`); the
+    other arguments are those of :func:`measured_response`.
     """
     lines = default_lines() if frequencies_hz is None else np.asarray(frequencies_hz, float)
     model = TruckModel() if model is None else model
-    forces = [f"force {e}" for e in model.actuators]
-    if input not in ("road", *forces):
-        raise ValueError(f"input must be one of {['road', *forces]}, got {input!r}")
-    if amplitude is None:
-        amplitude = 2e-4 if input == "road" else 100.0
-    road_amplitude = amplitude if input == "road" else 2e-4
+    source, amplitude = _checked_input(model, input, amplitude)
+    road_amplitude = amplitude if source is None else 2e-4
     setup = _setup(name, model, lines, road_amplitude, speed, conditions, periods, settle)
-    road = setup.road if input == "road" else FlatRoad(speed)
-    force_line = None
-    if input != "road":
-        force_line = (forces.index(input), amplitude * np.ones(lines.size), setup.road.phases)
-    t, signals = _linear_loop(setup, road, lines, force_line)
-    if input == "road":
-        reference = setup.road.front_phasors()
-    else:
-        reference = -1j * amplitude * np.exp(1j * setup.road.phases)
+    road = setup.road if source is None else FlatRoad(speed)
+    disturbance = None if source is None else force_input(setup, source, amplitude)
+    t, signals = _linear_loop(setup, road, disturbance)
+    reference = _reference(setup, source, amplitude)
     responses = _responses(t, signals, lines, setup.window, reference)
     return FrequencyResponse(setup.controller.name, "linear", input, lines, responses)
 
 
-def _linear_loop(setup: _Setup, road, lines, force_line):
-    """The sampled loop on the linearised truck: times and each of :data:`OUTPUTS`' signals."""
+def force_input(setup: _Setup, actuator: int, amplitude: float):
+    """The force input: ``t -> forces`` (N) added to the commands at every sample,
+    a multisine of ``amplitude`` N a line on one actuator, held over the sample.
+
+    It passes through the loop's latency and actuator as the commands do, and
+    the controller is not told of it (its ``applied`` forces are its own
+    commands): an input disturbance at the actuator.  Its responses are the
+    outputs' lines per the sampled multisine's (N).
+    """
+    lines, phases = setup.road.frequencies, setup.road.phases
+    n_a = setup.model.n_a
+
+    def forces(t: float) -> np.ndarray:
+        out = np.zeros(n_a)
+        out[actuator] = amplitude * float(np.sum(np.sin(2 * np.pi * lines * t + phases)))
+        return out
+
+    return forces
+
+
+def _checked_input(model: TruckModel, input: str, amplitude):
+    """(actuator index or None for the road, the amplitude), or a ValueError."""
+    forces = [f"force {e}" for e in model.actuators]
+    if input not in ("road", *forces):
+        raise ValueError(f"input must be one of {['road', *forces]}, got {input!r}")
+    if input == "road":
+        return None, 2e-4 if amplitude is None else amplitude
+    amplitude = 100.0 if amplitude is None else amplitude
+    check_number("amplitude", amplitude, "N", low=0.0, open_low=True)
+    return forces.index(input), amplitude
+
+
+def _reference(setup: _Setup, source, amplitude: float) -> np.ndarray:
+    """The input's complex amplitude at each line: the front wheel's road, or the force's."""
+    if source is None:
+        return setup.road.front_phasors()
+    return -1j * amplitude * np.exp(1j * setup.road.phases)
+
+
+def _linear_loop(setup: _Setup, road, disturbance=None):
+    """The sampled loop on the linearised truck: times and each of :data:`OUTPUTS`' signals.
+
+    ``disturbance(t)`` (N, per actuator), if given, is added to each sample's
+    command without the controller being told (:func:`force_input`).
+    """
     model, controller, conditions = setup.model, setup.controller, setup.conditions
     measured = list(controller.measurements)
     names = list(dict.fromkeys([*measured, *_SIGNALS]))
     lin = linearize(model, outputs=names, road_inputs=True)
     A, B, C, D = (np.asarray(m) for m in (lin.A, lin.B, lin.C, lin.D))
     n_a = model.n_a
-    Ba, Er, Da, Fr = B[:, :n_a], B[:, n_a:], D[:, :n_a], D[:, n_a:]
+    Ba, E, Da, F = B[:, :n_a], B[:, n_a:], D[:, :n_a], D[:, n_a:]
     actuation = conditions.actuation
     latency = 0.0 if actuation.ideal else actuation.latency
     tau = 0.0 if actuation.ideal else actuation.actuator.time_constant
-    # disturbances: the four road inputs, then a force at each actuator (on the truck)
-    E, F = np.hstack([Er, Ba]), np.hstack([Fr, Da])
     if tau > 0:  # the force a state: ḟ = (command − f)/τ
         n = A.shape[0]
         A = np.block([[A, Ba], [np.zeros((n_a, n)), -np.eye(n_a) / tau]])
@@ -339,11 +409,7 @@ def _linear_loop(setup: _Setup, road, lines, force_line):
     h = setup.dt_out / _SUBSTEPS
     Phi, Gc, Ge, Lam = _hold_discretisation(A, Bc, E, h)
     grid = np.arange(int(round(setup.t_end / h)) + 1) * h
-    d = np.zeros((grid.size, E.shape[1]))
-    d[:, :4] = road.wheel_inputs(grid, model.wheelbase)
-    if force_line is not None:
-        k, amp, phase = force_line
-        d[:, 4 + k] = np.sin(2 * np.pi * np.outer(grid, lines) + phase) @ amp
+    d = road.wheel_inputs(grid, model.wheelbase)
     y_rest = signals_at_rest(model, measured)
     hold = int(round(controller.sample_time / h))
     delay = int(round(latency / h))
@@ -364,6 +430,8 @@ def _linear_loop(setup: _Setup, road, lines, force_line):
                 controller.observe_road(preview.read(float(t)))
             command = np.asarray(controller.update(float(t), y_rest + y[rows]), dtype=float)
             controller.applied(command)
+            if disturbance is not None:
+                command = command + disturbance(float(t))
             pending.append((i + delay, command))
         while pending and pending[0][0] <= i:
             in_effect = pending.pop(0)[1]
@@ -399,8 +467,8 @@ def frequency_analysis(
     """Every response of each design in ``names`` (the passive truck first, always).
 
     A linear design (:attr:`controllers.Design.linear`) gets its road and force
-    responses on the linearised truck; with ``measured`` every design gets its
-    road responses measured on the nonlinear loop.  ``amplitude`` is the road
+    responses on the linearised truck; with ``measured`` every design gets the
+    same responses measured on the nonlinear loop.  ``amplitude`` is the road
     height of each line (m), ``force_amplitude`` the force of each line (N).
     """
     from tqdm.auto import tqdm
@@ -410,41 +478,40 @@ def frequency_analysis(
     names = list(dict.fromkeys(["passive", *(get_design(n).name for n in names)]))
     lines = default_lines() if frequencies_hz is None else np.asarray(frequencies_hz, float)
     model = TruckModel() if model is None else model
+    inputs = ["road", *(f"force {e}" for e in model.actuators)]
     jobs = []
     for name in names:
         if get_design(name).linear:
-            jobs.append((name, "linear", "road"))
-            jobs += [(name, "linear", f"force {e}") for e in model.actuators]
+            jobs += [(name, "linear", source) for source in inputs]
         if measured:
-            jobs.append((name, "measured", "road"))
+            jobs += [(name, "measured", source) for source in inputs]
     options = dict(speed=speed, model=model, conditions=conditions)
     out = []
     bar = tqdm(jobs, desc="frequency responses", unit="response", disable=not progress)
     for name, route, source in bar:
         bar.set_postfix_str(f"{name} {route} {source}")
-        if route == "measured":
-            out.append(measured_response(name, lines, amplitude=amplitude, **options))
-        else:
-            size = amplitude if source == "road" else force_amplitude
-            out.append(linear_response(name, lines, input=source, amplitude=size, **options))
+        size = amplitude if source == "road" else force_amplitude
+        respond = measured_response if route == "measured" else linear_response
+        out.append(respond(name, lines, input=source, amplitude=size, **options))
     bar.close()
     return out
 
 
 def agreement(responses: Sequence[FrequencyResponse], f_max: float = 15.0) -> dict[str, float]:
-    """Per design with both routes: the largest |measured| / |linear| − 1 of the road
-    responses over every output, at the lines below ``f_max`` Hz."""
-    linear = {r.controller: r for r in responses if r.route == "linear" and r.input == "road"}
-    out = {}
+    """Per design with both routes: the largest |measured| / |linear| − 1 over every
+    input and output, at the lines below ``f_max`` Hz."""
+    linear = {(r.controller, r.input): r for r in responses if r.route == "linear"}
+    out: dict[str, float] = {}
     for r in responses:
-        if r.route != "measured" or r.controller not in linear:
+        ref = linear.get((r.controller, r.input))
+        if r.route != "measured" or ref is None:
             continue
         below = r.frequencies < f_max
-        ref = linear[r.controller]
-        out[r.controller] = max(
+        worst = max(
             float(np.max(np.abs(r.magnitude(k)[below] / ref.magnitude(k)[below] - 1)))
             for k in r.responses
         )
+        out[r.controller] = max(out.get(r.controller, 0.0), worst)
     return out
 
 

@@ -101,12 +101,13 @@ def plot_road_responses(
 
 
 def plot_force_responses(responses: Sequence[FrequencyResponse], path=None):
-    """Actuator force -> W_k seat acceleration, travel and dynamic tyre load at that
-    actuator's axle, on the linearised truck."""
+    """Actuator force (added to the command) -> W_k seat acceleration, travel and dynamic
+    tyre load at that actuator's axle: lines on the linearised truck, circles measured."""
     forces = [r for r in responses if r.input.startswith("force")]
     inputs = list(dict.fromkeys(r.input for r in forces))
     names = list(dict.fromkeys(r.controller for r in forces))
     colour = _colours(names)
+    linear = {r.controller for r in forces if r.route == "linear"}
     fig, axes = new_figure(
         path, nrows=3, ncols=len(inputs), figsize=(6 * len(inputs), 9), sharex=True, squeeze=False
     )
@@ -116,17 +117,26 @@ def plot_force_responses(responses: Sequence[FrequencyResponse], path=None):
         for row, key in enumerate(keys):
             ax = axes[row, column]
             for r in forces:
-                if r.input == source:
-                    ax.loglog(
-                        r.frequencies,
-                        r.magnitude(key),
-                        color=colour[r.controller],
-                        label=r.controller if row == 0 else None,
-                    )
+                if r.input != source:
+                    continue
+                first = row == 0 and (r.route == "linear" or r.controller not in linear)
+                style = "-" if r.route == "linear" else "o"
+                ax.loglog(
+                    r.frequencies,
+                    r.magnitude(key),
+                    style,
+                    color=colour[r.controller],
+                    ms=4,
+                    mfc="none",
+                    label=r.controller if first else None,
+                )
             label, unit = _LABELS[key]
             ax.set_title(f"{source} → {label}")
             ax.set_ylabel(f"{unit} per N")
         axes[-1, column].set_xlabel("frequency (Hz)")
     style_axes(*axes.ravel())
-    fig.suptitle("Closed-loop response to a force at each actuator (linearised truck)")
+    fig.suptitle(
+        "Closed-loop response to a force added to each actuator's command "
+        "(lines: linearised truck; circles: measured)"
+    )
     return finish(fig, path)

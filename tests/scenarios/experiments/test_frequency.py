@@ -20,6 +20,7 @@ from scenarios.experiments.frequency import (
 )
 from suspension import TruckModel
 from suspension.analysis.linearization import linearize
+from suspension.hardware.conditions import REALISTIC
 from suspension.metrics import ISO2631Weighting
 from suspension.roads import MultisineRoad
 
@@ -38,18 +39,37 @@ def _open_loop(model: TruckModel, lines: np.ndarray, speed: float = 20.0):
 
 
 def test_the_passive_trucks_linear_route_is_python_controls_response():
-    """No force acts: the sampled loop's responses are the linear truck's own (to the
-    transients left after 24 s and the road's hold)."""
+    """No controller force: the sampled loop's responses are the linear truck's own (to
+    the transients left after 24 s and the road's hold); a force added to the command
+    at each sample reaches the truck held, after the latency, through the actuator lag."""
     model = TruckModel()
     road, force = _open_loop(model, LINES)
     wk = ISO2631Weighting("k")
     num, den = wk.coefficients()
-    weight = np.polyval(num, 2j * np.pi * LINES) / np.polyval(den, 2j * np.pi * LINES)
-    for source, reference in (("road", road), ("force 13", force)):
+    jw = 2j * np.pi * LINES
+    weight = np.polyval(num, jw) / np.polyval(den, jw)
+    actuation = REALISTIC.actuation
+    ts, latency = REALISTIC.sample_time, actuation.latency
+    hold = (1 - np.exp(-jw * ts)) / (jw * ts) * np.exp(-jw * latency)
+    lag = 1 / (1 + jw * actuation.actuator.time_constant)
+    for source, reference in (("road", road), ("force 13", force * hold * lag)):
         got = linear_response("passive", LINES, input=source, model=model, settle=24.0)
         for i, key in enumerate(SIGNALS):
             expected = reference[i] * (weight if key == "seat_acc_wk" else 1)
-            np.testing.assert_allclose(got.responses[key], expected, rtol=1e-3, err_msg=key)
+            scale = 1e-3 * np.abs(expected).max()  # the lines near a notch: to the peak
+            np.testing.assert_allclose(
+                got.responses[key], expected, rtol=1e-3, atol=scale, err_msg=key
+            )
+
+
+@pytest.mark.parametrize("name", ["lqg", "hinf"])
+@pytest.mark.parametrize("source", ["force 13", "force 23"])
+def test_the_nonlinear_loop_measures_the_force_responses_too(name, source):
+    lin = linear_response(name, LINES[::2], input=source)
+    measured = measured_response(name, LINES[::2], input=source)
+    for key in SIGNALS:
+        ratio = measured.magnitude(key) / lin.magnitude(key)
+        assert np.max(np.abs(ratio - 1)) < 0.01, (key, ratio)
 
 
 @pytest.mark.parametrize("name", ["lqg", "hinf", "lq-preview"])
@@ -94,6 +114,8 @@ def test_analysis_gives_every_route_and_refuses_bad_input():
         ("passive", "linear", "force 13"),
         ("passive", "linear", "force 23"),
     ]  # the MPC is no linear law: measured only
+    with pytest.raises(ValueError, match="amplitude"):
+        measured_response("passive", LINES, input="force 13", amplitude=-5.0)
     with pytest.raises(ValueError, match="input must be one of"):
         linear_response("passive", LINES, input="force 99")
     with pytest.raises(ValueError, match="amplitude"):
@@ -104,7 +126,8 @@ def test_analysis_gives_every_route_and_refuses_bad_input():
 
 def test_the_frequency_command_writes_its_plots_and_curves(tmp_path, capsys):
     out = tmp_path / "fr"
-    code = main(["frequency", "--controllers", "lqr", "--out", str(out), "--f-max", "6", "--json"])
+    argv = ["frequency", "--controllers", "lqr", "--out", str(out), "--f-max", "4"]
+    code = main([*argv, "--lines", "6", "--json"])
     assert code == 0
     for name in ("frequency.png", "force_response.png", "frequency.csv"):
         assert (out / name).stat().st_size > 0
