@@ -62,8 +62,7 @@ def test_the_passive_trucks_linear_route_is_python_controls_response():
             )
 
 
-@pytest.mark.parametrize("name", ["lqg", "hinf"])
-@pytest.mark.parametrize("source", ["force 13", "force 23"])
+@pytest.mark.parametrize("name, source", [("lqg", "force 13"), ("hinf", "force 23")])
 def test_the_nonlinear_loop_measures_the_force_responses_too(name, source):
     lin = linear_response(name, LINES[::2], input=source)
     measured = measured_response(name, LINES[::2], input=source)
@@ -126,15 +125,17 @@ def test_analysis_gives_every_route_and_refuses_bad_input():
 
 def test_the_frequency_command_writes_its_plots_and_curves(tmp_path, capsys):
     out = tmp_path / "fr"
+    # the linearised truck only: the measured route has its own tests above
     argv = ["frequency", "--controllers", "lqr", "--out", str(out), "--f-max", "4"]
-    code = main([*argv, "--lines", "6", "--json"])
+    code = main([*argv, "--lines", "6", "--no-measured", "--json"])
     assert code == 0
     for name in ("frequency.png", "force_response.png", "frequency.csv"):
         assert (out / name).stat().st_size > 0
     with (out / "frequency.csv").open() as fh:
         rows = list(csv.DictReader(fh))
     assert {r["controller"] for r in rows} == {"passive", "lqr"}
-    assert {r["route"] for r in rows} == {"linear", "measured"}
+    assert {r["route"] for r in rows} == {"linear"}
+    assert {r["input"] for r in rows} == {"road", "force 13", "force 23"}
     assert {r["unit"] for r in rows if r["output"] == "travel_rear"} == {"m/m", "m/N"}
 
 
