@@ -25,6 +25,7 @@ import numpy as np
 
 from controllers.interface import Controller
 from suspension import defaults
+from suspension.analysis.mat_export import cell_array
 from suspension.lazy_modules import lazy_module
 from suspension.output_files import check_output_file, check_output_folder, whole_file
 from suspension.simulation.engine import LinearFeedback
@@ -58,13 +59,6 @@ def closed_form(law: LinearFeedback) -> tuple[np.ndarray, ...]:
     Ac = np.block([[A + E @ C, F], [C, np.zeros((n_a, n_a))]])
     Bc = np.vstack([B + E @ D, D])
     return Ac, Bc, np.hstack([C, np.zeros((n_a, n_a))]), D
-
-
-def _cell(strings) -> np.ndarray:
-    cell = np.empty((len(strings), 1), dtype=object)
-    for i, s in enumerate(strings):
-        cell[i, 0] = str(s)
-    return cell
 
 
 def _conditions_record(controller: Controller) -> dict:
@@ -113,10 +107,10 @@ def export_controller_mat(controller: Controller, path: str | Path) -> Path:
         "C": Cc,
         "D": Dc,
         "Ts": float(controller.sample_time),
-        "input_names": _cell(law.measurements),
-        "input_units": _cell([units[m] for m in law.measurements]),
-        "output_names": _cell(output_names(controller)),
-        "output_units": _cell(["N"] * controller.model.n_a),
+        "input_names": cell_array(law.measurements),
+        "input_units": cell_array([units[m] for m in law.measurements]),
+        "output_names": cell_array(output_names(controller)),
+        "output_units": cell_array(["N"] * controller.model.n_a),
         "x0": np.zeros((Ac.shape[0], 1)),
         "y0": signals_at_rest(controller.model, controller.measurements).reshape(-1, 1),
         "u0": np.zeros((controller.model.n_a, 1)),

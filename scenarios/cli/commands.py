@@ -395,11 +395,16 @@ def _option_notes(args: argparse.Namespace) -> list[str]:
 
 def _conditions(args: argparse.Namespace, scenario):
     """The loop's conditions: the mode, the scenario's [conditions], then the options'."""
-    from scenarios.cli.condition_options import condition_settings
     from scenarios.loop import IDEAL, REALISTIC
+
+    return options_over(args, scenario.conditions_for(IDEAL if args.ideal else REALISTIC))
+
+
+def options_over(args: argparse.Namespace, base):
+    """``base`` conditions with the realism options of ``args``; a bad value names its option."""
+    from scenarios.cli.condition_options import condition_settings
     from scenarios.loop.settings import apply_settings
 
-    base = scenario.conditions_for(IDEAL if args.ideal else REALISTIC)
     chosen = condition_settings(args)
     try:
         return apply_settings(base, chosen)

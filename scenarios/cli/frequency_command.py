@@ -6,7 +6,7 @@ import argparse
 import json
 
 from scenarios.cli.argument_types import integer_at_least, positive_number
-from scenarios.cli.condition_options import add_condition_options, condition_settings
+from scenarios.cli.condition_options import add_condition_options
 from suspension import defaults
 from suspension.output_files import check_output_folder
 
@@ -77,12 +77,11 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from scenarios.cli.commands import _names, _option_of
+    from scenarios.cli.commands import _names, options_over
     from scenarios.experiments import frequency as fq
     from scenarios.experiments.design_files import command_line_names
     from scenarios.experiments.frequency_plot import plot_force_responses, plot_road_responses
     from scenarios.loop import IDEAL, REALISTIC
-    from scenarios.loop.settings import apply_settings
     from suspension.tables import Table, write_records_csv
 
     items = _names(args.controllers, "--controllers")
@@ -101,12 +100,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"{flag}: {exc}") from None
     if args.speed > defaults.MAX_SPEED:
         raise ValueError(f"--speed must be in (0, {defaults.MAX_SPEED:g}] m/s, got {args.speed:g}")
-    chosen = condition_settings(args)
-    try:
-        conditions = apply_settings(IDEAL if args.ideal else REALISTIC, chosen)
-    except ValueError as exc:
-        flag = next((n for n in chosen if str(exc).startswith(n)), None)
-        raise ValueError(f"{_option_of(flag) + ': ' if flag else ''}{exc}") from None
+    conditions = options_over(args, IDEAL if args.ideal else REALISTIC)
     out = check_output_folder(args.out, "--out")
     responses = fq.frequency_analysis(
         names,

@@ -22,7 +22,7 @@ FMU_INPUT_NAMES = {f"a{e}": f"actuator{e}" for e in ELEMENTS}
 sio = lazy_module("scipy.io")
 
 
-def _cell(strings) -> np.ndarray:
+def cell_array(strings) -> np.ndarray:
     """A MATLAB cell array (column) of strings."""
     cell = np.empty((len(strings), 1), dtype=object)
     for i, s in enumerate(strings):
@@ -93,18 +93,18 @@ def export_mat(path: str | Path, sys: control.StateSpace, model: TruckModel) -> 
         "x0": np.zeros((np.asarray(sys.A).shape[0], 1)),
         "u0": np.zeros((len(order), 1)),
         "y0": signals_at_rest(model, sys.output_labels).reshape(-1, 1),
-        "state_names": _cell(sys.state_labels),
-        "input_names": _cell(inputs),
-        "output_names": _cell(sys.output_labels),
-        "state_units": _cell([fmi_unit(u) for u in state_units]),
-        "input_units": _cell(input_units),
-        "output_units": _cell([fmi_unit(u) for u in _signal_units(model, sys.output_labels)]),
+        "state_names": cell_array(sys.state_labels),
+        "input_names": cell_array(inputs),
+        "output_names": cell_array(sys.output_labels),
+        "state_units": cell_array([fmi_unit(u) for u in state_units]),
+        "input_units": cell_array(input_units),
+        "output_units": cell_array([fmi_unit(u) for u in _signal_units(model, sys.output_labels)]),
         "equilibrium": {
             "lambda": eq.lam,
             "Feq": {f"F{e}": eq.Feq[e] for e in ELEMENTS},
             "rest_forces": {f"F{e}": eq.rest_forces[e] for e in ELEMENTS},
         },
-        "actuators": _cell([f"F{e}" for e in model.actuators]),
+        "actuators": cell_array([f"F{e}" for e in model.actuators]),
         "parameters": params,
         "parameter_units": units,
         "f11_arm": model.f11_arm,
