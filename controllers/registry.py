@@ -433,6 +433,8 @@ def make_controller(
         same kinds of signal (sensors, preview sensor, or neither) as
         ``conditions`` give.
 
+    Notes
+    -----
     The controller comes back named ``name`` and stamped with
     ``conditions``; :func:`scenarios.loop.run_closed_loop` runs it under
     those conditions only.  ``controller.design_conditions`` keeps what it

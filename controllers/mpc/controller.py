@@ -67,6 +67,8 @@ class MPC(Controller):
         kept): the solve starts from the estimate predicted across it, under
         the commands that act until then.
 
+    Notes
+    -----
     With ``settings.actuator_tau`` > 0 the prediction, the terminal cost
     and the fallback carry the actuator lag: the decisions are commands, and
     the actuator forces the solve starts from are the estimator's (or, with

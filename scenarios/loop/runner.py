@@ -260,6 +260,8 @@ def run_closed_loop(
     seed : int
         Seed of the sensor and preview noise.
 
+    Notes
+    -----
     ``model`` is the truck the controller was designed for; the plant is that
     truck as the conditions make it (:func:`plant_for`): their tyre law, and
     their ``plant`` variation (parameter errors, another payload), which the

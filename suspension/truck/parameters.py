@@ -80,8 +80,8 @@ class _Derived:
 class TruckParameters(_Derived):
     """Masses, geometry and force-element constants of the planar truck.
 
-    Parameters
-    ----------
+    Notes
+    -----
     All fields are keyword arguments with the paper's values as defaults; see
     :meth:`describe` for the unit and meaning of each.  Masses, inertias,
     lengths, stiffnesses and pneumatic-spring constants must be finite and
