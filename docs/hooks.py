@@ -103,7 +103,8 @@ def api_page(package: str) -> str:
         lines += ["## Re-exported", ""]
         for name, _, home in again:
             path = next(p for n, _, p in public_entries(home) if n == name)
-            lines.append(f"- `{package}.{name}`: the same object as [`{home}.{name}`]({home}.md#{path})")
+            link = f"[`{home}.{name}`]({home}.md#{path})"
+            lines.append(f"- `{package}.{name}`: the same object as {link}")
         lines.append("")
     return "\n".join(lines)
 
@@ -144,9 +145,7 @@ def _missing(result: str) -> str:
 
 
 def _figures(folder: Path, prefix: str) -> list[str]:
-    return [
-        f"![{png.stem}]({prefix}{png.name})" for png in sorted(folder.glob("*.png"))
-    ] + [""]
+    return [f"![{png.stem}]({prefix}{png.name})" for png in sorted(folder.glob("*.png"))] + [""]
 
 
 def _markdown_body(path: Path) -> list[str]:
@@ -208,8 +207,7 @@ RESULT_PAGES = {
     ),
     "scenarios": (
         "Other scenarios",
-        "The same controllers on the other shipped scenarios, seed 0, the fixed-step "
-        "engine.",
+        "The same controllers on the other shipped scenarios, seed 0, the fixed-step engine.",
     ),
     "robustness": (
         "Robustness",
@@ -259,4 +257,3 @@ def _truck_png() -> bytes:
 
     plt.close(fig)
     return buffer.getvalue()
-

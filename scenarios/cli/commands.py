@@ -529,9 +529,9 @@ def codegen(args: argparse.Namespace) -> int:
     from suspension.codegen import generate_c
     from suspension.codegen.c_model import C_FILES, check_target_folder
 
-    check_target_folder(args.dir, C_FILES, args.force, "DIR")
+    check_target_folder(args.dir, C_FILES, True, "DIR")
     road = _road(args)
-    options = {"overwrite": args.force, "compile_driver": args.compile}
+    options = {"overwrite": True, "compile_driver": args.compile}
     return _export(args, lambda model: generate_c(args.dir, model, road, **options))
 
 
@@ -539,5 +539,5 @@ def fmu(args: argparse.Namespace) -> int:
     from suspension.codegen import build_fmu
     from suspension.codegen.fmu import check_fmu_path
 
-    check_fmu_path(args.file, args.force, "FILE.fmu")
-    return _export(args, lambda model: build_fmu(args.file, model, overwrite=args.force))
+    check_fmu_path(args.file, True, "FILE.fmu")
+    return _export(args, lambda model: build_fmu(args.file, model, overwrite=True))

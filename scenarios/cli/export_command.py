@@ -16,8 +16,12 @@ def add_parser(sub) -> None:
         "discrete state space in .mat and as C; an MPC's compiled RTI step as C",
     )
     ex.add_argument("controller", help="the design, by name or module:attribute")
-    ex.add_argument("--mat", metavar="FILE.mat", default=None, help="the .mat file to write")
-    ex.add_argument("--c", metavar="DIR", default=None, help="folder for <name>.h and <name>.c")
+    ex.add_argument(
+        "--mat", metavar="FILE.mat", default=None, help="the .mat file to write (replaced)"
+    )
+    ex.add_argument(
+        "--c", metavar="DIR", default=None, help="folder for <name>.h and <name>.c (replaced)"
+    )
     ex.add_argument(
         "--scenario",
         default="iso-c-20",

@@ -29,12 +29,27 @@ def _tolerance(text: str) -> float:
 #: Tolerances at or above this are refused (the integrator's own bound).
 MAX_TOLERANCE = 1e3
 
+#: The file ``linearize`` writes unless told another.
+LINEAR_MAT = "truck_linear.mat"
+
+#: The rules every command keeps with the files it writes (the main --help's epilog).
+OUTPUT_RULES = """\
+output files, the same for every command:
+  a command replaces the files it writes (each named in its --help) and no other
+  file; a folder it writes into is created if missing; an output that cannot be
+  written is refused before anything is computed; `study` and `tune` resume from
+  what their folder already holds instead of replacing it.
+exit codes: 0 done, 1 a run or a write failed, 2 bad input, 130 interrupted.
+"""
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="truck-suspension",
         description="The nonlinear truck of Simeon et al. (1994): simulate it and design "
         "its active suspension.",
+        epilog=OUTPUT_RULES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"truck-suspension {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -70,12 +85,15 @@ def build_parser() -> argparse.ArgumentParser:
         default=defaults.OUTPUT_INTERVAL,
         help=f"output interval in s ({defaults.OUTPUT_INTERVAL:g})",
     )
-    sim.add_argument("--save", metavar="FILE", help="write the time histories as CSV")
+    sim.add_argument(
+        "--save", metavar="FILE", help="write the time histories as CSV (replaced if it exists)"
+    )
     sim.add_argument(
         "--plot",
         metavar="FILE",
         default="truck-simulation.png",
-        help="PNG of road, seat and tyre loads (default truck-simulation.png; '' for none)",
+        help="PNG of road, seat and tyre loads (default truck-simulation.png; '' for none; "
+        "replaced if it exists)",
     )
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.set_defaults(func=commands.simulate_command)
@@ -88,8 +106,11 @@ def build_parser() -> argparse.ArgumentParser:
     lin.add_argument(
         "--mat",
         metavar="FILE",
-        default="truck_linear.mat",
-        help="output file (default truck_linear.mat)",
+        nargs="?",
+        const=LINEAR_MAT,
+        default=LINEAR_MAT,
+        help=f"the .mat file to write (default, and --mat alone: {LINEAR_MAT}; "
+        "replaced if it exists)",
     )
     lin.add_argument(
         "--actuators",
@@ -106,7 +127,9 @@ def build_parser() -> argparse.ArgumentParser:
     lin.set_defaults(func=commands.linearize)
 
     mod = sub.add_parser("modes", help="natural frequencies, damping and mode shapes")
-    mod.add_argument("--plot", metavar="FILE", default="", help="PNG of the modes")
+    mod.add_argument(
+        "--plot", metavar="FILE", default="", help="PNG of the modes (replaced if it exists)"
+    )
     mod.add_argument("--json", action="store_true", help="print JSON")
     mod.set_defaults(func=commands.modes)
 
@@ -167,15 +190,16 @@ def build_parser() -> argparse.ArgumentParser:
         "--out",
         metavar="DIR",
         default="report",
-        help="report folder: scorecard.csv, scorecard.md, comparison.png, "
-        "scorecard.png (default report; '' for none)",
+        help="report folder: scorecard.csv, scorecard.md, index.html and the figures "
+        "(default report; '' for none); an older report there is replaced, other files "
+        "are left alone",
     )
     cmp_.add_argument(
         "--save-runs",
         metavar="FILE.parquet",
         default=None,
         help="every run's time histories, one Parquet table (controller, time, each signal "
-        "with its unit): pandas.read_parquet(FILE)",
+        "with its unit): pandas.read_parquet(FILE); replaced if it exists",
     )
     cmp_.add_argument(
         "--ideal",
@@ -227,20 +251,24 @@ def build_parser() -> argparse.ArgumentParser:
         help="the nonlinear truck as C source: state-space right-hand side, GGL residual, "
         "their Jacobians, outputs, and an RK4 driver over the paper road",
     )
-    cg.add_argument("dir", metavar="DIR", help="output folder (created if missing)")
+    cg.add_argument(
+        "dir",
+        metavar="DIR",
+        help="output folder (created if missing); the files it generates there are replaced",
+    )
     cg.add_argument("--road", default="paper", help="road of the driver, as for simulate")
     cg.add_argument(
         "--speed", type=positive_number, default=None, help="m/s (default 30 for paper, else 20)"
     )
     cg.add_argument("--compile", action="store_true", help="also build DIR/truck_driver")
-    _add_export_options(cg, "the generated files in DIR")
+    _add_export_options(cg)
     cg.set_defaults(func=commands.codegen)
 
     fmu = sub.add_parser(
         "fmu", help="the nonlinear truck as an FMI 2.0 Model-Exchange FMU (state-space form)"
     )
-    fmu.add_argument("file", metavar="FILE.fmu", help="the FMU to write")
-    _add_export_options(fmu, "FILE.fmu")
+    fmu.add_argument("file", metavar="FILE.fmu", help="the FMU to write (replaced if it exists)")
+    _add_export_options(fmu)
     fmu.set_defaults(func=commands.fmu)
 
     pap = sub.add_parser("paper", help="reproduce the paper's numerical findings")
@@ -248,14 +276,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--plot",
         metavar="FILE",
         default="truck-paper-findings.png",
-        help="PNG of the findings ('' for none)",
+        help="PNG of the findings ('' for none; replaced if it exists)",
     )
     pap.add_argument("--json", action="store_true", help="print one JSON object")
     pap.set_defaults(func=commands.paper)
     return parser
 
 
-def _add_export_options(parser: argparse.ArgumentParser, what: str) -> None:
+def _add_export_options(parser: argparse.ArgumentParser) -> None:
     """Options of the exported truck's structure, shared by codegen and fmu."""
     parser.add_argument(
         "--actuators",
@@ -268,7 +296,9 @@ def _add_export_options(parser: argparse.ArgumentParser, what: str) -> None:
         default="linear",
         help="linear (the paper's, default) or lift-off (a tyre that never pulls)",
     )
-    parser.add_argument("--force", action="store_true", help=f"overwrite {what}")
+    # every command replaces its own outputs; --force, which these two once needed
+    # for that, is still taken so that older scripts run
+    parser.add_argument("--force", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
 
 

@@ -170,8 +170,14 @@ def draw_truck(parameters: TruckParameters | None = None, path: str | Path | Non
     # body 3: the chassis (p3, p4) and the primary suspension 13, 23 with its actuators
     chassis_left, chassis_right = -p.az1 - 0.35, p.a53 + 0.3
     ax.add_patch(
-        _rect(chassis_left, CHASSIS_Y - 0.07, chassis_right - chassis_left, 0.14, "#bdd7ee",
-              BODY_COLOURS["chassis"])
+        _rect(
+            chassis_left,
+            CHASSIS_Y - 0.07,
+            chassis_right - chassis_left,
+            0.14,
+            "#bdd7ee",
+            BODY_COLOURS["chassis"],
+        )
     )
     ax.text(0.25, CHASSIS_Y - 0.3, "body 3: chassis", fontsize=8, color=BODY_COLOURS["chassis"])
     for x, element in ((x_rear, "13"), (x_front, "23")):
@@ -182,36 +188,66 @@ def draw_truck(parameters: TruckParameters | None = None, path: str | Path | Non
     # body 4: the engine on mounts 34 (rear) and 43 (front)
     x_engine = p.a34 + p.b34
     ax.add_patch(
-        _rect(p.a34 - 0.12, ENGINE_Y - 0.2, p.a43 - p.a34 + 0.24, 0.4, "#f8cbad",
-              BODY_COLOURS["engine"], alpha=0.85)
+        _rect(
+            p.a34 - 0.12,
+            ENGINE_Y - 0.2,
+            p.a43 - p.a34 + 0.24,
+            0.4,
+            "#f8cbad",
+            BODY_COLOURS["engine"],
+            alpha=0.85,
+        )
     )
     for x, element, side in ((p.a34, "34", "left"), (p.a43, "43", "right")):
         _spring(ax, x, CHASSIS_Y + 0.07, ENGINE_Y - 0.2, element, side=side)
-    ax.text(p.a43 + 0.08, ENGINE_Y - 0.17, "body 4:\nengine", fontsize=8, ha="right",
-            color=BODY_COLOURS["engine"])
+    ax.text(
+        p.a43 + 0.08,
+        ENGINE_Y - 0.17,
+        "body 4:\nengine",
+        fontsize=8,
+        ha="right",
+        color=BODY_COLOURS["engine"],
+    )
     _heave(ax, x_engine, ENGINE_Y - 0.12, "p5")
     _pitch(ax, x_engine, ENGINE_Y - 0.2, "p6", side="right")
 
     # body 5: the cabin on mounts 35, 53; body 6: the seat on 56
     x_cabin = p.a35 + p.c35
     ax.add_patch(
-        _rect(p.a35 - 0.15, CABIN_BOTTOM, p.a53 - p.a35 + 0.3, CABIN_TOP - CABIN_BOTTOM,
-              "#e2efda", BODY_COLOURS["cabin"], alpha=0.9)
+        _rect(
+            p.a35 - 0.15,
+            CABIN_BOTTOM,
+            p.a53 - p.a35 + 0.3,
+            CABIN_TOP - CABIN_BOTTOM,
+            "#e2efda",
+            BODY_COLOURS["cabin"],
+            alpha=0.9,
+        )
     )
     for x, element, side in ((p.a35, "35", "left"), (p.a53, "53", "right")):
         _spring(ax, x, CHASSIS_Y + 0.07, CABIN_BOTTOM, element, side=side)
-    ax.text(p.a53 - 0.2, CABIN_TOP + 0.08, "body 5: cabin", fontsize=8, ha="right",
-            color=BODY_COLOURS["cabin"])
+    ax.text(
+        p.a53 - 0.2,
+        CABIN_TOP + 0.08,
+        "body 5: cabin",
+        fontsize=8,
+        ha="right",
+        color=BODY_COLOURS["cabin"],
+    )
     cabin_y = 0.5 * (CABIN_BOTTOM + CABIN_TOP) + 0.25
     _heave(ax, x_cabin + 0.45, cabin_y, "p7")
     _pitch(ax, x_cabin + 0.45, cabin_y - 0.1, "p8")
     x_seat = x_cabin - p.c56
-    ax.add_patch(
-        _rect(x_seat - 0.22, SEAT_Y, 0.44, 0.14, "#e4d4f4", BODY_COLOURS["seat"])
-    )
+    ax.add_patch(_rect(x_seat - 0.22, SEAT_Y, 0.44, 0.14, "#e4d4f4", BODY_COLOURS["seat"]))
     _spring(ax, x_seat, CABIN_BOTTOM, SEAT_Y, "56", side="left")
-    ax.text(x_seat - 0.25, SEAT_Y + 0.2, "body 6: seat", fontsize=8, ha="right",
-            color=BODY_COLOURS["seat"])
+    ax.text(
+        x_seat - 0.25,
+        SEAT_Y + 0.2,
+        "body 6: seat",
+        fontsize=8,
+        ha="right",
+        color=BODY_COLOURS["seat"],
+    )
     _heave(ax, x_seat, SEAT_Y + 0.14, "p9")
 
     # body 7: the load, hinged at the rear (az1, az2) and on spring 37 (a37)
@@ -221,8 +257,15 @@ def draw_truck(parameters: TruckParameters | None = None, path: str | Path | Non
     load_top = y_load + (y_load - load_bottom)
     load_right = p.a37 + 0.3
     ax.add_patch(
-        _rect(hinge[0] - 0.15, load_bottom, load_right - hinge[0] + 0.15, load_top - load_bottom,
-              "#fff2cc", BODY_COLOURS["load"], alpha=0.9)
+        _rect(
+            hinge[0] - 0.15,
+            load_bottom,
+            load_right - hinge[0] + 0.15,
+            load_top - load_bottom,
+            "#fff2cc",
+            BODY_COLOURS["load"],
+            alpha=0.9,
+        )
     )
     ax.plot(*hinge, "o", ms=7, mfc="white", mec=BODY_COLOURS["load"], mew=1.5, zorder=5)
     ax.text(hinge[0] - 0.2, hinge[1] + 0.08, "hinge\n(λ)", fontsize=8, ha="right")
@@ -236,8 +279,13 @@ def draw_truck(parameters: TruckParameters | None = None, path: str | Path | Non
         color=ELEMENT_COLOUR,
         arrowprops={"arrowstyle": "-", "color": ELEMENT_COLOUR, "lw": 0.8},
     )
-    ax.text(hinge[0] + 0.1, load_top - 0.25, "body 7: loading area + load", fontsize=8,
-            color=BODY_COLOURS["load"])
+    ax.text(
+        hinge[0] + 0.1,
+        load_top - 0.25,
+        "body 7: loading area + load",
+        fontsize=8,
+        color=BODY_COLOURS["load"],
+    )
     _heave(ax, x_load, y_load, "p10")
     _pitch(ax, x_load, y_load - 0.1, "p11")
 

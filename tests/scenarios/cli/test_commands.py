@@ -104,6 +104,35 @@ def test_failed_integration_exits_nonzero(capsys):
     assert "index3 integration failed at t =" in capsys.readouterr().err
 
 
+def test_linearize_mat_alone_writes_the_default_file_and_replaces_an_older_one(
+    tmp_path, monkeypatch, capsys
+):
+    from suspension.analysis.mat_export import load_mat
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "truck_linear.mat").write_bytes(b"an older file")
+    assert main(["linearize", "--mat"]) == 0  # the help's default, as --mat alone
+    capsys.readouterr()
+    assert load_mat(tmp_path / "truck_linear.mat")["A"].shape == (20, 20)
+    assert "replaced if it exists" in _help_of("linearize")
+
+
+def _help_of(command: str) -> str:
+    from scenarios.cli.parser import build_parser
+
+    parser = build_parser()
+    action = next(a for a in parser._subparsers._group_actions if a.dest == "command")
+    return action.choices[command].format_help()
+
+
+def test_every_command_states_that_it_replaces_its_outputs():
+    from scenarios.cli.parser import build_parser
+
+    assert "replaces the files it writes" in build_parser().format_help()
+    for command in ("simulate", "linearize", "modes", "compare", "codegen", "fmu", "paper"):
+        assert "replaced" in _help_of(command), command
+
+
 def test_linearize_writes_a_mat_file(tmp_path, capsys):
     from suspension.analysis.mat_export import load_mat
 

@@ -144,13 +144,18 @@ def test_header_documents_the_order_and_units(built):
 
 
 @pytest.mark.slow
-def test_existing_files_need_force_and_bad_folders_are_named(built, tmp_path, capsys):
-    folder = str(built["folder"])
-    with pytest.raises(SystemExit) as stop:
-        main(["codegen", folder])
-    assert stop.value.code == 2
-    err = capsys.readouterr().err
-    assert "DIR" in err and "already holds truck_model.c" in err and "--force" in err
+def test_the_command_replaces_its_own_files_and_bad_folders_are_named(built, tmp_path, capsys):
+    # the command line replaces what it wrote (as every command does); Python's
+    # generate_c asks for overwrite=True
+    folder = tmp_path / "again"
+    shutil.copytree(built["folder"], folder)
+    (folder / "truck_model.c").write_text("/* an older file */")
+    (folder / "mine.txt").write_text("not the toolkit's")
+    assert main(["codegen", str(folder)]) == 0
+    capsys.readouterr()
+    assert (folder / "truck_model.c").read_text() == (built["folder"] / "truck_model.c").read_text()
+    assert (folder / "mine.txt").read_text() == "not the toolkit's"
+    folder = str(folder)
     blocker = tmp_path / "file"
     blocker.write_text("")
     for target in (blocker, blocker / "sub"):

@@ -296,9 +296,7 @@ def test_end_stops_are_a_structural_choice(fmu, tmp_path):
 
 @pytest.mark.slow
 def test_bad_paths_and_a_missing_compiler(fmu, tmp_path, monkeypatch, capsys):
-    existing = str(fmu["built"].path)
     for argv, fragment in (
-        (["fmu", existing], "FILE.fmu '" + existing + "' exists; overwrite it with --force"),
         (["fmu", str(tmp_path / "truck.zip")], "must end in .fmu"),
         (["fmu", str(tmp_path / "missing" / "t.fmu")], "does not exist"),
     ):
