@@ -13,6 +13,7 @@ The engines are :class:`~suspension.simulation.adaptive.AdaptiveEngine`
 from __future__ import annotations
 
 import bisect
+import functools
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
@@ -215,5 +216,21 @@ def one_blas_thread():
     A simulated result must depend only on its inputs: a multi-threaded BLAS
     splits a sum differently with the number of threads (the main process
     gets every core, a Dask worker one), which moved a passive a_w by 5e-8.
+
+    threadpoolctl limits only the BLAS libraries already loaded, and SciPy and
+    Slycot each bring their own OpenBLAS: both are loaded first, or one loaded
+    inside the context (by a design's first Riccati solve) would run on every
+    core and an LQG's a_w would move by 3e-8 between a process and a worker.
     """
+    _load_every_blas()
     return threadpool_limits(limits=1, user_api="blas")
+
+
+@functools.cache
+def _load_every_blas() -> None:
+    import scipy.linalg  # noqa: F401  (SciPy's OpenBLAS)
+
+    try:
+        import slycot  # noqa: F401  (its own OpenBLAS; python-control's H∞ and Riccati)
+    except ImportError:
+        pass
