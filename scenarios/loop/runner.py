@@ -378,7 +378,14 @@ def _preview_sensor(controller: Controller, road: Road, preview: PreviewSpec | N
                 "conditions.replace(preview=PreviewSpec(...)))"
             )
         return None
+    if controller.road_knowledge is None and not _takes_readings(controller):
+        return None  # nobody reads it: the run is the same without it, and faster
     return PreviewSensor(road, preview, seed)
+
+
+def _takes_readings(controller: Controller) -> bool:
+    """Whether the controller does something of its own with preview readings."""
+    return type(controller).observe_road is not Controller.observe_road
 
 
 def run_conditions(

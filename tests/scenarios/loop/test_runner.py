@@ -399,3 +399,28 @@ def test_an_implausible_closed_loop_warns_in_python_and_keeps_its_findings():
     assert warnings_for({"passive": big})[: len(said)] == said
     small, quiet = run(0.05)
     assert small.implausible == [] and quiet == []
+
+
+def test_a_preview_sensor_nobody_reads_is_not_run_and_changes_nothing():
+    # the runner leaves out a preview sensor the controller would only discard; a
+    # controller that takes the readings (and discards them) gets the same run
+    model = TruckModel()
+    road = ISO8608Road("C", speed=20.0, seed=3)
+    lqg = make_controller("lqg", model, road)
+    assert lqg.road_knowledge is None
+
+    class Listening(type(lqg)):
+        heard = 0
+
+        def observe_road(self, reading):
+            Listening.heard += 1
+            super().observe_road(reading)
+
+    listening = make_controller("lqg", model, road)
+    listening.__class__ = Listening
+    quiet = run_closed_loop(model, road, lqg, 1.0, engine="fixed-step")
+    heard = run_closed_loop(model, road, listening, 1.0, engine="fixed-step")
+    assert Listening.heard == 50  # every sample of the 50 Hz loop
+    np.testing.assert_array_equal(quiet.result.p, heard.result.p)
+    np.testing.assert_array_equal(quiet.result.actuator_forces, heard.result.actuator_forces)
+    assert quiet.scorecard.a_w == heard.scorecard.a_w
