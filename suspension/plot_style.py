@@ -21,6 +21,8 @@ STYLE = {
 }
 #: Resolution of written PNG files.
 DPI = 110
+#: The colour of the reference (passive) truck, drawn behind every controller.
+REFERENCE_COLOUR = "0.55"
 
 
 def pyplot(path: str | Path | None = None):
@@ -58,6 +60,42 @@ def style_axes(*axes) -> None:
         ax.grid(True, which="both", alpha=STYLE["grid.alpha"])
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=STYLE["legend.fontsize"])
+
+
+def controller_colours(names, reference: str = "passive") -> dict[str, object]:
+    """One colour per controller, the same in every figure of a report.
+
+    ``reference`` is grey; the others take the ten qualitative colours of
+    ``tab10`` in order, then those of ``Dark2`` and ``Set1`` (24 in all,
+    then the cycle repeats).
+    """
+    from matplotlib import colormaps
+
+    palette = [
+        *colormaps["tab10"].colors[:7],  # tab10's grey (7) is the reference's
+        *colormaps["tab10"].colors[8:],
+        *colormaps["Dark2"].colors,
+        *colormaps["Set1"].colors,
+    ]
+    out: dict[str, object] = {}
+    others = [n for n in dict.fromkeys(names) if n != reference]
+    if reference in names:
+        out[reference] = REFERENCE_COLOUR
+    out.update({n: palette[i % len(palette)] for i, n in enumerate(others)})
+    return out
+
+
+def legend_outside(fig, handles, labels, ncol: int | None = None, where: str = "upper"):
+    """A figure legend above (``where="upper"``) or below the panels, never on data."""
+    loc = "outside upper center" if where == "upper" else "outside lower center"
+    return fig.legend(
+        handles,
+        labels,
+        loc=loc,
+        ncol=ncol or min(len(labels), 8),
+        frameon=False,
+        fontsize=STYLE["legend.fontsize"] + 1,
+    )
 
 
 def finish(fig, path: str | Path | None = None):

@@ -114,7 +114,9 @@ def run(args: argparse.Namespace) -> int:
     )
     out.mkdir(parents=True, exist_ok=True)
     records = [row for r in responses for row in r.records()]
-    write_records_csv(records, out / "frequency.csv")
+    # f_hz -> f_Hz: the header names its unit as every CSV does (suspension.tables); the
+    # magnitude is in the unit its row names (road -> output, or force -> output)
+    write_records_csv(records, out / "frequency.csv", display=True)
     plot_road_responses(responses, out / "frequency.png")
     plot_force_responses(responses, out / "force_response.png")
     agree = fq.agreement(responses, min(15.0, args.f_max + 1e-9))

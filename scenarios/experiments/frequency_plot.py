@@ -84,8 +84,10 @@ def plot_road_responses(
         label, unit = _LABELS[key]
         panels[key].set_title(label)
         panels[key].set_ylabel(f"{unit} per m of road")
-    for ax in axes[-1]:
-        ax.set_xlabel("frequency (Hz)")
+    # the bottom right holds the legend: the panel above it carries its column's scale
+    axes[-1, 0].set_xlabel("frequency [Hz]")
+    axes[-2, 1].set_xlabel("frequency [Hz]")
+    axes[-2, 1].tick_params(labelbottom=True)
     legend = axes.ravel()[-1]
     legend.axis("off")
     linear = {r.controller for r in road if r.route == "linear"}
@@ -133,7 +135,7 @@ def plot_force_responses(responses: Sequence[FrequencyResponse], path=None):
             label, unit = _LABELS[key]
             ax.set_title(f"{source} → {label}")
             ax.set_ylabel(f"{unit} per N")
-        axes[-1, column].set_xlabel("frequency (Hz)")
+        axes[-1, column].set_xlabel("frequency [Hz]")
     style_axes(*axes.ravel())
     fig.suptitle(
         "Closed-loop response to a force added to each actuator's command "

@@ -2,9 +2,14 @@
 
 ``distributions.png`` — each controller's a_w over the study's points (box
 plot, points on top); ``pareto.png`` — a_w against rear tyre-load RMS, each
-run coloured by its force RMS, the non-dominated runs joined;
-``sensitivity.png`` — mean a_w with its 95 % band against every swept
-parameter that is not a seed.
+run in its controller's colour and marker, each controller's mean labelled
+at its point, the non-dominated runs joined; ``sensitivity.png`` — mean a_w
+with its 95 % interval against every swept parameter that is not a seed, at
+most six lines a panel (the reference in each).
+
+The tables and summary.csv are in display units, each CSV column's (or
+metric's) unit in its name (:mod:`suspension.tables`); results.parquet
+stays in SI.
 """
 
 from __future__ import annotations
@@ -15,18 +20,70 @@ import numpy as np
 import pandas as pd
 
 from scenarios.study.spec import CASE_COLUMN
-from scenarios.study.summary import METRICS, axis_columns, case_summary, summarize
-from suspension.plot_style import finish, new_figure, style_axes
-from suspension.tables import Table
+from scenarios.study.summary import METRICS, axis_columns, case_summary, display_summary, summarize
+from suspension.plot_style import REFERENCE_COLOUR, controller_colours, finish, new_figure
+from suspension.tables import Table, display_scale
 
 SEED_AXES = ("road.seed",)
+#: Most lines in one panel of the sensitivity plot (the reference's among them).
+MAX_LINES = 6
+#: Units of the road keys a study can sweep.
+_ROAD_UNITS = {
+    "speed": "m/s",
+    "reference_speed": "m/s",
+    "length": "m",
+    "height": "m",
+    "depth": "m",
+    "start": "m",
+    "edge": "m",
+    "sample_interval": "m",
+    "seed": "—",
+    "n_waves": "—",
+    "class": "—",
+}
 
 
-def _mean_ci(row) -> str:
-    """ "mean [low, high]", or the mean alone where there is no interval (one run)."""
-    if np.isfinite(row["ci_low"]):
-        return f"{row['mean']:.4g} [{row['ci_low']:.4g}, {row['ci_high']:.4g}]"
-    return f"{row['mean']:.4g}"
+def axis_unit(axis: str) -> str:
+    """The unit of a study axis ("—" for a pure number, "" where none is known).
+
+    ``road.speed`` m/s, ``truck.payload`` kg, ``truck.<parameter>`` the
+    parameter's unit, ``conditions.<setting>`` the setting's,
+    ``plant.<parameter>`` a relative error (—), ``<controller>.<weight>`` a
+    design weight (—).
+    """
+    group, _, key = axis.partition(".")
+    if group == "road":
+        return _ROAD_UNITS.get(key, "")
+    if key in ("payload", "load_mass"):
+        return "kg"
+    if group == "truck":
+        from suspension.truck.parameters import TruckParameters
+
+        return TruckParameters.describe().get(key, ("—",))[0] if key != "levelled" else "—"
+    if group == "plant":
+        return "—"  # a relative error of the parameter
+    if group == "conditions":
+        from scenarios.loop.settings import SETTINGS
+
+        return SETTINGS[key].unit if key in SETTINGS else ""
+    return "—" if key else ""  # a controller's design weight
+
+
+def axis_label(axis: str) -> str:
+    """``axis`` with its unit, as a plot's axis or a table's header names it."""
+    unit = axis_unit(axis)
+    if axis.startswith("plant.") and axis != "plant.payload":
+        return f"{axis} (relative error) [—]"
+    return f"{axis} [{unit}]" if unit else axis
+
+
+def _mean_ci(row, scale: float = 1.0) -> str:
+    """ "mean [low, high]" (times ``scale``: display units), or the mean alone where there
+    is no interval (one run)."""
+    mean, low, high = (scale * row[k] for k in ("mean", "ci_low", "ci_high"))
+    if np.isfinite(low):
+        return f"{mean:.4g} [{low:.4g}, {high:.4g}]"
+    return f"{mean:.4g}"
 
 
 def summary_table(summary: pd.DataFrame, reference: str = "passive") -> Table:
@@ -40,7 +97,7 @@ def summary_table(summary: pd.DataFrame, reference: str = "passive") -> Table:
         cells = [name, str(int(part["n"].iloc[0]))]
         by = part.set_index("metric")
         for m in metrics:
-            cells.append(_mean_ci(by.loc[m]))
+            cells.append(_mean_ci(by.loc[m], display_scale(m)))
         a = by.loc["a_w"]
         rel = a.get("rel_mean", np.nan)
         flagged = int(a.get("infeasible_runs", 0) or 0)
@@ -59,35 +116,119 @@ def summary_table(summary: pd.DataFrame, reference: str = "passive") -> Table:
 
 
 def plot_distributions(results: pd.DataFrame, path=None, metric: str = "a_w"):
+    """Each controller's ``metric`` over the study's points: a box (the mean a triangle),
+    the points on top in the controller's colour."""
     ok = results[results["error"] == ""]
     names = list(dict.fromkeys(ok["controller"]))
-    fig, ax = new_figure(path, nrows=1, ncols=1, figsize=(max(6, 1.3 * len(names)), 4.5))
-    data = [ok.loc[ok["controller"] == n, metric].to_numpy() for n in names]
-    ax.boxplot(data, tick_labels=names, showmeans=True)
-    for i, d in enumerate(data, 1):
-        ax.plot(np.full(d.size, i) + np.linspace(-0.12, 0.12, d.size), d, ".", alpha=0.5)
+    colours = controller_colours(names)
+    fig, ax = new_figure(path, nrows=1, ncols=1, figsize=(max(6, 0.9 * len(names) + 2), 4.8))
+    scale = display_scale(metric)
+    data = [scale * ok.loc[ok["controller"] == n, metric].to_numpy() for n in names]
+    ax.boxplot(
+        data,
+        tick_labels=names,
+        showmeans=True,
+        medianprops={"color": "black"},
+        meanprops={"marker": "^", "markerfacecolor": "white", "markeredgecolor": "black"},
+        flierprops={"marker": ""},  # every point is drawn on top anyway
+    )
+    for i, (d, name) in enumerate(zip(data, names), 1):
+        x = np.full(d.size, i) + np.linspace(-0.12, 0.12, d.size)
+        ax.plot(x, d, ".", color=colours[name], alpha=0.7)
     ax.set_ylabel(METRICS.get(metric, metric))
-    ax.set_title(f"{metric} over {len(data[0]) if data else 0} points per controller")
-    style_axes(ax)
+    ax.set_xlabel("controller")
+    ax.tick_params(axis="x", labelrotation=30 if len(names) > 6 else 0)
+    ax.set_title(
+        f"{metric} over {len(data[0]) if data else 0} points per controller\n"
+        "(box: quartiles, line: median, triangle: mean, dots: the runs)",
+        fontsize=9,
+    )
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.grid(False, axis="x")
     return finish(fig, path)
 
 
 def plot_pareto(results: pd.DataFrame, path=None):
+    """Comfort (a_w) against road holding (rear tyre-load RMS), one colour and marker
+    per controller; each controller's mean a large marker labelled beside it, the
+    non-dominated runs joined; the legend (with each force RMS) outside the data."""
     ok = results[results["error"] == ""]
-    fig, ax = new_figure(path, nrows=1, ncols=1, figsize=(7, 5))
-    sc = ax.scatter(
-        ok["tyre_load_rms_rear"], ok["a_w"], c=ok["actuator_rms"] / 1e3, cmap="viridis", s=18
-    )
+    names = list(dict.fromkeys(ok["controller"]))
+    colours = controller_colours(names)
+    markers = "osD^vP*Xh<>p"
+    fig, ax = new_figure(path, nrows=1, ncols=1, figsize=(9.5, 5.6))
     front = _pareto_front(ok[["tyre_load_rms_rear", "a_w"]].to_numpy())
-    ax.plot(*front.T, "k--", lw=0.8, label="non-dominated")
-    for name, part in ok.groupby("controller", sort=False):
-        ax.annotate(name, (part["tyre_load_rms_rear"].mean(), part["a_w"].mean()), fontsize=8)
-    fig.colorbar(sc, ax=ax, label="force RMS [kN]")
-    ax.set_xlabel("rear tyre-load RMS / static")
+    ax.plot(*front.T, "k--", lw=0.8, label="non-dominated runs", zorder=1)
+    centres = []
+    for i, name in enumerate(names):
+        part = ok[ok["controller"] == name]
+        marker = markers[i % len(markers)]
+        force = 1e-3 * float(part["actuator_rms"].mean())
+        ax.scatter(
+            part["tyre_load_rms_rear"],
+            part["a_w"],
+            s=16,
+            color=colours[name],
+            marker=marker,
+            alpha=0.55,
+            label=f"{name} (force RMS {force:.1f} kN)",
+            zorder=2,
+        )
+        centre = (float(part["tyre_load_rms_rear"].mean()), float(part["a_w"].mean()))
+        ax.scatter(*centre, s=90, color=colours[name], marker=marker, edgecolor="k", zorder=3)
+        centres.append((name, centre))
+    ax.set_xlabel("rear tyre-load RMS [of static load]")
     ax.set_ylabel("a_w [m/s²]")
-    ax.set_title("comfort against road holding")
-    style_axes(ax)
+    ax.set_title("comfort against road holding (lower left is better; large: each mean)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    _label_points(ax, centres)
     return finish(fig, path)
+
+
+def _label_points(ax, centres, fontsize: float = 8.0) -> None:
+    """Each name beside its point, joined to it by a thin line, at the first place
+    around it (nearest first) where it covers no other label and no other point."""
+    ax.figure.canvas.draw()  # the layout settled: data to pixels as they will be drawn
+    px = ax.figure.dpi / 72.0  # pixels per point
+    width = lambda text: 0.62 * fontsize * len(text) * px  # a text's rough extent
+    height = 1.3 * fontsize * px
+    where = [ax.transData.transform(c) for _, c in centres]
+    marks = [(x - 7 * px, y - 7 * px, x + 7 * px, y + 7 * px) for x, y in where]
+    directions = [(1, 0.6), (1, -0.6), (-1, 0.6), (-1, -0.6), (0.4, 1.4), (0.4, -1.4), (1, 0)]
+    candidates = [(r * dx, r * dy) for r in (12, 24, 38, 54) for dx, dy in directions]
+    taken: list[tuple[float, float, float, float]] = []
+
+    def free(box, own):
+        others = taken + [m for i, m in enumerate(marks) if i != own]
+        return not any(
+            box[0] < o[2] and o[0] < box[2] and box[1] < o[3] and o[1] < box[3] for o in others
+        )
+
+    for i, ((name, point), (x, y)) in enumerate(zip(centres, where)):
+        chosen, box = candidates[0], None
+        for dx, dy in candidates:
+            left = x + dx * px if dx >= 0 else x + dx * px - width(name)
+            trial = (left, y + dy * px - height / 2, left + width(name), y + dy * px + height / 2)
+            if free(trial, i):
+                chosen, box = (dx, dy), trial
+                break
+        dx, dy = chosen
+        if box is None:  # no free place: the first, as before
+            left = x + dx * px
+            box = (left, y + dy * px - height / 2, left + width(name), y + dy * px + height / 2)
+        taken.append(box)
+        ax.annotate(
+            name,
+            point,
+            xytext=(dx, dy),
+            textcoords="offset points",
+            ha="left" if dx >= 0 else "right",
+            va="center",
+            fontsize=fontsize,
+            arrowprops={"arrowstyle": "-", "lw": 0.6, "color": "0.3", "shrinkA": 0, "shrinkB": 4},
+            zorder=4,
+        )
 
 
 def _pareto_front(points: np.ndarray) -> np.ndarray:
@@ -102,61 +243,141 @@ def _pareto_front(points: np.ndarray) -> np.ndarray:
     return np.array(front).reshape(-1, 2)
 
 
-def _line_styles(names: list[str]) -> dict[str, tuple[str, str, str]]:
-    """(colour, line style, marker) by controller: distinct for up to 40 controllers.
+def _line_styles(names: list[str]) -> dict[str, tuple[object, str, str]]:
+    """(colour, line style, marker) by controller: distinct for every controller.
 
-    The ten default colours, then the same colours dashed with another
-    marker, and so on: the default cycle alone repeats after ten, and two
-    controllers would share a line.
+    The colours of :func:`~suspension.plot_style.controller_colours` (the
+    reference grey, 24 others), the line style and marker changing with each
+    round of them: no two controllers share a line.
     """
-    colors = [f"C{i}" for i in range(10)]
+    colours = controller_colours(names)
     variants = [("-", "o"), ("--", "s"), (":", "^"), ("-.", "D")]
-    return {
-        name: (colors[i % 10], *variants[(i // 10) % len(variants)]) for i, name in enumerate(names)
-    }
+    others = [n for n in names if n != "passive"]
+    out = {"passive": (REFERENCE_COLOUR, "-", "o")} if "passive" in names else {}
+    for i, name in enumerate(others):
+        out[name] = (colours[name], *variants[(i // 24) % len(variants)])
+    return out
+
+
+def line_groups(names: list[str], reference: str = "passive", most: int = MAX_LINES):
+    """The controllers in groups of at most ``most`` lines, ``reference`` in each.
+
+    A family of designs (the names' part before the first "-": ``lqg``,
+    ``lqg-robust``, ``lqg-scheduled``) stays together where it fits; the
+    families are packed into as few groups as hold them.
+    """
+    room = most - 1 if reference in names else most
+    families: dict[str, list[str]] = {}
+    for name in names:
+        if name != reference:
+            families.setdefault(name.split("-")[0], []).append(name)
+    groups: list[list[str]] = []
+    for members in families.values():
+        for k in range(0, len(members), room):
+            chunk = members[k : k + room]
+            fits = [g for g in groups if len(g) + len(chunk) <= room]
+            if fits:
+                fits[0].extend(chunk)
+            else:
+                groups.append(list(chunk))
+    if not groups:
+        groups = [[]]
+    return [([reference] if reference in names else []) + g for g in groups]
 
 
 def plot_sensitivity(results: pd.DataFrame, path=None, metric: str = "a_w"):
     """Mean and 95 % band of ``metric`` against every numeric swept parameter (or None).
 
-    One panel per parameter and per value of the other swept parameters
-    (up to four), so that a sweep over speed is not pooled across road
-    classes; seeds are what the band is taken over.
+    One row of panels per parameter and per value of the other swept
+    parameters (up to four), so that a sweep over speed is not pooled across
+    road classes; seeds are what the band is taken over.  The controllers are
+    split over the row's panels, at most :data:`MAX_LINES` lines a panel
+    (the reference in each, in grey), each with its own colour; a legend
+    beside each panel, outside its data.
     """
     ok = results[results["error"] == ""]
     swept = swept_axes(ok)
+    names = list(dict.fromkeys(ok["controller"]))
+    groups = line_groups(names)
     panels = []
     for axis in (a for a in swept if pd.api.types.is_numeric_dtype(ok[a])):
         others = [a for a in swept if a != axis]
-        groups = list(ok.groupby(others, sort=True)) if others else [((), ok)]
-        if len(groups) > 4:
-            groups = [((), ok)]
-        for key, part in groups:
+        parts = list(ok.groupby(others, sort=True)) if others else [((), ok)]
+        if len(parts) > 4:
+            parts = [((), ok)]
+        for key, part in parts:
             key = key if isinstance(key, tuple) else (key,)
             where = ", ".join(f"{a} = {v}" for a, v in zip(others, key)) if key else ""
             panels.append((axis, where, part))
     if not panels:
         return None
-    cols = min(len(panels), 3)
-    rows = -(-len(panels) // cols)
+    # a row of panels per parameter slice, one panel per group of lines; with one
+    # group, the slices wrap three to a row
+    cells = [(p, g) for p in range(len(panels)) for g in range(len(groups))]
+    cols = len(groups) if len(groups) > 1 else min(len(panels), 3)
+    rows = -(-len(cells) // cols)
     fig, grid = new_figure(
-        path, nrows=rows, ncols=cols, figsize=(5.2 * cols, 4.0 * rows), squeeze=False
+        path, nrows=rows, ncols=cols, figsize=(6.4 * cols, 3.9 * rows), squeeze=False
     )
-    styles = _line_styles(list(dict.fromkeys(ok["controller"])))
-    for ax, (axis, where, part) in zip(grid.ravel(), panels):
-        summary = summarize(part, by=axis)
-        for name, lines in summary[summary["metric"] == metric].groupby("controller", sort=False):
-            lines = lines.sort_values(axis)
+    styles = _line_styles(names)
+    scale = display_scale(metric)
+    summaries = {}
+    for ax, (p, g) in zip(grid.ravel(), cells):
+        axis, where, part = panels[p]
+        if p not in summaries:
+            summary = summarize(part, by=axis)
+            summaries[p] = summary[summary["metric"] == metric]
+        summary = summaries[p]
+        values = part[axis].to_numpy(dtype=float)
+        log = values.min() > 0 and values.max() / values.min() >= 20  # a log-spaced sweep
+        shown = [n for n in groups[g] if (summary["controller"] == n).any()]
+        for k, name in enumerate(shown):
+            lines = summary[summary["controller"] == name].sort_values(axis)
             color, line, marker = styles[name]
-            ax.plot(lines[axis], lines["mean"], ls=line, marker=marker, color=color, label=name)
-            ax.fill_between(lines[axis], lines["ci_low"], lines["ci_high"], color=color, alpha=0.15)
-        ax.set_xlabel(axis)
+            # each series a little beside the others: the intervals do not hide each other
+            x = _dodge(lines[axis].to_numpy(dtype=float), k, len(shown), values, log)
+            mean = scale * lines["mean"].to_numpy(dtype=float)
+            low = mean - scale * lines["ci_low"].to_numpy(dtype=float)
+            high = scale * lines["ci_high"].to_numpy(dtype=float) - mean
+            ax.errorbar(
+                x,
+                mean,
+                yerr=np.nan_to_num(np.vstack([low, high])),
+                ls=line,
+                marker=marker,
+                ms=5,
+                color=color,
+                label=name,
+                lw=2.0 if name == "passive" else 1.4,
+                capsize=3,
+                elinewidth=0.9,
+            )
+        if log:
+            ax.set_xscale("log")
+        ax.set_xlabel(axis_label(axis))
         ax.set_ylabel(METRICS.get(metric, metric))
         ax.set_title(f"{metric} against {axis}" + (f" ({where})" if where else ""), fontsize=9)
-    for ax in grid.ravel()[len(panels) :]:
+        ax.grid(True, which="major", alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    for ax in grid.ravel()[len(cells) :]:
         ax.set_visible(False)
-    style_axes(*grid.ravel()[: len(panels)])
+    if len(groups) > 1:  # the panels of a row show one slice: one scale
+        for r in range(rows):
+            limits = [grid[r, c].get_ylim() for c in range(cols)]
+            for c in range(cols):
+                grid[r, c].set_ylim(min(lo for lo, _ in limits), max(hi for _, hi in limits))
+    fig.suptitle(f"mean {metric} and its 95 % interval over the seeds (bars)", fontsize=10)
     return finish(fig, path)
+
+
+def _dodge(x: np.ndarray, k: int, n: int, values: np.ndarray, log: bool) -> np.ndarray:
+    """``x`` moved by series ``k`` of ``n``'s share of 3 % of the axis's span (of its
+    decades, on a log axis), the series centred on the true values."""
+    shift = (k - (n - 1) / 2) * 0.03 / max(n, 1)
+    if log:
+        return x * 10 ** (shift * np.log10(values.max() / values.min()))
+    return x + shift * (values.max() - values.min())
 
 
 def swept_axes(results: pd.DataFrame) -> list[str]:
@@ -178,7 +399,9 @@ def axis_table(summary: pd.DataFrame, axis: str, metric: str = "a_w") -> Table:
     """``metric`` mean [95 % CI] per controller (rows) and value of ``axis`` (columns)."""
     part = summary[(summary["axis"] == axis) & (summary["metric"] == metric)]
     values = list(dict.fromkeys(part["value"]))
-    table = Table(["controller", *(f"{axis} = {v}" for v in values)], align_first_left=True)
+    unit = axis_unit(axis)
+    unit = "" if unit in ("", "—") else f" {unit}"
+    table = Table(["controller", *(f"{axis} = {v}{unit}" for v in values)], align_first_left=True)
     for name, rows in part.groupby("controller", sort=False):
         by = rows.set_index("value")
         table.add([name, *(_mean_ci(by.loc[v]) for v in values)])
@@ -316,14 +539,15 @@ def write_study_report(
     """summary.csv, summary.md and the pictures, beside results.parquet in ``out``.
 
     summary.csv holds the overall summary (``axis`` = "all") and one per value
-    of every swept parameter; summary.md the overall table and, per swept
-    parameter, a_w by value.
+    of every swept parameter, in display units (:func:`display_summary`:
+    ``metric`` names the unit, ``travel_peak_rear_mm``); summary.md the
+    overall table and, per swept parameter, a_w by value.
     """
     if CASE_COLUMN in results:
         return _write_case_report(results, out, title, reference)
     full = per_axis_summary(results, reference)
     files = _report_files(out)
-    full.to_csv(files["summary_csv"], index=False)
+    display_summary(full).to_csv(files["summary_csv"], index=False)
     overall = full[full["axis"] == "all"]
     failed = _failed(results)
     lines = [f"# {title}" if title else "# study", "", summary_table(overall, reference).markdown()]

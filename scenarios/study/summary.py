@@ -4,6 +4,9 @@ Every controller of a study ran at the same points (the same road
 realisations), so a controller's difference from the reference (passive) is
 taken point by point — a paired comparison, whose confidence interval is
 much narrower than the two unpaired ones would suggest.
+
+The summaries are in SI, as the results are; :func:`display_summary` gives
+the display units summary.csv holds (:mod:`suspension.tables`).
 """
 
 from __future__ import annotations
@@ -14,18 +17,20 @@ import pandas as pd
 from controllers import DESIGNS
 from scenarios.study.spec import CASE_COLUMN
 from suspension.lazy_modules import lazy_module
+from suspension.tables import display_column, display_scale
 
 #: SciPy's statistics (a quarter of a second to import), loaded when first used.
 stats = lazy_module("scipy.stats")
 
-#: Scores summarised, with their table headers.
+#: Scores summarised (SI keys of the results), with their table headers: the tables
+#: show them in display units (:mod:`suspension.tables`), named in the header.
 METRICS = {
-    "a_w": "a_w m/s²",
-    "tyre_load_rms_rear": "tyre rms R",
-    "tyre_load_rms_front": "tyre rms F",
-    "travel_peak_rear": "travel R m",
-    "travel_peak_front": "travel F m",
-    "actuator_rms": "force rms N",
+    "a_w": "a_w [m/s²]",
+    "tyre_load_rms_rear": "tyre rms R [of static]",
+    "tyre_load_rms_front": "tyre rms F [of static]",
+    "travel_peak_rear": "travel R [mm]",
+    "travel_peak_front": "travel F [mm]",
+    "actuator_rms": "force rms [kN]",
 }
 CONFIDENCE = 0.95
 SUMMARY_COLUMNS = (
@@ -143,6 +148,39 @@ def summarize(
     return pd.DataFrame(rows)
 
 
+#: The columns of a summary in the unit of its metric (scaled to display units in CSV).
+VALUE_COLUMNS = (
+    "mean",
+    "std",
+    "ci_low",
+    "ci_high",
+    "diff_mean",
+    "diff_ci_low",
+    "diff_ci_high",
+    "ref_mean",
+)
+
+
+def display_summary(summary: pd.DataFrame) -> pd.DataFrame:
+    """A summary (SI, from :func:`summarize`) as its CSV holds it: in display units.
+
+    Each row's values are scaled to its metric's display unit, and the metric
+    is named as the scorecard CSV names that column, unit included
+    (``travel_peak_rear_mm``, ``actuator_rms_kN``: see
+    :mod:`suspension.tables`); ``rel_mean`` (per cent) becomes
+    ``rel_mean_pct``.  The summary itself is left as it is.
+    """
+    out = summary.copy()
+    if "metric" not in out or out.empty:
+        return out.rename(columns={"rel_mean": "rel_mean_pct"})
+    scale = out["metric"].map(display_scale).astype(float)
+    for column in VALUE_COLUMNS:
+        if column in out:
+            out[column] = out[column] * scale
+    out["metric"] = out["metric"].map(display_column)
+    return out.rename(columns={"rel_mean": "rel_mean_pct"})
+
+
 def headline(summary: pd.DataFrame, metric: str = "a_w") -> dict[str, dict[str, float]]:
     """Per controller: mean and 95 % CI of one metric (from an overall summary)."""
     part = summary[summary["metric"] == metric]
@@ -157,7 +195,7 @@ CASE_SUMMARY_COLUMNS = (
     CASE_COLUMN,
     "controller",
     "runs",
-    "a_w",
+    "a_w_m_s2",
     "a_w_change_pct",
     "travel_peak_mm",
     "tyre_change_pct",
@@ -170,7 +208,9 @@ CASE_SUMMARY_COLUMNS = (
 def case_summary(results: pd.DataFrame, reference: str = "passive") -> pd.DataFrame:
     """One row per case and controller of a study with cases (:data:`CASE_COLUMN`).
 
-    ``a_w_change_pct`` is the mean over the case's points of a_w against the
+    A table for people, in display units, each column's unit in its name (as
+    in :mod:`suspension.tables`): ``a_w_m_s2`` the mean a_w over the case's
+    feasible points; ``a_w_change_pct`` is the mean over the case's points of a_w against the
     reference's at the same point (per cent; NaN where a run is infeasible:
     such a run has no performance figure); ``travel_peak_mm`` the largest
     peak travel of either axle; ``tyre_change_pct`` the worse axle's mean
@@ -203,7 +243,7 @@ def case_summary(results: pd.DataFrame, reference: str = "passive") -> pd.DataFr
                 CASE_COLUMN: case,
                 "controller": name,
                 "runs": len(mine),
-                "a_w": float(a_w.mean()),
+                "a_w_m_s2": float(a_w.mean()),
                 "a_w_change_pct": float((100 * (a_w / base["a_w"] - 1)).mean())
                 if feasible.all()
                 else np.nan,

@@ -11,7 +11,7 @@ import numpy as np
 from suspension.analysis.linearization import linearize
 from suspension.plot_style import finish, new_figure
 from suspension.tables import Table
-from suspension.truck.model import COORDINATE_NAMES, COORDINATES, TruckModel
+from suspension.truck.model import COORDINATES, TruckModel
 
 
 @dataclass(frozen=True)
@@ -74,7 +74,7 @@ def modes(model: TruckModel) -> list[Mode]:
 
 def modes_table(mode_list: Sequence[Mode]) -> Table:
     """The modes as a :class:`~suspension.tables.Table` (``.text()``, ``.markdown()``)."""
-    table = Table(["#", "f [Hz]", "zeta", "body", "dominant coordinates"])
+    table = Table(["#", "f [Hz]", "ζ [—]", "body", "dominant coordinates"])
     for i, m in enumerate(mode_list, 1):
         order = np.argsort(-np.abs(m.shape))[:3]
         coords = ", ".join(f"{COORDINATES[j][0]} {abs(m.shape[j]):.2f}" for j in order)
@@ -83,44 +83,81 @@ def modes_table(mode_list: Sequence[Mode]) -> Table:
     return table
 
 
+def _label_offsets(points: Sequence[tuple[float, float]]) -> list[tuple[int, int]]:
+    """Text offsets (points) for labels at ``points`` (log frequency, damping): a point
+    close to one labelled before takes the next free place around it."""
+    places = [(6, 6), (6, -12), (-6, 6), (-6, -12), (6, 18), (6, -24), (-6, 18), (-6, -24)]
+    out: list[tuple[int, int]] = []
+    for i, (f, z) in enumerate(points):
+        used = {
+            out[j]
+            for j in range(i)
+            if abs(np.log10(f) - np.log10(points[j][0])) < 0.12 and abs(z - points[j][1]) < 0.12
+        }
+        out.append(next((p for p in places if p not in used), places[0]))
+    return out
+
+
 def plot_modes(mode_list: Sequence[Mode], path: str | None = None):
-    """Frequency–damping map and the shapes of the oscillatory modes."""
-    osc = [m for m in mode_list if m.oscillatory]
+    """Frequency–damping map of every mode, and the shapes of the oscillatory ones.
+
+    Left: each mode at its natural frequency and damping ratio, numbered as
+    in :func:`modes_table` (real, overdamped modes as crosses at ζ = 1).
+    Right: the shapes as a map, one row per oscillatory mode and one column
+    per coordinate, each cell the normalised amplitude (real part; the
+    largest is ±1), written in the cell where it is not negligible.
+    """
+    osc = [(i, m) for i, m in enumerate(mode_list, 1) if m.oscillatory]
     fig, axes = new_figure(
-        path or None, nrows=1, ncols=2, figsize=(13, 4.5), gridspec_kw={"width_ratios": [1, 1.6]}
+        path or None,
+        nrows=1,
+        ncols=2,
+        figsize=(15, 0.9 + 0.42 * max(len(osc), 8)),
+        gridspec_kw={"width_ratios": [1, 1.55]},
     )
     ax = axes[0]
-    for m in mode_list:
-        ax.semilogx(
-            m.frequency_hz,
-            min(m.damping, 1.5),
-            "o" if m.oscillatory else "x",
-            color="C0" if m.oscillatory else "C3",
+    points = [(m.frequency_hz, min(m.damping, 1.0)) for m in mode_list]
+    for (i, m), (f, z), (dx, dy) in zip(enumerate(mode_list, 1), points, _label_offsets(points)):
+        ax.semilogx(f, z, "o" if m.oscillatory else "x", color="C0" if m.oscillatory else "C3")
+        ax.annotate(
+            f"{i} {m.body}" + ("" if m.oscillatory else " (real)"),
+            (f, z),
+            textcoords="offset points",
+            xytext=(dx, dy),
+            ha="left" if dx > 0 else "right",
+            fontsize=8,
+            color="black" if m.oscillatory else "C3",
         )
-        if m.oscillatory:
-            ax.annotate(
-                m.body,
-                (m.frequency_hz, m.damping),
-                fontsize=7,
-                textcoords="offset points",
-                xytext=(4, 3),
-            )
     ax.set_xlabel("natural frequency [Hz]")
-    ax.set_ylabel("damping ratio ζ (real modes clipped at 1.5)")
-    ax.set_title("modes of the linearised truck")
+    ax.set_ylabel("damping ratio ζ [—] (real modes at 1)")
+    ax.set_ylim(-0.08, 1.12)
+    ax.set_xlim(0.3, 30)
+    ax.set_title("modes of the linearised truck (numbers as in the table)")
+    ax.grid(True, which="both", alpha=0.3)
     ax = axes[1]
-    width = 0.8 / max(len(osc), 1)
-    for k, m in enumerate(osc):
-        ax.bar(
-            np.arange(11) + k * width,
-            np.real(m.shape),
-            width,
-            label=f"{m.frequency_hz:.2f} Hz {m.body}",
-        )
-    ax.set_xticks(np.arange(11) + 0.4, COORDINATE_NAMES)
-    ax.set_ylabel("normalised amplitude (real part)")
-    ax.set_title("mode shapes")
-    ax.legend(fontsize=7, ncol=2)
-    axes[0].grid(True, which="both", alpha=0.3)
-    ax.grid(True, alpha=0.3)
+    shapes = np.array([np.real(m.shape) for _, m in osc]).reshape(len(osc), len(COORDINATES))
+    image = ax.imshow(shapes, cmap="RdBu_r", vmin=-1, vmax=1, aspect="auto")
+    for r in range(shapes.shape[0]):
+        for c in range(shapes.shape[1]):
+            value = shapes[r, c]
+            if abs(value) >= 0.05:  # the rest is noise on this scale
+                colour = "white" if abs(value) > 0.6 else "black"
+                ax.text(c, r, f"{value:.2f}", ha="center", va="center", fontsize=7, color=colour)
+    ax.set_xticks(
+        range(len(COORDINATES)),
+        [f"{name}\n{_short(meaning)}\n[{unit}]" for name, meaning, unit in COORDINATES],
+        fontsize=7,
+    )
+    ax.set_yticks(
+        range(len(osc)), [f"{i}: {m.frequency_hz:.2f} Hz {m.body}" for i, m in osc], fontsize=8
+    )
+    ax.set_xlabel("coordinate (body, motion, unit of its amplitude)")
+    ax.set_title("mode shapes (oscillatory modes)")
+    ax.grid(False)
+    fig.colorbar(image, ax=ax, label="normalised amplitude, real part [—]", shrink=0.9)
     return finish(fig, path or None)
+
+
+def _short(meaning: str) -> str:
+    """``"rear axle vertical displacement"`` -> ``"rear axle z"``: a tick's label."""
+    return meaning.replace(" vertical displacement", " z").replace(" pitch angle", " pitch")

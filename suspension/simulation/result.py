@@ -11,14 +11,16 @@ from typing import Any
 import numpy as np
 
 from suspension.output_files import check_output_file, check_plot_file, whole_file
+from suspension.tables import si_display
 from suspension.truck.model import (
     COORDINATE_NAMES,
+    COORDINATES,
     ELEMENTS,
     ROAD_INPUTS,
     STOP_ELEMENTS,
     TruckModel,
 )
-from suspension.truck.signals import signal_function
+from suspension.truck.signals import ROAD_MEANING, signal_function
 
 
 @dataclass
@@ -204,10 +206,38 @@ class SimulationResult:
         cols["Gv"] = self.Gv
         return cols
 
+    def column_units(self) -> dict[str, str]:
+        """The SI unit of every column of :meth:`columns`, by name."""
+        units = {"t": "s", "lambda": "N", "g": "m", "Gv": "m/s"}
+        for name, _, unit in COORDINATES:
+            k = name[1:]
+            units.update({name: unit, f"v{k}": f"{unit}/s", f"a{k}": f"{unit}/s^2"})
+        units.update({name: unit for name, (unit, _) in ROAD_MEANING.items()})
+        forces = ("F", "stop", "actuator")  # element, end-stop and actuator forces
+        return {
+            name: units[name] if name in units else ("N" if name.startswith(forces) else "")
+            for name in self.columns()
+        }
+
+    def display_columns(self) -> dict[str, np.ndarray]:
+        """:meth:`columns` in display units, each name with its unit (``p9_mm``,
+        ``F13_kN``, ``a9_m_s2``, ``t_s``): the columns of :meth:`to_csv`."""
+        out = {}
+        units = self.column_units()
+        for name, values in self.columns().items():
+            suffix, scale = si_display(units[name])
+            out[f"{name}_{suffix}"] = values * scale if scale != 1.0 else values
+        return out
+
     def to_csv(self, path: str | Path) -> Path:
-        """Write the time histories as CSV with a header row; returns the path."""
+        """Write the time histories as CSV with a header row; returns the path.
+
+        In display units, each column's unit in its name (:meth:`display_columns`,
+        :mod:`suspension.tables`): ``t_s``, ``p1_mm`` … ``p4_rad``, ``v1_m_s``,
+        ``a9_m_s2``, ``lambda_kN``, ``F13_kN``, ``u_rear_mm``.
+        """
         path = check_output_file(path, "the CSV file")
-        cols = self.columns()
+        cols = self.display_columns()
         data = np.column_stack(list(cols.values()))
         with whole_file(path) as partial, partial.open("w", newline="") as fh:
             writer = csv.writer(fh)
@@ -218,33 +248,46 @@ class SimulationResult:
     def plot(self, path: str | Path | None = None):
         """Three stacked panels: road at the wheels, seat motion, tyre loads.
 
-        Returns the matplotlib figure; writes it as PNG when ``path`` is given.
+        The road's description (often long) is the figure's title, wrapped to
+        its width.  Returns the matplotlib figure; writes it as PNG when
+        ``path`` is given.
         """
+        import textwrap
+
         from suspension.plot_style import finish, new_figure, style_axes
 
         if path is not None:
             check_plot_file(path, "the plot file")
         result = self
         t = result.t
-        fig, axes = new_figure(path, nrows=3, ncols=1, sharex=True, figsize=(9, 8))
+        fig, axes = new_figure(path, nrows=3, ncols=1, sharex=True, figsize=(9, 8.4))
         ax = axes[0]
         ax.plot(t, 1e3 * result["u_front"], label="front wheel u(t)")
         ax.plot(t, 1e3 * result["u_rear"], label="rear wheel u(t − τ)", alpha=0.8)
-        ax.set_ylabel("road [mm]")
-        ax.set_title(result.road_description or "road")
+        ax.set_ylabel("road height [mm]")
+        ax.set_title("road under the wheels")
         ax = axes[1]
-        ax.plot(t, 1e3 * result["p9"], color="C2", label="seat p9 [mm]")
-        ax.set_ylabel("seat displacement [mm]")
+        ax.plot(t, 1e3 * result["p9"], color="C2", label="seat displacement p9 (left)")
+        ax.set_ylabel("seat displacement p9 [mm]", color="C2")
         ax2 = ax.twinx()
         ax2.plot(t, result.seat_acceleration, color="C3", lw=0.8, alpha=0.7)
         ax2.set_ylabel("seat acceleration [m/s²]", color="C3")
         ax2.grid(False)
+        ax.plot([], [], color="C3", lw=0.8, label="seat acceleration (right)")
+        ax.set_title("driver seat")
         ax = axes[2]
         dyn = result.dynamic_tyre_loads
         ax.plot(t, 1e-3 * dyn[:, 0], label="rear")
         ax.plot(t, 1e-3 * dyn[:, 1], label="front")
         ax.set_ylabel("dynamic tyre load [kN]")
         ax.set_xlabel("time [s]")
+        ax.set_title("tyre load minus static load")
         style_axes(*axes)
-        fig.suptitle(f"truck on {result.formulation} formulation", fontsize=10)
+        for ax in axes:  # the legends beside the panels, off the data
+            if ax.get_legend() is not None:
+                ax.legend(loc="upper left", bbox_to_anchor=(1.17, 1.0), frameon=False)
+        what = f"truck on the {result.formulation} formulation"
+        road = result.road_description
+        title = f"{what}: {road}" if road else what
+        fig.suptitle(textwrap.fill(title, 100), fontsize=10)
         return finish(fig, path)

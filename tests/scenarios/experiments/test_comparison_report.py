@@ -55,6 +55,7 @@ def test_two_comparisons_on_one_folder_leave_one_consistent_report(tmp_path):
     assert {p.name for p in out.iterdir()} == {
         "scorecard.csv",
         "scorecard.md",
+        "index.html",
         "comparison.png",
         "scorecard.png",
     }
@@ -78,6 +79,7 @@ def test_a_report_leaves_the_rest_of_its_folder_alone(tmp_path):
         "notes.txt",
         "scorecard.csv",
         "scorecard.md",
+        "index.html",
         "comparison.png",
         "scorecard.png",
     }
@@ -116,7 +118,7 @@ def test_a_ctrl_c_at_any_safe_point_keeps_every_finished_run_in_a_marked_report(
     assert _sweep_compare(whole, capsys)[0] == 0
     total = checks["count"]
     reference = {
-        r["controller"]: r["a_w"] for r in csv.DictReader((whole / "scorecard.csv").open())
+        r["controller"]: r["a_w_m_s2"] for r in csv.DictReader((whole / "scorecard.csv").open())
     }
     assert list(reference) == planned
     older = tmp_path / "older"
@@ -152,13 +154,19 @@ def test_a_ctrl_c_at_any_safe_point_keeps_every_finished_run_in_a_marked_report(
         rows = list(csv.DictReader((out / "scorecard.csv").open()))
         names = [r["controller"] for r in rows]
         assert names == planned[: len(names)], at  # the finished ones, in order
-        assert all(r["a_w"] == reference[r["controller"]] for r in rows), at
+        assert all(r["a_w_m_s2"] == reference[r["controller"]] for r in rows), at
         files = {p.name for p in out.iterdir()}
         md = (out / "scorecard.md").read_text()
         assert "pothole" not in md and "--road pothole" not in md  # nothing of the older one
         if at > total:  # nothing was cut short
             assert code == 0 and "INCOMPLETE" not in files and "Incomplete" not in md
-            assert files == {"scorecard.csv", "scorecard.md", "comparison.png", "scorecard.png"}
+            assert files == {
+                "scorecard.csv",
+                "scorecard.md",
+                "index.html",
+                "comparison.png",
+                "scorecard.png",
+            }
             continue
         assert code == 130 and "INCOMPLETE" in files and "Incomplete" in md, (at, err)
         lines = [ln for ln in err.splitlines() if ln.startswith("interrupted")]
@@ -168,6 +176,12 @@ def test_a_ctrl_c_at_any_safe_point_keeps_every_finished_run_in_a_marked_report(
             assert name in marker
         for plot in ("comparison.png", "scorecard.png"):  # drawn for these runs, or said missing
             assert (plot in files or plot in marker) if names else plot not in files, at
+        if "scorecard.md" in files:  # the page beside the tables links only what is there
+            assert "index.html" in files, at
+            page = (out / "index.html").read_text()
+            for plot in ("comparison.png", "scorecard.png"):
+                assert (f'src="{plot}"' in page) == (plot in files), (at, plot)
+            assert ("Incomplete" in page) == ("INCOMPLETE" in files), at
 
 
 @pytest.mark.slow

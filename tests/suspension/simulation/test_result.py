@@ -25,10 +25,11 @@ def test_result_carries_everything_and_writes_csv(model, paper_road, tmp_path):
     path = res.to_csv(tmp_path / "run.csv")
     header = path.read_text().splitlines()[0].split(",")
     data = np.loadtxt(path, delimiter=",", skiprows=1)
-    assert header[:2] == ["t", "p1"] and "lambda" in header and "F37" in header
+    # display units with the unit in each header (suspension.tables): mm, kN
+    assert header[:2] == ["t_s", "p1_mm"] and "lambda_kN" in header and "F37_kN" in header
     assert data.shape == (n, len(header))
-    assert np.allclose(data[:, header.index("p9")], res.p[:, 8])
-    assert np.allclose(data[:, header.index("F13")], res.force("13"))
+    assert np.allclose(data[:, header.index("p9_mm")], 1e3 * res.p[:, 8])
+    assert np.allclose(data[:, header.index("F13_kN")], 1e-3 * res.force("13"))
 
 
 def test_seat_acceleration_is_the_derivative_of_the_seat_velocity(model, paper_road):
