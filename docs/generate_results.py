@@ -12,6 +12,9 @@ Usage (from the repository root, in the project's environment)::
     python docs/generate_results.py            # everything (about 40 minutes on 2 cores)
     python docs/generate_results.py comparison seeds
     python docs/generate_results.py --list
+
+The commands write into ``--work`` (default ``.results-work/``, not kept in
+git): a study run again there resumes from the runs it finished.
 """
 
 from __future__ import annotations
@@ -24,7 +27,6 @@ import platform
 import shutil
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -134,17 +136,15 @@ def run_step(sub: str, argv: list[str], wrote: str | None, out: Path, tmp: Path)
     return {"folder": sub, "command": " ".join(shown), "wall_s": round(wall, 1)}
 
 
-def generate(name: str) -> None:
+def generate(name: str, work: Path) -> None:
     from suspension import __version__
 
     out = DATA / name
     if out.exists():
         shutil.rmtree(out)
     out.mkdir(parents=True)
-    runs = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for sub, argv, wrote in RESULTS[name]:
-            runs.append(run_step(sub, argv, wrote, out, Path(tmp)))
+    work.mkdir(parents=True, exist_ok=True)
+    runs = [run_step(sub, argv, wrote, out, work) for sub, argv, wrote in RESULTS[name]]
     record = {
         "result": name,
         "date": datetime.datetime.now().astimezone().isoformat(timespec="minutes"),
@@ -160,6 +160,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("results", nargs="*", help=f"some of {', '.join(RESULTS)} (default all)")
     parser.add_argument("--list", action="store_true", help="name the results and stop")
+    parser.add_argument(
+        "--work",
+        type=Path,
+        default=ROOT / ".results-work",
+        help="folder the commands write into (default .results-work/; studies resume there)",
+    )
     args = parser.parse_args(argv)
     if args.list:
         print("\n".join(RESULTS))
@@ -168,7 +174,7 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         parser.error(f"results: unknown {', '.join(unknown)}; choose from {', '.join(RESULTS)}")
     for name in args.results or list(RESULTS):
-        generate(name)
+        generate(name, args.work.resolve())
     return 0
 
 

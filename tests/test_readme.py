@@ -142,5 +142,7 @@ def test_the_results_table_is_the_result_file_it_names():
     for line in rows:
         cells = [c.strip() for c in line.strip("|").split("|")]
         written = record[cells[0]]
-        a_w = next(v for k, v in written.items() if k.startswith("a_w"))
-        assert abs(float(cells[1]) - float(a_w)) < 6e-5, cells
+        a_w, passive = float(written["a_w_m_s2"]), float(record["passive"]["a_w_m_s2"])
+        assert abs(float(cells[1]) - a_w) < 6e-5, cells
+        change = float(cells[2].replace("%", "").replace("−", "-"))
+        assert abs(change - 100 * (a_w / passive - 1)) < 0.51, cells
