@@ -46,7 +46,7 @@ def add_parser(sub) -> None:
         metavar="N",
         type=positive_number,
         default=100.0,
-        help="force of each line at an actuator, N (linearised truck; default 100)",
+        help="force of each line at an actuator, N (both routes; default 100)",
     )
     fr.add_argument("--speed", type=positive_number, default=20.0, help="m/s (default 20)")
     fr.add_argument(

@@ -37,8 +37,8 @@ OUTPUT_RULES = """\
 output files, the same for every command:
   a command replaces the files it writes (each named in its --help) and no other
   file; a folder it writes into is created if missing; an output that cannot be
-  written is refused before anything is computed; `study` and `tune` resume from
-  what their folder already holds instead of replacing it.
+  written is refused before anything is computed; `study` resumes from the runs
+  its folder already holds instead of running them again.
 exit codes: 0 done, 1 a run or a write failed, 2 bad input, 130 interrupted.
 """
 

@@ -11,10 +11,10 @@ A tune file (TOML), e.g. ``scenarios/library/tunes/lqr-iso-c.toml``::
     test_seeds = [100, 101, 102, 103, 104]   # held out: the report only
     trials = 24
     seed = 0                    # of the TPE sampler: the same seed, the same tune
+    also_hold_on = ["large-bump"]   # scenarios where the constraints must hold too
     [search]                    # RideWeights fields: {low, high[, log]}
     comfort = { low = 1.0, high = 100.0, log = true }
     effort = { low = 0.05, high = 5.0, log = true }
-    also_hold_on = ["large-bump"]   # scenarios where the constraints must hold too
     [constraints]
     tyre_load_increase = 0.10   # tyre-load RMS <= passive's x (1 + 0.10), each wheel
     travel_limit = 0.1          # peak suspension travel <= 0.1 m

@@ -108,7 +108,7 @@ class Sensor:
 
 
 #: The sensors a truck can carry, at the noise the linear designs assume
-#: (σ at 100 Hz).  Chassis velocities come from integrated accelerometers
+#: (σ per sample, whatever the controller's rate).  Chassis velocities come from integrated accelerometers
 #: (band-limited), the road height under a wheel from the axle accelerometer and
 #: the suspension deflection (the wheelbase-preview signal).
 SENSOR_CATALOGUE: dict[str, Sensor] = {
