@@ -107,6 +107,7 @@ exclude_docs: |
   /hooks.py
   /results/data/**/stdout.txt
   /results/data/**/run.json
+  /results/data/**/*.md
   notebooks/_output/
   notebooks/README.md
   .ipynb_checkpoints/

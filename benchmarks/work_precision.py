@@ -1,8 +1,8 @@
 """Benchmark: the work-precision diagram of the open-loop formulations and closed-loop engines.
 
-Writes the table and ``docs/work_precision.png`` (``--plot`` to change it).
+Writes the table and ``work_precision.png`` (``--plot`` to change it).
 
-    python benchmarks/work_precision.py [--t-end 10] [--quick] [--plot docs/work_precision.png]
+    python benchmarks/work_precision.py [--t-end 10] [--quick] [--plot work_precision.png]
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--t-end", type=float, default=10.0)
     parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--plot", default="docs/work_precision.png")
+    parser.add_argument("--plot", default="work_precision.png")
     args = parser.parse_args()
     df = work_precision(args.t_end, args.quick)
     print(df.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
