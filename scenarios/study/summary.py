@@ -149,16 +149,7 @@ def summarize(
 
 
 #: The columns of a summary in the unit of its metric (scaled to display units in CSV).
-VALUE_COLUMNS = (
-    "mean",
-    "std",
-    "ci_low",
-    "ci_high",
-    "diff_mean",
-    "diff_ci_low",
-    "diff_ci_high",
-    "ref_mean",
-)
+VALUE_COLUMNS = SUMMARY_COLUMNS[SUMMARY_COLUMNS.index("mean") : SUMMARY_COLUMNS.index("rel_mean")]
 
 
 def display_summary(summary: pd.DataFrame) -> pd.DataFrame:
