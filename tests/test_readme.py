@@ -71,9 +71,17 @@ def test_every_extra_the_readme_installs_exists():
                 assert extra in extras, f"README installs the extra {extra!r}, pyproject lacks it"
 
 
+#: Steps a test cannot repeat inside itself, each checked by its own test instead.
+NOT_RUN_HERE = ("python3 -m venv", "pip install", "pytest", "mkdocs build", "jupyter lab")
+
+
 def _runnable() -> list[str]:
-    skipped = ("python3 -m venv", ".venv/bin/pip install", "pytest", "mkdocs build", "jupyter")
-    return [c for c in commands() if not c.startswith(skipped)]
+    return [c for c in commands() if not any(step in c for step in NOT_RUN_HERE)]
+
+
+def test_the_docs_command_is_the_build_the_suite_runs():
+    (command,) = [c for c in commands() if "mkdocs build" in c]
+    assert command == ".venv/bin/python -m mkdocs build --strict"  # test_docs.py: + -d DIR
 
 
 @pytest.mark.slow
@@ -98,13 +106,12 @@ def test_the_notebook_command_starts_jupyterlab_on_the_notebooks():
     argv = shlex.split(command)
     argv[0] = str(BIN / argv[0].removeprefix(".venv/bin/"))
     env = {**os.environ, "BROWSER": "true", "JUPYTER_CONFIG_DIR": "/nonexistent"}
-    server = subprocess.Popen(
-        [*argv, "--no-browser", "--port=0", "--ServerApp.token=t"],
-        cwd=ROOT,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
+    # a test server: no browser, a free port; CI runs as root, which Jupyter refuses
+    # unless told (a user's own account needs nothing)
+    extra = ["--no-browser", "--port=0", "--IdentityProvider.token=t"]
+    if hasattr(os, "geteuid") and os.geteuid() == 0:
+        extra.append("--allow-root")
+    server = subprocess.Popen([*argv, *extra], cwd=ROOT, stderr=subprocess.PIPE, text=True, env=env)
     try:
         deadline, seen = time.monotonic() + 120, []
         while time.monotonic() < deadline:
