@@ -108,9 +108,9 @@ class Sensor:
 
 
 #: The sensors a truck can carry, at the noise the linear designs assume
-#: (σ per sample, whatever the controller's rate).  Chassis velocities come from integrated accelerometers
-#: (band-limited), the road height under a wheel from the axle accelerometer and
-#: the suspension deflection (the wheelbase-preview signal).
+#: (σ per sample, whatever the controller's rate).  Chassis velocities come from
+#: integrated accelerometers (band-limited), the road height under a wheel from the
+#: axle accelerometer and the suspension deflection (the wheelbase-preview signal).
 SENSOR_CATALOGUE: dict[str, Sensor] = {
     s.signal: s
     for s in (
