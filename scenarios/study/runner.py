@@ -450,7 +450,8 @@ def _dask_client(client, scheduler: str | None, workers: int | None):
             n_workers=n,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            # a free port: None still asks for 8787 and warns when another cluster has it
+            dashboard_address=":0",
             silence_logs=logging.ERROR,
         ) as cluster,
         Client(cluster) as c,

@@ -75,7 +75,7 @@ def test_dask_local_cluster_gives_the_serial_results(tmp_path, tiny_serial):
 
     with (
         LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
         ) as cluster,
         Client(cluster) as client,
     ):
@@ -171,7 +171,7 @@ def test_a_realistic_mpc_study_gives_the_same_table_every_time(tmp_path):
     tables = []
     with (
         LocalCluster(
-            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
         ) as cluster,
         Client(cluster) as client,
     ):
@@ -334,3 +334,24 @@ def test_a_runs_warning_is_kept_in_its_row_and_said_once_per_study(tmp_path, exe
         tmp_path / "clean",
     )
     assert clean.run(executor="serial", progress=False).results["warnings"].tolist() == [""]
+
+
+@pytest.mark.slow
+def test_the_embedded_cluster_says_nothing_when_the_dashboard_port_is_taken(tmp_path, recwarn):
+    # another cluster (a notebook's, a second study) holds Dask's 8787: the study's own
+    # cluster takes a free port instead of warning into the user's output
+    import socket
+
+    holder = socket.socket()
+    try:
+        holder.bind(("127.0.0.1", 8787))
+        holder.listen()
+    except OSError:
+        pytest.skip("port 8787 is taken already, by something this test cannot hold")
+    try:
+        spec = {**TINY, "controllers": ["passive"], "axes": {"road.seed": [0]}}
+        done = Study(study_from_dict(spec, "port"), tmp_path).run(workers=1, progress=False)
+    finally:
+        holder.close()
+    assert done.failed == 0 and len(done.results) == 1
+    assert not [w for w in recwarn if "8787" in str(w.message)]
