@@ -535,6 +535,14 @@ def _check_linear_form(design: Design, controller: Controller, samples: int = 12
     law = controller.linear_form()
     if law is None:
         return
+    unknown = [s for s in law.measurements if s not in controller.measurements]
+    if unknown:
+        raise ValueError(
+            f"design {design.name!r}: its linear_form() reads {', '.join(unknown)}, which its "
+            f"controller does not measure ({', '.join(controller.measurements) or 'nothing'})"
+        )
+    # the law takes its signals in its own order, as the engines measure them
+    order = [controller.measurements.index(s) for s in law.measurements]
     rng = np.random.default_rng(0)
     n_y, n_a = len(controller.measurements), controller.model.n_a
     x, a_prev, worst, scale = np.zeros(law.A.shape[0]), np.zeros(n_a), 0.0, 0.0
@@ -544,8 +552,9 @@ def _check_linear_form(design: Design, controller: Controller, samples: int = 12
             y = rng.normal(0.0, 0.1, n_y)
             a = np.asarray(controller.update(k * controller.sample_time, y), dtype=float)
             controller.applied(a)
-            a_law = law.C @ x + law.D @ y
-            x = law.A @ x + law.B @ y + law.E @ a_law + law.F @ a_prev
+            y_law = y[order]
+            a_law = law.C @ x + law.D @ y_law
+            x = law.A @ x + law.B @ y_law + law.E @ a_law + law.F @ a_prev
             a_prev = a_law
             worst = max(worst, float(np.max(np.abs(a_law - a))) if a.size else 0.0)
             scale = max(scale, float(np.max(np.abs(a))) if a.size else 0.0)

@@ -40,11 +40,11 @@ KEPT = (".md", ".png", ".csv", ".html")
 
 
 def _study(name: str) -> list[tuple[str, list[str], str | None]]:
-    return [(name, [*CLI, "study", name, "--out", "{tmp}/" + name], "{tmp}/" + name)]
+    return [(name, [*CLI, "study", name, "--out", "{work}/" + name], "{work}/" + name)]
 
 
 def _compare(folder: str, *options: str) -> list[tuple[str, list[str], str | None]]:
-    return [(folder, [*CLI, "compare", *options, "--out", "{tmp}/" + folder], "{tmp}/" + folder)]
+    return [(folder, [*CLI, "compare", *options, "--out", "{work}/" + folder], "{work}/" + folder)]
 
 
 def _benchmark(script: str, *options: str) -> list[tuple[str, list[str], str | None]]:
@@ -112,11 +112,11 @@ def commit() -> str:
         return "unknown"
 
 
-def run_step(sub: str, argv: list[str], wrote: str | None, out: Path, tmp: Path) -> dict:
+def run_step(sub: str, argv: list[str], wrote: str | None, out: Path, work: Path) -> dict:
     """Run one command; keep its printed output and the files it wrote in ``out/sub``."""
     target = out / sub if sub != out.name else out
     target.mkdir(parents=True, exist_ok=True)
-    argv = [a.format(tmp=tmp, out=target) for a in argv]
+    argv = [a.format(work=work, out=target) for a in argv]
     print("$", " ".join(argv[1:] if argv[0] == sys.executable else argv), flush=True)
     tic = time.perf_counter()
     done = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True)
@@ -126,13 +126,13 @@ def run_step(sub: str, argv: list[str], wrote: str | None, out: Path, tmp: Path)
         raise SystemExit(f"{sub}: the command failed (exit {done.returncode})")
     (target / "stdout.txt").write_text(done.stdout)
     if wrote is not None:
-        for path in Path(wrote.format(tmp=tmp)).iterdir():
+        for path in Path(wrote.format(work=work)).iterdir():
             if path.is_file() and path.suffix in KEPT:
                 shutil.copy2(path, target / path.name)
     shown = [a for a in argv if a != sys.executable]
     if shown[:2] == ["-m", "scenarios.cli"]:
         shown = ["truck-suspension", *shown[2:]]
-    shown = [a.replace(str(tmp) + "/", "").replace(str(target) + "/", "") for a in shown]
+    shown = [a.replace(str(work) + "/", "").replace(str(target) + "/", "") for a in shown]
     return {"folder": sub, "command": " ".join(shown), "wall_s": round(wall, 1)}
 
 

@@ -14,7 +14,6 @@ from __future__ import annotations
 import importlib
 import inspect
 import json
-import os
 from pathlib import Path
 
 from mkdocs.structure.files import File, Files
@@ -85,8 +84,9 @@ def api_page(package: str) -> str:
         f"`from {package} import NAME`.",
         "",
     ]
+    entries = public_entries(package)
     for kind in ("Classes", "Functions", "Constants", "Modules"):
-        group = [e for e in public_entries(package) if e[1] == kind]
+        group = [e for e in entries if e[1] == kind]
         if not group:
             continue
         lines += [f"## {kind}", ""]
@@ -98,7 +98,7 @@ def api_page(package: str) -> str:
                 f'      toc_label: "{name}"',
                 "",
             ]
-    again = [e for e in public_entries(package) if e[1] == "Re-exported"]
+    again = [e for e in entries if e[1] == "Re-exported"]
     if again:
         lines += ["## Re-exported", ""]
         for name, _, home in again:
@@ -240,20 +240,17 @@ def on_files(files: Files, config) -> Files:
     _replace(files, config, "benchmarks.md", benchmarks_page())
     changelog = (ROOT / "CHANGELOG.md").read_text()
     _replace(files, config, "changelog.md", changelog)
-    if os.environ.get("TRUCK_DOCS_KEEP_FIGURES") != "1":
-        _replace(files, config, "figures/truck.png", _truck_png())
+    _replace(files, config, "figures/truck.png", _truck_png())
     return files
 
 
 def _truck_png() -> bytes:
-    import io
+    """The truck as the toolkit draws it now, as PNG bytes."""
+    import tempfile
 
     from suspension.truck.drawing import draw_truck
 
-    buffer = io.BytesIO()
-    fig = draw_truck()
-    fig.savefig(buffer, format="png", dpi=110)
-    import matplotlib.pyplot as plt
-
-    plt.close(fig)
-    return buffer.getvalue()
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "truck.png"
+        draw_truck(path=path)
+        return path.read_bytes()

@@ -62,21 +62,30 @@ def style_axes(*axes) -> None:
             ax.legend(fontsize=STYLE["legend.fontsize"])
 
 
+def _palette() -> list:
+    from matplotlib import colormaps
+
+    # the greys (tab10's 7th, Dark2's 8th, Set1's 9th) are the reference's
+    return [
+        *colormaps["tab10"].colors[:7],
+        *colormaps["tab10"].colors[8:],
+        *colormaps["Dark2"].colors[:7],
+        *colormaps["Set1"].colors[:8],
+    ]
+
+
+#: How many controllers get colours of their own before the palette repeats.
+PALETTE_SIZE = 24
+
+
 def controller_colours(names, reference: str = "passive") -> dict[str, object]:
     """One colour per controller, the same in every figure of a report.
 
-    ``reference`` is grey; the others take the ten qualitative colours of
-    ``tab10`` in order, then those of ``Dark2`` and ``Set1`` (24 in all,
-    then the cycle repeats).
+    ``reference`` is grey; the others take the qualitative colours of
+    ``tab10``, then those of ``Dark2`` and ``Set1``, each without its grey
+    (the reference's): :data:`PALETTE_SIZE` in all, then the cycle repeats.
     """
-    from matplotlib import colormaps
-
-    palette = [
-        *colormaps["tab10"].colors[:7],  # tab10's grey (7) is the reference's
-        *colormaps["tab10"].colors[8:],
-        *colormaps["Dark2"].colors,
-        *colormaps["Set1"].colors,
-    ]
+    palette = _palette()
     out: dict[str, object] = {}
     others = [n for n in dict.fromkeys(names) if n != reference]
     if reference in names:

@@ -16,7 +16,13 @@ from pathlib import Path
 
 import numpy as np
 
-from scenarios.experiments.compare import TABLE_COLUMNS, scorecard_table, to_records, warnings_for
+from scenarios.experiments.compare import (
+    TABLE_COLUMNS,
+    relative_change,
+    scorecard_table,
+    to_records,
+    warnings_for,
+)
 from scenarios.experiments.report_page import write_page
 from scenarios.loop.interrupts import InterruptGuard
 from scenarios.loop.runner import ClosedLoopResult
@@ -82,11 +88,6 @@ def report_table(runs: dict[str, ClosedLoopResult], reference: str | None = "pas
     """The scorecard table of the report files (Markdown, HTML), units in its headers."""
     table = scorecard_table(runs, reference)
     return Table(unit_headers(table.headers), table.rows, table.align_first_left)
-
-
-def markdown_table(runs: dict[str, ClosedLoopResult], reference: str | None = "passive") -> str:
-    """The scorecard as a Markdown table, units in its headers."""
-    return report_table(runs, reference).markdown()
 
 
 def zoom_window(
@@ -179,8 +180,8 @@ def plot_comparison(
         row[0].axvspan(t0, t1, color="gold", alpha=0.25, lw=0, zorder=0)
         flag = " (infeasible)" if run.infeasible else ""
         change = ""
-        if ref is not None and not run.infeasible and abs(ref.scorecard.a_w) > 1e-9:
-            change = f", {100 * (run.scorecard.a_w / ref.scorecard.a_w - 1):+.0f} %"
+        if ref is not None and not run.infeasible:
+            change = f", {relative_change(run.scorecard.a_w, ref.scorecard.a_w)}"
         row[0].set_ylabel(
             f"{name}{flag}\na_w = {run.scorecard.a_w:.3f} m/s²{change}\n{columns[0][1]}",
             fontsize=9,

@@ -177,7 +177,9 @@ class _Setup:
     dt_out: float
 
 
-def _setup(name, model, lines, amplitude, speed, conditions, periods, settle) -> _Setup:
+def _setup(name, model, lines, amplitude, speed, conditions, periods, settle, flat=False) -> _Setup:
+    """The loop of one response; ``flat``: a force input, the truck on a flat road
+    (the design is made for that road: a previewing design reads no multisine)."""
     model = TruckModel() if model is None else model
     lines = np.asarray(lines, dtype=float)
     period = _lines_period(lines)
@@ -185,7 +187,10 @@ def _setup(name, model, lines, amplitude, speed, conditions, periods, settle) ->
     road = MultisineRoad(lines, amplitude, speed)
     quiet = quiet_conditions(conditions)
     # the design is told the loop it is made for; it runs in the quiet one
-    controller = make_controller(name, model, road, conditions=quiet, design_conditions=conditions)
+    driven = FlatRoad(speed) if flat else road
+    controller = make_controller(
+        name, model, driven, conditions=quiet, design_conditions=conditions
+    )
     window = periods * period
     lead = road.ramp_length / speed + road.delay(model.wheelbase)
     # whole samples of the controller, so whole output intervals
@@ -257,7 +262,8 @@ def measured_response(
     model = TruckModel() if model is None else model
     source, amplitude = _checked_input(model, input, amplitude)
     road_amplitude = amplitude if source is None else 2e-4
-    setup = _setup(name, model, lines, road_amplitude, speed, conditions, periods, settle)
+    flat = source is not None
+    setup = _setup(name, model, lines, road_amplitude, speed, conditions, periods, settle, flat)
     road, controller = setup.road, setup.controller
     if source is not None:
         road = FlatRoad(speed)
@@ -332,7 +338,8 @@ def linear_response(
     model = TruckModel() if model is None else model
     source, amplitude = _checked_input(model, input, amplitude)
     road_amplitude = amplitude if source is None else 2e-4
-    setup = _setup(name, model, lines, road_amplitude, speed, conditions, periods, settle)
+    flat = source is not None
+    setup = _setup(name, model, lines, road_amplitude, speed, conditions, periods, settle, flat)
     road = setup.road if source is None else FlatRoad(speed)
     disturbance = None if source is None else force_input(setup, source, amplitude)
     t, signals = _linear_loop(setup, road, disturbance)

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from html import escape
 from pathlib import Path
+from urllib.parse import quote
 
 from suspension.output_files import whole_file
 from suspension.tables import Table
@@ -98,7 +99,7 @@ def page(
     for name in figures:
         caption = CAPTIONS.get(name, "")
         parts.append(
-            f'<figure><img src="{escape(name)}" alt="{escape(name)}">'
+            f'<figure><img src="{escape(quote(name))}" alt="{escape(name)}">'
             + (f"<figcaption>{escape(caption)}</figcaption>" if caption else "")
             + "</figure>"
         )

@@ -21,7 +21,13 @@ import pandas as pd
 
 from scenarios.study.spec import CASE_COLUMN
 from scenarios.study.summary import METRICS, axis_columns, case_summary, display_summary, summarize
-from suspension.plot_style import REFERENCE_COLOUR, controller_colours, finish, new_figure
+from suspension.plot_style import (
+    PALETTE_SIZE,
+    REFERENCE_COLOUR,
+    controller_colours,
+    finish,
+    new_figure,
+)
 from suspension.tables import Table, display_scale
 
 SEED_AXES = ("road.seed",)
@@ -255,7 +261,7 @@ def _line_styles(names: list[str]) -> dict[str, tuple[object, str, str]]:
     others = [n for n in names if n != "passive"]
     out = {"passive": (REFERENCE_COLOUR, "-", "o")} if "passive" in names else {}
     for i, name in enumerate(others):
-        out[name] = (colours[name], *variants[(i // 24) % len(variants)])
+        out[name] = (colours[name], *variants[(i // PALETTE_SIZE) % len(variants)])
     return out
 
 
@@ -404,7 +410,7 @@ def axis_table(summary: pd.DataFrame, axis: str, metric: str = "a_w") -> Table:
     table = Table(["controller", *(f"{axis} = {v}{unit}" for v in values)], align_first_left=True)
     for name, rows in part.groupby("controller", sort=False):
         by = rows.set_index("value")
-        table.add([name, *(_mean_ci(by.loc[v]) for v in values)])
+        table.add([name, *(_mean_ci(by.loc[v], display_scale(metric)) for v in values)])
     return table
 
 

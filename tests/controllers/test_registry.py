@@ -310,3 +310,34 @@ def test_a_design_may_default_to_other_weights_in_the_ideal_loop():
     assert ideal.weights == RideWeights() and realistic.weights == lqr.weights
     with pytest.raises(TypeError, match="ideal_weights must be a RideWeights"):
         register_design("bad-ideal", lambda r: None, weights=RideWeights(), ideal_weights=1.0)
+
+
+def test_a_users_linear_law_may_list_its_signals_in_its_own_order():
+    # the engines measure a law's signals in the law's order: the check must too
+    from types import SimpleNamespace
+
+    from controllers import Controller
+    from controllers.registry import _check_linear_form
+    from suspension import TruckModel
+    from suspension.simulation.engine import LinearFeedback
+
+    gain = np.array([[-1000.0, 200.0], [300.0, -4000.0]])
+    signals = ["chassis_vel_rear", "chassis_vel_front"]
+
+    class Static(Controller):
+        def __init__(self, law_order, law_gain):
+            super().__init__(TruckModel(), signals, 0.02)
+            self.law = LinearFeedback.build(law_order, 2, D=law_gain)
+
+        def update(self, t, y):
+            return gain @ np.asarray(y)
+
+        def linear_form(self):
+            return self.law
+
+    design = SimpleNamespace(name="static")
+    _check_linear_form(design, Static(signals[::-1], gain[:, ::-1]))  # the same law
+    with pytest.raises(ValueError, match="is not its update"):
+        _check_linear_form(design, Static(signals[::-1], gain))  # columns not reordered
+    with pytest.raises(ValueError, match="reads x13, which its controller does not measure"):
+        _check_linear_form(design, Static(["x13", signals[1]], gain))

@@ -154,3 +154,17 @@ def test_the_frequency_command_refuses_bad_input_in_one_line(tmp_path, capsys, a
         code = stop.code
     err = capsys.readouterr().err
     assert code == 2 and len(err.strip().splitlines()) == 1 and fragment in err, err
+
+
+def test_a_previewing_design_under_a_force_input_reads_the_flat_road_the_truck_drives():
+    # the force inputs drive the truck on a flat road: an ideal previewing design must
+    # not be told of the multisine the road input would have used
+    from scenarios.experiments.frequency import _setup, default_lines
+    from suspension import IDEAL, FlatRoad
+    from suspension.roads.multisine import MultisineRoad
+
+    args = ("lq-preview", None, default_lines()[:4], 2e-4, 20.0, IDEAL, 2, 1.0)
+    road_input, force_input = _setup(*args), _setup(*args, flat=True)
+    assert isinstance(road_input.controller.road_knowledge.road, MultisineRoad)
+    assert isinstance(force_input.controller.road_knowledge.road, FlatRoad)
+    assert force_input.t_end == road_input.t_end  # the same analysis window either way

@@ -185,3 +185,26 @@ def test_the_case_summary_is_in_display_units_named_in_its_columns():
     assert row["a_w_m_s2"] == pytest.approx(part["a_w"].mean())
     assert row["travel_peak_mm"] == pytest.approx(1e3 * part["travel_peak_rear"].max())
     assert row["saturated_pct"] == pytest.approx(2.0)
+
+
+def test_a_table_over_an_axis_is_in_display_units_as_the_summary_table():
+    from scenarios.study.report import axis_table, per_axis_summary
+
+    summary = per_axis_summary(_results(["passive", "lqr"]))
+    table = axis_table(summary, "truck.payload", "travel_peak_rear")
+    si = summary[(summary["axis"] == "truck.payload") & (summary["metric"] == "travel_peak_rear")]
+    mean_si = si[si["controller"] == "lqr"]["mean"].iloc[0]
+    row = next(r for r in table.rows if r[0] == "lqr")
+    assert float(row[1].split()[0]) == pytest.approx(1e3 * mean_si, rel=1e-3)  # mm, not m
+
+
+def test_no_controller_but_the_reference_is_drawn_grey():
+    import numpy as np
+    from matplotlib.colors import to_rgb
+
+    from suspension.plot_style import controller_colours
+
+    names = ["passive", *(f"design-{k}" for k in range(30))]
+    colours = controller_colours(names)
+    greys = [n for n, c in colours.items() if np.ptp(to_rgb(c)) < 0.05]
+    assert greys == ["passive"]
