@@ -159,7 +159,19 @@ class LQG(Controller):
             B[ne : ne + nw] = np.outer(f.B, seat - e @ est.M)
         C = np.hstack([-ahead @ update, -Kw, ahead @ est.M @ est.D - Kx @ est.B_ahead])
         E = np.vstack([est.B_new, np.zeros((nw, n_a)), np.eye(n_a)])
-        return LinearFeedback.build(self.measurements, n_a, A=A, B=B, C=C, D=-ahead @ est.M, E=E)
+        # estimate() reads the filtered truck states x̂[k|k] of this state and y
+        names = state_names(self.model)
+        G = np.hstack([update, np.zeros((ne, nw)), -est.M @ est.D])[: len(names)]
+        return LinearFeedback.build(
+            self.measurements,
+            n_a,
+            A=A,
+            B=B,
+            C=C,
+            D=-ahead @ est.M,
+            E=E,
+            estimate=(names, G, est.M[: len(names)]),
+        )
 
     estimator_name = "kalman"
 

@@ -60,30 +60,46 @@ class ISO2631Weighting:
         self.kind = kind
         self.band_limiting = bool(band_limiting)
 
-    def coefficients(self) -> tuple[np.ndarray, np.ndarray]:
-        """Numerator and denominator of H(s), in descending powers of s."""
+    def sections(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """H(s) as a product of first- and second-order (numerator, denominator) factors,
+        each in descending powers of s."""
         c = ISO2631_PARAMETERS[self.kind]
         w = {k: 2 * np.pi * v for k, v in c.items() if k.startswith("f")}
         q1 = 1 / np.sqrt(2)
-        num, den = np.array([1.0]), np.array([1.0])
-
-        def mul(n, d):
-            nonlocal num, den
-            num, den = np.polymul(num, n), np.polymul(den, d)
-
+        factors = []
         if self.band_limiting:
-            mul([1.0, 0.0, 0.0], [1.0, w["f1"] / q1, w["f1"] ** 2])  # high pass
-            mul([w["f2"] ** 2], [1.0, w["f2"] / q1, w["f2"] ** 2])  # low pass
+            factors.append(([1.0, 0.0, 0.0], [1.0, w["f1"] / q1, w["f1"] ** 2]))  # high pass
+            factors.append(([w["f2"] ** 2], [1.0, w["f2"] / q1, w["f2"] ** 2]))  # low pass
         # transition: (1 + s/ω3) / (1 + s/(Q4 ω4) + s²/ω4²)
-        mul([1 / w["f3"], 1.0], [1 / w["f4"] ** 2, 1 / (c["Q4"] * w["f4"]), 1.0])
+        factors.append(([1 / w["f3"], 1.0], [1 / w["f4"] ** 2, 1 / (c["Q4"] * w["f4"]), 1.0]))
         if "f5" in c:
             # upward step: (1 + s/(Q5 ω5) + s²/ω5²)/(1 + s/(Q6 ω6) + s²/ω6²) · (ω5/ω6)²
             k = (w["f5"] / w["f6"]) ** 2
-            mul(
-                k * np.array([1 / w["f5"] ** 2, 1 / (c["Q5"] * w["f5"]), 1.0]),
-                [1 / w["f6"] ** 2, 1 / (c["Q6"] * w["f6"]), 1.0],
+            factors.append(
+                (
+                    k * np.array([1 / w["f5"] ** 2, 1 / (c["Q5"] * w["f5"]), 1.0]),
+                    [1 / w["f6"] ** 2, 1 / (c["Q6"] * w["f6"]), 1.0],
+                )
             )
+        return [(np.asarray(n, dtype=float), np.asarray(d, dtype=float)) for n, d in factors]
+
+    def coefficients(self) -> tuple[np.ndarray, np.ndarray]:
+        """Numerator and denominator of H(s), in descending powers of s."""
+        num, den = np.array([1.0]), np.array([1.0])
+        for n, d in self.sections():
+            num, den = np.polymul(num, n), np.polymul(den, d)
         return num / den[0], den / den[0]
+
+    def zeros_poles_gain(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """Zeros, poles and gain of H(s), each factor's roots found on its own (accurate
+        where the expanded polynomial's would not be)."""
+        zeros, poles, gain = [], [], 1.0
+        for n, d in self.sections():
+            n, d = np.trim_zeros(n, "f"), np.trim_zeros(d, "f")
+            zeros += list(np.roots(n))
+            poles += list(np.roots(d))
+            gain *= n[0] / d[0]
+        return np.array(zeros), np.array(poles), gain
 
     def gain(self, frequency_hz: np.ndarray | float) -> np.ndarray:
         """|H(j 2π f)| at the given frequencies (Hz)."""
@@ -104,16 +120,18 @@ class ISO2631Weighting:
         """Weight a uniformly sampled signal (sample interval ``dt``, s).
 
         The analogue filter is discretised by the bilinear transform,
-        pre-warped at the frequency where the weighting peaks; sample at
+        pre-warped at the frequency where the weighting peaks, and run in
+        second-order sections; sample at
         250 Hz or more for the band up to 80 Hz the standard weights.
         """
         if not (np.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be a finite sample interval > 0 s, got {dt!r}")
-        num, den = self.coefficients()
         fs = 1.0 / dt
         f_peak = 6.0 if self.kind == "k" else 1.0
-        b, a = sps.bilinear(num, den, fs=_prewarped_rate(fs, f_peak))
-        return sps.lfilter(b, a, np.asarray(x, dtype=float))
+        # in second-order sections: the expanded 8th-order polynomials, with poles from
+        # 0.4 to 100 Hz at a few hundred Hz, turn round-off in x into 1e-8 changes of a_w
+        z, p, k = sps.bilinear_zpk(*self.zeros_poles_gain(), fs=_prewarped_rate(fs, f_peak))
+        return sps.sosfilt(sps.zpk2sos(z, p, k), np.asarray(x, dtype=float))
 
 
 def _prewarped_rate(fs: float, f0: float) -> float:

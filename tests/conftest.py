@@ -16,6 +16,19 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 DATA = Path(__file__).resolve().parent / "data"
 
 
+@pytest.fixture(scope="session", autouse=True)
+def compiled_library_cache(tmp_path_factory):
+    """Compiled libraries go to one temporary folder the xdist workers share, never the
+    user's cache (subprocesses the tests start inherit it)."""
+    from suspension.codegen.library_cache import CACHE_ENV
+
+    folder = tmp_path_factory.getbasetemp().parent / "compiled-libraries"
+    folder.mkdir(exist_ok=True)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv(CACHE_ENV, str(folder))
+        yield folder
+
+
 @pytest.fixture(scope="session")
 def model() -> TruckModel:
     return TruckModel()

@@ -177,6 +177,18 @@ class _Loop:
                 truth = p[i] if name[0] == "p" else v[i]
                 self.errors.setdefault(name, []).append(estimate[name] - truth)
 
+    def take_estimates(self, estimates: dict | None, result: SimulationResult, hold: int) -> None:
+        """The estimation errors of a compiled run: its estimates at every sample."""
+        if not estimates:
+            return
+        at = np.arange(0, result.t.size - 1, hold)
+        scored = result.t[at] >= self.score_from
+        for name in ESTIMATED_STATES:
+            if name in estimates:
+                i = int(name[1:]) - 1
+                truth = (result.p if name[0] == "p" else result.v)[at, i]
+                self.errors[name] = list((estimates[name] - truth)[scored])
+
     def estimation_error_rms(self) -> dict[str, float] | None:
         if not self.errors:
             return None
@@ -184,16 +196,61 @@ class _Loop:
 
 
 def _run_engine(
-    engine, grid, hold: int, controller: Controller, loop: _Loop, force_limit: float, actuation
+    engine, grid, hold, controller: Controller, loop: _Loop, force_limit: float, actuation
 ):
-    """(result, saturated share): compiled when the engine and the controller allow it."""
-    ideal = actuation.ideal and loop.sensors is None and loop.preview is None
-    law = controller.linear_form() if engine.compiles_linear_loops and ideal else None
-    if law is not None and (grid.size - 1) % hold == 0:
-        # the whole loop in compiled code: the same law, no Python per sample
-        return engine.run_linear(grid, hold, law, force_limit)
+    """(result, saturated share): compiled when the engine and the controller allow it.
+
+    A linear law runs as one compiled loop whenever nothing of it needs
+    Python between samples: no preview reader, a fixed latency, and, for a
+    design that reports an estimate, a law that says how it reads.
+    """
+    law = controller.linear_form() if _compiles(engine, controller, loop, actuation) else None
+    estimates_known = law is not None and (
+        law.estimate_names or type(controller).estimate is Controller.estimate
+    )
+    if estimates_known and (grid.size - 1) % hold == 0:
+        run = engine.run_linear(
+            grid,
+            hold,
+            law,
+            force_limit,
+            actuation=actuation,
+            sensors=loop.sensors,
+            check=None if loop.interrupt is None else loop.interrupt.check,
+            who=f"controller {controller.name!r}",
+        )
+        loop.take_estimates(run.estimates, run.result, hold)
+        return run.result, run.saturated_fraction
     res = engine.run(grid, hold, loop, actuation=actuation)
     return res, loop.saturated / max(loop.samples, 1)
+
+
+def _compiles(engine, controller: Controller, loop: _Loop, actuation) -> bool:
+    """Whether the run may go to the engine's compiled linear loop."""
+    return (
+        engine.compiles_linear_loops
+        and loop.preview is None
+        and not actuation.measured_latency
+        and not _takes_readings(controller)
+        and _form_is_its_update(controller)
+    )
+
+
+def _form_is_its_update(controller: Controller) -> bool:
+    """Whether ``linear_form`` still describes what ``update`` and ``applied`` do.
+
+    Not when either is replaced on the object, or a subclass overrides one
+    without its own ``linear_form``: the override is what the user means to run.
+    """
+    if any(name in vars(controller) for name in ("update", "applied")):
+        return False
+    mro = type(controller).__mro__
+
+    def owner(name: str) -> type:
+        return next(k for k in mro if name in vars(k))
+
+    form = owner("linear_form")
+    return issubclass(form, owner("update")) and issubclass(form, owner("applied"))
 
 
 def run_closed_loop(

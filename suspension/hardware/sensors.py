@@ -241,3 +241,12 @@ class SensorReader:
     def __call__(self, exact: np.ndarray) -> np.ndarray:
         """The measured values of one sample."""
         return exact + self.bias + self.sigma * self._rng.standard_normal(self.sigma.size)
+
+    def draws(self, n_samples: int) -> np.ndarray:
+        """The standard normals of the next ``n_samples`` samples, (n_samples, n_signals).
+
+        The same numbers as ``n_samples`` calls would draw, in the same order
+        (the generator fills the block row by row): a compiled run reads
+        ``exact + bias + sigma * draws[k]`` at sample k, as a call would.
+        """
+        return self._rng.standard_normal((int(n_samples), self.sigma.size))

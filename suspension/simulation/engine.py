@@ -43,6 +43,10 @@ class LinearFeedback:
         x⁺ = A x + B y + E a + F a_prev.
 
     An engine that knows this form can run the whole loop in compiled code.
+    A law that estimates states may say how its estimate reads at each
+    sample, before its update: x̂ = G x + H y for the states
+    ``estimate_names`` (what its ``estimate()`` returns), so that a compiled
+    run reports the estimation error as the sampled one does.
     """
 
     A: np.ndarray
@@ -52,12 +56,28 @@ class LinearFeedback:
     E: np.ndarray
     F: np.ndarray
     measurements: tuple[str, ...]
+    estimate_names: tuple[str, ...] = ()
+    G: np.ndarray | None = None
+    H: np.ndarray | None = None
 
     @classmethod
     def build(
-        cls, measurements, n_a: int, *, A=None, B=None, C=None, D=None, E=None, F=None
+        cls,
+        measurements,
+        n_a: int,
+        *,
+        A=None,
+        B=None,
+        C=None,
+        D=None,
+        E=None,
+        F=None,
+        estimate: tuple[Sequence[str], np.ndarray, np.ndarray] | None = None,
     ) -> LinearFeedback:
-        """The form with every matrix not given set to zeros of the right shape."""
+        """The form with every matrix not given set to zeros of the right shape.
+
+        ``estimate`` is (names, G, H), the estimate's readout (see the class).
+        """
         ny = len(measurements)
         nx = 0 if A is None else np.asarray(A).shape[0]
         shapes = {
@@ -75,7 +95,35 @@ class LinearFeedback:
             if m.shape != shape:
                 raise ValueError(f"LinearFeedback.{key} must have shape {shape}, got {m.shape}")
             mats[key] = m
-        return cls(measurements=tuple(measurements), **mats)
+        if estimate is None:
+            return cls(measurements=tuple(measurements), **mats)
+        names, G, H = estimate
+        names = tuple(names)
+        G, H = np.asarray(G, dtype=float), np.asarray(H, dtype=float)
+        for key, m, shape in (("G", G, (len(names), nx)), ("H", H, (len(names), ny))):
+            if m.shape != shape:
+                raise ValueError(f"LinearFeedback.{key} must have shape {shape}, got {m.shape}")
+        return cls(measurements=tuple(measurements), estimate_names=names, G=G, H=H, **mats)
+
+
+@dataclass
+class LinearRunResult:
+    """A closed loop of a :class:`LinearFeedback` run in compiled code.
+
+    Attributes
+    ----------
+    result : SimulationResult
+        The run.
+    saturated_fraction : float
+        Share of samples with a command beyond the force limit.
+    estimates : dict or None
+        The law's estimate of each of its ``estimate_names`` at every sample
+        (None: it estimates nothing).
+    """
+
+    result: SimulationResult
+    saturated_fraction: float
+    estimates: dict[str, np.ndarray] | None = None
 
 
 def check_hold(hold) -> int:
@@ -168,9 +216,26 @@ class ClosedLoopEngine(ABC):
         self.plant = plant
 
     def run_linear(
-        self, grid: np.ndarray, hold: int, law: LinearFeedback, force_limit: float, p0=None, v0=None
-    ) -> tuple[SimulationResult, float]:
-        """The loop of a linear controller in compiled code: (result, saturated share)."""
+        self,
+        grid: np.ndarray,
+        hold: int,
+        law: LinearFeedback,
+        force_limit: float,
+        p0=None,
+        v0=None,
+        *,
+        actuation: Actuation | None = None,
+        sensors=None,
+        check: Callable[[], None] | None = None,
+        who: str = "the linear law",
+    ) -> LinearRunResult:
+        """The loop of a linear controller in compiled code.
+
+        ``actuation`` (default ideal) is how its commands reach the truck,
+        ``sensors`` (a :class:`~suspension.hardware.sensors.SensorReader`,
+        default exact readings) how it reads its measurements, ``check`` is
+        called now and then (a Ctrl-C stops the run there), ``who`` is named in errors.
+        """
         raise NotImplementedError(f"the {self.name} engine samples controllers from Python")
 
     @abstractmethod

@@ -20,22 +20,36 @@ from __future__ import annotations
 import math
 import time
 import weakref
+from collections.abc import Callable
 
 import casadi as ca
 import numpy as np
 
 from suspension.hardware.actuator import IDEAL_ACTUATION, Actuation, Actuator
+from suspension.hardware.sensors import SensorReader
+from suspension.simulation import linear_loop
 from suspension.simulation.buffered_function import BufferedFunction
 from suspension.simulation.engine import (
     ClosedLoopEngine,
     CommandSchedule,
     Feedback,
     LinearFeedback,
+    LinearRunResult,
     check_hold,
 )
+from suspension.simulation.linear_loop import LoopLayout
 from suspension.simulation.result import SimulationResult
+from suspension.simulation.rk4 import plant_rhs, rk4_step
 from suspension.simulation.sundials import PlantIntegration
-from suspension.truck.signals import signal_function
+
+
+def _acting(commands: np.ndarray, hold: int, delay: int) -> np.ndarray:
+    """The command acting on every interval: each sample's, ``delay`` intervals late
+    (zero before the first), (n_samples * hold, n_a)."""
+    per_interval = np.repeat(commands, hold, axis=0)
+    late = np.zeros_like(per_interval)
+    late[delay:] = per_interval[: per_interval.shape[0] - delay]
+    return late
 
 
 def held_forces(per_interval: np.ndarray) -> np.ndarray:
@@ -101,25 +115,10 @@ class FixedStepEngine(ClosedLoopEngine):
 
         With a dynamic ``actuator``, a is its command and x ends with its forces.
         """
-        m = self.plant.model
-        nq = len(m.state_space_indices)
-
-        def f(x, u):
-            if actuator is None:
-                return m.state_space_rhs(x[:nq], x[nq : 2 * nq], u, a)
-            force = x[2 * nq :]
-            return ca.vertcat(
-                m.state_space_rhs(x[:nq], x[nq : 2 * nq], u, force), actuator.rate(a, force)
-            )
-
+        f = plant_rhs(self.plant.model, actuator)
         outputs = []
         for j in range(n_out * self.substeps):
-            u0, u1, u2 = U[:, 2 * j], U[:, 2 * j + 1], U[:, 2 * j + 2]
-            k1 = f(x, u0)
-            k2 = f(x + h / 2 * k1, u1)
-            k3 = f(x + h / 2 * k2, u1)
-            k4 = f(x + h * k3, u2)
-            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            x = rk4_step(f, x, a, U[:, 2 * j], U[:, 2 * j + 1], U[:, 2 * j + 2], h)
             if (j + 1) % self.substeps == 0:
                 outputs.append(x)
         return ca.horzcat(*outputs), x
@@ -147,13 +146,30 @@ class FixedStepEngine(ClosedLoopEngine):
         return self._call(key)
 
     def run_linear(
-        self, grid: np.ndarray, hold: int, law: LinearFeedback, force_limit: float, p0=None, v0=None
-    ) -> tuple[SimulationResult, float]:
-        """The closed loop with a linear controller: plant and controller in one
-        compiled call per sample, no Python controller in between.
+        self,
+        grid: np.ndarray,
+        hold: int,
+        law: LinearFeedback,
+        force_limit: float,
+        p0=None,
+        v0=None,
+        *,
+        actuation: Actuation | None = None,
+        sensors: SensorReader | None = None,
+        check: Callable[[], None] | None = None,
+        who: str = "the linear law",
+    ) -> LinearRunResult:
+        """The closed loop with a linear controller, as one compiled run
+        (:mod:`~suspension.simulation.linear_loop`): plant, sensors, law, latency
+        and actuator, no Python between samples.
 
-        Returns the result and the share of samples at the force limit.  The
-        run must hold a whole number of samples.
+        The run must hold a whole number of samples; the latency must be a
+        fixed one (not ``measured_latency``).
+
+        Raises
+        ------
+        ValueError
+            At the first sample whose command is not finite, naming its time.
         """
         plant, m = self.plant, self.plant.model
         n_samples, rest = divmod(grid.size - 1, hold)
@@ -162,69 +178,60 @@ class FixedStepEngine(ClosedLoopEngine):
                 f"run_linear needs a whole number of samples: {grid.size - 1} "
                 f"output intervals are not a multiple of {hold}"
             )
+        actuation = IDEAL_ACTUATION if actuation is None else actuation
+        if actuation.measured_latency:
+            raise ValueError("run_linear needs a fixed latency; measured_latency is sampled")
+        dt = float(grid[1] - grid[0])
         tic = time.perf_counter()
         h, x0, U = self._start(grid, p0, v0)
-        stride = 2 * self.substeps * hold
-        sample = self._linear_sample(hold, h, law)
-        params = np.concatenate(
-            [M.ravel(order="F") for M in (law.A, law.B, law.C, law.D, law.E, law.F)]
-            + [[force_limit]]
+        actuator = actuation.actuator if actuation.actuator.dynamic else None
+        layout = LoopLayout(
+            hold,
+            h,
+            self.substeps,
+            law.measurements,
+            law.A.shape[0],
+            actuator,
+            actuation.delay_intervals(dt),
         )
+        ny = len(law.measurements)
+        if sensors is None:
+            bias, sigma, draws = np.zeros(ny), np.zeros(ny), np.zeros((n_samples, ny))
+        else:
+            bias, sigma, draws = sensors.bias, sensors.sigma, sensors.draws(n_samples)
+        x_start = np.r_[x0, np.zeros(m.n_a)] if actuator is not None else x0
+        s0 = np.r_[x_start, np.zeros(layout.n_c + layout.queue * m.n_a)]
+        P = linear_loop.parameters(law, force_limit, bias, sigma)
+        linear_loop.sample_function(m, layout)
         setup = plant.build_s + time.perf_counter() - tic
         tic = time.perf_counter()
-        state = np.r_[x0, np.zeros(law.A.shape[0]), np.zeros(m.n_a)]
-        xs = np.empty((x0.size, grid.size))
-        xs[:, 0] = x0
-        a_values = np.empty((grid.size - 1, m.n_a))
-        saturated = 0.0
-        for k in range(n_samples):
-            state, X, a, sat = sample(state, U[:, k * stride : (k + 1) * stride + 1], params)
-            xs[:, k * hold + 1 : (k + 1) * hold + 1] = X
-            a_values[k * hold : (k + 1) * hold] = a.ravel()
-            saturated += float(sat[0, 0])
+        try:
+            run = linear_loop.run_loop(m, layout, s0, U, draws, P, n_samples, check)
+        except linear_loop.NonFiniteCommand as exc:
+            t = float(grid[exc.sample * hold])
+            raise ValueError(
+                f"{who} returned non-finite forces {exc.command} at t = {t:.6g} s"
+            ) from None
         wall = time.perf_counter() - tic
-        return self._finish(
-            grid, xs, held_forces(a_values), U, h, wall, setup
-        ), saturated / n_samples
-
-    def _linear_sample(self, hold: int, h: float, law: LinearFeedback) -> BufferedFunction:
-        """One sample of plant and controller: (state, road, law) -> (state⁺, X, a, saturated).
-
-        state = (plant x, controller x_c, force applied so far); the law's
-        matrices and the force limit are an input, so one function serves
-        every controller with the same measurements and state size.
-        """
-        m = self.plant.model
-        n_c, ny, n_a = law.A.shape[0], len(law.measurements), m.n_a
-        key = ("linear", hold, h, self.substeps, law.measurements, n_c)
-        if key in self._steps:
-            return self._call(key)
-        nq = len(m.state_space_indices)
-        state = ca.SX.sym("state", 2 * nq + n_c + n_a)
-        U = ca.SX.sym("U", m.n_road, 2 * hold * self.substeps + 1)
-        shapes = [(n_c, n_c), (n_c, ny), (n_a, n_c), (n_a, ny), (n_c, n_a), (n_c, n_a)]
-        P = ca.SX.sym("law", sum(r * c for r, c in shapes) + 1)
-        mats, i = [], 0
-        for r, c in shapes:
-            mats.append(ca.reshape(P[i : i + r * c], r, c))
-            i += r * c
-        A, B, C, D, E, F = mats
-        limit = P[-1]
-        x, xc, a_prev = state[: 2 * nq], state[2 * nq : 2 * nq + n_c], state[2 * nq + n_c :]
-        p, v = m.full_coordinates(x[:nq], x[nq:])
-        y = signal_function(m, law.measurements)(p, v, U[:, 0], a_prev) if ny else ca.SX.zeros(0)
-        cmd = ca.mtimes(C, xc) + ca.mtimes(D, y)
-        a = ca.fmin(ca.fmax(cmd, -limit), limit)
-        xc_next = ca.mtimes(A, xc) + ca.mtimes(B, y) + ca.mtimes(E, a) + ca.mtimes(F, a_prev)
-        X, x_next = self._rk4(x, a, U, hold, h)
-        saturated = ca.mmax(ca.fabs(cmd)) > limit if n_a else ca.SX(0)
-        self._steps[key] = ca.Function(
-            "closed_loop_sample",
-            [state, U, P],
-            [ca.vertcat(x_next, xc_next, a), X, a, saturated],
-            {"cse": True},
-        )
-        return self._call(key)
+        xs = np.hstack([x_start[:, None], run.states.T])
+        applied = np.clip(run.commands, -force_limit, force_limit)
+        saturated = float(np.mean(np.any(applied != run.commands, axis=1))) if m.n_a else 0.0
+        n_x = x0.size
+        if actuator is None:
+            forces = held_forces(_acting(applied, hold, layout.delay))
+        else:
+            forces = xs[n_x:].T  # the actuator's own forces: states after the truck's
+        # the start's signals (the sample function reports those at the end of each interval)
+        start = m.evaluate_many(m.full_coordinates, x0[: n_x // 2, None], x0[n_x // 2 :, None])
+        first = m.evaluate_many(m.signals_kkt, *start, U[:, :1], forces[:1].T)
+        stacked = np.vstack([np.vstack(first).T, run.signals])
+        signals = linear_loop.result_signals(m, stacked)
+        result = self._finish(grid, xs[:n_x], forces, U, h, wall, setup, signals)
+        estimates = None
+        if law.estimate_names:
+            values = run.law_states @ law.G.T + run.measured @ law.H.T
+            estimates = dict(zip(law.estimate_names, values.T))
+        return LinearRunResult(result, saturated, estimates)
 
     def run(
         self, grid, hold, feedback: Feedback, p0=None, v0=None, actuation: Actuation | None = None
@@ -272,7 +279,9 @@ class FixedStepEngine(ClosedLoopEngine):
         half_steps = grid[0] + 0.5 * h * np.arange(2 * self.substeps * (grid.size - 1) + 1)
         return h, x0, self.plant.road_numeric(half_steps).T
 
-    def _finish(self, grid, xs, a_grid, U, h: float, wall: float, setup: float) -> SimulationResult:
+    def _finish(
+        self, grid, xs, a_grid, U, h: float, wall: float, setup: float, signals=None
+    ) -> SimulationResult:
         """The result of a run: states, the force at every output time, the road there."""
         steps = (grid.size - 1) * self.substeps
         stats = {"nsteps": steps, "nfevals": 4 * steps, "hlast": h, "qlast": 4}
@@ -285,4 +294,5 @@ class FixedStepEngine(ClosedLoopEngine):
             wall,
             setup,
             U[:, :: 2 * self.substeps].T,
+            signals,
         )

@@ -342,10 +342,13 @@ class PlantIntegration:
         wall: float,
         setup: float,
         road: np.ndarray | None = None,
+        signals: list[np.ndarray] | None = None,
     ) -> SimulationResult:
         """The :class:`SimulationResult` of states ``xs``, ``zs`` on ``grid``.
 
-        ``road`` are the road inputs on the grid if already known, (N, 4).
+        ``road`` are the road inputs on the grid if already known, (N, 4);
+        ``signals`` the state-space form's (w, λ, F, g, Gv) on it, if already
+        known (``model.signals_kkt`` on every point).
         """
         m, form = self.model, self.formulation
         if not np.all(np.isfinite(xs)):
@@ -356,7 +359,9 @@ class PlantIntegration:
         road = self.road_numeric(grid) if road is None else road
         n = grid.size
         args = (p.T, v.T, road.T, a_grid.T.reshape(m.n_a, n))
-        if lam is None:  # state space: λ from the index-1 system, exact on g = 0
+        if signals is not None:
+            w, lam, F, g, Gv = signals
+        elif lam is None:  # state space: λ from the index-1 system, exact on g = 0
             w, lam, F, g, Gv = m.evaluate_many(m.signals_kkt, *args)
         else:
             w, F, g, Gv = m.evaluate_many(m.signals, *args, np.asarray(lam).reshape(1, -1))

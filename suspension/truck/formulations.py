@@ -248,8 +248,8 @@ class StateSpace(Formulation):
 
     def unpack(self, x, z):
         nq = self.n_x // 2
-        p, v = self.model.full_coordinates(x[:nq], x[nq:])
-        return np.array(p).T, np.array(v).T, None
+        p, v = self.model.evaluate_many(self.model.full_coordinates, x[:nq], x[nq:])
+        return p.T, v.T, None
 
 
 FORMULATIONS: dict[str, type[Formulation]] = {

@@ -230,9 +230,22 @@ class TruckModel:
         key = (id(fn), n)
         if key not in self._maps:
             self._maps[key] = (fn, fn.map(n))
-        out = self._maps[key][1](*args)
-        out = out if isinstance(out, (list, tuple)) else [out]
-        return [np.array(o) for o in out]
+        mapped = self._maps[key][1]
+        # through CasADi's buffer interface: NumPy memory in and out, no DM conversions
+        # (those cost more than the evaluation itself on a long run)
+        buffer, trigger = mapped.buffer()
+        inputs = [np.asarray(a, dtype=float).ravel(order="F") for a in args]
+        outputs = [np.empty(mapped.nnz_out(i)) for i in range(mapped.n_out())]
+        for i, a in enumerate(inputs):
+            if a.size != mapped.nnz_in(i):
+                raise ValueError(
+                    f"{fn.name()} input {i} has {a.size} values, expected {mapped.nnz_in(i)}"
+                )
+            buffer.set_arg(i, memoryview(a))
+        for i, o in enumerate(outputs):
+            buffer.set_res(i, memoryview(o))
+        trigger()
+        return [o.reshape(mapped.sparsity_out(i).shape, order="F") for i, o in enumerate(outputs)]
 
     def project(self, p: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Make (p, v) consistent with g = 0 and G v = 0 by setting p10 and v10."""

@@ -54,6 +54,7 @@ def test_the_estimate_learns_the_bias_in_the_loop(model):
     learnt, offsets = {}, {}
     for bias in (0.0, 0.05):
         c = make_controller("lqg", model, ROAD, conditions=biased(REALISTIC, bias))
+        c.linear_form = lambda: None  # sampled from Python: the estimator read here is the loop's
         run_closed_loop(model, ROAD, c, 8.0, conditions=c.conditions, engine="fixed-step")
         learnt[bias], offsets[bias] = c.estimator.bias(), c.estimator.force_offsets()
     assert set(learnt[0.05]) == {"seat_acc", "chassis_acc", "chassis_pitch_acc"}

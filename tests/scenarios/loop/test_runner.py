@@ -421,6 +421,8 @@ def test_a_preview_sensor_nobody_reads_is_not_run_and_changes_nothing():
     quiet = run_closed_loop(model, road, lqg, 1.0, engine="fixed-step")
     heard = run_closed_loop(model, road, listening, 1.0, engine="fixed-step")
     assert Listening.heard == 50  # every sample of the 50 Hz loop
-    np.testing.assert_array_equal(quiet.result.p, heard.result.p)
-    np.testing.assert_array_equal(quiet.result.actuator_forces, heard.result.actuator_forces)
-    assert quiet.scorecard.a_w == heard.scorecard.a_w
+    # (the quiet one runs compiled, the listening one sampled from Python: round-off apart)
+    np.testing.assert_allclose(quiet.result.p, heard.result.p, rtol=1e-9, atol=1e-14)
+    forces = heard.result.actuator_forces
+    np.testing.assert_allclose(quiet.result.actuator_forces, forces, rtol=1e-9, atol=1e-9)
+    assert quiet.scorecard.a_w == pytest.approx(heard.scorecard.a_w, rel=1e-9)

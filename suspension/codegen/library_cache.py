@@ -1,0 +1,174 @@
+"""Generated C compiled once into a shared library and cached on disk.
+
+:func:`build_library` compiles a C source (CasADi's ``CodeGenerator`` output,
+with whatever the caller adds) into a shared library with the system C
+compiler (:mod:`suspension.codegen.compiler`) and keeps it under
+:func:`cache_dir`, named by the SHA-256 of the source, CasADi's version,
+the compiler command and its flags.  The source holds every number it was
+generated with, so a changed model or setting is a new build and the same
+ones reuse it.  The MPC (:mod:`controllers.mpc.c_library`) and the compiled
+closed loop (:mod:`suspension.simulation.linear_loop`) keep their libraries
+here.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+
+from suspension import file_digests
+from suspension.codegen.compiler import compile_c, find_compiler
+
+#: Environment variable that overrides the folder of every compiled library.
+CACHE_ENV = "TRUCK_SUSPENSION_CACHE"
+#: Builds (compilations) done by this process: a cached construction adds none.
+BUILDS = {"count": 0}
+#: The casadi wheel's folder: its headers and the solver libraries it ships.
+CASADI_DIR = Path(ca.__file__).parent
+
+
+class CacheUnavailable(OSError):
+    """The cache folder cannot be made or written (the caller falls back to another path)."""
+
+
+def cache_dir(kind: str = "mpc") -> Path:
+    """The folder of compiled libraries of one ``kind`` (``"mpc"``, ``"loops"``).
+
+    ``$TRUCK_SUSPENSION_CACHE`` if set (every kind in it), else
+    ``$XDG_CACHE_HOME/truck-suspension/<kind>``, else
+    ``~/.cache/truck-suspension/<kind>``.
+    """
+    env = os.environ.get(CACHE_ENV, "").strip()
+    if env:
+        return Path(env).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME", "").strip() or str(Path.home() / ".cache")
+    return Path(base).expanduser() / "truck-suspension" / kind
+
+
+@dataclass(frozen=True)
+class BuildInfo:
+    """How a compiled library came to be.
+
+    Attributes
+    ----------
+    path : Path
+        The shared library.
+    cached : bool
+        True if it was found in the cache (no compilation in this construction).
+    build_s : float
+        Seconds to generate the C and compile it (0 when cached: see ``codegen_s``).
+    codegen_s : float
+        Seconds to build the graph and generate its C (every construction).
+    """
+
+    path: Path
+    cached: bool
+    build_s: float
+    codegen_s: float
+
+
+def generated_source(functions: list[ca.Function], stem: str) -> str:
+    """CasADi's C for ``functions``, one translation unit without a header."""
+    gen = ca.CodeGenerator(f"{stem}_src.c", {"with_header": False})
+    for f in functions:
+        gen.add(f)
+    return gen.dump()
+
+
+def build_library(
+    source: str,
+    stem: str,
+    flags: list[str],
+    directory: Path | None = None,
+    *,
+    kind: str = "mpc",
+    started: float | None = None,
+) -> BuildInfo:
+    """Compile C ``source`` into a cached shared library; how it went.
+
+    The library is ``{stem}_{key}.so`` under ``directory`` (default
+    :func:`cache_dir` of ``kind``), ``key`` the SHA-256 of the source,
+    CasADi's version, the compiler and ``flags``: an existing one is reused,
+    not rebuilt, if its size and SHA-256 are the ones recorded beside it when
+    it was built (``.so.sha256``).  One that does not match (truncated,
+    corrupted, or never finished) is built again with a
+    :class:`~suspension.file_digests.DamagedFileWarning`: loading a truncated
+    library would end the process with a bus error.  ``started`` is the
+    ``perf_counter`` at which the caller began generating the source.
+
+    Raises
+    ------
+    CompilerNotFound
+        Without a C compiler (the caller falls back to another path).
+    CompilationFailed
+        When the compiler refuses the source.
+    CacheUnavailable
+        When the cache folder cannot be written.
+    """
+    compiler = find_compiler()
+    tic = time.perf_counter() if started is None else started
+    key_text = "\n".join([source, ca.__version__, " ".join(compiler), *flags])
+    key = hashlib.sha256(key_text.encode()).hexdigest()[:20]
+    folder = Path(directory) if directory is not None else cache_dir(kind)
+    library = folder / f"{stem}_{key}.so"
+    codegen_s = time.perf_counter() - tic
+    cached = library.exists()
+    if cached and (why := file_digests.problem(library)) is not None:
+        warnings.warn(
+            f"compiled-library cache entry {library} failed its check ({why}): building it again",
+            file_digests.DamagedFileWarning,
+            stacklevel=2,
+        )
+        file_digests.remove_with_record(library)
+        cached = False
+    if not cached:
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            _compile(source, folder, f"{stem}_{key}.{os.getpid()}", library, flags)
+        except OSError as exc:
+            raise CacheUnavailable(
+                f"cannot write the compiled-library cache {folder} ({exc.strerror or exc}); "
+                f"set ${CACHE_ENV} to a writable folder"
+            ) from None
+        BUILDS["count"] += 1
+    build_s = 0.0 if cached else time.perf_counter() - tic
+    return BuildInfo(library, cached, build_s, codegen_s)
+
+
+def build_and_load(build, load):
+    """``build()`` (a :class:`BuildInfo`), then ``load(path)``: (info, what it loaded).
+
+    A cached library that does not load (a damaged or truncated file) is
+    removed and built again, once.
+    """
+    info = build()
+    try:
+        return info, load(info.path)
+    except (RuntimeError, OSError):
+        if not info.cached:
+            raise
+    info.path.unlink(missing_ok=True)
+    info = build()
+    return info, load(info.path)
+
+
+def _compile(source: str, folder: Path, stem: str, library: Path, flags: list[str]) -> None:
+    """Compile ``source`` into ``library`` through a file no other process sees half-written."""
+    c_file, partial = folder / f"{stem}.c", folder / f"{stem}.so"
+    c_file.write_text(source)
+    try:
+        compile_c(
+            [c_file], partial, shared=True, include_dirs=[CASADI_DIR / "include"], extra_flags=flags
+        )
+        digest = file_digests.Digest.of_file(partial)
+        os.replace(partial, library)  # atomic: a concurrent build never sees half a file
+        file_digests.write_record(library, digest)  # after the file: no record, not finished
+    finally:
+        c_file.unlink(missing_ok=True)
+        partial.unlink(missing_ok=True)
