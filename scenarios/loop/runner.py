@@ -12,6 +12,7 @@ import numpy as np
 from controllers.design_range import OutsideDesignRangeWarning
 from controllers.interface import Controller, ControllerEvent
 from controllers.road_knowledge import MeasuredRoad
+from scenarios.loop.compiled_route import compiled_law, run_engine, takes_readings
 from scenarios.loop.feasibility import infeasibility
 from scenarios.loop.interrupts import InterruptGuard
 from suspension import SimulationError, SimulationResult, Simulator, TruckModel, defaults
@@ -195,64 +196,6 @@ class _Loop:
         return {k: float(np.sqrt(np.mean(np.square(e)))) for k, e in self.errors.items()}
 
 
-def _run_engine(
-    engine, grid, hold, controller: Controller, loop: _Loop, force_limit: float, actuation
-):
-    """(result, saturated share): compiled when the engine and the controller allow it.
-
-    A linear law runs as one compiled loop whenever nothing of it needs
-    Python between samples: no preview reader, a fixed latency, and, for a
-    design that reports an estimate, a law that says how it reads.
-    """
-    law = controller.linear_form() if _compiles(engine, controller, loop, actuation) else None
-    estimates_known = law is not None and (
-        law.estimate_names or type(controller).estimate is Controller.estimate
-    )
-    if estimates_known and (grid.size - 1) % hold == 0:
-        run = engine.run_linear(
-            grid,
-            hold,
-            law,
-            force_limit,
-            actuation=actuation,
-            sensors=loop.sensors,
-            check=None if loop.interrupt is None else loop.interrupt.check,
-            who=f"controller {controller.name!r}",
-        )
-        loop.take_estimates(run.estimates, run.result, hold)
-        return run.result, run.saturated_fraction
-    res = engine.run(grid, hold, loop, actuation=actuation)
-    return res, loop.saturated / max(loop.samples, 1)
-
-
-def _compiles(engine, controller: Controller, loop: _Loop, actuation) -> bool:
-    """Whether the run may go to the engine's compiled linear loop."""
-    return (
-        engine.compiles_linear_loops
-        and loop.preview is None
-        and not actuation.measured_latency
-        and not _takes_readings(controller)
-        and _form_is_its_update(controller)
-    )
-
-
-def _form_is_its_update(controller: Controller) -> bool:
-    """Whether ``linear_form`` still describes what ``update`` and ``applied`` do.
-
-    Not when either is replaced on the object, or a subclass overrides one
-    without its own ``linear_form``: the override is what the user means to run.
-    """
-    if any(name in vars(controller) for name in ("update", "applied")):
-        return False
-    mro = type(controller).__mro__
-
-    def owner(name: str) -> type:
-        return next(k for k in mro if name in vars(k))
-
-    form = owner("linear_form")
-    return issubclass(form, owner("update")) and issubclass(form, owner("applied"))
-
-
 def run_closed_loop(
     model: TruckModel,
     road: Road,
@@ -351,11 +294,11 @@ def run_closed_loop(
     grid = output_grid(0.0, t_end, dt_out)
     _check_rate(controller, conditions)  # once every setting of the run is known good
     warn_if_the_road_ends(road, t_end)
+    # a linear law's compiled loop is built (or loaded) as the simulator is: before the clock
+    law = compiled_law(sim.engine, controller, loop, actuation, grid, hold)
     start = time.perf_counter()
     with one_blas_thread():  # the same numbers in a notebook and in a Dask worker
-        res, saturated = _run_engine(
-            sim.engine, grid, hold, controller, loop, force_limit, actuation
-        )
+        res, saturated = run_engine(sim.engine, grid, hold, loop, force_limit, actuation, law)
     wall = time.perf_counter() - start
     card = scorecard(res, travel_limit, skip)
     errors = loop.estimation_error_rms()
@@ -435,14 +378,9 @@ def _preview_sensor(controller: Controller, road: Road, preview: PreviewSpec | N
                 "conditions.replace(preview=PreviewSpec(...)))"
             )
         return None
-    if controller.road_knowledge is None and not _takes_readings(controller):
+    if controller.road_knowledge is None and not takes_readings(controller):
         return None  # nobody reads it: the run is the same without it, and faster
     return PreviewSensor(road, preview, seed)
-
-
-def _takes_readings(controller: Controller) -> bool:
-    """Whether the controller does something of its own with preview readings."""
-    return type(controller).observe_road is not Controller.observe_road
 
 
 def run_conditions(

@@ -238,6 +238,12 @@ class ClosedLoopEngine(ABC):
         """
         raise NotImplementedError(f"the {self.name} engine samples controllers from Python")
 
+    def prepare_linear(
+        self, grid: np.ndarray, hold: int, law: LinearFeedback, actuation: Actuation | None = None
+    ) -> None:
+        """Build what :meth:`run_linear` will need for this run, ahead of it (timed apart)."""
+        raise NotImplementedError(f"the {self.name} engine samples controllers from Python")
+
     @abstractmethod
     def run(
         self,

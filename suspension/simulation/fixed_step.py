@@ -179,21 +179,10 @@ class FixedStepEngine(ClosedLoopEngine):
                 f"output intervals are not a multiple of {hold}"
             )
         actuation = IDEAL_ACTUATION if actuation is None else actuation
-        if actuation.measured_latency:
-            raise ValueError("run_linear needs a fixed latency; measured_latency is sampled")
-        dt = float(grid[1] - grid[0])
         tic = time.perf_counter()
+        layout = self._layout(grid, hold, law, actuation)
         h, x0, U = self._start(grid, p0, v0)
-        actuator = actuation.actuator if actuation.actuator.dynamic else None
-        layout = LoopLayout(
-            hold,
-            h,
-            self.substeps,
-            law.measurements,
-            law.A.shape[0],
-            actuator,
-            actuation.delay_intervals(dt),
-        )
+        actuator = layout.actuator
         ny = len(law.measurements)
         if sensors is None:
             bias, sigma, draws = np.zeros(ny), np.zeros(ny), np.zeros((n_samples, ny))
@@ -202,7 +191,7 @@ class FixedStepEngine(ClosedLoopEngine):
         x_start = np.r_[x0, np.zeros(m.n_a)] if actuator is not None else x0
         s0 = np.r_[x_start, np.zeros(layout.n_c + layout.queue * m.n_a)]
         P = linear_loop.parameters(law, force_limit, bias, sigma)
-        linear_loop.sample_function(m, layout)
+        linear_loop.prepare(m, layout)
         setup = plant.build_s + time.perf_counter() - tic
         tic = time.perf_counter()
         try:
@@ -222,16 +211,36 @@ class FixedStepEngine(ClosedLoopEngine):
         else:
             forces = xs[n_x:].T  # the actuator's own forces: states after the truck's
         # the start's signals (the sample function reports those at the end of each interval)
-        start = m.evaluate_many(m.full_coordinates, x0[: n_x // 2, None], x0[n_x // 2 :, None])
-        first = m.evaluate_many(m.signals_kkt, *start, U[:, :1], forces[:1].T)
-        stacked = np.vstack([np.vstack(first).T, run.signals])
-        signals = linear_loop.result_signals(m, stacked)
-        result = self._finish(grid, xs[:n_x], forces, U, h, wall, setup, signals)
+        first = linear_loop.reported_at(m, x0, U[:, 0], forces[0])
+        p, v, *signals = linear_loop.result_signals(m, np.vstack([first, run.signals]))
+        result = self._finish(grid, xs[:n_x], forces, U, h, wall, setup, signals, (p, v))
         estimates = None
         if law.estimate_names:
             values = run.law_states @ law.G.T + run.measured @ law.H.T
             estimates = dict(zip(law.estimate_names, values.T))
         return LinearRunResult(result, saturated, estimates)
+
+    def prepare_linear(
+        self, grid: np.ndarray, hold: int, law: LinearFeedback, actuation: Actuation | None = None
+    ) -> None:
+        """Build (or load) the compiled loop :meth:`run_linear` will run, ahead of it."""
+        actuation = IDEAL_ACTUATION if actuation is None else actuation
+        linear_loop.prepare(self.plant.model, self._layout(grid, hold, law, actuation))
+
+    def _layout(self, grid, hold: int, law: LinearFeedback, actuation: Actuation) -> LoopLayout:
+        if actuation.measured_latency:
+            raise ValueError("run_linear needs a fixed latency; measured_latency is sampled")
+        dt = float(grid[1] - grid[0])
+        h = self._use_output_interval(dt)
+        return LoopLayout(
+            hold,
+            h,
+            self.substeps,
+            law.measurements,
+            law.A.shape[0],
+            actuation.actuator if actuation.actuator.dynamic else None,
+            actuation.delay_intervals(dt),
+        )
 
     def run(
         self, grid, hold, feedback: Feedback, p0=None, v0=None, actuation: Actuation | None = None
@@ -280,7 +289,16 @@ class FixedStepEngine(ClosedLoopEngine):
         return h, x0, self.plant.road_numeric(half_steps).T
 
     def _finish(
-        self, grid, xs, a_grid, U, h: float, wall: float, setup: float, signals=None
+        self,
+        grid,
+        xs,
+        a_grid,
+        U,
+        h: float,
+        wall: float,
+        setup: float,
+        signals=None,
+        coordinates=None,
     ) -> SimulationResult:
         """The result of a run: states, the force at every output time, the road there."""
         steps = (grid.size - 1) * self.substeps
@@ -295,4 +313,5 @@ class FixedStepEngine(ClosedLoopEngine):
             setup,
             U[:, :: 2 * self.substeps].T,
             signals,
+            coordinates,
         )

@@ -22,7 +22,6 @@ one agree to round-off (tested to 1e-9 on every built-in linear design).
 from __future__ import annotations
 
 import ctypes
-import warnings
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -30,9 +29,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from suspension.codegen import library_cache
-from suspension.codegen.compiler import CompilationFailed, CompilerNotFound
 from suspension.hardware.actuator import Actuator
+from suspension.simulation import loop_library
 from suspension.simulation.buffered_function import BufferedFunction
 from suspension.simulation.engine import LinearFeedback
 from suspension.simulation.rk4 import plant_rhs, rk4_step
@@ -43,8 +41,6 @@ from suspension.truck.signals import signal_function
 CHUNK = 2500
 #: Whether runs use the compiled library (False: CasADi's virtual machine, for tests).
 USE_C = True
-#: Optimisation of the library: -O1 compiles in half the time of -O2 and runs as fast.
-FLAGS = ["-O1", "-Wno-unused-variable", "-Wno-unused-but-set-variable"]
 
 
 @dataclass(frozen=True)
@@ -99,8 +95,9 @@ class LinearLoopRun:
     law_states : ndarray
         The law's state at each sample before its update, (n_samples, n_c).
     signals : ndarray
-        ``model.signals_kkt``'s outputs stacked, at every output time but the first,
-        (n_intervals, n) (:func:`result_signals` takes them apart).
+        The full coordinates and velocities and ``model.signals_kkt``'s outputs stacked,
+        at every output time but the first, (n_intervals, n) (:func:`result_signals`
+        takes them apart).
     """
 
     states: np.ndarray
@@ -120,9 +117,6 @@ class NonFiniteCommand(ValueError):
 
 #: Sample functions per truck: {model: {layout: function}}.
 _SAMPLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-#: Loaded libraries by source key: {(model id, layout): (library, function)}.
-_LIBRARIES: dict = {}
-_WARNED: set[str] = set()
 
 
 def parameters(law: LinearFeedback, force_limit: float, bias, sigma) -> np.ndarray:
@@ -144,6 +138,13 @@ def sample_function(model: TruckModel, layout: LoopLayout) -> ca.Function:
     if layout not in functions:
         functions[layout] = _build_sample(model, layout)
     return functions[layout]
+
+
+def prepare(model: TruckModel, layout: LoopLayout) -> None:
+    """Build ``layout``'s sample function and compile (or load) its library, ahead of a run."""
+    fn = sample_function(model, layout)
+    if USE_C:
+        loop_library.load(model, layout, fn)
 
 
 def _build_sample(model: TruckModel, layout: LoopLayout) -> ca.Function:
@@ -200,7 +201,7 @@ def _build_sample(model: TruckModel, layout: LoopLayout) -> ca.Function:
             # the interval that ends here (the actuator's own, with one)
             p, v = coordinates(x)
             force = x[2 * nq :] if layout.actuator is not None else acting
-            reported.append(ca.vertcat(*model.signals_kkt(p, v, U[:, 2 * j + 2], force)))
+            reported.append(ca.vertcat(p, v, *model.signals_kkt(p, v, U[:, 2 * j + 2], force)))
     return ca.Function(
         "closed_loop_sample",
         [s, U, z, P],
@@ -217,86 +218,25 @@ def _build_sample(model: TruckModel, layout: LoopLayout) -> ca.Function:
 
 
 def result_signals(model: TruckModel, stacked: np.ndarray) -> list[np.ndarray]:
-    """(w, λ, F, g, Gv) as ``model.signals_kkt`` gives them on N points, from their stack
-    (N, n) as the sample function reports them."""
-    fn, parts, i = model.signals_kkt, [], 0
+    """(p, v, w, λ, F, g, Gv) on N points from their stack (N, n) as the sample function
+    reports them: the full coordinates and velocities (N, 11), then ``model.signals_kkt``'s
+    outputs as it gives them on N points (each (size, N))."""
+    n = model.n_p
+    parts = [stacked[:, :n], stacked[:, n : 2 * n]]
+    fn, i = model.signals_kkt, 2 * n
     for k in range(fn.n_out()):
-        n = fn.nnz_out(k)
-        parts.append(stacked[:, i : i + n].T)
-        i += n
+        size = fn.nnz_out(k)
+        parts.append(stacked[:, i : i + size].T)
+        i += size
     return parts
 
 
-#: The driver: every sample from the state the last one left, stopping at a command
-#: that is not finite.  Sizes are filled in per layout.
-_DRIVER = """
-/* n samples of closed_loop_sample; 0, or k + 1 when sample k's command is not finite,
-   or -(k + 1) when the function failed at sample k */
-int closed_loop_run(casadi_int n, casadi_real* s, const casadi_real* U, const casadi_real* z,
-                    const casadi_real* P, casadi_real* X, casadi_real* command, casadi_real* y,
-                    casadi_real* law_states, casadi_real* signals, casadi_real* s_next,
-                    casadi_real* w, casadi_int* iw) {{
-  const casadi_real* arg[{sz_arg}];
-  casadi_real* res[{sz_res}];
-  casadi_int k, i;
-  for (k = 0; k < n; ++k) {{
-    for (i = 0; i < {n_c}; ++i) law_states[k * {n_c} + i] = s[{n_x} + i];
-    arg[0] = s; arg[1] = U + k * {u_stride}; arg[2] = z + k * {ny}; arg[3] = P;
-    res[0] = s_next; res[1] = X + k * {x_stride}; res[2] = command + k * {n_a};
-    res[3] = y + k * {ny}; res[4] = signals + k * {k_stride};
-    if (closed_loop_sample(arg, res, iw, w, 0)) return -(int) (k + 1);
-    for (i = 0; i < {n_s}; ++i) s[i] = s_next[i];
-    for (i = 0; i < {n_a}; ++i) if (!isfinite(command[k * {n_a} + i])) return (int) (k + 1);
-  }}
-  return 0;
-}}
-"""
-
-
-def _source(fn: ca.Function, model: TruckModel, layout: LoopLayout) -> str:
-    nq, n_a, ny = len(model.state_space_indices), model.n_a, len(layout.measurements)
-    n_x = 2 * nq + (n_a if layout.actuator is not None else 0)
-    driver = _DRIVER.format(
-        sz_arg=fn.sz_arg(),
-        sz_res=fn.sz_res(),
-        n_c=layout.n_c,
-        n_x=n_x,
-        u_stride=model.n_road * 2 * layout.hold * layout.substeps,
-        ny=ny,
-        x_stride=n_x * layout.hold,
-        n_a=n_a,
-        n_s=fn.nnz_in(0),
-        k_stride=fn.nnz_out(4),
-    )
-    return library_cache.generated_source([fn], "closed_loop") + driver
-
-
-def _library(model: TruckModel, layout: LoopLayout, fn: ca.Function):
-    """The loaded library of ``layout``'s run, or None (no compiler, a failed build)."""
-    key = (id(model), layout)
-    if key in _LIBRARIES and _LIBRARIES[key][1] is fn:
-        return _LIBRARIES[key][0]
-    try:
-        _, lib = library_cache.build_and_load(
-            lambda: library_cache.build_library(
-                _source(fn, model, layout), "closed_loop", FLAGS, kind="loops"
-            ),
-            lambda path: ctypes.CDLL(str(path)),
-        )
-    except (CompilerNotFound, CompilationFailed, library_cache.CacheUnavailable) as exc:
-        reason = str(exc)
-        if reason not in _WARNED:  # once a process: every run would say the same
-            _WARNED.add(reason)
-            warnings.warn(
-                f"the linear closed loop runs in CasADi's virtual machine, not compiled ({reason})",
-                RuntimeWarning,
-                stacklevel=4,
-            )
-        return None
-    run = lib.closed_loop_run
-    run.restype = ctypes.c_int
-    _LIBRARIES[key] = (run, fn)
-    return run
+def reported_at(model: TruckModel, x: np.ndarray, u: np.ndarray, force: np.ndarray) -> np.ndarray:
+    """What the sample function reports at an output time, for one state ``x`` (the start)."""
+    nq = len(model.state_space_indices)
+    p, v = model.full_coordinates(x[:nq], x[nq : 2 * nq])
+    values = [p, v, *model.signals_kkt(p, v, u, force)]
+    return np.concatenate([np.asarray(value, dtype=float).ravel(order="F") for value in values])
 
 
 def run_loop(
@@ -336,7 +276,7 @@ def run_loop(
     draws = np.ascontiguousarray(draws, dtype=float).reshape(n_samples, ny)
     P = np.ascontiguousarray(P, dtype=float)
     state = np.array(s0, dtype=float)
-    run = _library(model, layout, fn) if USE_C else None
+    run = loop_library.load(model, layout, fn) if USE_C else None
     stride = 2 * layout.hold * layout.substeps
     if run is None:
         _run_in_casadi(fn, layout, state, U, draws, P, out, stride, check)

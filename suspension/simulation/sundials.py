@@ -343,19 +343,24 @@ class PlantIntegration:
         setup: float,
         road: np.ndarray | None = None,
         signals: list[np.ndarray] | None = None,
+        coordinates: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> SimulationResult:
         """The :class:`SimulationResult` of states ``xs``, ``zs`` on ``grid``.
 
         ``road`` are the road inputs on the grid if already known, (N, 4);
         ``signals`` the state-space form's (w, λ, F, g, Gv) on it, if already
-        known (``model.signals_kkt`` on every point).
+        known (``model.signals_kkt`` on every point), and ``coordinates`` its full
+        coordinates and velocities, (N, 11) each.
         """
         m, form = self.model, self.formulation
         if not np.all(np.isfinite(xs)):
             bad = int(np.argmax(~np.all(np.isfinite(xs), axis=0)))
             raise SimulationError(form.name, float(grid[bad]), "the solution is not finite")
         stats = IntegratorStats.from_casadi(sum_stats(totals), wall, setup)
-        p, v, lam = form.unpack(xs, zs)
+        if coordinates is None:
+            p, v, lam = form.unpack(xs, zs)
+        else:
+            (p, v), lam = coordinates, None
         road = self.road_numeric(grid) if road is None else road
         n = grid.size
         args = (p.T, v.T, road.T, a_grid.T.reshape(m.n_a, n))

@@ -16,7 +16,7 @@ from suspension import ISO8608Road, Simulator, TruckModel
 from suspension.codegen import library_cache
 from suspension.hardware.actuator import IDEAL_ACTUATOR, Actuation, Actuator
 from suspension.hardware.sensors import SensorSet
-from suspension.simulation import linear_loop
+from suspension.simulation import linear_loop, loop_library
 from suspension.simulation.engine import LinearFeedback
 from suspension.simulation.simulator import output_grid
 
@@ -148,8 +148,8 @@ def test_casadi_route_is_the_compiled_route(model, monkeypatch):
 
 def test_no_compiler_warns_once_and_runs_in_casadi(model, monkeypatch, tmp_path):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
-    monkeypatch.setattr(linear_loop, "_LIBRARIES", {})
-    monkeypatch.setattr(linear_loop, "_WARNED", set())
+    monkeypatch.setattr(loop_library, "_LIBRARIES", {})
+    monkeypatch.setattr(loop_library, "_WARNED", set())
     c = make_controller("skyhook", model, ROAD)
     with pytest.warns(RuntimeWarning, match="virtual machine.*no C compiler found"):
         run = run_closed_loop(model, ROAD, c, 1.0, engine="fixed-step")
@@ -165,7 +165,7 @@ def test_the_library_is_built_once_and_found_on_disk(model, monkeypatch):
     c = LawInPython(model, a_law(model, gain=0.5))
     run_closed_loop(model, ROAD, c, 1.0, engine="fixed-step")  # built, or found
     builds = library_cache.BUILDS["count"]
-    monkeypatch.setattr(linear_loop, "_LIBRARIES", {})  # a new process: only the disk
+    monkeypatch.setattr(loop_library, "_LIBRARIES", {})  # a new process: only the disk
     run_closed_loop(model, ROAD, c, 1.0, engine="fixed-step")
     assert library_cache.BUILDS["count"] == builds
     # another structure (one more law state) is another library
@@ -178,9 +178,9 @@ def test_the_library_is_built_once_and_found_on_disk(model, monkeypatch):
         E=np.pad(law.E, ((0, 1), (0, 0))),
         F=np.pad(law.F, ((0, 1), (0, 0))),
     )
-    keys = {key for key in linear_loop._LIBRARIES}
+    keys = {key for key in loop_library._LIBRARIES}
     run_closed_loop(model, ROAD, LawInPython(model, bigger), 1.0, engine="fixed-step")
-    assert len(set(linear_loop._LIBRARIES) - keys) == 1
+    assert len(set(loop_library._LIBRARIES) - keys) == 1
 
 
 def test_the_noise_drawn_up_front_is_the_noise_drawn_per_sample():
