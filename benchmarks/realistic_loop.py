@@ -1,12 +1,16 @@
 """Benchmark: what the realistic closed loop costs against the ideal one, in one run.
 
 Per controller, a 20 s closed loop on ISO 8608 class C at 20 m/s on the
-fixed-step engine, in the ideal loop (linear controllers inside the compiled
-sample function) and in the realistic one (sensors with noise, estimators,
-the preview sensor, latency, the actuator as plant states, tyre lift-off:
-the controller is sampled from Python), and the realistic loop on the
-adaptive engine.  Wall times are medians over ``--repeats`` runs after one
-warm-up run.
+fixed-step engine, in the ideal loop and in the realistic one (sensors with
+noise, estimators, the preview sensor, latency, the actuator as plant states,
+tyre lift-off, end stops), and the realistic loop on the adaptive engine.  On
+the fixed-step engine a linear design's whole loop, ideal or realistic, is
+one compiled run (suspension/simulation/linear_loop.py); the MPC and the LQ
+preview (which reads the preview sensor) are sampled from Python.  "wall s"
+is the whole ``run_closed_loop`` call (scores included), "run s" its
+``wall_s`` (the loop alone, as ``compare --json`` reports it), both medians
+over ``--repeats`` runs after one warm-up run (which builds or loads the
+compiled loop).
 
     python benchmarks/realistic_loop.py [--t-end 20] [--repeats 3] [--controllers passive,lqr,...]
 """
@@ -37,7 +41,7 @@ def main() -> None:
     args = parser.parse_args()
     model, road = TruckModel(), ISO8608Road("C", speed=20.0)
     table = Table(
-        ["controller", "loop", "engine", "wall s", "× real time", "vs ideal", "a_w"],
+        ["controller", "loop", "engine", "wall s", "run s", "× real time", "vs ideal", "a_w"],
         align_first_left=True,
     )
     for name in args.controllers.split(","):
@@ -59,7 +63,8 @@ def main() -> None:
                     mode,
                     engine,
                     f"{wall:.3f}",
-                    f"{args.t_end / wall:.0f}",
+                    f"{run.wall_s:.3f}",
+                    f"{args.t_end / run.wall_s:.0f}",
                     f"{wall / walls['ideal', 'fixed-step']:.1f}×",
                     f"{run.scorecard.a_w:.4f}",
                 ]
