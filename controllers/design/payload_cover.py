@@ -62,9 +62,11 @@ def loop_response(P: control.StateSpace, nmeas: int, ncon: int, omega) -> np.nda
     A, B, C, D = (np.asarray(M, dtype=float) for M in (P.A, P.B, P.C, P.D))
     B, C, D = B[:, -ncon:], C[-nmeas:], D[-nmeas:, -ncon:]
     out = np.empty((omega.size, nmeas, ncon), dtype=complex)
-    n = A.shape[0]
-    for k, w in enumerate(omega):
-        out[k] = D if np.isinf(w) else C @ np.linalg.solve(1j * w * np.eye(n) - A, B) + D
+    finite = ~np.isinf(omega)
+    out[~finite] = D
+    # every frequency in one batched LAPACK call (a Python loop cost ~1 s a design)
+    pencil = 1j * omega[finite, None, None] * np.eye(A.shape[0]) - A
+    out[finite] = C @ np.linalg.solve(pencil, B) + D
     return out
 
 

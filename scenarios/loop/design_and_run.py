@@ -12,6 +12,8 @@ previewing designs) is built again for every road.
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 from controllers import Controller, RideWeights, RoadDisturbance, get_design, make_controller
 from scenarios.loop.runner import ClosedLoopResult, run_closed_loop
 from suspension import TruckModel, defaults
@@ -25,12 +27,12 @@ class DesignCache:
     Parameters
     ----------
     max_size : int
-        Builds kept at most; the cache empties when it is full.
+        Builds kept at most; when it is full, the one used least recently goes.
     """
 
     def __init__(self, max_size: int = 64) -> None:
         self.max_size = int(max_size)
-        self._builds: dict[tuple, tuple[Controller, tuple]] = {}
+        self._builds: OrderedDict[tuple, tuple[Controller, tuple]] = OrderedDict()
 
     def __len__(self) -> int:
         return len(self._builds)
@@ -52,13 +54,18 @@ class DesignCache:
         options = tuple(sorted(design_options.items()))
         # what the design is told, not the plant's variation: one build serves every plant
         key = (design.name, id(model), conditions.told(), road_key, options)
-        if key not in self._builds:
-            if len(self._builds) >= self.max_size:
-                self._builds.clear()
-            built = make_controller(name, model, road, conditions=conditions, **design_options)
-            # the objects behind the ids are kept alive, so an id is never reused
-            self._builds[key] = (built, (model, conditions, road))
-        return self._builds[key][0]
+        if key in self._builds:
+            self._builds.move_to_end(key)
+            return self._builds[key][0]
+        # least recently used out: a study cycling through more designs than it keeps
+        # (clearing them all) built a payload-scheduled design again for nearly every run
+        while len(self._builds) >= max(self.max_size, 1):
+            self._builds.popitem(last=False)
+        built = make_controller(name, model, road, conditions=conditions, **design_options)
+        # the objects behind the ids are kept alive while their key is here, so no key
+        # can meet another object with a reused id
+        self._builds[key] = (built, (model, conditions, road))
+        return built
 
 
 def design_and_run(

@@ -445,7 +445,13 @@ def _dask_client(client, scheduler: str | None, workers: int | None):
         "distributed.core",
     ):
         logging.getLogger(name).setLevel(logging.ERROR)
+    import dask
+
     with (
+        # Dask's nanny sets MALLOC_TRIM_THRESHOLD_ in its workers, which turns off glibc's
+        # adaptive mmap threshold: every large NumPy array is then mapped and faulted in
+        # anew, and a 10 s run took 1.5 times as long in a worker as in this process
+        dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}),
         LocalCluster(
             n_workers=n,
             threads_per_worker=1,

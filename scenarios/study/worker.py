@@ -8,6 +8,8 @@ row with its error, never an exception that stops the study.
 
 from __future__ import annotations
 
+import functools
+import json
 import math
 import threading
 import time
@@ -60,6 +62,9 @@ def truck_parameters(point: dict) -> TruckParameters:
 #: (filters, estimates) and must not be shared by runs in different threads.
 _LOCAL = threading.local()
 _MAX_CACHED = 64
+#: Designs a worker keeps: a study's points × controllers (1 000 runs of the Monte Carlo
+#: study have about 80 designs); a controller is a few matrices.
+_MAX_DESIGNS = 512
 
 
 def _cached(key: tuple, make):
@@ -77,9 +82,17 @@ def _model(parameters: TruckParameters, actuators: tuple[str, ...]) -> TruckMode
     )
 
 
+@functools.lru_cache(maxsize=256)
+def _road(table: str, where: str):
+    """The road of a [road] table (JSON text), built once per worker: its height function,
+    a CasADi expression of every wave, costs about as much as a 10 s closed loop, and the
+    runs of a study share their roads (every controller, payload and setting at a seed)."""
+    return road_from_table(json.loads(table), where)
+
+
 def _designs() -> DesignCache:
     """This thread's designs, reused by its runs where the design allows it."""
-    return _LOCAL.__dict__.setdefault("designs", DesignCache(_MAX_CACHED))
+    return _LOCAL.__dict__.setdefault("designs", DesignCache(_MAX_DESIGNS))
 
 
 def build(task: dict):
@@ -92,9 +105,9 @@ def build(task: dict):
     base = task["scenario"]
     scenario = Scenario.from_dict(base["data"], name=base["name"])
     road_axes = {k.split(".", 1)[1]: v for k, v in point.items() if k.startswith("road.")}
-    road = scenario.road
-    if road_axes:  # the scenario's road with the point's values
-        road = road_from_table({**base["data"]["road"], **road_axes}, base["name"])
+    # the scenario's road with the point's values (the scenario has checked its table)
+    table = {**base["data"]["road"], **road_axes}
+    road = _road(json.dumps(table, sort_keys=True), base["name"])
     model = _model(truck_parameters(point), scenario.actuators)
     weights = get_design(name).default_weights(conditions_for(task["run"].get("mode", "realistic")))
     changes = {k.split(".", 1)[1]: v for k, v in point.items() if k.startswith(name + ".")}

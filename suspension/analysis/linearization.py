@@ -6,6 +6,7 @@ no spurious constraint modes, with exact Jacobians of the symbolic model.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Sequence
 
 import casadi as ca
@@ -25,6 +26,32 @@ DEFAULT_OUTPUTS: tuple[str, ...] = (
     "tyre_force_rear",
     "tyre_force_front",
 )
+
+
+#: Jacobians at rest kept for trucks built again from the same values: a payload design
+#: linearises the same nine trucks at every speed of a study (0.2 s each).
+_AT_REST: OrderedDict[tuple, tuple[np.ndarray, ...]] = OrderedDict()
+_AT_REST_SIZE = 64
+
+
+def _truck_key(model: TruckModel, outputs: tuple[str, ...], road_inputs: bool) -> tuple | None:
+    """What a plain TruckModel's linearisation depends on, or None (a subclass may add more)."""
+    if type(model) is not TruckModel:
+        return None
+    key = (
+        model.parameters,
+        model.actuators,
+        model.f11_arm,
+        model.tyre_contact,
+        model.end_stops,
+        outputs,
+        road_inputs,
+    )
+    try:
+        hash(key)
+    except TypeError:
+        return None
+    return key
 
 
 def state_names(model: TruckModel) -> list[str]:
@@ -72,6 +99,34 @@ def linearize(
         outputs = check_signals(model, outputs)
     except ValueError as exc:
         raise ValueError(f"outputs: {exc}") from None
+    key = _truck_key(model, tuple(outputs), bool(road_inputs))
+    if key is not None and key in _AT_REST:
+        _AT_REST.move_to_end(key)
+        matrices = _AT_REST[key]
+    else:
+        matrices = _jacobians_at_rest(model, outputs, road_inputs)
+        if key is not None:
+            _AT_REST[key] = matrices
+            while len(_AT_REST) > _AT_REST_SIZE:
+                _AT_REST.popitem(last=False)
+    # copies: the arrays kept here are never handed out
+    A, B, C, D = (m.copy() for m in matrices)
+    return control.ss(
+        A,
+        B,
+        C,
+        D,
+        name=name,
+        states=state_names(model),
+        inputs=input_names(model, road_inputs),
+        outputs=list(outputs),
+    )
+
+
+def _jacobians_at_rest(
+    model: TruckModel, outputs: Sequence[str], road_inputs: bool
+) -> tuple[np.ndarray, ...]:
+    """(A, B, C, D): the exact Jacobians of the state-space form at rest."""
     keep = list(model.state_space_indices)
     nq = len(keep)
     q, qd = ca.SX.sym("q", nq), ca.SX.sym("qd", nq)
@@ -86,16 +141,6 @@ def linearize(
         [x, u, a],
         [ca.jacobian(f, x), ca.jacobian(f, inputs), ca.jacobian(y, x), ca.jacobian(y, inputs)],
     )
-    A, B, C, D = (
+    return tuple(
         np.array(m) for m in jac(np.zeros(2 * nq), np.zeros(model.n_road), np.zeros(model.n_a))
-    )
-    return control.ss(
-        A,
-        B,
-        C,
-        D,
-        name=name,
-        states=state_names(model),
-        inputs=input_names(model, road_inputs),
-        outputs=list(outputs),
     )

@@ -132,6 +132,20 @@ class ISO8608Road(Road):
         x = np.atleast_1d(np.asarray(x, dtype=float))
         if not _evenly_spaced(x):
             return super().height(x)
+        # the runs of a study that share this road (every controller, payload and
+        # setting at a seed) read it on the same grids: each is summed once
+        memo = self.__dict__.setdefault("_grids", {})
+        key = (x[0], x[-1], x.size)
+        if key in memo and np.array_equal(memo[key][0], x):
+            return memo[key][1].copy(), memo[key][2].copy()
+        z, dz = self._evenly_spaced_height(x)
+        if len(memo) >= _GRIDS_KEPT:
+            memo.pop(next(iter(memo)))
+        memo[key] = (x.copy(), z, dz)
+        return z.copy(), dz.copy()
+
+    def _evenly_spaced_height(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`height` on evenly spaced points, by rotations (no memo)."""
         z, dz = np.zeros_like(x), np.zeros_like(x)
         L, T = self.length, self.taper
         on = (x >= 0) & (x <= L)
@@ -162,6 +176,10 @@ class ISO8608Road(Road):
             f"ISO 8608 class {self.road_class} road at {self.speed:g} m/s "
             f"({self.length:g} m, seed {self.seed})"
         )
+
+
+#: Grids whose heights a road keeps (a run reads two: the rear and the front wheel's).
+_GRIDS_KEPT = 8
 
 
 def _evenly_spaced(x: np.ndarray, at_least: int = 512) -> bool:

@@ -20,7 +20,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from suspension.hardware.actuator import Actuation
 from suspension.simulation.result import SimulationResult
@@ -293,8 +293,14 @@ def one_blas_thread():
     inside the context (by a design's first Riccati solve) would run on every
     core and an LQG's a_w would move by 3e-8 between a process and a worker.
     """
+    return _blas_libraries().limit(limits=1, user_api="blas")
+
+
+@functools.cache
+def _blas_libraries() -> ThreadpoolController:
+    """The loaded thread pools, found once: a search reads /proc/self/maps (3 ms a run)."""
     _load_every_blas()
-    return threadpool_limits(limits=1, user_api="blas")
+    return ThreadpoolController()
 
 
 @functools.cache

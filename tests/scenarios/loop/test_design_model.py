@@ -186,3 +186,26 @@ def test_the_realistic_designs_are_made_for_class_c_whatever_the_road(nominal):
     )
     run = run_closed_loop(nominal, rough, on_rough, 1.0, engine="fixed-step")
     assert run.conditions["design_road_class"] == "C"
+
+
+def test_a_full_design_cache_lets_the_least_recently_used_build_go(nominal, road, monkeypatch):
+    import importlib
+
+    from scenarios.loop import DesignCache
+
+    module = importlib.import_module("scenarios.loop.design_and_run")
+    built, original = [], module.make_controller
+
+    def counting(name, *args, **kwargs):
+        built.append(name)
+        return original(name, *args, **kwargs)
+
+    monkeypatch.setattr(module, "make_controller", counting)
+    cache = DesignCache(max_size=2)
+    lqr = cache.controller("lqr", nominal, road, REALISTIC)
+    cache.controller("skyhook", nominal, road, REALISTIC)
+    assert cache.controller("lqr", nominal, road, REALISTIC) is lqr  # used again: kept
+    cache.controller("lqg", nominal, road, REALISTIC)  # skyhook, the oldest, goes
+    assert cache.controller("lqr", nominal, road, REALISTIC) is lqr
+    cache.controller("skyhook", nominal, road, REALISTIC)
+    assert built == ["lqr", "skyhook", "lqg", "skyhook"] and len(cache) == 2

@@ -355,3 +355,16 @@ def test_the_embedded_cluster_says_nothing_when_the_dashboard_port_is_taken(tmp_
         holder.close()
     assert done.failed == 0 and len(done.results) == 1
     assert not [w for w in recwarn if "8787" in str(w.message)]
+
+
+@pytest.mark.slow
+def test_the_embedded_clusters_workers_keep_glibcs_adaptive_allocator():
+    # Dask's nanny sets MALLOC_TRIM_THRESHOLD_ in its workers, which fixes glibc's mmap
+    # threshold: every large array is mapped and faulted in anew (runs 1.5 times slower)
+    import os
+
+    from scenarios.study.runner import _dask_client
+
+    with _dask_client(None, None, 1) as client:
+        seen = client.submit(os.environ.get, "MALLOC_TRIM_THRESHOLD_", pure=False).result()
+    assert seen is None

@@ -146,3 +146,30 @@ API_CASES = [
 def test_api_refuses_bad_input(call, error, fragments):
     _model()  # built outside the timing
     assert_refuses(call, error, fragments)
+
+
+def test_a_truck_built_again_from_the_same_values_is_linearised_once(monkeypatch):
+    from suspension.analysis import linearization
+    from suspension.truck.payload import with_payload
+
+    params = with_payload(suspension.TruckParameters(), 4321.0)
+    first = linearize(TruckModel(params))
+    fresh = linearization._jacobians_at_rest(TruckModel(params), first.output_labels, True)
+    assert np.array_equal(fresh[0], first.A) and np.array_equal(fresh[3], first.D)
+    calls, original = [], linearization._jacobians_at_rest
+    monkeypatch.setattr(
+        linearization, "_jacobians_at_rest", lambda *a: calls.append(a) or original(*a)
+    )
+    again = linearize(TruckModel(params))
+    assert calls == []  # the same values: the kept Jacobians
+    assert np.array_equal(first.A, again.A) and np.array_equal(first.D, again.D)
+    again.A[0, 0] = 1e9  # a caller's change reaches no other caller
+    assert linearize(TruckModel(params)).A[0, 0] == first.A[0, 0]
+    other = linearize(TruckModel(with_payload(suspension.TruckParameters(), 4322.0)))
+    assert len(calls) == 1 and not np.array_equal(other.A, first.A)
+
+    class Subclass(TruckModel):  # a subclass may add what the values do not say
+        pass
+
+    linearize(Subclass(params))
+    assert len(calls) == 2

@@ -92,3 +92,18 @@ API_CASES = [
 @pytest.mark.parametrize("call, error, fragments", API_CASES)
 def test_api_refuses_bad_input(call, error, fragments):
     assert_refuses(call, error, fragments)
+
+
+def test_a_grid_read_again_gives_the_same_heights_summed_once_and_unshared():
+    road = ISO8608Road("D", seed=3)
+    x = np.linspace(0.0, 300.0, 4001)
+    z, _ = road.height(x)
+    z[:] = 0.0  # a caller's change reaches no other reader
+    again, slope = road.height(x.copy())
+    fresh = ISO8608Road("D", seed=3)._evenly_spaced_height(x)
+    assert np.array_equal(again, fresh[0]) and np.array_equal(slope, fresh[1])
+    # a grid with the same ends and size but other points is summed for itself
+    other = x.copy()
+    other[1:-1] += 1e-12
+    expected = road._evenly_spaced_height(other)[0]
+    assert np.array_equal(road.height(other)[0], expected) and not np.array_equal(expected, again)
