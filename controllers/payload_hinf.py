@@ -31,7 +31,10 @@ ch. 7–8):
    trades the cross terms (the force the road asks for, weighted by w; w_Δ
    as sensor noise); at d = 1 no controller beats the passive γ.  Taken: the
    largest c (bisection between the passive truck's 1/γ and the nominal
-   design's) over d on a log grid, refined around the best.
+   design's) over d on a log grid, refined around the best, of a controller
+   that is stable on its own: the force limit opens the loop, and an unstable
+   controller then winds up (one at 15 m/s held its command at the limit 94 %
+   of the time).
 """
 
 from __future__ import annotations
@@ -106,7 +109,7 @@ def uncertain_plant(
 
 
 def achieves(P: control.StateSpace, nmeas: int, ncon: int, gamma: float = 1.0):
-    """A controller with ‖F_l(P, K)‖∞ ≤ γ, checked independently, or None.
+    """A stable controller with ‖F_l(P, K)‖∞ ≤ γ, checked independently, or None.
 
     SLICOT ``SB10FD`` (one γ) through slycot: ``SB10AD``, which
     :func:`~controllers.hinf.verified_hinfsyn` uses, rejects some of these
@@ -121,6 +124,10 @@ def achieves(P: control.StateSpace, nmeas: int, ncon: int, gamma: float = 1.0):
     except Exception:  # slycot raises when γ is not achievable
         return None
     K = control.ss(*out[:4])
+    # a controller unstable on its own winds up whenever the force limit opens the loop
+    # (at 15 m/s one drove its command to the limit 94 % of the time): stable ones only
+    if np.any(np.real(K.poles()) >= 0):
+        return None
     CL = P.lft(K, nu=ncon, ny=nmeas)
     if np.any(np.real(CL.poles()) >= 0):
         return None

@@ -180,3 +180,17 @@ def test_bad_input_raises_naming_the_parameter(make, match):
 def test_payloads_may_be_any_iterable_of_masses():
     assert check_payloads(range(2500, 11516, 4500)) == (2500.0, 7000.0, 11500.0)
     assert check_payloads(m for m in (4000.0, 3000.0)) == (3000.0, 4000.0)
+
+
+@pytest.mark.slow
+def test_the_robust_controller_is_stable_on_its_own_and_never_winds_up():
+    # at 15 m/s the synthesis once took a controller with unstable poles: whenever the
+    # force limit opened the loop it wound up, and the command sat at the limit 94 % of
+    # the time (infeasible); a design for a limited actuator takes stable ones only
+    from scenarios.loop import design_and_run
+
+    model, road = TruckModel(), ISO8608Road("C", speed=15.0, length=300.0)
+    robust = make_controller("hinf-robust", model, road, conditions=REALISTIC)
+    assert np.all(np.real(robust.design.K.poles()) < 0)
+    run = design_and_run("hinf-robust", model, road, 8.0, REALISTIC, engine="fixed-step")
+    assert run.infeasible is None and run.saturated_fraction < 0.01
