@@ -18,6 +18,7 @@ is learnt instead of being taken for a motion of the truck.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 
 import casadi as ca
@@ -25,7 +26,11 @@ import numpy as np
 
 from suspension import TruckModel
 from suspension.analysis.linearization import state_names
+from suspension.codegen import library_cache
+from suspension.codegen.compiler import CompilationFailed, CompilerNotFound
 from suspension.hardware.sensors import ACCELEROMETERS
+from suspension.simulation.buffered_function import BufferedFunction
+from suspension.simulation.rk4 import rk4_step
 from suspension.truck.signals import signal_function
 from suspension.validation import check_positive, check_sample_time
 
@@ -42,6 +47,9 @@ BIAS_PRIOR, FORCE_PRIOR = 0.05, 1.0
 #: Process noise σ of an actuator force per sample (N): the rate limit, unmodelled.
 FORCE_NOISE = 20.0
 
+
+#: Reasons the EKF could not be compiled, said once a process.
+_WARNED: set[str] = set()
 
 #: The road a prediction reads: inputs at times after the sample (rows), or held.
 RoadAt = Callable[[np.ndarray], np.ndarray] | np.ndarray
@@ -151,9 +159,28 @@ class ExtendedKalmanFilter:
         for j, name in enumerate(self.biased):
             offset[self.sensors.index(name), j] = 1.0
         y = y + ca.mtimes(ca.DM(offset), x[nt + nf :])
-        self._measure = ca.Function("ekf_measure", [x, a, u], [y, ca.jacobian(y, x)])
+        # dense outputs: they are read through the buffer interface
+        self._measure = ca.Function("ekf_measure", [x, a, u], [y, ca.densify(ca.jacobian(y, x))])
         self._symbols = (x, a, u)
         self._steps: dict[float, ca.Function] = {}
+        # every function called through its buffer (no DM conversions), compiled or not
+        self._calls: dict[str, BufferedFunction] = {}
+        #: How the compiled library was obtained (:meth:`compile`), or None: CasADi's VM.
+        self.build_info: library_cache.BuildInfo | None = None
+        self._rk4 = self._rk4_function()
+
+    def _call(self, fn: ca.Function) -> BufferedFunction:
+        if fn.name() not in self._calls or self._calls[fn.name()].fn is not fn:
+            self._calls[fn.name()] = BufferedFunction(fn)
+        return self._calls[fn.name()]
+
+    def _rk4_function(self) -> ca.Function:
+        """(x, a, r0, r_half, r1, h) -> (x after one RK4 step of h s, its Jacobian in x)."""
+        x, a, _ = self._symbols
+        r = [ca.SX.sym(name, self.model.n_road) for name in ("r0", "r_half", "r1")]
+        h = ca.SX.sym("h")
+        xn = rk4_step(lambda x_, u_, a_: self._rhs(x_, a_, u_), x, a, *r, h)
+        return ca.Function("ekf_rk4", [x, a, *r, h], [xn, ca.jacobian(xn, x)], {"cse": True})
 
     def _rhs(self, x: ca.SX, a: ca.SX, u: ca.SX) -> ca.SX:
         """ẋ of the filter's state: the truck, the lagging forces, the (constant) biases."""
@@ -171,20 +198,57 @@ class ExtendedKalmanFilter:
         road inputs at the RK4 stage times (:meth:`stage_offsets`), one per column."""
         key = round(duration, 12)
         if key not in self._steps:
-            x, a, _ = self._symbols
             n = self._rk4_steps(duration)
             h = duration / n
-            R = ca.SX.sym("R", self.model.n_road, 2 * n + 1)
-            xn = x
+            x = ca.MX.sym("x", self._symbols[0].size1())
+            a = ca.MX.sym("a", self.model.n_a)
+            R = ca.MX.sym("R", self.model.n_road, 2 * n + 1)
+            # the RK4 steps as calls of one function (the generated C compiles in
+            # seconds), the Jacobian by the chain rule through them
+            xn, F = x, None
             for i in range(n):
-                r0, r_half, r1 = R[:, 2 * i], R[:, 2 * i + 1], R[:, 2 * i + 2]
-                k1 = self._rhs(xn, a, r0)
-                k2 = self._rhs(xn + h / 2 * k1, a, r_half)
-                k3 = self._rhs(xn + h / 2 * k2, a, r_half)
-                k4 = self._rhs(xn + h * k3, a, r1)
-                xn = xn + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-            self._steps[key] = ca.Function("ekf_step", [x, a, R], [xn, ca.jacobian(xn, x)])
+                xn, J = self._rk4(xn, a, R[:, 2 * i], R[:, 2 * i + 1], R[:, 2 * i + 2], h)
+                F = J if F is None else ca.mtimes(J, F)
+            name = f"ekf_step_{len(self._steps)}"
+            self._steps[key] = ca.Function(
+                name, [x, a, R], [xn, ca.densify(F)], ["x", "a", "R"], ["x_next", "F"]
+            )
         return self._steps[key]
+
+    def compile(self, latency: float = 0.0) -> library_cache.BuildInfo | None:
+        """The prediction steps of a loop with ``latency`` and the measurement function
+        as compiled C: one shared library, built once and cached on disk (kind
+        ``"estimators"``), about six times as fast as CasADi's virtual machine.
+
+        Returns how the library was obtained, or None where it cannot be built (no
+        C compiler, a failed build: said once a process); the filter then goes on
+        in the virtual machine, with the same numbers.
+        """
+        self.prepare(latency)
+        keys = sorted(self._steps)
+        functions = [self._measure] + [self._steps[k] for k in keys]
+        source = library_cache.generated_source(functions, "ekf")
+        try:
+            info, loaded = library_cache.build_and_load(
+                lambda: library_cache.build_library(
+                    source, "ekf", library_cache.PLAIN_FLAGS, kind="estimators"
+                ),
+                lambda path: [ca.external(f.name(), str(path)) for f in functions],
+            )
+        except (CompilerNotFound, CompilationFailed, library_cache.CacheUnavailable) as exc:
+            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            if reason not in _WARNED:  # once a process: every design would say the same
+                _WARNED.add(reason)
+                warnings.warn(
+                    f"the EKF runs in CasADi's virtual machine, not compiled ({reason})",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
+            return None
+        self._measure = loaded[0]
+        self._steps.update(zip(keys, loaded[1:]))
+        self.build_info = info
+        return info
 
     @staticmethod
     def _rk4_steps(duration: float) -> int:
@@ -224,7 +288,7 @@ class ExtendedKalmanFilter:
     def correct(self, y: np.ndarray, a: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Take in measurements ``y`` taken under forces ``a`` (the commands, with an
         actuator lag) and road inputs ``u``."""
-        y_hat, H = (np.array(o) for o in self._measure(self.x, a, u))
+        y_hat, H = self._call(self._measure)(self.x, a, u)
         S = H @ self.P @ H.T + self.R
         K = np.linalg.solve(S, H @ self.P).T
         self.x = self.x + K @ (np.asarray(y, dtype=float) - y_hat.ravel())
@@ -235,7 +299,7 @@ class ExtendedKalmanFilter:
 
     def _advance(self, a: np.ndarray, road: RoadAt, duration: float, start: float = 0.0) -> None:
         R = _road_columns(road, self.stage_offsets(duration, start), self.model.n_road)
-        xn, F = (np.array(o) for o in self._step(duration)(self.x, a, R))
+        xn, F = self._call(self._step(duration))(self.x, a, R)
         self.x = xn.ravel()
         # the process noise grows with the time it acts over
         self.P = F @ self.P @ F.T + self.Q * (duration / self.sample_time)
@@ -262,7 +326,7 @@ class ExtendedKalmanFilter:
         x = self.x
         for a, duration, start in pieces:
             R = _road_columns(road, self.stage_offsets(duration, start), self.model.n_road)
-            x = np.array(self._step(duration)(x, a, R)[0]).ravel()
+            x = self._call(self._step(duration))(x, a, R)[0].ravel()
         return x
 
     def estimate(self) -> dict[str, float]:

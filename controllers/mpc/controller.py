@@ -190,6 +190,9 @@ class MPC(Controller):
             warnings.warn(f"MPC: {reason}; using the Python path", stacklevel=3)
             return
         self.backend, self.build_info = backend, self.sqp.info
+        if backend == "compiled" and self.estimator is not None:
+            # its prediction and measurement too (the VM's EKF was a fifth of an update)
+            self.estimator.compile(self._flight.rest)
 
     def reset_state(self) -> None:
         if self.estimator is not None:

@@ -73,6 +73,11 @@ class BuildInfo:
     codegen_s: float
 
 
+#: Flags of a library of plain CasADi functions (no solver linked): -O1 compiles in
+#: half the time of -O2 and runs as fast.
+PLAIN_FLAGS = ["-O1", "-Wno-unused-variable", "-Wno-unused-but-set-variable"]
+
+
 def generated_source(functions: list[ca.Function], stem: str) -> str:
     """CasADi's C for ``functions``, one translation unit without a header."""
     gen = ca.CodeGenerator(f"{stem}_src.c", {"with_header": False})

@@ -19,8 +19,8 @@ from suspension.codegen import library_cache
 from suspension.codegen.compiler import CompilationFailed, CompilerNotFound
 from suspension.truck.model import TruckModel
 
-#: Optimisation of the library: -O1 compiles in half the time of -O2 and runs as fast.
-FLAGS = ["-O1", "-Wno-unused-variable", "-Wno-unused-but-set-variable"]
+#: The library's flags (:data:`~suspension.codegen.library_cache.PLAIN_FLAGS`).
+FLAGS = library_cache.PLAIN_FLAGS
 #: Loaded libraries: {(model id, layout): (the run function, the sample function)}.
 _LIBRARIES: dict = {}
 _WARNED: set[str] = set()
