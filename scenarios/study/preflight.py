@@ -59,6 +59,8 @@ def users_designs(names, scenario: Scenario, run: dict, where: str) -> None:
                 scenario.road,
                 conditions=conditions,
                 sample_time=run.get("sample_time", scenario.sample_time),
+                # as the study's runs build it: a design may size itself by the limit
+                force_limit=run.get("force_limit", scenario.force_limit),
             )
         except (TypeError, ValueError, RuntimeError) as exc:
             raise StudyError(f"{where}: controller {name!r}: {exc}") from None

@@ -115,6 +115,17 @@ REGISTERED = register_design(
     weights=HybridGains(),
     covers="any",
 )
+
+
+def _sized_by_the_limit(r):
+    if r.force_limit is not None and r.force_limit < 10e3:
+        raise ValueError(f"force_limit must be at least 10 kN, got {r.force_limit:g} N")
+    return SkyGroundhook(r.model, r.sample_time, r.weights)
+
+
+WANTS_FORCE = register_design(
+    "wants-force", _sized_by_the_limit, weights=HybridGains(), covers="any"
+)
 '''
 
 SCENARIO = """
@@ -381,6 +392,16 @@ def test_a_study_refuses_a_design_that_cannot_run_before_any_run(user, capsys):
     err = _one_line_error(["study", "bad-study.toml", "--out", "bs"], capsys)
     assert "bad-study.toml: controller 'reads-truth'" in err and "no sensor measures" in err
     assert not (user / "bs").exists()
+
+
+def test_a_study_builds_a_users_design_before_any_run_with_the_runs_force_limit(user, capsys):
+    (user / "limit-study.toml").write_text(
+        'scenario = "mine.toml"\ncontrollers = ["passive", "mine_designs:WANTS_FORCE"]\n'
+        '[run]\nforce_limit = 5000.0\n[axes]\n"road.seed" = [0, 1]\n'
+    )
+    err = _one_line_error(["study", "limit-study.toml", "--out", "ls"], capsys)
+    assert "controller 'wants-force'" in err and "at least 10 kN, got 5000 N" in err
+    assert not (user / "ls").exists()
 
 
 @pytest.mark.parametrize("values", ['["a", 2]', "[true, false]", '["x"]'])
