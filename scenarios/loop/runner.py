@@ -55,14 +55,10 @@ class ControllerFailed(SimulationError):
 
     def __init__(self, controller: str, t: float, exc: Exception) -> None:
         reason = f"{type(exc).__name__}: {exc}"
-        RuntimeError.__init__(self, f"controller {controller!r} raised at t = {t:g} s: {reason}")
-        self.formulation, self.t_fail, self.reason, self.step, self.log = (
-            "closed loop",
-            float(t),
-            reason,
-            None,
-            "",
-        )
+        super().__init__("closed loop", float(t), reason)
+        self.controller = controller
+        # its own message: the controller raised, no integrator failed
+        self.args = (f"controller {controller!r} raised at t = {t:g} s: {reason}",)
 
 
 def samples_per_period(

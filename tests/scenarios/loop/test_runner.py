@@ -426,3 +426,23 @@ def test_a_preview_sensor_nobody_reads_is_not_run_and_changes_nothing():
     forces = heard.result.actuator_forces
     np.testing.assert_allclose(quiet.result.actuator_forces, forces, rtol=1e-9, atol=1e-9)
     assert quiet.scorecard.a_w == pytest.approx(heard.scorecard.a_w, rel=1e-9)
+
+
+@pytest.mark.parametrize("engine", ["fixed-step", "adaptive"])
+def test_a_controller_that_raises_fails_the_run_as_a_simulation_error_that_says_when(engine):
+    from scenarios.loop.runner import ControllerFailed
+    from suspension.simulation.sundials import SimulationError
+
+    def bug(n_a):
+        raise ZeroDivisionError("the user's bug")
+
+    with pytest.raises(ControllerFailed) as info:
+        controller = _Scripted(truck(), "buggy", bug)
+        run_closed_loop(truck(), flat_road(), controller, 0.2, conditions=IDEAL, engine=engine)
+    failure = info.value
+    assert isinstance(failure, SimulationError) and failure.controller == "buggy"
+    assert failure.t_fail == pytest.approx(0.05) and failure.formulation == "closed loop"
+    assert failure.reason == "ZeroDivisionError: the user's bug"
+    assert str(failure) == (
+        "controller 'buggy' raised at t = 0.05 s: ZeroDivisionError: the user's bug"
+    )
