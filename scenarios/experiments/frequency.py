@@ -298,6 +298,11 @@ class _Disturbed(Controller):
     def reset(self) -> None:
         super().reset()
         self.inner.reset()
+        # the run's record is the wrapped controller's: its fallbacks and update times
+        self.events, self.solve_times = self.inner.events, self.inner.solve_times
+
+    def timing(self) -> dict[str, float]:
+        return self.inner.timing()
 
     def observe_road(self, reading) -> None:
         self.inner.observe_road(reading)

@@ -168,3 +168,27 @@ def test_a_previewing_design_under_a_force_input_reads_the_flat_road_the_truck_d
     assert isinstance(road_input.controller.road_knowledge.road, MultisineRoad)
     assert isinstance(force_input.controller.road_knowledge.road, FlatRoad)
     assert force_input.t_end == road_input.t_end  # the same analysis window either way
+
+
+def test_a_disturbed_controller_reports_the_wrapped_ones_fallbacks_and_times():
+    # under a force input the design runs wrapped: what it records is the run's record
+    from controllers import Controller
+    from scenarios.experiments.frequency import _Disturbed
+
+    class Recording(Controller):
+        def update(self, t, y):
+            self.solve_times.append(1e-3 * (1 + t))
+            if t > 0.015:
+                self.record(t, "fallback", "a test's reason")
+            return np.zeros(self.model.n_a)
+
+        def timing(self):
+            return {**super().timing(), "deadline_misses": 7}
+
+    inner = Recording(TruckModel(), (), 0.01)
+    wrapped = _Disturbed(inner, lambda t: np.array([10.0, -10.0]))
+    wrapped.reset()
+    for k in range(3):
+        np.testing.assert_array_equal(wrapped.update(0.01 * k, np.zeros(0)), [10.0, -10.0])
+    assert [e.t for e in wrapped.events] == [0.02] and len(wrapped.solve_times) == 3
+    assert wrapped.timing() == inner.timing() and wrapped.timing()["deadline_misses"] == 7
