@@ -275,6 +275,7 @@ def build_fmu(
     if not isinstance(model, TruckModel):
         raise TypeError(f"model must be a TruckModel, got {type(model).__name__}")
     path = check_fmu_path(path, overwrite)
+    build_time()  # a bad SOURCE_DATE_EPOCH is refused before anything is built
     find_compiler()
     parameters, tyre_contact, f11_arm = model.parameters, model.tyre_contact, model.f11_arm
     eq, indices, fn, dependency = fmu_functions(
@@ -356,19 +357,52 @@ def _write_sources(
     from suspension import __version__
 
     tool = f"truck-suspension {__version__} (CasADi {ca.__version__})"
-    generated = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+    generated = build_time().strftime("%Y-%m-%dT%H:%M:%SZ")
     xml = model_description_xml(variables, guid, dependency, description, tool, generated)
     (sources.parent / "modelDescription.xml").write_text(xml)
 
 
+def build_time() -> datetime.datetime:
+    """When the FMU is built (UTC): now, or ``SOURCE_DATE_EPOCH`` where it is set.
+
+    With ``SOURCE_DATE_EPOCH`` (seconds since 1970, the reproducible-builds
+    convention) the FMU is the same file byte for byte on every build of the
+    same truck: its ``generationDateAndTime`` and the dates of its zip entries
+    are that time.
+    """
+    epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    if epoch is None:
+        return datetime.datetime.now(datetime.timezone.utc)
+    try:
+        seconds = int(epoch)
+        if seconds < 315532800:  # a zip entry cannot be dated before 1980
+            raise ValueError
+    except ValueError:
+        raise ValueError(
+            "SOURCE_DATE_EPOCH must be a whole number of seconds since 1970, from "
+            f"315532800 (1980-01-01, the first date a zip file holds), got {epoch!r}"
+        ) from None
+    return datetime.datetime.fromtimestamp(seconds, datetime.timezone.utc)
+
+
 def _zip(root: Path, path: Path) -> None:
-    """Zip the folder ``root`` into ``path``, replacing it only once complete."""
+    """Zip the folder ``root`` into ``path``, replacing it only once complete; with
+    ``SOURCE_DATE_EPOCH`` every entry is dated then (:func:`build_time`)."""
+    dated = os.environ.get("SOURCE_DATE_EPOCH") is not None
+    stamp = build_time().timetuple()[:6] if dated else None
     partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
     try:
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
             for file in sorted(root.rglob("*")):
-                if file.is_file():
-                    zf.write(file, file.relative_to(root).as_posix())
+                if not file.is_file():
+                    continue
+                name = file.relative_to(root).as_posix()
+                if stamp is None:
+                    zf.write(file, name)
+                    continue
+                entry = zipfile.ZipInfo(name, date_time=stamp)
+                entry.external_attr = (file.stat().st_mode & 0xFFFF) << 16
+                zf.writestr(entry, file.read_bytes(), compress_type=zipfile.ZIP_DEFLATED)
         os.replace(partial, path)
     finally:
         partial.unlink(missing_ok=True)

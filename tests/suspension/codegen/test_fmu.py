@@ -427,3 +427,23 @@ def test_a_bad_road_parameter_is_refused_naming_it(fmu, capsys, name, value, fra
     finally:
         inst.freeInstance()
     assert fragment in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_with_source_date_epoch_two_builds_are_the_same_file(tmp_path, monkeypatch):
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", "1766361600")  # 2025-12-22 00:00 UTC
+    first = build_fmu(tmp_path / "a.fmu").path.read_bytes()
+    second = build_fmu(tmp_path / "b.fmu").path.read_bytes()
+    assert first == second
+    md = read_model_description(str(tmp_path / "a.fmu"))
+    assert md.generationDateAndTime == "2025-12-22T00:00:00Z"
+    with zipfile.ZipFile(tmp_path / "a.fmu") as zf:
+        assert {info.date_time for info in zf.infolist()} == {(2025, 12, 22, 0, 0, 0)}
+
+
+@pytest.mark.parametrize("epoch", ["yesterday", "12.5", "100"])
+def test_a_bad_source_date_epoch_is_refused_before_anything_is_built(tmp_path, monkeypatch, epoch):
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", epoch)
+    with pytest.raises(ValueError, match="SOURCE_DATE_EPOCH must be a whole number of seconds"):
+        build_fmu(tmp_path / "bad.fmu")
+    assert not (tmp_path / "bad.fmu").exists()
