@@ -512,6 +512,7 @@ def _write_tables(
         [note.replace("**", "") for note in notes],
         warnings,
         figures,
+        reference if reference in runs else None,
     )
 
 

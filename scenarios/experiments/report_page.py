@@ -35,16 +35,23 @@ figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
 figcaption { color: #555; font-size: 0.9em; }
 """
 
-#: What each figure of a report shows, by file name.
-CAPTIONS = {
-    "comparison.png": (
-        "One row per controller, the passive truck in grey behind it: the weighted seat "
-        "acceleration over the whole run and, zoomed, with the rear suspension travel and "
-        "the actuator forces; the distribution of the dynamic tyre load over the static "
-        "load; the spectrum of the weighted seat acceleration."
-    ),
-    "scorecard.png": "The main scores of every controller, relative to the passive truck.",
-}
+
+def caption(name: str, reference: str | None = "passive") -> str:
+    """What the figure ``name`` of a report shows, against ``reference`` (None: the
+    run has no reference controller); "" for a figure it does not know."""
+    if name == "comparison.png":
+        behind = f", {reference} in grey behind it" if reference else ""
+        return (
+            f"One row per controller{behind}: the weighted seat acceleration over the "
+            "whole run and, zoomed, with the rear suspension travel and the actuator "
+            "forces; the distribution of the dynamic tyre load over the static load; the "
+            "spectrum of the weighted seat acceleration."
+        )
+    if name == "scorecard.png":
+        if reference:
+            return f"The main scores of every controller, relative to {reference}."
+        return "The main scores of every controller."
+    return ""
 
 
 def scorecard_html(table: Table) -> str:
@@ -60,6 +67,7 @@ def page(
     notes: Sequence[str] = (),
     warnings: Sequence[str] = (),
     figures: Sequence[str] = (),
+    reference: str | None = "passive",
 ) -> str:
     """The text of ``index.html``.
 
@@ -77,6 +85,9 @@ def page(
         Scores no real truck would see, as in ``scorecard.md``.
     figures
         File names of the figures beside the page, linked relatively.
+    reference
+        The controller the figures compare against, named in their captions (None:
+        the run has none).
     """
     heading = title or "controller comparison"
     parts = [
@@ -97,10 +108,10 @@ def page(
         items = "".join(f"<li>{escape(w)}</li>" for w in warnings)
         parts.append(f'<ul class="warnings">{items}</ul>')
     for name in figures:
-        caption = CAPTIONS.get(name, "")
+        text = caption(name, reference)
         parts.append(
             f'<figure><img src="{escape(quote(name))}" alt="{escape(name)}">'
-            + (f"<figcaption>{escape(caption)}</figcaption>" if caption else "")
+            + (f"<figcaption>{escape(text)}</figcaption>" if text else "")
             + "</figure>"
         )
     parts += ["</body>", "</html>", ""]

@@ -192,3 +192,15 @@ def test_the_comparison_plot_is_small_multiples_with_units_and_no_legend_on_data
     assert len(bars.axes) == 6
     assert all(len(ax.patches) == len(runs) for ax in bars.axes)
     assert all(ax.get_legend() is None for ax in bars.axes)
+
+
+@pytest.mark.parametrize("reference", ["lqr", None])
+def test_the_captions_name_the_reference_the_figures_are_drawn_against(reference):
+    table = Table(["controller", "a_w [m/s²]"], align_first_left=True)
+    table.add(["lqr", "0.19"])
+    text = page(table, figures=["comparison.png", "scorecard.png"], reference=reference)
+    assert "passive" not in text
+    if reference:
+        assert "lqr in grey behind it" in text and "relative to lqr." in text
+    else:
+        assert "grey" not in text and "relative to" not in text
