@@ -108,7 +108,7 @@ class RunPlan:
     force_limit: float
     travel_limit: float
     skip: float
-    formulation: str
+    formulation: str | None  # None: the engine's own
     actuators: tuple[str, ...]
 
     @property

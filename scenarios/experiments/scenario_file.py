@@ -86,7 +86,7 @@ RUN_KEYS = {
     "force_limit": defaults.FORCE_LIMIT,
     "travel_limit": defaults.TRAVEL_LIMIT,
     "skip": None,  # the toolkit's scoring rule (defaults.scoring_skip)
-    "formulation": defaults.CLOSED_LOOP_FORMULATION,
+    "formulation": None,  # the engine's own: the DAE (GGL) adaptive, the ODE fixed-step
 }
 CONTROLLER_KEYS = ("names", "sample_time", "design")
 TOP_KEYS = ("description", "road", "run", "model", "controllers", "conditions")
@@ -109,7 +109,7 @@ class Scenario:
     force_limit: float = defaults.FORCE_LIMIT
     travel_limit: float = defaults.TRAVEL_LIMIT
     skip: float | None = None  # None: the toolkit's scoring rule
-    formulation: str = defaults.CLOSED_LOOP_FORMULATION
+    formulation: str | None = None  # None: the engine's own (ENGINE_FORMULATIONS)
     actuators: tuple[str, ...] = ("13", "23")
     controllers: tuple[str, ...] = ("passive", "skyhook", "lqr", "lqg", "hinf", "lq-preview", "mpc")
     sample_time: float | None = None
@@ -301,9 +301,10 @@ def _run(table, where: str) -> dict:
         values["skip"] = check_skip(table["skip"], values["duration"], where, ScenarioError)
     from suspension import FORMULATIONS
 
-    values["formulation"] = tables.one_of(
-        values["formulation"], "run.formulation", sorted(FORMULATIONS), where, ScenarioError
-    )
+    if values["formulation"] is not None:
+        values["formulation"] = tables.one_of(
+            values["formulation"], "run.formulation", sorted(FORMULATIONS), where, ScenarioError
+        )
     return values
 
 

@@ -295,3 +295,25 @@ def test_scenario_file_refused_by_compare(contents, fragments, tmp_path, monkeyp
         pytest.fail(f"load_scenario accepted {path.name}; compare would run it")
     argv = ["compare", "--out", "", "--scenario", str(path)]
     assert_cli_refuses(argv, ("bad.toml", *fragments_of(fragments)), capsys)
+
+
+@pytest.mark.parametrize("engine", ["adaptive", "fixed-step"])
+def test_a_scenarios_plan_runs_on_either_engine_from_python(engine):
+    # a scenario that names no formulation leaves it to the engine (the fixed-step one
+    # refused the GGL form the plan used to carry)
+    from scenarios import compare, load_scenario
+
+    plan = load_scenario("pothole-15").plan(controllers=["passive"], duration=0.5)
+    assert plan.run_options()["formulation"] is None
+    runs = compare(
+        plan.road,
+        plan.controllers,
+        plan.duration,
+        progress=False,
+        engine=engine,
+        **plan.run_options(),
+    )
+    assert (
+        runs["passive"].result.formulation
+        == {"adaptive": "ggl", "fixed-step": "state-space"}[engine]
+    )
