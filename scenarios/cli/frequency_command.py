@@ -11,7 +11,7 @@ from suspension import defaults
 from suspension.output_files import check_output_folder
 
 DEFAULT_CONTROLLERS = "lqr,lqg,hinf,lq-preview,mpc"
-FILES = ("frequency.png", "force_response.png", "frequency.csv")
+FILES = ("frequency.png", "frequency_phase.png", "force_response.png", "frequency.csv")
 
 
 def add_parser(sub) -> None:
@@ -31,7 +31,8 @@ def add_parser(sub) -> None:
         "--out",
         metavar="DIR",
         default="frequency",
-        help="folder for frequency.png, force_response.png, frequency.csv (default frequency)",
+        help="folder for frequency.png, frequency_phase.png, force_response.png, "
+        "frequency.csv (default frequency)",
     )
     fr.add_argument(
         "--amplitude",
@@ -80,7 +81,11 @@ def run(args: argparse.Namespace) -> int:
     from scenarios.cli.commands import _names, options_over
     from scenarios.experiments import frequency as fq
     from scenarios.experiments.design_files import command_line_names
-    from scenarios.experiments.frequency_plot import plot_force_responses, plot_road_responses
+    from scenarios.experiments.frequency_plot import (
+        plot_force_responses,
+        plot_road_phases,
+        plot_road_responses,
+    )
     from scenarios.loop import IDEAL, REALISTIC
     from suspension.tables import Table, write_records_csv
 
@@ -118,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
     # magnitude is in the unit its row names (road -> output, or force -> output)
     write_records_csv(records, out / "frequency.csv", display=True)
     plot_road_responses(responses, out / "frequency.png")
+    plot_road_phases(responses, out / "frequency_phase.png")
     plot_force_responses(responses, out / "force_response.png")
     agree = fq.agreement(responses, min(15.0, args.f_max + 1e-9))
     summary = _summary(responses, agree)

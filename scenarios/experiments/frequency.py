@@ -98,6 +98,11 @@ class FrequencyResponse:
         """|H| of ``output`` at each line."""
         return np.abs(self.responses[output])
 
+    def phase(self, output: str) -> np.ndarray:
+        """The phase of H of ``output`` at each line (degrees), unwrapped along the lines
+        from the first one's principal value."""
+        return np.degrees(np.unwrap(np.angle(self.responses[output])))
+
     def records(self) -> list[dict]:
         """One row per output and line: controller, route, input, output, f_hz,
         magnitude, phase_deg, unit."""

@@ -102,6 +102,44 @@ def plot_road_responses(
     return finish(fig, path)
 
 
+def plot_road_phases(responses: Sequence[FrequencyResponse], path=None):
+    """The phase of each road response (:func:`plot_road_responses`' magnitudes): each
+    output against the road under the front wheel, unwrapped along the lines; lines on
+    the linearised truck, circles measured on the nonlinear loop."""
+    road = [r for r in responses if r.input == "road"]
+    names = list(dict.fromkeys(r.controller for r in road))
+    colour = _colours(names)
+    keys = [key for key, _, _, _ in OUTPUTS]
+    fig, axes = new_figure(path, nrows=3, ncols=2, figsize=(12, 11), sharex=True)
+    panels = dict(zip(keys, axes.ravel()))
+    for r in road:
+        for key in keys:
+            marker = "-" if r.route == "linear" else "o"
+            panels[key].semilogx(
+                r.frequencies, r.phase(key), marker, color=colour[r.controller], ms=4, mfc="none"
+            )
+    for key in keys:
+        label, _ = _LABELS[key]
+        panels[key].set_title(label)
+        panels[key].set_ylabel("phase [deg]")
+    axes[-1, 0].set_xlabel("frequency [Hz]")
+    axes[-2, 1].set_xlabel("frequency [Hz]")
+    axes[-2, 1].tick_params(labelbottom=True)
+    legend = axes.ravel()[-1]
+    legend.axis("off")
+    linear = {r.controller for r in road if r.route == "linear"}
+    for name in names:
+        legend.plot(
+            [], [], "-" if name in linear else "o", color=colour[name], lw=2, mfc="none", label=name
+        )
+    legend.plot([], [], "k-", label="on the linearised truck")
+    legend.plot([], [], "ko", mfc="none", label="measured on the nonlinear loop")
+    legend.legend(loc="center", fontsize=10, frameon=False)
+    style_axes(*axes.ravel()[:-1])
+    fig.suptitle("Phase of the closed-loop response to the road (against the front wheel's)")
+    return finish(fig, path)
+
+
 def plot_force_responses(responses: Sequence[FrequencyResponse], path=None):
     """Actuator force (added to the command) -> W_k seat acceleration, travel and dynamic
     tyre load at that actuator's axle: lines on the linearised truck, circles measured."""

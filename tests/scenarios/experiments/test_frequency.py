@@ -129,7 +129,7 @@ def test_the_frequency_command_writes_its_plots_and_curves(tmp_path, capsys):
     argv = ["frequency", "--controllers", "lqr", "--out", str(out), "--f-max", "4"]
     code = main([*argv, "--lines", "6", "--no-measured", "--json"])
     assert code == 0
-    for name in ("frequency.png", "force_response.png", "frequency.csv"):
+    for name in ("frequency.png", "frequency_phase.png", "force_response.png", "frequency.csv"):
         assert (out / name).stat().st_size > 0
     with (out / "frequency.csv").open() as fh:
         rows = list(csv.DictReader(fh))
@@ -192,3 +192,16 @@ def test_a_disturbed_controller_reports_the_wrapped_ones_fallbacks_and_times():
         np.testing.assert_array_equal(wrapped.update(0.01 * k, np.zeros(0)), [10.0, -10.0])
     assert [e.t for e in wrapped.events] == [0.02] and len(wrapped.solve_times) == 3
     assert wrapped.timing() == inner.timing() and wrapped.timing()["deadline_misses"] == 7
+
+
+def test_the_phase_is_the_responses_angle_unwrapped_along_the_lines():
+    from scenarios.experiments.frequency import FrequencyResponse
+
+    f = np.geomspace(0.5, 20.0, 40)
+    delay, lag = 0.12, 1 / (2 * np.pi * 2.0)  # a delay and a lag: the phase runs past -180
+    h = np.exp(-2j * np.pi * f * delay) / (1 + 2j * np.pi * f * lag)
+    r = FrequencyResponse("x", "linear", "road", f, {"travel_rear": h})
+    expected = -360 * f * delay - np.degrees(np.arctan(2 * np.pi * f * lag))
+    np.testing.assert_allclose(r.phase("travel_rear"), expected, atol=1e-9)
+    assert r.phase("travel_rear")[-1] < -720  # unwrapped, not folded into (-180, 180]
+    np.testing.assert_allclose(np.abs(r.magnitude("travel_rear")), np.abs(h))
