@@ -18,7 +18,6 @@ is learnt instead of being taken for a motion of the truck.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Sequence
 
 import casadi as ca
@@ -47,9 +46,6 @@ BIAS_PRIOR, FORCE_PRIOR = 0.05, 1.0
 #: Process noise σ of an actuator force per sample (N): the rate limit, unmodelled.
 FORCE_NOISE = 20.0
 
-
-#: Reasons the EKF could not be compiled, said once a process.
-_WARNED: set[str] = set()
 
 #: The road a prediction reads: inputs at times after the sample (rows), or held.
 RoadAt = Callable[[np.ndarray], np.ndarray] | np.ndarray
@@ -236,14 +232,7 @@ class ExtendedKalmanFilter:
                 lambda path: [ca.external(f.name(), str(path)) for f in functions],
             )
         except (CompilerNotFound, CompilationFailed, library_cache.CacheUnavailable) as exc:
-            reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            if reason not in _WARNED:  # once a process: every design would say the same
-                _WARNED.add(reason)
-                warnings.warn(
-                    f"the EKF runs in CasADi's virtual machine, not compiled ({reason})",
-                    RuntimeWarning,
-                    stacklevel=2,
-                )
+            library_cache.say_not_compiled("the EKF", exc)
             return None
         self._measure = loaded[0]
         self._steps.update(zip(keys, loaded[1:]))

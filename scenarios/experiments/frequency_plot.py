@@ -43,12 +43,7 @@ def plot_road_responses(
     road sine reaches them.
     """
     model = TruckModel() if model is None else model
-    road = [r for r in responses if r.input == "road"]
-    names = list(dict.fromkeys(r.controller for r in road))
-    colour = _colours(names)
-    keys = [key for key, _, _, _ in OUTPUTS]
-    fig, axes = new_figure(path, nrows=3, ncols=2, figsize=(12, 11), sharex=True)
-    panels = dict(zip(keys, axes.ravel()))
+    road, colour, keys, fig, axes, panels = _road_figure(responses, path)
     for r in road:
         for key in keys:
             ax = panels[key]
@@ -84,34 +79,44 @@ def plot_road_responses(
         label, unit = _LABELS[key]
         panels[key].set_title(label)
         panels[key].set_ylabel(f"{unit} per m of road")
-    # the bottom right holds the legend: the panel above it carries its column's scale
+    _road_legend(axes, road, colour)
+    fig.suptitle("Closed-loop response to the road (rear wheel one wheelbase behind)")
+    return finish(fig, path)
+
+
+def _road_figure(responses: Sequence[FrequencyResponse], path):
+    """(road responses, colours, output keys, figure, axes, panel by key) of a road figure:
+    one panel per output, 3 × 2, the last cell kept for the legend."""
+    road = [r for r in responses if r.input == "road"]
+    colour = _colours(list(dict.fromkeys(r.controller for r in road)))
+    keys = [key for key, _, _, _ in OUTPUTS]
+    fig, axes = new_figure(path, nrows=3, ncols=2, figsize=(12, 11), sharex=True)
+    return road, colour, keys, fig, axes, dict(zip(keys, axes.ravel()))
+
+
+def _road_legend(axes, road: Sequence[FrequencyResponse], colour: dict) -> None:
+    """The legend of a road figure in its bottom-right cell, the axes finished."""
+    # the panel above the legend carries its column's scale
     axes[-1, 0].set_xlabel("frequency [Hz]")
     axes[-2, 1].set_xlabel("frequency [Hz]")
     axes[-2, 1].tick_params(labelbottom=True)
     legend = axes.ravel()[-1]
     legend.axis("off")
     linear = {r.controller for r in road if r.route == "linear"}
-    for name in names:  # drawn as it is in the panels: a line, or circles only
+    for name in dict.fromkeys(r.controller for r in road):  # a line, or circles only
         style = "-" if name in linear else "o"
         legend.plot([], [], style, color=colour[name], lw=2, mfc="none", label=name)
     legend.plot([], [], "k-", label="on the linearised truck")
     legend.plot([], [], "ko", mfc="none", label="measured on the nonlinear loop")
     legend.legend(loc="center", fontsize=10, frameon=False)
     style_axes(*axes.ravel()[:-1])
-    fig.suptitle("Closed-loop response to the road (rear wheel one wheelbase behind)")
-    return finish(fig, path)
 
 
 def plot_road_phases(responses: Sequence[FrequencyResponse], path=None):
     """The phase of each road response (:func:`plot_road_responses`' magnitudes): each
     output against the road under the front wheel, unwrapped along the lines; lines on
     the linearised truck, circles measured on the nonlinear loop."""
-    road = [r for r in responses if r.input == "road"]
-    names = list(dict.fromkeys(r.controller for r in road))
-    colour = _colours(names)
-    keys = [key for key, _, _, _ in OUTPUTS]
-    fig, axes = new_figure(path, nrows=3, ncols=2, figsize=(12, 11), sharex=True)
-    panels = dict(zip(keys, axes.ravel()))
+    road, colour, keys, fig, axes, panels = _road_figure(responses, path)
     for r in road:
         for key in keys:
             marker = "-" if r.route == "linear" else "o"
@@ -122,20 +127,7 @@ def plot_road_phases(responses: Sequence[FrequencyResponse], path=None):
         label, _ = _LABELS[key]
         panels[key].set_title(label)
         panels[key].set_ylabel("phase [deg]")
-    axes[-1, 0].set_xlabel("frequency [Hz]")
-    axes[-2, 1].set_xlabel("frequency [Hz]")
-    axes[-2, 1].tick_params(labelbottom=True)
-    legend = axes.ravel()[-1]
-    legend.axis("off")
-    linear = {r.controller for r in road if r.route == "linear"}
-    for name in names:
-        legend.plot(
-            [], [], "-" if name in linear else "o", color=colour[name], lw=2, mfc="none", label=name
-        )
-    legend.plot([], [], "k-", label="on the linearised truck")
-    legend.plot([], [], "ko", mfc="none", label="measured on the nonlinear loop")
-    legend.legend(loc="center", fontsize=10, frameon=False)
-    style_axes(*axes.ravel()[:-1])
+    _road_legend(axes, road, colour)
     fig.suptitle("Phase of the closed-loop response to the road (against the front wheel's)")
     return finish(fig, path)
 

@@ -78,6 +78,24 @@ class BuildInfo:
 PLAIN_FLAGS = ["-O1", "-Wno-unused-variable", "-Wno-unused-but-set-variable"]
 
 
+#: What could not be compiled, and why, as said once a process: {(what, reason)}.
+_SAID: set[tuple[str, str]] = set()
+
+
+def say_not_compiled(what: str, exc: Exception, stacklevel: int = 2) -> None:
+    """Warn, once a process for each ``what`` and reason, that ``what`` runs in CasADi's
+    virtual machine because its library could not be had (``exc``, first line)."""
+    reason = (str(exc).splitlines() or [type(exc).__name__])[0]
+    if (what, reason) in _SAID:  # every run or design would say the same
+        return
+    _SAID.add((what, reason))
+    warnings.warn(
+        f"{what} runs in CasADi's virtual machine, not compiled ({reason})",
+        RuntimeWarning,
+        stacklevel=stacklevel + 1,
+    )
+
+
 def generated_source(functions: list[ca.Function], stem: str) -> str:
     """CasADi's C for ``functions``, one translation unit without a header."""
     gen = ca.CodeGenerator(f"{stem}_src.c", {"with_header": False})

@@ -11,7 +11,6 @@ ctypes; without a C compiler :func:`load` says so once and returns None.
 from __future__ import annotations
 
 import ctypes
-import warnings
 
 import casadi as ca
 
@@ -23,7 +22,6 @@ from suspension.truck.model import TruckModel
 FLAGS = library_cache.PLAIN_FLAGS
 #: Loaded libraries: {(model id, layout): (the run function, the sample function)}.
 _LIBRARIES: dict = {}
-_WARNED: set[str] = set()
 
 #: The driver: every sample from the state the last one left, stopping at a command
 #: that is not finite.  Sizes are filled in per layout.
@@ -82,14 +80,7 @@ def load(model: TruckModel, layout, fn: ca.Function):
             lambda path: ctypes.CDLL(str(path)),
         )
     except (CompilerNotFound, CompilationFailed, library_cache.CacheUnavailable) as exc:
-        reason = str(exc)
-        if reason not in _WARNED:  # once a process: every run would say the same
-            _WARNED.add(reason)
-            warnings.warn(
-                f"the linear closed loop runs in CasADi's virtual machine, not compiled ({reason})",
-                RuntimeWarning,
-                stacklevel=4,
-            )
+        library_cache.say_not_compiled("the linear closed loop", exc, stacklevel=4)
         return None
     run = lib.closed_loop_run
     run.restype = ctypes.c_int

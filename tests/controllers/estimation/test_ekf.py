@@ -84,7 +84,7 @@ def test_without_a_compiler_the_filter_says_so_once_and_runs_in_the_virtual_mach
         raise CompilerNotFound("no C compiler (cc, gcc, clang) on PATH")
 
     monkeypatch.setattr(ekf_module.library_cache, "build_library", no_compiler)
-    monkeypatch.setattr(ekf_module, "_WARNED", set())
+    monkeypatch.setattr(ekf_module.library_cache, "_SAID", set())
     first, second, reference = _filter(), _filter(), _filter()
     with pytest.warns(RuntimeWarning, match="virtual machine, not compiled .*no C compiler"):
         assert first.compile(LATENCY) is None

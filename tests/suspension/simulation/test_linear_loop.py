@@ -149,7 +149,7 @@ def test_casadi_route_is_the_compiled_route(model, monkeypatch):
 def test_no_compiler_warns_once_and_runs_in_casadi(model, monkeypatch, tmp_path):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     monkeypatch.setattr(loop_library, "_LIBRARIES", {})
-    monkeypatch.setattr(loop_library, "_WARNED", set())
+    monkeypatch.setattr(loop_library.library_cache, "_SAID", set())
     c = make_controller("skyhook", model, ROAD)
     with pytest.warns(RuntimeWarning, match="virtual machine.*no C compiler found"):
         run = run_closed_loop(model, ROAD, c, 1.0, engine="fixed-step")
