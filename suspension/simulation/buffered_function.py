@@ -13,7 +13,7 @@ class BufferedFunction:
 
     Inputs are copied into preallocated arrays; outputs come back as NumPy
     arrays (copies) shaped like the function's outputs, column-major.  Inputs
-    and outputs must be dense.  For functions called thousands of times per
+    must be dense; a sparse output comes back dense.  For functions called thousands of times per
     run (a closed loop's sample step, the MPC's stage linearisation) this
     saves most of the cost of a regular call.
 
@@ -25,6 +25,12 @@ class BufferedFunction:
 
     def __init__(self, fn: ca.Function) -> None:
         self.fn = fn
+        if not all(fn.sparsity_out(i).is_dense() for i in range(fn.n_out())):
+            # a structurally sparse output (a law whose command is structurally zero, a
+            # Jacobian) is written by its nonzeros only: evaluate a densified wrapper
+            args = fn.mx_in()
+            outs = fn.call(args)
+            fn = ca.Function(f"{fn.name()}_dense", args, [ca.densify(o) for o in outs])
         self._buf, self._trigger = fn.buffer()
         self._in = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
         self._out = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]

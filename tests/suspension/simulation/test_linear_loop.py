@@ -135,14 +135,16 @@ def test_built_in_linear_designs_compiled_are_the_loop_sampled(model, name):
             assert compiled.estimation_error_rms[state] == pytest.approx(rms, rel=1e-9), state
 
 
-def test_casadi_route_is_the_compiled_route(model, monkeypatch):
+@pytest.mark.parametrize("name", ["lqg", "passive"])
+def test_casadi_route_is_the_compiled_route(model, monkeypatch, name):
     # without a C compiler the same sample function runs in CasADi's virtual machine
-    c = make_controller("lqg", model, ROAD)
+    # (passive's command is structurally zero: a sparse output read through a buffer)
+    c = make_controller(name, model, ROAD)
     compiled = run_closed_loop(model, ROAD, c, 2.0, engine="fixed-step")
     monkeypatch.setattr(linear_loop, "USE_C", False)
     in_casadi = run_closed_loop(model, ROAD, c, 2.0, engine="fixed-step")
     a1, a0 = compiled.result.actuator_forces, in_casadi.result.actuator_forces
-    np.testing.assert_allclose(a1, a0, rtol=0, atol=1e-12 * np.max(np.abs(a0)))
+    np.testing.assert_allclose(a1, a0, rtol=0, atol=1e-12 * max(np.max(np.abs(a0)), 1.0))
     assert compiled.scorecard.a_w == pytest.approx(in_casadi.scorecard.a_w, rel=1e-12)
 
 
