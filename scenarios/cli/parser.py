@@ -265,7 +265,11 @@ def build_parser() -> argparse.ArgumentParser:
     cg.set_defaults(func=commands.codegen)
 
     fmu = sub.add_parser(
-        "fmu", help="the nonlinear truck as an FMI 2.0 Model-Exchange FMU (state-space form)"
+        "fmu",
+        help="the nonlinear truck as an FMI 2.0 Model-Exchange FMU (state-space form)",
+        description="Build the nonlinear truck as an FMI 2.0 Model-Exchange FMU. With "
+        "SOURCE_DATE_EPOCH set (whole seconds since 1970, 1980 to 2107) two builds of the "
+        "same truck are the same file byte for byte, dated then.",
     )
     fmu.add_argument("file", metavar="FILE.fmu", help="the FMU to write (replaced if it exists)")
     _add_export_options(fmu)

@@ -362,6 +362,10 @@ def _write_sources(
     (sources.parent / "modelDescription.xml").write_text(xml)
 
 
+#: The seconds since 1970 a zip entry can be dated with: 1980-01-01 to 2107-12-31 23:59:58.
+_ZIP_DATES = (315532800, 4354819198)
+
+
 def build_time() -> datetime.datetime:
     """When the FMU is built (UTC): now, or ``SOURCE_DATE_EPOCH`` where it is set.
 
@@ -373,15 +377,17 @@ def build_time() -> datetime.datetime:
     epoch = os.environ.get("SOURCE_DATE_EPOCH")
     if epoch is None:
         return datetime.datetime.now(datetime.timezone.utc)
+    lo, hi = _ZIP_DATES
     try:
-        seconds = int(epoch)
-        if seconds < 315532800:  # a zip entry cannot be dated before 1980
-            raise ValueError
+        seconds = int(epoch.strip()) if epoch.strip().isdigit() else None
     except ValueError:
+        seconds = None
+    if seconds is None or not lo <= seconds <= hi:
         raise ValueError(
-            "SOURCE_DATE_EPOCH must be a whole number of seconds since 1970, from "
-            f"315532800 (1980-01-01, the first date a zip file holds), got {epoch!r}"
-        ) from None
+            "SOURCE_DATE_EPOCH must be a whole number of seconds since 1970 in "
+            f"[{lo}, {hi}] (1980-01-01 to 2107-12-31, the dates a zip file holds), "
+            f"got {epoch!r}"
+        )
     return datetime.datetime.fromtimestamp(seconds, datetime.timezone.utc)
 
 

@@ -441,9 +441,11 @@ def test_with_source_date_epoch_two_builds_are_the_same_file(tmp_path, monkeypat
         assert {info.date_time for info in zf.infolist()} == {(2025, 12, 22, 0, 0, 0)}
 
 
-@pytest.mark.parametrize("epoch", ["yesterday", "12.5", "100"])
+@pytest.mark.parametrize("epoch", ["yesterday", "12.5", "100", "4354819200", "9" * 15, "-5", ""])
 def test_a_bad_source_date_epoch_is_refused_before_anything_is_built(tmp_path, monkeypatch, epoch):
     monkeypatch.setenv("SOURCE_DATE_EPOCH", epoch)
-    with pytest.raises(ValueError, match="SOURCE_DATE_EPOCH must be a whole number of seconds"):
+    with pytest.raises(
+        ValueError, match=r"SOURCE_DATE_EPOCH must be a whole number .* in \[315532800, "
+    ):
         build_fmu(tmp_path / "bad.fmu")
     assert not (tmp_path / "bad.fmu").exists()
