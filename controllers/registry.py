@@ -39,7 +39,7 @@ from controllers.road_knowledge import ExactRoad, MeasuredRoad, RoadKnowledge
 from suspension import TruckModel, defaults
 from suspension.hardware.conditions import REALISTIC, Conditions, check_conditions
 from suspension.roads import Road, iso8608_gd0
-from suspension.simulation.engine import one_blas_thread
+from suspension.simulation.engine import LinearFeedback, one_blas_thread
 from suspension.validation import check_number, check_sample_time
 
 #: What a design must know of the road: nothing; its statistics (class and speed,
@@ -532,9 +532,22 @@ def _check_built(design: Design, controller, request: DesignRequest) -> None:
 def _check_linear_form(design: Design, controller: Controller, samples: int = 12) -> None:
     """A ValueError when a user's controller says it is a linear law (``linear_form()``)
     that is not its ``update()``: engines and exports would use the one it is not."""
-    law = controller.linear_form()
+    try:
+        law = controller.linear_form()
+    except ValueError as exc:  # a LinearFeedback it could not make (shapes, NaN)
+        raise ValueError(f"design {design.name!r}: its linear_form(): {exc}") from None
     if law is None:
         return
+    if not isinstance(law, LinearFeedback):
+        raise ValueError(
+            f"design {design.name!r}: its linear_form() must return a LinearFeedback or "
+            f"None, got {type(law).__name__}"
+        )
+    if law.C.shape[0] != controller.model.n_a:
+        raise ValueError(
+            f"design {design.name!r}: its linear_form() commands {law.C.shape[0]} forces; "
+            f"the truck has {controller.model.n_a} actuators"
+        )
     unknown = [s for s in law.measurements if s not in controller.measurements]
     if unknown:
         raise ValueError(

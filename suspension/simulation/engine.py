@@ -60,6 +60,43 @@ class LinearFeedback:
     G: np.ndarray | None = None
     H: np.ndarray | None = None
 
+    def __post_init__(self) -> None:
+        """Every matrix finite and of the shape the others give (states from A, forces
+        from C, measurements from ``measurements``), as float arrays."""
+        ny = len(self.measurements)
+        nx = np.shape(self.A)[0] if np.ndim(self.A) == 2 else -1
+        n_a = np.shape(self.C)[0] if np.ndim(self.C) == 2 else -1
+        sizes = f"{nx} states (A), {n_a} forces (C), {ny} measurements"
+        shapes = {
+            "A": (nx, nx),
+            "B": (nx, ny),
+            "C": (n_a, nx),
+            "D": (n_a, ny),
+            "E": (nx, n_a),
+            "F": (nx, n_a),
+        }
+        if self.estimate_names or self.G is not None or self.H is not None:
+            names = len(self.estimate_names)
+            shapes.update({"G": (names, nx), "H": (names, ny)})
+        for key, shape in shapes.items():
+            try:
+                m = np.asarray(getattr(self, key), dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(
+                    f"LinearFeedback.{key} must be a matrix of numbers, got "
+                    f"{type(getattr(self, key)).__name__}"
+                ) from None
+            if m.shape != shape:
+                raise ValueError(
+                    f"LinearFeedback.{key} must have shape {shape} ({sizes}), got {m.shape}"
+                )
+            if not np.all(np.isfinite(m)):
+                raise ValueError(
+                    f"LinearFeedback.{key} must be finite: {int(np.sum(~np.isfinite(m)))} of "
+                    "its entries are NaN or infinite"
+                )
+            object.__setattr__(self, key, m)
+
     @classmethod
     def build(
         cls,

@@ -27,6 +27,7 @@ from scenarios.loop import IDEAL, REALISTIC, design_and_run
 from suspension import ISO8608Road
 from suspension.hardware.actuator import Actuation
 from suspension.hardware.sensors import Sensor, SensorSet
+from suspension.simulation.engine import LinearFeedback
 
 
 class _Gain(Controller):
@@ -341,3 +342,59 @@ def test_a_users_linear_law_may_list_its_signals_in_its_own_order():
         _check_linear_form(design, Static(signals[::-1], gain))  # columns not reordered
     with pytest.raises(ValueError, match="reads x13, which its controller does not measure"):
         _check_linear_form(design, Static(["x13", signals[1]], gain))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "fragment"),
+    [
+        ({"A": np.eye(3)}, "LinearFeedback.B must have shape (3, 2) (3 states (A), 2 forces"),
+        ({"D": np.ones((2, 3))}, "LinearFeedback.D must have shape (2, 2)"),
+        ({"D": np.full((2, 2), np.nan)}, "LinearFeedback.D must be finite: 4 of its entries"),
+        ({"D": np.diag([np.inf, 1.0])}, "LinearFeedback.D must be finite: 1 of its entries"),
+        ({"D": "gains"}, "LinearFeedback.D must be a matrix of numbers, got str"),
+        ({"estimate_names": ("v1",), "G": np.zeros((1, 1))}, "LinearFeedback.G must have"),
+    ],
+)
+def test_a_linear_form_made_by_hand_is_refused_naming_the_matrix(kwargs, fragment):
+    # built directly, not through LinearFeedback.build: the shapes and values are checked
+    z = np.zeros
+    mats = dict(A=z((0, 0)), B=z((0, 2)), C=z((2, 0)), D=z((2, 2)), E=z((0, 2)), F=z((0, 2)))
+    with pytest.raises(ValueError) as info:
+        LinearFeedback(**{**mats, **kwargs}, measurements=("x13", "x23"))
+    assert fragment in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("form", "fragment"),
+    [
+        (lambda: "a law", "its linear_form() must return a LinearFeedback or None, got str"),
+        (
+            lambda: LinearFeedback.build(("x13",), 3),
+            "its linear_form() commands 3 forces; the truck has 2 actuators",
+        ),
+        (
+            lambda: LinearFeedback.build(("x13",), 2, D=np.full((2, 1), np.nan)),
+            "its linear_form(): LinearFeedback.D must be finite",
+        ),
+    ],
+)
+def test_a_users_linear_form_that_is_no_law_of_its_truck_is_refused(form, fragment):
+    from types import SimpleNamespace
+
+    from controllers import Controller
+    from controllers.registry import _check_linear_form
+    from suspension import TruckModel
+
+    class Says(Controller):
+        def __init__(self):
+            super().__init__(TruckModel(), ["x13"], 0.02)
+
+        def update(self, t, y):
+            return np.zeros(2)
+
+        def linear_form(self):
+            return form()
+
+    with pytest.raises(ValueError) as info:
+        _check_linear_form(SimpleNamespace(name="says"), Says())
+    assert "design 'says': " + fragment in str(info.value)
