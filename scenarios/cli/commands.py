@@ -299,8 +299,13 @@ def compare(args: argparse.Namespace) -> int:
     sc, plan = _plan(args)
     model = TruckModel(actuators=plan.actuators)
     options = plan.run_options()
-    if args.engine != "adaptive":  # the fixed-step engine integrates the state-space form
-        options["formulation"] = None
+    if args.engine != "adaptive" and options["formulation"] not in (None, "state-space"):
+        # said, not dropped: the scenario asks for a form this engine does not integrate
+        raise ValueError(
+            f"--engine {args.engine} integrates the state-space form; the scenario's "
+            f"run.formulation = {options['formulation']!r} asks for another: remove it from "
+            "the scenario or run with --engine adaptive"
+        )
     conditions = _conditions(args, sc)
     # one guard from the first run to the last line printed: a Ctrl-C anywhere in
     # between stops at a safe point, and the report holds every run that finished

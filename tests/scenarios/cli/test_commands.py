@@ -236,6 +236,23 @@ def test_compare_with_an_unknown_scenario_fails_clearly(capsys):
     assert "unknown scenario 'moon-dust'" in capsys.readouterr().err
 
 
+def test_compare_says_a_scenarios_formulation_the_engine_does_not_integrate(tmp_path, capsys):
+    # the fixed-step engine integrates the state-space form: a scenario asking for the
+    # DAE is refused in one line, not run in another form without a word
+    scenario = tmp_path / "dae.toml"
+    scenario.write_text(
+        '[road]\ntype = "flat"\n[run]\nduration = 0.4\nformulation = "ggl"\n'
+        '[controllers]\nnames = ["passive"]\n'
+    )
+    argv = ["compare", "--scenario", str(scenario), "--out", ""]
+    with pytest.raises(SystemExit):
+        main([*argv, "--engine", "fixed-step"])
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    assert "run.formulation = 'ggl' asks for another" in err and "--engine adaptive" in err
+    assert main([*argv, "--engine", "adaptive", "--json"]) == 0
+
+
 def test_compare_rejects_unknown_controllers(capsys):
     with pytest.raises(SystemExit):
         main(["compare", "--controllers", "passive,fuzzy"])
