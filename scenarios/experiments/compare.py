@@ -10,8 +10,8 @@ from controllers import get_design
 from scenarios.experiments.equal_effort import tune_effort
 from scenarios.loop import REALISTIC, Conditions, DesignCache, design_and_run
 from scenarios.loop.interrupts import InterruptGuard
-from scenarios.loop.runner import ClosedLoopResult
-from suspension import TruckModel
+from scenarios.loop.runner import ClosedLoopResult, ControllerFailed
+from suspension import SimulationError, TruckModel
 from suspension.hardware.conditions import check_conditions
 from suspension.roads import Road
 from suspension.tables import Table
@@ -72,6 +72,8 @@ def compare(
     ------
     ComparisonInterrupted
         On Ctrl-C, at the next controller sample, with the runs finished so far.
+    SimulationError
+        When a run fails, its message naming the controller.
     """
     model = TruckModel() if model is None else model
     check_conditions(conditions)
@@ -112,6 +114,11 @@ def compare(
                 )
         except KeyboardInterrupt:
             raise ComparisonInterrupted(runs, names) from None
+        except SimulationError as exc:
+            if not isinstance(exc, ControllerFailed):  # that one names its controller
+                # which run failed: the integrator's message does not say
+                exc.args = (f"the run of {name!r}: {exc}",)
+            raise
         finally:
             bar.close()
     return runs

@@ -99,6 +99,18 @@ def test_bad_arguments_exit_with_a_clear_message(argv, fragment, capsys):
     assert fragment in capsys.readouterr().err
 
 
+def test_a_comparison_whose_run_fails_names_the_controller(tmp_path, capsys):
+    scenario = tmp_path / "index3.toml"
+    scenario.write_text(
+        '[road]\ntype = "iso"\nclass = "C"\nspeed = 20.0\n[run]\nduration = 1.0\n'
+        'formulation = "index3"\n[controllers]\nnames = ["passive"]\n'
+    )
+    argv = ["compare", "--scenario", str(scenario), "--engine", "adaptive", "--out", ""]
+    assert main([*argv, "--json"]) == 1
+    err = capsys.readouterr().err
+    assert "the run of 'passive': index3 integration failed at t =" in err
+
+
 def test_failed_integration_exits_nonzero(capsys):
     assert main(["simulate", "--formulation", "index3", "--plot", ""]) == 1
     assert "index3 integration failed at t =" in capsys.readouterr().err
