@@ -58,6 +58,12 @@ def add_parser(sub) -> None:
         help="keep every run's time histories too: runs/<key>.histories.parquet (the "
         "table of compare --save-runs; the run's key is in results.parquet)",
     )
+    st.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help="run again the runs from before that failed (once their cause is mended); "
+        "without it a failed run is kept with its error",
+    )
     st.add_argument("--json", action="store_true", help="print one JSON object")
     st.set_defaults(func=run)
 
@@ -180,6 +186,7 @@ def _study(args: argparse.Namespace):
             spec,
             args.out if args.out is not None else f"study-{spec.name}",
             keep_histories=args.keep_histories,
+            retry_failed=args.retry_failed,
         )
     except OutputPathError as exc:
         raise ValueError(f"--out: {exc}") from None

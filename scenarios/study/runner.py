@@ -110,13 +110,24 @@ class Study:
         Keep every run's time histories too, one Parquet file per run in
         ``runs/`` (:func:`histories_path`; the table of ``compare --save-runs``).
         A run from before without its histories is run again.
+    retry_failed : bool
+        Run again the runs from before that failed (their row holds an error):
+        once their cause is mended (a compiler installed, a design fixed).
     """
 
-    def __init__(self, spec: StudySpec, out: str | Path, *, keep_histories: bool = False) -> None:
+    def __init__(
+        self,
+        spec: StudySpec,
+        out: str | Path,
+        *,
+        keep_histories: bool = False,
+        retry_failed: bool = False,
+    ) -> None:
         self.spec = spec
         self.out = check_output_folder(out, "study folder")
         self.parts = self.out / "runs"
         self.keep_histories = bool(keep_histories)
+        self.retry_failed = bool(retry_failed)
         self._tasks: list[dict] | None = None
         self._relayed: set[str] = set()
 
@@ -142,8 +153,18 @@ class Study:
         tasks = list({t["key"]: t for t in reversed(self.tasks())}.values())[::-1]
         if self.keep_histories:  # a run kept without its histories is run again
             done = {k for k in done if histories_path(self.out, k).exists()}
+        if self.retry_failed:
+            done = {k for k in done if not self._failed(k)}
         todo = [t for t in tasks if t["key"] not in done]
         return todo, len(tasks) - len(todo)
+
+    def _failed(self, key: str) -> bool:
+        """Whether the kept run ``key`` failed (its row holds an error)."""
+        try:
+            error = pd.read_parquet(self.parts / f"{key}.parquet", columns=["error"])["error"]
+        except Exception:  # unreadable: gather() finds it damaged and it runs again
+            return False
+        return bool(error.fillna("").astype(str).str.len().gt(0).any())
 
     def _scan(self) -> tuple[set[str], dict[str, str]]:
         """The keys of the run files that match their record, and why the others do not."""

@@ -97,6 +97,29 @@ def test_a_failing_run_is_recorded_and_the_study_goes_on(tmp_path):
     assert "SimulationError" in bad["error"] and np.isnan(bad["a_w"])
 
 
+def test_a_failed_run_is_kept_and_run_again_only_when_asked(tmp_path, monkeypatch):
+    # a run that failed for a cause since mended (no compiler then, say) is run again
+    # on request; by default a resumed study keeps it as it was
+    from scenarios.study import worker
+
+    spec = study_from_dict({**TINY, "axes": {"road.seed": [0, 1]}, "controllers": ["passive"]}, "r")
+    real = worker.design_and_run
+
+    def broken_for_seed_1(*args, **kwargs):
+        if kwargs.get("seed") == 1:
+            raise RuntimeError("no C compiler, then")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(worker, "design_and_run", broken_for_seed_1)
+    assert Study(spec, tmp_path).run(executor="serial", progress=False).failed == 1
+    monkeypatch.setattr(worker, "design_and_run", real)  # the cause mended
+    kept = Study(spec, tmp_path).run(executor="serial", progress=False)
+    assert kept.failed == 1 and kept.skipped == 2
+    again = Study(spec, tmp_path, retry_failed=True).run(executor="serial", progress=False)
+    assert again.failed == 0 and again.skipped == 1 and len(again.results) == 2
+    assert (again.results["error"] == "").all() and again.results["a_w"].notna().all()
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(os.name != "posix", reason="SIGINT delivery is POSIX")
 def test_a_study_resumed_after_ctrl_c_equals_an_uninterrupted_one(tmp_path, tiny_serial):
