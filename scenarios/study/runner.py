@@ -433,6 +433,34 @@ def _warn_damaged(folder: Path, damaged: dict[str, str]) -> None:
     )
 
 
+#: The variable Dask's nanny sets in its workers before they start.
+_TRIM = "MALLOC_TRIM_THRESHOLD_"
+
+
+@contextlib.contextmanager
+def _glibcs_adaptive_allocator():
+    """Worker processes started in here keep glibc's adaptive mmap threshold.
+
+    Dask's nanny sets MALLOC_TRIM_THRESHOLD_ in its workers, which turns that
+    threshold off: every large NumPy array is then mapped and faulted in anew,
+    and a 10 s run took 1.5 times as long in a worker as in this process.  The
+    nanny also leaves it in this process's environment (where the workers
+    would inherit it): Dask's own value found there is taken out while the
+    cluster runs, and put back; a value of the user's is left alone.
+    """
+    import dask
+
+    default = dask.config.get(f"distributed.nanny.pre-spawn-environ.{_TRIM}", None)
+    leaked = default is not None and os.environ.get(_TRIM) == str(default)
+    saved = os.environ.pop(_TRIM) if leaked else None
+    try:
+        with dask.config.set({f"distributed.nanny.pre-spawn-environ.{_TRIM}": None}):
+            yield
+    finally:
+        if saved is not None:
+            os.environ[_TRIM] = saved
+
+
 @contextlib.contextmanager
 def _dask_client(client, scheduler: str | None, workers: int | None):
     """The given client, one for ``scheduler``, or an embedded LocalCluster."""
@@ -466,13 +494,8 @@ def _dask_client(client, scheduler: str | None, workers: int | None):
         "distributed.core",
     ):
         logging.getLogger(name).setLevel(logging.ERROR)
-    import dask
-
     with (
-        # Dask's nanny sets MALLOC_TRIM_THRESHOLD_ in its workers, which turns off glibc's
-        # adaptive mmap threshold: every large NumPy array is then mapped and faulted in
-        # anew, and a 10 s run took 1.5 times as long in a worker as in this process
-        dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}),
+        _glibcs_adaptive_allocator(),
         LocalCluster(
             n_workers=n,
             threads_per_worker=1,

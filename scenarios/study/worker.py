@@ -8,13 +8,13 @@ row with its error, never an exception that stops the study.
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 import threading
 import time
 import traceback
 import warnings
+from collections import OrderedDict
 
 from controllers import DESIGNS, get_design
 from controllers.design_range import OutsideDesignRangeWarning
@@ -58,22 +58,26 @@ def truck_parameters(point: dict) -> TruckParameters:
     return with_payload(base, base.m7 if mass is None else mass, levelled=levelled)
 
 
-#: Trucks and controllers a worker has built, per thread: controllers carry state
-#: (filters, estimates) and must not be shared by runs in different threads.
+#: Trucks, roads and controllers a worker has built, per thread: controllers carry state
+#: (filters, estimates), and roads CasADi functions, not to be shared by runs in different
+#: threads.
 _LOCAL = threading.local()
-_MAX_CACHED = 64
+#: Trucks and roads a worker keeps, the least recently used going first.
+_MAX_CACHED = 256
 #: Designs a worker keeps: a study's points × controllers (1 000 runs of the Monte Carlo
 #: study have about 80 designs); a controller is a few matrices.
 _MAX_DESIGNS = 512
 
 
 def _cached(key: tuple, make):
-    cache = _LOCAL.__dict__.setdefault("cache", {})
-    if key not in cache:
-        if len(cache) >= _MAX_CACHED:
-            cache.clear()
-        cache[key] = make()
-    return cache[key]
+    cache = _LOCAL.__dict__.setdefault("cache", OrderedDict())
+    if key in cache:
+        cache.move_to_end(key)
+        return cache[key]
+    while len(cache) >= _MAX_CACHED:
+        cache.popitem(last=False)
+    cache[key] = value = make()
+    return value
 
 
 def _model(parameters: TruckParameters, actuators: tuple[str, ...]) -> TruckModel:
@@ -82,12 +86,12 @@ def _model(parameters: TruckParameters, actuators: tuple[str, ...]) -> TruckMode
     )
 
 
-@functools.lru_cache(maxsize=256)
-def _road(table: str, where: str):
-    """The road of a [road] table (JSON text), built once per worker: its height function,
-    a CasADi expression of every wave, costs about as much as a 10 s closed loop, and the
+def _road(table: dict, where: str):
+    """The road of a [road] table, built once per worker thread: its height function, a
+    CasADi expression of every wave, costs about as much as a 10 s closed loop, and the
     runs of a study share their roads (every controller, payload and setting at a seed)."""
-    return road_from_table(json.loads(table), where)
+    text = json.dumps(table, sort_keys=True)
+    return _cached(("road", text), lambda: road_from_table(json.loads(text), where))
 
 
 def _designs() -> DesignCache:
@@ -107,7 +111,7 @@ def build(task: dict):
     road_axes = {k.split(".", 1)[1]: v for k, v in point.items() if k.startswith("road.")}
     # the scenario's road with the point's values (the scenario has checked its table)
     table = {**base["data"]["road"], **road_axes}
-    road = _road(json.dumps(table, sort_keys=True), base["name"])
+    road = _road(table, base["name"])
     model = _model(truck_parameters(point), scenario.actuators)
     weights = get_design(name).default_weights(conditions_for(task["run"].get("mode", "realistic")))
     changes = {k.split(".", 1)[1]: v for k, v in point.items() if k.startswith(name + ".")}

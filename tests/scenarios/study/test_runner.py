@@ -381,13 +381,25 @@ def test_the_embedded_cluster_says_nothing_when_the_dashboard_port_is_taken(tmp_
 
 
 @pytest.mark.slow
-def test_the_embedded_clusters_workers_keep_glibcs_adaptive_allocator():
+@pytest.mark.parametrize(
+    ("before", "in_workers"), [(None, None), ("65536", None), ("131072", "131072")]
+)
+def test_the_embedded_clusters_workers_keep_glibcs_adaptive_allocator(
+    monkeypatch, before, in_workers
+):
     # Dask's nanny sets MALLOC_TRIM_THRESHOLD_ in its workers, which fixes glibc's mmap
-    # threshold: every large array is mapped and faulted in anew (runs 1.5 times slower)
+    # threshold: every large array is mapped and faulted in anew (runs 1.5 times slower);
+    # a nanny of an earlier cluster leaves Dask's 65536 in this process's environment, a
+    # user may have set a value of their own
     import os
 
     from scenarios.study.runner import _dask_client
 
+    if before is None:
+        monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    else:
+        monkeypatch.setenv("MALLOC_TRIM_THRESHOLD_", before)
     with _dask_client(None, None, 1) as client:
         seen = client.submit(os.environ.get, "MALLOC_TRIM_THRESHOLD_", pure=False).result()
-    assert seen is None
+    assert seen == in_workers
+    assert os.environ.get("MALLOC_TRIM_THRESHOLD_") == before  # put back as it was
