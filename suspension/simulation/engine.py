@@ -116,7 +116,7 @@ class LinearFeedback:
         ``estimate`` is (names, G, H), the estimate's readout (see the class).
         """
         ny = len(measurements)
-        nx = 0 if A is None else np.asarray(A).shape[0]
+        nx = 0 if A is None else np.shape(A)[0]
         shapes = {
             "A": (nx, nx),
             "B": (nx, ny),
@@ -126,21 +126,15 @@ class LinearFeedback:
             "F": (nx, n_a),
         }
         given = {"A": A, "B": B, "C": C, "D": D, "E": E, "F": F}
-        mats = {}
-        for key, shape in shapes.items():
-            m = np.zeros(shape) if given[key] is None else np.asarray(given[key], dtype=float)
-            if m.shape != shape:
-                raise ValueError(f"LinearFeedback.{key} must have shape {shape}, got {m.shape}")
-            mats[key] = m
-        if estimate is None:
-            return cls(measurements=tuple(measurements), **mats)
-        names, G, H = estimate
-        names = tuple(names)
-        G, H = np.asarray(G, dtype=float), np.asarray(H, dtype=float)
-        for key, m, shape in (("G", G, (len(names), nx)), ("H", H, (len(names), ny))):
-            if m.shape != shape:
-                raise ValueError(f"LinearFeedback.{key} must have shape {shape}, got {m.shape}")
-        return cls(measurements=tuple(measurements), estimate_names=names, G=G, H=H, **mats)
+        if C is not None and np.shape(C) != shapes["C"]:  # the forces the others follow
+            raise ValueError(f"LinearFeedback.C must have shape {shapes['C']}, got {np.shape(C)}")
+        # the shapes and values are checked as the form is made (__post_init__)
+        mats = {k: np.zeros(shape) if given[k] is None else given[k] for k, shape in shapes.items()}
+        readout = {}
+        if estimate is not None:
+            names, G, H = estimate
+            readout = {"estimate_names": tuple(names), "G": G, "H": H}
+        return cls(measurements=tuple(measurements), **mats, **readout)
 
 
 @dataclass
