@@ -18,6 +18,7 @@ is learnt instead of being taken for a motion of the truck.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 
 import casadi as ca
@@ -142,28 +143,40 @@ class ExtendedKalmanFilter:
         return np.r_[s, np.full(self.n_force, FORCE_NOISE), np.full(len(self.biased), bias_step)]
 
     def _build(self) -> None:
-        m = self.model
-        nq, nt, nf = len(m.state_space_indices), self.n_truck, self.n_force
-        x = ca.SX.sym("x", nt + nf + len(self.biased))
-        a = ca.SX.sym("a", m.n_a)
-        u = ca.SX.sym("u", m.n_road)
-        p, v = m.full_coordinates(x[:nq], x[nq:nt])
-        # with a lag the truck feels the force states; a is then the command
-        force = x[nt : nt + nf] if nf else a
-        y = signal_function(m, self.sensors)(p, v, u, force)
-        offset = np.zeros((len(self.sensors), len(self.biased)))
-        for j, name in enumerate(self.biased):
-            offset[self.sensors.index(name), j] = 1.0
-        y = y + ca.mtimes(ca.DM(offset), x[nt + nf :])
-        # dense outputs: they are read through the buffer interface
-        self._measure = ca.Function("ekf_measure", [x, a, u], [y, ca.densify(ca.jacobian(y, x))])
-        self._symbols = (x, a, u)
+        # the symbolic functions are made on first use: a compiled library kept in
+        # this process (:meth:`compile`) needs none of them
+        self._measure: ca.Function | None = None
+        self._rk4: ca.Function | None = None
         self._steps: dict[float, ca.Function] = {}
         # every function called through its buffer (no DM conversions), compiled or not
         self._calls: dict[str, BufferedFunction] = {}
         #: How the compiled library was obtained (:meth:`compile`), or None: CasADi's VM.
         self.build_info: library_cache.BuildInfo | None = None
-        self._rk4 = self._rk4_function()
+
+    @functools.cached_property
+    def _symbols(self) -> tuple[ca.SX, ca.SX, ca.SX]:
+        """(x, a, u): the filter's state, the forces (commands with a lag), the road inputs."""
+        x = ca.SX.sym("x", self.n_truck + self.n_force + len(self.biased))
+        return x, ca.SX.sym("a", self.model.n_a), ca.SX.sym("u", self.model.n_road)
+
+    def _measurement(self) -> ca.Function:
+        """(x, a, u) -> (the sensors' readings, their Jacobian in x)."""
+        if self._measure is None:
+            m, (x, a, u) = self.model, self._symbols
+            nq, nt, nf = len(m.state_space_indices), self.n_truck, self.n_force
+            p, v = m.full_coordinates(x[:nq], x[nq:nt])
+            # with a lag the truck feels the force states; a is then the command
+            force = x[nt : nt + nf] if nf else a
+            y = signal_function(m, self.sensors)(p, v, u, force)
+            offset = np.zeros((len(self.sensors), len(self.biased)))
+            for j, name in enumerate(self.biased):
+                offset[self.sensors.index(name), j] = 1.0
+            y = y + ca.mtimes(ca.DM(offset), x[nt + nf :])
+            # dense outputs: they are read through the buffer interface
+            self._measure = ca.Function(
+                "ekf_measure", [x, a, u], [y, ca.densify(ca.jacobian(y, x))]
+            )
+        return self._measure
 
     def _call(self, fn: ca.Function) -> BufferedFunction:
         if fn.name() not in self._calls or self._calls[fn.name()].fn is not fn:
@@ -172,11 +185,15 @@ class ExtendedKalmanFilter:
 
     def _rk4_function(self) -> ca.Function:
         """(x, a, r0, r_half, r1, h) -> (x after one RK4 step of h s, its Jacobian in x)."""
-        x, a, _ = self._symbols
-        r = [ca.SX.sym(name, self.model.n_road) for name in ("r0", "r_half", "r1")]
-        h = ca.SX.sym("h")
-        xn = rk4_step(lambda x_, u_, a_: self._rhs(x_, a_, u_), x, a, *r, h)
-        return ca.Function("ekf_rk4", [x, a, *r, h], [xn, ca.jacobian(xn, x)], {"cse": True})
+        if self._rk4 is None:
+            x, a, _ = self._symbols
+            r = [ca.SX.sym(name, self.model.n_road) for name in ("r0", "r_half", "r1")]
+            h = ca.SX.sym("h")
+            xn = rk4_step(lambda x_, u_, a_: self._rhs(x_, a_, u_), x, a, *r, h)
+            self._rk4 = ca.Function(
+                "ekf_rk4", [x, a, *r, h], [xn, ca.jacobian(xn, x)], {"cse": True}
+            )
+        return self._rk4
 
     def _rhs(self, x: ca.SX, a: ca.SX, u: ca.SX) -> ca.SX:
         """ẋ of the filter's state: the truck, the lagging forces, the (constant) biases."""
@@ -201,9 +218,9 @@ class ExtendedKalmanFilter:
             R = ca.MX.sym("R", self.model.n_road, 2 * n + 1)
             # the RK4 steps as calls of one function (the generated C compiles in
             # seconds), the Jacobian by the chain rule through them
-            xn, F = x, None
+            xn, F, rk4 = x, None, self._rk4_function()
             for i in range(n):
-                xn, J = self._rk4(xn, a, R[:, 2 * i], R[:, 2 * i + 1], R[:, 2 * i + 2], h)
+                xn, J = rk4(xn, a, R[:, 2 * i], R[:, 2 * i + 1], R[:, 2 * i + 2], h)
                 F = J if F is None else ca.mtimes(J, F)
             name = f"ekf_step_{len(self._steps)}"
             self._steps[key] = ca.Function(
@@ -220,24 +237,38 @@ class ExtendedKalmanFilter:
         C compiler, a failed build: said once a process); the filter then goes on
         in the virtual machine, with the same numbers.
         """
-        self.prepare(latency)
-        keys = sorted(self._steps)
-        functions = [self._measure] + [self._steps[k] for k in keys]
-        source = library_cache.generated_source(functions, "ekf")
+        durations = sorted(self._durations(latency) | set(self._steps))
+        definition = self.model.definition
+        # the functions are made from the truck, the sensors, the lag, the biased
+        # accelerometers and the prediction lengths alone
+        key = (
+            None
+            if definition is None
+            else ("ekf", definition, self.sensors, self.actuator_tau, self.biased, tuple(durations))
+        )
         try:
-            info, loaded = library_cache.build_and_load(
-                lambda: library_cache.build_library(
-                    source, "ekf", library_cache.PLAIN_FLAGS, kind="estimators"
-                ),
-                lambda path: [ca.external(f.name(), str(path)) for f in functions],
+            info, loaded = library_cache.kept(
+                key, lambda: self._build_library(durations), kind="estimators"
             )
         except (CompilerNotFound, CompilationFailed, library_cache.CacheUnavailable) as exc:
             library_cache.say_not_compiled("the EKF", exc)
+            self.prepare(latency)
             return None
         self._measure = loaded[0]
-        self._steps.update(zip(keys, loaded[1:]))
+        self._steps.update(zip(durations, loaded[1:]))
         self.build_info = info
         return info
+
+    def _build_library(self, durations: list[float]) -> tuple[library_cache.BuildInfo, list]:
+        """The measurement and the prediction steps of ``durations``, built and loaded."""
+        functions = [self._measurement()] + [self._step(d) for d in durations]
+        source = library_cache.generated_source(functions, "ekf")
+        return library_cache.build_and_load(
+            lambda: library_cache.build_library(
+                source, "ekf", library_cache.PLAIN_FLAGS, kind="estimators"
+            ),
+            lambda path: [ca.external(f.name(), str(path)) for f in functions],
+        )
 
     @staticmethod
     def _rk4_steps(duration: float) -> int:
@@ -256,9 +287,13 @@ class ExtendedKalmanFilter:
         10 ms: a deadline miss that no real controller, set up before the
         drive, would have).
         """
-        for duration in {latency, self.sample_time - latency, self.sample_time}:
-            if duration > 0:
-                self._step(duration)
+        for duration in self._durations(latency):
+            self._step(duration)
+
+    def _durations(self, latency: float) -> set[float]:
+        """The lengths (s, rounded as :meth:`_step` keys them) a loop with ``latency`` predicts."""
+        spans = {latency, self.sample_time - latency, self.sample_time}
+        return {round(d, 12) for d in spans if d > 0}
 
     def reset(self) -> None:
         """Start at rest with a small uncertainty (the truck starts at equilibrium);
@@ -277,7 +312,7 @@ class ExtendedKalmanFilter:
     def correct(self, y: np.ndarray, a: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Take in measurements ``y`` taken under forces ``a`` (the commands, with an
         actuator lag) and road inputs ``u``."""
-        y_hat, H = self._call(self._measure)(self.x, a, u)
+        y_hat, H = self._call(self._measurement())(self.x, a, u)
         S = H @ self.P @ H.T + self.R
         K = np.linalg.solve(S, H @ self.P).T
         self.x = self.x + K @ (np.asarray(y, dtype=float) - y_hat.ravel())

@@ -21,6 +21,7 @@ fix of CasADi's code (:func:`~controllers.mpc.c_library.with_hpipm_defaults`).
 
 from __future__ import annotations
 
+from collections.abc import Hashable
 from pathlib import Path
 
 import casadi as ca
@@ -29,6 +30,7 @@ import numpy as np
 from controllers.mpc.c_library import BuildInfo, build_and_load, link_flags
 from controllers.mpc.sqp_step import GaussNewtonSQP, Iterate, QPFailure, solver_options, take_steps
 from controllers.mpc.stage_qp import iterate_update, pack, qp_data, stacked_input, unpack
+from suspension.codegen import library_cache
 
 #: Optimisation of the library: -O1 builds in about 7 s against 15–20 s for -O2/-O3,
 #: for about 0.06 ms more per step.
@@ -68,7 +70,11 @@ class CompiledSQP:
     """The SQP of :class:`GaussNewtonSQP` with every step one call of compiled C.
 
     Same interface as :meth:`GaussNewtonSQP.solve`; ``info`` says how the
-    library was obtained.
+    library was obtained.  ``key``, if given, names everything ``sqp``'s problem
+    is made from (the MPC's: its truck's definition, settings and sample time):
+    a second construction with the same key in this process reuses the loaded
+    library without generating the step again
+    (:func:`~suspension.codegen.library_cache.kept`).
 
     Raises
     ------
@@ -76,12 +82,17 @@ class CompiledSQP:
         From :func:`~controllers.mpc.c_library.build_library`.
     """
 
-    def __init__(self, sqp: GaussNewtonSQP, directory: Path | None = None) -> None:
+    def __init__(
+        self, sqp: GaussNewtonSQP, directory: Path | None = None, key: Hashable | None = None
+    ) -> None:
         self.settings, self.dims = sqp.settings, sqp.dims
         flags = link_flags(self.settings.qp_solver, COMPILED_FLAG)
         self.info: BuildInfo
-        self.info, (self.function,) = build_and_load(
-            [step_function(sqp)], "mpc_step", flags, directory
+        self.info, (self.function,) = library_cache.kept(
+            None if key is None else ("mpc_step", key, tuple(flags)),
+            lambda: build_and_load([step_function(sqp)], "mpc_step", flags, directory),
+            kind="mpc",
+            directory=directory,
         )
         # CasADi's function buffer reads and writes these arrays in place: no
         # conversion to and from DM (about 0.2 ms a step)

@@ -182,8 +182,11 @@ class MPC(Controller):
             from controllers.mpc.compiled_assembly import MixedSQP as Compiled
         else:
             from controllers.mpc.compiled_step import CompiledSQP as Compiled
+        definition = self.model.definition
+        # the problem is made from the truck, the settings and the sample time alone
+        key = None if definition is None else (definition, self.settings, self.sample_time)
         try:
-            self.sqp = Compiled(self.sqp)
+            self.sqp = Compiled(self.sqp) if backend == "mixed" else Compiled(self.sqp, key=key)
         except (CompilerNotFound, CompilationFailed, CacheUnavailable) as exc:
             message = str(exc.args[0]) if exc.args else ""
             reason = f"{type(exc).__name__}: {(message.splitlines() or [''])[0]}"

@@ -34,26 +34,6 @@ _AT_REST: OrderedDict[tuple, tuple[np.ndarray, ...]] = OrderedDict()
 _AT_REST_SIZE = 64
 
 
-def _truck_key(model: TruckModel, outputs: tuple[str, ...], road_inputs: bool) -> tuple | None:
-    """What a plain TruckModel's linearisation depends on, or None (a subclass may add more)."""
-    if type(model) is not TruckModel:
-        return None
-    key = (
-        model.parameters,
-        model.actuators,
-        model.f11_arm,
-        model.tyre_contact,
-        model.end_stops,
-        outputs,
-        road_inputs,
-    )
-    try:
-        hash(key)
-    except TypeError:
-        return None
-    return key
-
-
 def state_names(model: TruckModel) -> list[str]:
     """Names of the 20 states: q = (p1..p9, p11) then their velocities."""
     q = [COORDINATE_NAMES[i] for i in model.state_space_indices]
@@ -99,7 +79,8 @@ def linearize(
         outputs = check_signals(model, outputs)
     except ValueError as exc:
         raise ValueError(f"outputs: {exc}") from None
-    key = _truck_key(model, tuple(outputs), bool(road_inputs))
+    definition = model.definition
+    key = None if definition is None else (definition, tuple(outputs), bool(road_inputs))
     if key is not None and key in _AT_REST:
         _AT_REST.move_to_end(key)
         matrices = _AT_REST[key]

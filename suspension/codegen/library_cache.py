@@ -13,12 +13,16 @@ here.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import os
 import time
 import warnings
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 import casadi as ca
 
@@ -64,7 +68,8 @@ class BuildInfo:
     build_s : float
         Seconds to generate the C and compile it (0 when cached: see ``codegen_s``).
     codegen_s : float
-        Seconds to build the graph and generate its C (every construction).
+        Seconds to build the graph and generate its C (0 when the library was kept
+        loaded in this process: :func:`kept`).
     """
 
     path: Path
@@ -179,6 +184,58 @@ def build_and_load(build, load):
     info.path.unlink(missing_ok=True)
     info = build()
     return info, load(info.path)
+
+
+T = TypeVar("T")
+#: Libraries loaded by this process (:func:`kept`), by what their functions were made from.
+_KEPT: OrderedDict[tuple, tuple[tuple, tuple[BuildInfo, object]]] = OrderedDict()
+KEPT_SIZE = 32
+
+
+def kept(
+    key: Hashable | None,
+    load: Callable[[], tuple[BuildInfo, T]],
+    *,
+    kind: str,
+    directory: Path | None = None,
+) -> tuple[BuildInfo, T]:
+    """``load()``, or what it gave before in this process for the same ``key``
+    (its :class:`BuildInfo` then says cached, no time spent).
+
+    ``load`` generates a library's source, builds or finds it and loads it
+    (:func:`build_and_load`).  Generating the graph and the C only to hash them and
+    find the library built already is most of a construction's cost (an MPC's step:
+    0.45 s of 0.7 s); a ``key`` of everything the functions are made from (a
+    truck's :attr:`~suspension.TruckModel.definition`, the settings) skips it.  The
+    key is taken together with the compiler and the cache folder in use, and an
+    entry whose file has changed on disk since it was loaded is loaded again.
+    None: no key, ``load()`` every time.
+    """
+    if key is None:
+        return load()
+    folder = Path(directory) if directory is not None else cache_dir(kind)
+    full = (key, tuple(find_compiler()), str(folder))
+    if full in _KEPT:
+        stamp, result = _KEPT[full]
+        info, loaded = result
+        if _stamp(info.path) == stamp:
+            _KEPT.move_to_end(full)
+            return dataclasses.replace(info, cached=True, build_s=0.0, codegen_s=0.0), loaded
+        del _KEPT[full]
+    result = load()
+    _KEPT[full] = (_stamp(result[0].path), result)
+    while len(_KEPT) > KEPT_SIZE:
+        _KEPT.popitem(last=False)
+    return result
+
+
+def _stamp(path: Path) -> tuple | None:
+    """The file's identity on disk (None: gone)."""
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return (st.st_ino, st.st_size, st.st_mtime_ns)
 
 
 def _compile(source: str, folder: Path, stem: str, library: Path, flags: list[str]) -> None:

@@ -178,6 +178,24 @@ class TruckModel:
         return self._equations.pneumatic_force(x, element)
 
     @property
+    def definition(self) -> tuple | None:
+        """What this truck's equations are made from, as a hashable key; None for a subclass.
+
+        Two plain ``TruckModel`` objects with equal definitions have the same
+        equations: what is derived from them alone (Jacobians at rest, an MPC's or
+        an estimator's generated functions) may be kept and shared between them.  A
+        subclass may change the equations, so it has no definition here.
+        """
+        if type(self) is not TruckModel:
+            return None
+        key = (self.parameters, self.actuators, self.f11_arm, self.tyre_contact, self.end_stops)
+        try:
+            hash(key)
+        except TypeError:
+            return None
+        return key
+
+    @property
     def lift_off_load(self) -> float:
         """Tyre load (N) at or below which a wheel is off the road: where the linear law's is 0."""
         return CONTACT_BLEND / 4 if self.tyre_contact == "lift-off" else 0.0

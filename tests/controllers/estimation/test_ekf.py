@@ -85,6 +85,8 @@ def test_without_a_compiler_the_filter_says_so_once_and_runs_in_the_virtual_mach
 
     monkeypatch.setattr(ekf_module.library_cache, "build_library", no_compiler)
     monkeypatch.setattr(ekf_module.library_cache, "_SAID", set())
+    # nor a library loaded before in this process
+    monkeypatch.setattr(ekf_module.library_cache, "_KEPT", type(ekf_module.library_cache._KEPT)())
     first, second, reference = _filter(), _filter(), _filter()
     with pytest.warns(RuntimeWarning, match="virtual machine, not compiled .*no C compiler"):
         assert first.compile(LATENCY) is None
@@ -93,3 +95,30 @@ def test_without_a_compiler_the_filter_says_so_once_and_runs_in_the_virtual_mach
         assert second.compile(LATENCY) is None
     _drive([first, reference], samples=10)
     np.testing.assert_array_equal(first.x, reference.x)
+
+
+def test_a_filter_of_a_truck_built_again_reuses_the_loaded_library(monkeypatch):
+    first = _filter()
+    assert first.compile(LATENCY) is not None
+
+    def generated_again(self, durations):
+        raise AssertionError("the library was generated again")
+
+    monkeypatch.setattr(ExtendedKalmanFilter, "_build_library", generated_again)
+    again = _filter()  # a new TruckModel of the same values
+    info = again.compile(LATENCY)
+    assert info.cached and info.codegen_s == 0.0 and info.path == first.build_info.path
+    reference = _filter()
+    reference.prepare(LATENCY)  # the virtual machine's filter, made from the symbols
+    _drive([again, reference], samples=20)
+    np.testing.assert_allclose(again.x, reference.x, rtol=1e-12, atol=1e-15)
+    # what the functions are made from differs: generated, not reused
+    for other in (
+        ExtendedKalmanFilter(TruckModel(), SENSORS, SIGMA, H, actuator_tau=0.02),
+        ExtendedKalmanFilter(TruckModel(), SENSORS[:-2], SIGMA[:-2], H, actuator_tau=TAU),
+        ExtendedKalmanFilter(TruckModel(tyre_contact="lift-off"), SENSORS, SIGMA, H, TAU),
+    ):
+        with pytest.raises(AssertionError, match="generated again"):
+            other.compile(LATENCY)
+    with pytest.raises(AssertionError, match="generated again"):
+        _filter().compile(0.015)  # other prediction lengths

@@ -125,7 +125,7 @@ def test_the_ekf_learns_a_constant_accelerometer_bias(model):
         ekf = _ekf(model, bias=with_bias)
         body = [i for i, n in enumerate(ekf.names) if n.startswith("p") and n not in ("p1", "p2")]
         zero = np.zeros(model.n_a)
-        y_rest = np.asarray(ekf._measure(ekf.x, zero, np.zeros(4))[0]).ravel()
+        y_rest = np.asarray(ekf._measurement()(ekf.x, zero, np.zeros(4))[0]).ravel()
         offsets = []
         for k in range(400):  # 8 s
             y = y_rest + offset + sigma * rng.standard_normal(sigma.size)

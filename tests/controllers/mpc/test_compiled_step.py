@@ -7,9 +7,11 @@ import pytest
 from mpc_cases import BUMP, COMPILED, HAS_CC, MIXED
 
 from controllers import MPC, ExactRoad
-from controllers.mpc import c_library
+from controllers.mpc import c_library, compiled_step
 from scenarios.loop import IDEAL
 from scenarios.loop.runner import run_closed_loop
+from suspension import TruckModel, TruckParameters
+from suspension.truck.payload import with_payload
 
 
 @pytest.mark.slow
@@ -54,3 +56,28 @@ def test_a_failed_compiled_solve_falls_back(model, cache):
     assert [e.action for e in c.events] == ["shifted plan"] * 3
     assert all("compiled" in e.reason for e in c.events)
     assert np.all(np.isfinite(run.result.actuator_forces))
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not HAS_CC, reason="no C compiler")
+def test_an_mpc_of_a_truck_built_again_reuses_the_loaded_step(model, cache, monkeypatch):
+    first = MPC(model, None, COMPILED)
+
+    def generated_again(sqp):
+        raise AssertionError("the step was generated again")
+
+    monkeypatch.setattr(compiled_step, "step_function", generated_again)
+    again = MPC(TruckModel(model.parameters), ExactRoad(BUMP, model.wheelbase), COMPILED)
+    assert again.backend == "compiled" and again.build_info.cached
+    assert again.build_info.codegen_s == 0.0 and again.build_info.path == first.build_info.path
+    assert again.sqp.function is first.sqp.function and again.sqp._v is not first.sqp._v
+    # whatever the problem is made from differs: generated, not reused
+    for other in (
+        lambda: MPC(TruckModel(with_payload(TruckParameters(), 7000.0)), None, COMPILED),
+        lambda: MPC(TruckModel(end_stops=None, tyre_contact="lift-off"), None, COMPILED),
+        lambda: MPC(model, None, COMPILED.replace(horizon=20)),
+        lambda: MPC(model, None, COMPILED.replace(travel_limit=0.08)),
+        lambda: MPC(model, None, COMPILED, sample_time=0.025),
+    ):
+        with pytest.raises(AssertionError, match="generated again"):
+            other()

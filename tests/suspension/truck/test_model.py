@@ -241,3 +241,26 @@ API_CASES = [
 def test_api_refuses_bad_input(call, error, fragments):
     _model()  # built outside the timing
     assert_refuses(call, error, fragments)
+
+
+def test_a_trucks_definition_names_everything_its_equations_are_made_from():
+    from suspension.truck.end_stops import EndStops
+
+    base = TruckModel()
+    assert TruckModel().definition == base.definition and hash(base.definition)
+    changed = [
+        TruckModel(TruckParameters().replace(m7=7000.0)),
+        TruckModel(actuators=("13",)),
+        TruckModel(f11_arm="consistent"),
+        TruckModel(tyre_contact="lift-off"),
+        TruckModel(end_stops=EndStops()),
+        TruckModel(end_stops=EndStops(clearance=0.09)),
+    ]
+    definitions = [base.definition] + [m.definition for m in changed]
+    assert len(set(definitions)) == len(definitions)
+    assert TruckModel(TruckParameters().replace(m7=7000.0)).definition == changed[0].definition
+
+    class Subclass(TruckModel):  # may change the equations: no definition to share
+        pass
+
+    assert Subclass().definition is None
