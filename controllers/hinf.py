@@ -37,7 +37,7 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
+from scipy.linalg import expm, schur
 
 from controllers.design.plant import design_plant
 from controllers.design.ride_cost import RideWeights
@@ -462,16 +462,28 @@ class HInfinity(Controller):
         self._B = np.vstack([Bh, Bk @ Dh])
         self._C = np.hstack([Dk @ Ch, Ck])
         self._D = Dk @ Dh
+        self._L = windup_gain(self._A, self._C)
         self.reset()
 
     def reset_state(self) -> None:
         self._x = np.zeros(self._A.shape[0])
+        self._u = np.zeros(self._C.shape[0])
 
     def update(self, t, y):
         ys = np.asarray(y, dtype=float) / self._sigma
-        u = self._C @ self._x + self._D @ ys
+        u = self._u = self._C @ self._x + self._D @ ys
         self._x = self._A @ self._x + self._B @ ys
         return u * self.weights.force_scale
+
+    def applied(self, forces):
+        # the states follow the force the truck got: where the limit cut the command, an
+        # unstable law's states would run away (wind up), as they did on the empty truck
+        if self._L is not None:
+            fs = self.weights.force_scale
+            # exactly zero where nothing was cut: the law is then the plain one, bit for bit
+            cut = (np.asarray(forces, dtype=float) - self._u * fs) / fs
+            if np.any(cut):
+                self._x = self._x + self._L @ cut
 
     def dc_gain(self) -> np.ndarray:
         """The discrete law's gain at z = 1 from each measurement (SI) to each force (N)."""
@@ -482,14 +494,50 @@ class HInfinity(Controller):
     def linear_form(self) -> LinearFeedback:
         # y scaled by σ in, force scaled by force_scale out, as update() does
         fs, s = self.weights.force_scale, self._sigma
+        if self._L is None:
+            return LinearFeedback.build(
+                self.measurements,
+                self.model.n_a,
+                A=self._A,
+                B=self._B / s[None, :],
+                C=self._C * fs,
+                D=self._D / s[None, :] * fs,
+            )
+        # x⁺ = A x + B y + L (a/fs − C x − D y), a the force applied
+        L = self._L
         return LinearFeedback.build(
             self.measurements,
             self.model.n_a,
-            A=self._A,
-            B=self._B / s[None, :],
+            A=self._A - L @ self._C,
+            B=(self._B - L @ self._D) / s[None, :],
             C=self._C * fs,
             D=self._D / s[None, :] * fs,
+            E=L / fs,
         )
+
+
+def windup_gain(A: np.ndarray, C: np.ndarray) -> np.ndarray | None:
+    """The anti-windup gain L of a discrete law (A, C), or None for a law stable on its own.
+
+    An H∞ controller is often unstable on its own (the central controller of
+    the empty truck has a pole outside the unit circle).  When the force limit
+    cuts its command the loop is open, and such a law's states run away: on the
+    empty truck at 25 m/s the command then sat at the limit 71 % of the time.
+    Run in observer form, x⁺ = A x + B y + L (a − C x − D y) with a the force
+    applied, the law is unchanged while it is not cut (a = C x + D y), and
+    follows the stable A − L C while it is (Åström & Wittenmark, *Computer-Controlled
+    Systems*, 3rd ed., §9.4).  Only the unstable modes are moved: in the ordered
+    real Schur form A = Z T Zᵀ, unstable block T₁₁ first, L = Z [L₁; 0] with L₁
+    the dual discrete LQR of (T₁₁, C Z₁), identity weights (``control.dlqr``); the
+    stable modes, some close to the unit circle (the washout, Tustin's fast
+    poles near −1), keep their places, where a Riccati equation on all of them
+    would be ill-posed.
+    """
+    if np.max(np.abs(np.linalg.eigvals(A))) < 1.0:
+        return None
+    T, Z, k = schur(A, output="real", sort="ouc")  # |λ| > 1 first
+    L1, _, _ = control.dlqr(T[:k, :k].T, (C @ Z[:, :k]).T, np.eye(k), np.eye(C.shape[0]))
+    return Z[:, :k] @ np.asarray(L1, dtype=float).T
 
 
 def check_latency(latency, sample_time: float, sampled: bool) -> float:

@@ -22,6 +22,13 @@ from suspension import TruckModel, export_mat, linearize
 from suspension.roads import ISO8608Road
 
 DESIGNS = ["lqg", "hinf", "skyhook"]
+#: How closely an open-loop replay follows the toolkit's forces over the 150 samples:
+#: to rounding, but for the H∞ law, unstable and far from normal on its own (spectral
+#: radius 1.054, largest singular value 3 000 a sample).  Its anti-windup form, folded
+#: into (A, B, C, D) or stepped in C as A_L x + B_L y + E a, differs from the toolkit's
+#: plain step by rounding alone (the matrices agree to 1e-14: the test below), and the
+#: open loop grows that to 1e-5 (the Octave round-trip closes it around the truck).
+REPLAY_RTOL = {"lqg": 1e-9, "hinf": 1e-4, "skyhook": 1e-9}
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +73,8 @@ def test_the_mat_file_steps_to_the_toolkits_forces(recorded, tmp_path, name):
             x = A @ x + B @ y
     scale = np.abs(forces).max()
     assert scale > 100.0  # the run asked for real forces
-    np.testing.assert_allclose(np.array(got), forces, rtol=1e-9, atol=1e-9 * scale)
+    rel = REPLAY_RTOL[name]
+    np.testing.assert_allclose(np.array(got), forces, rtol=rel, atol=rel * scale)
     assert m["conditions"]["mode"] == "realistic" and m["latency"] == pytest.approx(0.01)
 
 
@@ -114,8 +122,20 @@ def test_the_c_code_compiled_steps_to_the_toolkits_forces(recorded, tmp_path, na
     text = "\n".join(" ".join(f"{v:.17g}" for v in y) for y in ys)
     out = subprocess.run([str(exe)], input=text, capture_output=True, text=True, check=True)
     got = np.array([[float(v) for v in line.split()] for line in out.stdout.splitlines()])
-    scale = np.abs(forces).max()
-    np.testing.assert_allclose(got, forces, rtol=1e-9, atol=1e-9 * scale)
+    scale, rel = np.abs(forces).max(), REPLAY_RTOL[name]
+    np.testing.assert_allclose(got, forces, rtol=rel, atol=rel * scale)
+
+
+def test_the_h_infinity_laws_exported_matrices_are_its_own(recorded):
+    # the anti-windup form folded back (no saturation) is the law the toolkit steps
+    from controllers.export import closed_form
+
+    c = recorded["hinf"][0]
+    assert c._L is not None
+    A, B, C, D = closed_form(linear_law(c))
+    fs, s = c.weights.force_scale, c._sigma
+    for got, want in ((A, c._A), (B, c._B / s), (C, c._C * fs), (D, c._D / s * fs)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-14 * np.abs(want).max())
 
 
 def test_a_law_with_no_state_space_form_is_refused(recorded):

@@ -123,3 +123,57 @@ API_CASES += [
 @pytest.mark.parametrize("call, error, fragments", API_CASES)
 def test_api_refuses_bad_input(call, error, fragments):
     assert_refuses(call, error, fragments)
+
+
+def _empty_truck_at_25():
+    from controllers import make_controller
+    from suspension import ISO8608Road, TruckModel, TruckParameters
+    from suspension.truck.payload import with_payload
+
+    empty = TruckModel(with_payload(TruckParameters(), 2500.0))
+    road = ISO8608Road("C", speed=25.0, seed=0, length=700.0)
+    return empty, road, make_controller("hinf", empty, road)
+
+
+def _run(model, road, c, t_end=10.0):
+    from scenarios.loop import run_closed_loop
+
+    return run_closed_loop(model, road, c, t_end, conditions=c.conditions, engine="fixed-step")
+
+
+def test_a_law_unstable_on_its_own_does_not_wind_up_when_the_limit_cuts_it(monkeypatch):
+    empty, road, c = _empty_truck_at_25()
+    assert np.max(np.abs(np.linalg.eigvals(c._A))) > 1.0  # the central controller: unstable
+    assert np.max(np.abs(np.linalg.eigvals(c._A - c._L @ c._C))) < 1.0
+    run = _run(empty, road, c)
+    assert run.infeasible is None and run.saturated_fraction < 0.05
+    # the same law with its states running on through the cut: held at the limit
+    monkeypatch.setattr(c, "_L", None)
+    wound = _run(empty, road, c)
+    assert wound.saturated_fraction > 0.5 and wound.infeasible is not None
+    assert wound.scorecard.a_w > 1.5 * run.scorecard.a_w
+
+
+def test_within_the_force_limit_the_observer_form_is_the_law_itself(monkeypatch):
+    from controllers import make_controller
+    from suspension import ISO8608Road, TruckModel
+
+    truck, road = TruckModel(), ISO8608Road("C", speed=20.0, seed=0)
+    c = make_controller("hinf", truck, road)
+    assert c._L is not None
+    run = _run(truck, road, c, t_end=6.0)
+    assert run.saturated_fraction == 0.0
+    monkeypatch.setattr(c, "_L", None)
+    plain = _run(truck, road, c, t_end=6.0)
+    a, b = run.result.actuator_forces, plain.result.actuator_forces
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * np.max(np.abs(b)))
+
+
+def test_a_law_stable_on_its_own_needs_no_anti_windup():
+    from controllers.hinf import windup_gain
+
+    A = np.diag([0.5, -0.9, 0.99])
+    assert windup_gain(A, np.ones((1, 3))) is None
+    A[2, 2] = 1.3
+    L = windup_gain(A, np.array([[0.0, 0.0, 1.0]]))
+    assert np.max(np.abs(np.linalg.eigvals(A - L @ np.array([[0.0, 0.0, 1.0]])))) < 1.0

@@ -135,6 +135,18 @@ def test_built_in_linear_designs_compiled_are_the_loop_sampled(model, name):
             assert compiled.estimation_error_rms[state] == pytest.approx(rms, rel=1e-9), state
 
 
+def test_an_h_infinity_law_cut_by_the_limit_compiled_is_the_loop_sampled():
+    # the empty truck's H∞ law is unstable on its own: its anti-windup term (E) acts
+    from suspension import TruckParameters
+    from suspension.truck.payload import with_payload
+
+    empty = TruckModel(with_payload(TruckParameters(), 2500.0))
+    c = make_controller("hinf", empty, ROAD)
+    compiled, sampled = both_routes(empty, c, c.conditions, t_end=4.0, force_limit=4e3)
+    assert_same_run(compiled, sampled)
+    assert compiled.saturated_fraction > 0.05
+
+
 @pytest.mark.parametrize("name", ["lqg", "passive"])
 def test_casadi_route_is_the_compiled_route(model, monkeypatch, name):
     # without a C compiler the same sample function runs in CasADi's virtual machine
