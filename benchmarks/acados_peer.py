@@ -340,7 +340,8 @@ def breakdown(args) -> dict:
     """One closed loop of the toolkit's mixed backend, its parts timed (see BreakdownSQP)."""
     model = TruckModel()
     road = make_road(args.road, args.speed)
-    settings = MPCSettings(time_budget=None, backend="mixed")
+    # no tyre-unloading bound: the acados transcription has the travel and rate bounds only
+    settings = MPCSettings(time_budget=None, backend="mixed", tyre_contact_margin=None)
     mpc = MPC(model, ExactRoad(road, model.wheelbase), settings)
     if mpc.backend != "mixed":
         raise SystemExit(f"the toolkit's mixed backend is not available ({mpc.backend})")
@@ -428,7 +429,8 @@ def run_once(python: Path, args, library_path: str | None) -> dict:
     """One closed loop with both solvers; the numbers of :func:`main`'s table."""
     model = TruckModel()
     road = make_road(args.road, args.speed)
-    settings = MPCSettings(time_budget=None, backend="compiled")
+    # no tyre-unloading bound: the acados transcription has the travel and rate bounds only
+    settings = MPCSettings(time_budget=None, backend="compiled", tyre_contact_margin=None)
     problem = OptimalControlProblem(model, settings, defaults.MPC_SAMPLE_TIME)
     ours = ToolkitPeer(problem, args, library_path)
     acados = AcadosPeer(python, problem, args)

@@ -114,7 +114,9 @@ class AcadosTranscription:
 
     def __init__(self, config: dict) -> None:
         self.config = config
-        settings = MPCSettings(time_budget=None, horizon=config["N"], degree=config["d"])
+        settings = MPCSettings(
+            time_budget=None, horizon=config["N"], degree=config["d"], tyre_contact_margin=None
+        )
         h = float(config["sample_time"])
         self.problem = p = OptimalControlProblem(TruckModel(), settings, h)
         dm = self.dims = p.dims

@@ -71,7 +71,8 @@ def main() -> None:
     config = json.loads(stdin.readline())
     model = TruckModel()
     road = make_road(config["road"], config["speed"])
-    settings = MPCSettings(time_budget=None, backend="compiled")
+    # no tyre-unloading bound: the acados transcription has the travel and rate bounds only
+    settings = MPCSettings(time_budget=None, backend="compiled", tyre_contact_margin=None)
     mpc = RecordingMPC(model, ExactRoad(road, model.wheelbase), settings)
     if mpc.backend != "compiled":
         raise SystemExit(f"the toolkit's compiled backend is not available ({mpc.backend})")

@@ -80,7 +80,7 @@ class OCPDims:
     nxt: int  # stage state x̃: nx, the previous command and the actuator forces
     nu: int  # stage input u: the commands and two travel slacks
     na: int  # actuators
-    ng: int  # linear constraints per stage (travel up, down, force rate)
+    ng: int  # linear constraints per stage (travel up, down, force rate, tyre unloading)
     N: int  # horizon (samples)
     d: int  # collocation points per sample
     nf: int = 0  # actuator force states in x̃ (na with an actuator lag, else 0)
@@ -179,7 +179,8 @@ class OptimalControlProblem:
             nxt=nx + n_a + nf,
             nu=n_a + 2,
             na=n_a,
-            ng=4 + n_a,
+            # travel up and down, force rate, and the tyre unloading where it is bounded
+            ng=4 + n_a + (2 if settings.tyre_contact_margin is not None else 0),
             N=settings.horizon,
             d=settings.degree,
             nf=nf,
@@ -291,10 +292,12 @@ class OptimalControlProblem:
         )
         travel, L = y[4:6], st.travel_limit  # x13, x23
         # travel beyond the slack per limit (rows ≤ 1), force rate per limit (rows in [−1, 1])
-        lincon = ca.vertcat(
-            travel / L - slack, -travel / L - slack, (ak - a_prev) * fs / (h * st.rate_limit)
-        )
-        return resid, lincon
+        rows = [travel / L - slack, -travel / L - slack, (ak - a_prev) * fs / (h * st.rate_limit)]
+        if st.tyre_contact_margin is not None:
+            # unloading −ΔF/F_static per what may go (1 − margin), beyond the axle's slack (≤ 1)
+            unloading = -y[2:4] / sc[2:4]
+            rows.append(unloading / (1.0 - st.tyre_contact_margin) - slack)
+        return resid, ca.vertcat(*rows)
 
     def _stage_functions(self) -> tuple[ca.Function, ca.Function]:
         """The stage problem and its Gauss–Newton linearisation."""

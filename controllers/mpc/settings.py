@@ -81,6 +81,14 @@ class MPCSettings:
         Soft bound on each suspension travel (m), > 0.
     slack_weight : float
         Exact L1 penalty on travel beyond ``travel_limit`` (per limit), > 0.
+    tyre_contact_margin : float or None
+        Soft bound on each axle's tyre unloading: the tyre keeps at least this
+        share of its static load, in [0, 1) (default 0.1); None: no bound.  It
+        shares the axle's slack with the travel bound (the larger violation
+        pays).  Where the tyres never come near lifting off (ISO C) it is
+        inactive; on rough roads it keeps the wheels on the road, which the
+        ride cost's quadratic tyre-load term alone does not (ISO E at 20 m/s:
+        see the README's results).
     qp_solver : str
         One of :data:`QP_SOLVERS`.
     mode : str
@@ -130,6 +138,7 @@ class MPCSettings:
     rate_limit: float = 1.5e6
     travel_limit: float = defaults.TRAVEL_LIMIT
     slack_weight: float = 1e3
+    tyre_contact_margin: float | None = 0.1
     qp_solver: str = "hpipm"
     mode: str = "rti"
     max_iter: int = 10
@@ -175,6 +184,12 @@ class MPCSettings:
                     f"{name} must be one of {', '.join(map(repr, allowed))}, got {value!r}"
                 )
         check_positive("actuator_tau", self.actuator_tau, "s", allow_zero=True)
+        margin = self.tyre_contact_margin
+        if margin is not None and not (is_number(margin) and 0 <= margin < 1):
+            raise ValueError(
+                f"tyre_contact_margin must be None or a number in [0, 1) (a share of the "
+                f"static tyre load), got {margin!r}"
+            )
         check_integer("max_iter", self.max_iter, low=1)
         check_bool("jit", self.jit)
         budget = self.time_budget

@@ -141,11 +141,15 @@ def variable_bounds(dims: OCPDims, settings: MPCSettings) -> tuple[np.ndarray, n
 
 
 def constraint_bounds(dims: OCPDims) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds on the rows [gap0 con0 gap1 con1 …]: gaps = 0, travel ≤ 1, rate in [−1, 1]."""
+    """Bounds on the rows [gap0 con0 gap1 con1 …]: gaps = 0, travel ≤ 1, rate in [−1, 1],
+    tyre unloading ≤ 1 (where bounded: the rows after the rate's)."""
+    n_tyre = dims.ng - 4 - dims.na
     lba, uba = [], []
     for _ in range(dims.N):
         lba += [np.zeros(dims.nxt), -np.inf * np.ones(4), -np.ones(dims.na)]
         uba += [np.zeros(dims.nxt), np.ones(4), np.ones(dims.na)]
+        lba.append(-np.inf * np.ones(n_tyre))
+        uba.append(np.ones(n_tyre))
     return np.concatenate(lba), np.concatenate(uba)
 
 

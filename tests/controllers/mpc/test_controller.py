@@ -340,3 +340,35 @@ def test_a_realistic_mpc_run_is_the_same_with_the_cores_busy():
     np.testing.assert_array_equal(busy.result.actuator_forces, calm.result.actuator_forces)
     assert busy.scorecard.a_w == calm.scorecard.a_w
     assert busy.solve_times["deadline_misses"] == calm.solve_times["deadline_misses"] == 0
+
+
+def _realistic_mpc_run(model, road, t_end, monkeypatch=None, margin="default"):
+    import functools
+
+    import controllers.builtin_designs as builtin
+
+    if margin != "default":
+        monkeypatch.setattr(
+            builtin, "MPCSettings", functools.partial(MPCSettings, tyre_contact_margin=margin)
+        )
+    c = make_controller("mpc", model, road)
+    return run_closed_loop(model, road, c, t_end, conditions=c.conditions, engine="fixed-step")
+
+
+@pytest.mark.slow
+def test_the_tyre_bound_keeps_wheels_on_a_rough_road_and_leaves_a_smooth_one(model, monkeypatch):
+    from suspension import ISO8608Road
+
+    smooth, rough = (ISO8608Road(c, speed=20.0, seed=0) for c in "CE")
+    bounded = _realistic_mpc_run(model, smooth, 3.0)
+    free = _realistic_mpc_run(model, smooth, 3.0, monkeypatch, margin=None)
+    # ISO C: the tyres stay far from lifting off, the bound is inactive
+    a, b = bounded.result.actuator_forces, free.result.actuator_forces
+    assert np.max(np.abs(b)) > 1e3
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-5 * np.max(np.abs(b)))
+    # ISO E: without it a wheel is off the road 17 % of the time, with it 11 %
+    monkeypatch.undo()
+    bounded = _realistic_mpc_run(model, rough, 6.0)
+    free = _realistic_mpc_run(model, rough, 6.0, monkeypatch, margin=None)
+    assert free.scorecard.lift_off_fraction > 0.1
+    assert bounded.scorecard.lift_off_fraction < 0.75 * free.scorecard.lift_off_fraction

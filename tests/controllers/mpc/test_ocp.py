@@ -7,6 +7,7 @@ import pytest
 
 from controllers import MPC, ExactRoad, MPCSettings
 from controllers.mpc import GaussNewtonSQP, Iterate, OptimalControlProblem
+from controllers.mpc.sqp_step import constraint_bounds
 from controllers.road_knowledge import RoadKnowledge
 from suspension.analysis.linearization import linearize
 from suspension.roads import CosineBump
@@ -255,3 +256,31 @@ def test_a_truck_at_rest_on_a_raised_road_asks_for_no_force(problems, prediction
     sqp.solve(it, R)
     forces = it.forces(dm) * p.settings.weights.force_scale
     assert np.abs(forces).max() < 20.0, forces  # newtons, for a 30 mm raise
+
+
+@pytest.mark.parametrize("margin", [0.1, 0.0, None])
+def test_the_tyre_bound_rows_are_the_unloading_beyond_the_axles_slack(model, margin):
+    from suspension.truck.signals import signal_function
+
+    st = MPCSettings(tyre_contact_margin=margin)
+    p = OptimalControlProblem(model, st, H)
+    dm = p.dims
+    assert dm.ng == 4 + dm.na + (0 if margin is None else 2)
+    rng = np.random.default_rng(4)
+    xt = np.r_[1e-2 * rng.normal(size=2 * dm.nq), np.zeros(dm.nxt - 2 * dm.nq)]
+    u = np.r_[0.3, -0.2, 0.05, 0.02]  # forces / force_scale, then the axles' slacks
+    r = 0.01 * rng.normal(size=(4, dm.d + 1))
+    lincon = np.asarray(p.stage(xt, u, np.zeros(dm.nK), r)[3]).ravel()
+    assert lincon.size == dm.ng
+    if margin is None:
+        return
+    # independently: the dynamic tyre loads of the same state, forces and road
+    q, qd = xt[: dm.nq], xt[dm.nq : 2 * dm.nq]
+    pos, vel = model.full_coordinates(q, qd)
+    y = signal_function(model, ("tyre_force_rear", "tyre_force_front"))
+    dF = np.asarray(y(pos, vel, r[:, 0], u[:2] * st.weights.force_scale)).ravel()
+    static = -np.array([model.equilibrium.rest_forces[e] for e in ("10", "20")])
+    want = (-dF / static) / (1 - margin) - u[2:]
+    np.testing.assert_allclose(lincon[4 + dm.na :], want, rtol=1e-12, atol=1e-12)
+    lba, uba = (b[dm.nxt : dm.nxt + dm.ng] for b in constraint_bounds(dm))
+    assert np.all(uba[4 + dm.na :] == 1.0) and np.all(np.isneginf(lba[4 + dm.na :]))

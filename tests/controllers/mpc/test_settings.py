@@ -36,6 +36,10 @@ def _mpc(**kwargs):
         (lambda: MPCSettings(qp_solver="cplex"), "qp_solver"),
         (lambda: MPCSettings(max_iter=0), "max_iter"),
         (lambda: MPCSettings(time_budget=-1.0), "time_budget"),
+        (lambda: MPCSettings(tyre_contact_margin=1.0), r"tyre_contact_margin .*\[0, 1\)"),
+        (lambda: MPCSettings(tyre_contact_margin=-0.1), "tyre_contact_margin"),
+        (lambda: MPCSettings(tyre_contact_margin=NAN), "tyre_contact_margin"),
+        (lambda: MPCSettings(tyre_contact_margin="0.1"), "tyre_contact_margin"),
     ],
 )
 def test_bad_settings_are_refused(make, fragment):
