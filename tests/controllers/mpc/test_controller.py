@@ -62,8 +62,9 @@ def _ipopt_solution(problem: OptimalControlProblem, x0: np.ndarray, R: np.ndarra
             [
                 col == 0,
                 X[:, k + 1] == xn,
-                con[:4] <= 1,
-                opti.bounded(-1, con[4:], 1),
+                con[:4] <= 1,  # travel up and down
+                opti.bounded(-1, con[4 : 4 + dm.na], 1),  # force rate
+                con[4 + dm.na :] <= 1,  # tyre unloading
                 opti.bounded(-amax, U[: dm.na, k], amax),
                 U[dm.na :, k] >= 0,
             ]
