@@ -516,6 +516,11 @@ class HInfinity(Controller):
         )
 
 
+#: The dual LQR's weight on the anti-windup gain against its state weight (1): the
+#: expensive-control limit, the least gain that stabilises (see :func:`windup_gain`).
+WINDUP_COST = 1e6
+
+
 def windup_gain(A: np.ndarray, C: np.ndarray) -> np.ndarray | None:
     """The anti-windup gain L of a discrete law (A, C), or None for a law stable on its own.
 
@@ -526,17 +531,22 @@ def windup_gain(A: np.ndarray, C: np.ndarray) -> np.ndarray | None:
     Run in observer form, x⁺ = A x + B y + L (a − C x − D y) with a the force
     applied, the law is unchanged while it is not cut (a = C x + D y), and
     follows the stable A − L C while it is (Åström & Wittenmark, *Computer-Controlled
-    Systems*, 3rd ed., §9.4).  Only the unstable modes are moved: in the ordered
-    real Schur form A = Z T Zᵀ, unstable block T₁₁ first, L = Z [L₁; 0] with L₁
-    the dual discrete LQR of (T₁₁, C Z₁), identity weights (``control.dlqr``); the
-    stable modes, some close to the unit circle (the washout, Tustin's fast
-    poles near −1), keep their places, where a Riccati equation on all of them
-    would be ill-posed.
+    Systems*, 3rd ed., §9.4).  Only the unstable modes are moved, and as little as
+    stabilises them: in the ordered real Schur form A = Z T Zᵀ, unstable block T₁₁
+    first, L = Z [L₁; 0] with L₁ the dual discrete LQR of (T₁₁, C Z₁) in its
+    expensive-control limit (weights I and :data:`WINDUP_COST` · I, ``control.dlqr``),
+    which mirrors each unstable pole λ to 1/λ̄ with the least gain.  The stable modes,
+    some close to the unit circle (the washout, Tustin's fast poles near −1), keep
+    their places, where a Riccati equation on all of them would be ill-posed.  A
+    gain of unit weights instead moved the full truck's pole at 1.054 far inside and
+    jolted the states at every cut: on ISO D at 20 m/s the law then sat at the limit
+    30 % of the time against 1.5 % without it.
     """
     if np.max(np.abs(np.linalg.eigvals(A))) < 1.0:
         return None
     T, Z, k = schur(A, output="real", sort="ouc")  # |λ| > 1 first
-    L1, _, _ = control.dlqr(T[:k, :k].T, (C @ Z[:, :k]).T, np.eye(k), np.eye(C.shape[0]))
+    weight = WINDUP_COST * np.eye(C.shape[0])
+    L1, _, _ = control.dlqr(T[:k, :k].T, (C @ Z[:, :k]).T, np.eye(k), weight)
     return Z[:, :k] @ np.asarray(L1, dtype=float).T
 
 

@@ -177,3 +177,19 @@ def test_a_law_stable_on_its_own_needs_no_anti_windup():
     A[2, 2] = 1.3
     L = windup_gain(A, np.array([[0.0, 0.0, 1.0]]))
     assert np.max(np.abs(np.linalg.eigvals(A - L @ np.array([[0.0, 0.0, 1.0]])))) < 1.0
+
+
+def test_the_anti_windup_does_not_jolt_a_law_the_limit_cuts_now_and_then(monkeypatch):
+    # the full truck on ISO D: the command meets the limit 1.5 % of the time; a gain that
+    # moved the unstable pole far inside kicked the states at every cut (30 % at the limit)
+    from controllers import make_controller
+    from suspension import ISO8608Road, TruckModel
+
+    truck, road = TruckModel(), ISO8608Road("D", speed=20.0, seed=0)
+    c = make_controller("hinf", truck, road)
+    run = _run(truck, road, c, t_end=20.0)
+    monkeypatch.setattr(c, "_L", None)
+    plain = _run(truck, road, c, t_end=20.0)
+    assert 0.0 < plain.saturated_fraction < 0.05
+    assert run.saturated_fraction <= plain.saturated_fraction + 0.005
+    assert run.scorecard.a_w <= 1.01 * plain.scorecard.a_w
