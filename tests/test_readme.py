@@ -153,3 +153,25 @@ def test_the_results_table_is_the_result_file_it_names():
         assert abs(float(cells[1]) - a_w) < 6e-5, cells
         change = float(cells[2].replace("%", "").replace("−", "-"))
         assert abs(change - 100 * (a_w / passive - 1)) < 0.51, cells
+
+
+def test_the_worst_cases_are_the_robustness_studys_own():
+    block = README.split("<!-- robustness:")[1].split("\n\n")[0]
+    rows = [line for line in block.splitlines() if line.startswith("|")][2:]
+    with open(ROOT / "docs/results/data/robustness/summary.csv") as fh:
+        records = list(csv.DictReader(fh))
+    controllers = {r["controller"] for r in records} - {"passive"}
+    assert sorted(c.strip("| ").split(" |")[0] for c in rows) == sorted(controllers)
+    for line in rows:
+        name, a_w, a_w_case, tyre, tyre_case = (c.strip() for c in line.strip("|").split("|"))
+        mine = [r for r in records if r["controller"] == name]
+        worst = max(mine, key=lambda r: float(r["a_w_change_pct"]))
+        assert worst["case"] == a_w_case, line
+        assert abs(float(a_w.rstrip(" %")) - float(worst["a_w_change_pct"])) < 0.051, line
+        worst = max(mine, key=lambda r: float(r["tyre_change_pct"]))
+        assert worst["case"] == tyre_case, line
+        assert abs(float(tyre.rstrip(" %")) - float(worst["tyre_change_pct"])) < 0.051, line
+    # the sentence above the table
+    assert sum(int(r["infeasible_runs"]) for r in records) == 0
+    most = max(float(r["saturated_pct"]) for r in records)
+    assert f"none past {most:.1f} % at the" in " ".join(README.split())
