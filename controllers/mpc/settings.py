@@ -87,8 +87,8 @@ class MPCSettings:
         shares the axle's slack with the travel bound (the larger violation
         pays).  Where the tyres never come near lifting off (ISO C) it is
         inactive; on rough roads it keeps the wheels on the road, which the
-        ride cost's quadratic tyre-load term alone does not (ISO E at 20 m/s:
-        see the README's results).
+        ride cost's quadratic tyre-load term alone does not (ISO E at 20 m/s: a
+        wheel off the road 13.6 % of the time instead of 18.9 %).
     qp_solver : str
         One of :data:`QP_SOLVERS`.
     mode : str

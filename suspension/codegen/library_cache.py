@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
+import threading
 import time
 import warnings
 from collections import OrderedDict
@@ -190,6 +191,7 @@ T = TypeVar("T")
 #: Libraries loaded by this process (:func:`kept`), by what their functions were made from.
 _KEPT: OrderedDict[tuple, tuple[tuple, tuple[BuildInfo, object]]] = OrderedDict()
 KEPT_SIZE = 32
+_KEPT_LOCK = threading.Lock()  # a worker's threads may build designs side by side
 
 
 def kept(
@@ -215,17 +217,18 @@ def kept(
         return load()
     folder = Path(directory) if directory is not None else cache_dir(kind)
     full = (key, tuple(find_compiler()), str(folder))
-    if full in _KEPT:
-        stamp, result = _KEPT[full]
-        info, loaded = result
-        if _stamp(info.path) == stamp:
+    with _KEPT_LOCK:
+        stamp, result = _KEPT.get(full, (None, None))
+        if result is not None and _stamp(result[0].path) == stamp:
             _KEPT.move_to_end(full)
+            info, loaded = result
             return dataclasses.replace(info, cached=True, build_s=0.0, codegen_s=0.0), loaded
-        del _KEPT[full]
-    result = load()
-    _KEPT[full] = (_stamp(result[0].path), result)
-    while len(_KEPT) > KEPT_SIZE:
-        _KEPT.popitem(last=False)
+        _KEPT.pop(full, None)
+    result = load()  # outside the lock: a build takes seconds
+    with _KEPT_LOCK:
+        _KEPT[full] = (_stamp(result[0].path), result)
+        while len(_KEPT) > KEPT_SIZE:
+            _KEPT.popitem(last=False)
     return result
 
 
