@@ -12,12 +12,11 @@ previewing designs) is built again for every road.
 
 from __future__ import annotations
 
-from collections import OrderedDict
-
 from controllers import Controller, RideWeights, RoadDisturbance, get_design, make_controller
 from scenarios.loop.runner import ClosedLoopResult, run_closed_loop
 from suspension import TruckModel, defaults
 from suspension.hardware.conditions import REALISTIC, Conditions
+from suspension.lru import LeastRecentlyUsed
 from suspension.roads import Road
 
 
@@ -32,7 +31,7 @@ class DesignCache:
 
     def __init__(self, max_size: int = 64) -> None:
         self.max_size = int(max_size)
-        self._builds: OrderedDict[tuple, tuple[Controller, tuple]] = OrderedDict()
+        self._builds: LeastRecentlyUsed[tuple[Controller, tuple]] = LeastRecentlyUsed(max_size)
 
     def __len__(self) -> int:
         return len(self._builds)
@@ -54,18 +53,17 @@ class DesignCache:
         options = tuple(sorted(design_options.items()))
         # what the design is told, not the plant's variation: one build serves every plant
         key = (design.name, id(model), conditions.told(), road_key, options)
-        if key in self._builds:
-            self._builds.move_to_end(key)
-            return self._builds[key][0]
         # least recently used out: a study cycling through more designs than it keeps
-        # (clearing them all) built a payload-scheduled design again for nearly every run
-        while len(self._builds) >= max(self.max_size, 1):
-            self._builds.popitem(last=False)
-        built = make_controller(name, model, road, conditions=conditions, **design_options)
-        # the objects behind the ids are kept alive while their key is here, so no key
-        # can meet another object with a reused id
-        self._builds[key] = (built, (model, conditions, road))
-        return built
+        # (clearing them all) built a payload-scheduled design again for nearly every run.
+        # The objects behind the ids are kept alive while their key is here, so no key
+        # can meet another object with a reused id.
+        return self._builds.get_or_make(
+            key,
+            lambda: (
+                make_controller(name, model, road, conditions=conditions, **design_options),
+                (model, conditions, road),
+            ),
+        )[0]
 
 
 def design_and_run(

@@ -14,7 +14,6 @@ import threading
 import time
 import traceback
 import warnings
-from collections import OrderedDict
 
 from controllers import DESIGNS, get_design
 from controllers.design_range import OutsideDesignRangeWarning
@@ -22,6 +21,7 @@ from scenarios.experiments.scenario_file import Scenario, road_from_table
 from scenarios.loop import DesignCache, conditions_for, design_and_run
 from scenarios.loop.settings import apply_settings
 from suspension import TruckModel, TruckParameters, defaults
+from suspension.lru import LeastRecentlyUsed
 from suspension.metrics import ImplausibleResultWarning, RideScorecard
 from suspension.truck.payload import load_inertia, with_payload
 from suspension.validation import check_positive
@@ -70,14 +70,8 @@ _MAX_DESIGNS = 512
 
 
 def _cached(key: tuple, make):
-    cache = _LOCAL.__dict__.setdefault("cache", OrderedDict())
-    if key in cache:
-        cache.move_to_end(key)
-        return cache[key]
-    while len(cache) >= _MAX_CACHED:
-        cache.popitem(last=False)
-    cache[key] = value = make()
-    return value
+    cache = _LOCAL.__dict__.setdefault("cache", LeastRecentlyUsed(_MAX_CACHED))
+    return cache.get_or_make(key, make)
 
 
 def _model(parameters: TruckParameters, actuators: tuple[str, ...]) -> TruckModel:

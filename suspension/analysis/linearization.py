@@ -6,13 +6,13 @@ no spurious constraint modes, with exact Jacobians of the symbolic model.
 
 from __future__ import annotations
 
-from collections import OrderedDict
 from collections.abc import Sequence
 
 import casadi as ca
 import numpy as np
 
 from suspension.lazy_modules import control
+from suspension.lru import LeastRecentlyUsed
 from suspension.truck.model import COORDINATE_NAMES, ROAD_INPUTS, TruckModel
 from suspension.truck.signals import check_signals, signal_function
 
@@ -30,8 +30,7 @@ DEFAULT_OUTPUTS: tuple[str, ...] = (
 
 #: Jacobians at rest kept for trucks built again from the same values: a payload design
 #: linearises the same nine trucks at every speed of a study (0.2 s each).
-_AT_REST: OrderedDict[tuple, tuple[np.ndarray, ...]] = OrderedDict()
-_AT_REST_SIZE = 64
+_AT_REST: LeastRecentlyUsed[tuple[np.ndarray, ...]] = LeastRecentlyUsed(64)
 
 
 def state_names(model: TruckModel) -> list[str]:
@@ -81,15 +80,12 @@ def linearize(
         raise ValueError(f"outputs: {exc}") from None
     definition = model.definition
     key = None if definition is None else (definition, tuple(outputs), bool(road_inputs))
-    if key is not None and key in _AT_REST:
-        _AT_REST.move_to_end(key)
-        matrices = _AT_REST[key]
-    else:
+    if key is None:
         matrices = _jacobians_at_rest(model, outputs, road_inputs)
-        if key is not None:
-            _AT_REST[key] = matrices
-            while len(_AT_REST) > _AT_REST_SIZE:
-                _AT_REST.popitem(last=False)
+    else:
+        matrices = _AT_REST.get_or_make(
+            key, lambda: _jacobians_at_rest(model, outputs, road_inputs)
+        )
     # copies: the arrays kept here are never handed out
     A, B, C, D = (m.copy() for m in matrices)
     return control.ss(

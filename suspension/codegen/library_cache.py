@@ -19,7 +19,6 @@ import os
 import threading
 import time
 import warnings
-from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,6 +28,7 @@ import casadi as ca
 
 from suspension import file_digests
 from suspension.codegen.compiler import compile_c, find_compiler
+from suspension.lru import LeastRecentlyUsed
 
 #: Environment variable that overrides the folder of every compiled library.
 CACHE_ENV = "TRUCK_SUSPENSION_CACHE"
@@ -189,8 +189,7 @@ def build_and_load(build, load):
 
 T = TypeVar("T")
 #: Libraries loaded by this process (:func:`kept`), by what their functions were made from.
-_KEPT: OrderedDict[tuple, tuple[tuple, tuple[BuildInfo, object]]] = OrderedDict()
-KEPT_SIZE = 32
+_KEPT: LeastRecentlyUsed[tuple[tuple, tuple[BuildInfo, object]]] = LeastRecentlyUsed(32)
 _KEPT_LOCK = threading.Lock()  # a worker's threads may build designs side by side
 
 
@@ -220,15 +219,12 @@ def kept(
     with _KEPT_LOCK:
         stamp, result = _KEPT.get(full, (None, None))
         if result is not None and _stamp(result[0].path) == stamp:
-            _KEPT.move_to_end(full)
             info, loaded = result
             return dataclasses.replace(info, cached=True, build_s=0.0, codegen_s=0.0), loaded
-        _KEPT.pop(full, None)
+        _KEPT.pop(full)
     result = load()  # outside the lock: a build takes seconds
     with _KEPT_LOCK:
-        _KEPT[full] = (_stamp(result[0].path), result)
-        while len(_KEPT) > KEPT_SIZE:
-            _KEPT.popitem(last=False)
+        _KEPT.put(full, (_stamp(result[0].path), result))
     return result
 
 

@@ -7,6 +7,7 @@ import math
 import casadi as ca
 import numpy as np
 
+from suspension.lru import LeastRecentlyUsed
 from suspension.roads.base import Road
 from suspension.validation import check_positive, check_seed, is_integer
 
@@ -134,15 +135,12 @@ class ISO8608Road(Road):
             return super().height(x)
         # the runs of a study that share this road (every controller, payload and
         # setting at a seed) read it on the same grids: each is summed once
-        memo = self.__dict__.setdefault("_grids", {})
+        memo = self.__dict__.setdefault("_grids", LeastRecentlyUsed(_GRIDS_KEPT))
         key = (x[0], x[-1], x.size)
-        if key in memo and np.array_equal(memo[key][0], x):
-            return memo[key][1].copy(), memo[key][2].copy()
-        z, dz = self._evenly_spaced_height(x)
-        if len(memo) >= _GRIDS_KEPT:
-            memo.pop(next(iter(memo)))
-        memo[key] = (x.copy(), z, dz)
-        return z.copy(), dz.copy()
+        kept = memo.get(key)
+        if kept is None or not np.array_equal(kept[0], x):
+            kept = memo.put(key, (x.copy(), *self._evenly_spaced_height(x)))
+        return kept[1].copy(), kept[2].copy()
 
     def _evenly_spaced_height(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`height` on evenly spaced points, by rotations (no memo)."""

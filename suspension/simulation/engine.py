@@ -67,14 +67,7 @@ class LinearFeedback:
         nx = np.shape(self.A)[0] if np.ndim(self.A) == 2 else -1
         n_a = np.shape(self.C)[0] if np.ndim(self.C) == 2 else -1
         sizes = f"{nx} states (A), {n_a} forces (C), {ny} measurements"
-        shapes = {
-            "A": (nx, nx),
-            "B": (nx, ny),
-            "C": (n_a, nx),
-            "D": (n_a, ny),
-            "E": (nx, n_a),
-            "F": (nx, n_a),
-        }
+        shapes = self.shapes(nx, n_a, ny)
         if self.estimate_names or self.G is not None or self.H is not None:
             names = len(self.estimate_names)
             shapes.update({"G": (names, nx), "H": (names, ny)})
@@ -97,6 +90,18 @@ class LinearFeedback:
                 )
             object.__setattr__(self, key, m)
 
+    @staticmethod
+    def shapes(nx: int, n_a: int, ny: int) -> dict[str, tuple[int, int]]:
+        """The shape of A … F for ``nx`` states, ``n_a`` forces and ``ny`` measurements."""
+        return {
+            "A": (nx, nx),
+            "B": (nx, ny),
+            "C": (n_a, nx),
+            "D": (n_a, ny),
+            "E": (nx, n_a),
+            "F": (nx, n_a),
+        }
+
     @classmethod
     def build(
         cls,
@@ -115,16 +120,8 @@ class LinearFeedback:
 
         ``estimate`` is (names, G, H), the estimate's readout (see the class).
         """
-        ny = len(measurements)
         nx = 0 if A is None else np.shape(A)[0]
-        shapes = {
-            "A": (nx, nx),
-            "B": (nx, ny),
-            "C": (n_a, nx),
-            "D": (n_a, ny),
-            "E": (nx, n_a),
-            "F": (nx, n_a),
-        }
+        shapes = cls.shapes(nx, n_a, len(measurements))
         given = {"A": A, "B": B, "C": C, "D": D, "E": E, "F": F}
         if C is not None and np.shape(C) != shapes["C"]:  # the forces the others follow
             raise ValueError(f"LinearFeedback.C must have shape {shapes['C']}, got {np.shape(C)}")

@@ -14,6 +14,7 @@ from controllers.estimation import ekf as ekf_module
 from controllers.estimation.ekf import ExtendedKalmanFilter
 from suspension import TruckModel
 from suspension.codegen.compiler import CompilerNotFound
+from suspension.lru import LeastRecentlyUsed
 
 #: The realistic MPC's sensors and their noise σ (SI units).
 SENSORS = ("seat_acc", "chassis_acc", "chassis_pitch_acc", "x13", "x23", "cabin_acc", "a1", "a2")
@@ -86,7 +87,7 @@ def test_without_a_compiler_the_filter_says_so_once_and_runs_in_the_virtual_mach
     monkeypatch.setattr(ekf_module.library_cache, "build_library", no_compiler)
     monkeypatch.setattr(ekf_module.library_cache, "_SAID", set())
     # nor a library loaded before in this process
-    monkeypatch.setattr(ekf_module.library_cache, "_KEPT", type(ekf_module.library_cache._KEPT)())
+    monkeypatch.setattr(ekf_module.library_cache, "_KEPT", LeastRecentlyUsed(32))
     first, second, reference = _filter(), _filter(), _filter()
     with pytest.warns(RuntimeWarning, match="virtual machine, not compiled .*no C compiler"):
         assert first.compile(LATENCY) is None

@@ -4,19 +4,19 @@ definition, again when the compiler, the cache folder or the file on disk change
 from __future__ import annotations
 
 import os
-from collections import OrderedDict
 from pathlib import Path
 
 import pytest
 
 from suspension.codegen import library_cache
 from suspension.codegen.compiler import CompilerNotFound
+from suspension.lru import LeastRecentlyUsed
 
 
 @pytest.fixture
 def loads(monkeypatch, tmp_path):
     """A load that counts its calls and 'builds' a file in the cache folder in use."""
-    monkeypatch.setattr(library_cache, "_KEPT", OrderedDict())
+    monkeypatch.setattr(library_cache, "_KEPT", LeastRecentlyUsed(32))
     monkeypatch.setenv(library_cache.CACHE_ENV, str(tmp_path / "a"))
     monkeypatch.setenv("CC", "cc")
     calls: list[Path] = []
@@ -72,7 +72,7 @@ def test_a_changed_file_folder_or_compiler_loads_again(loads, monkeypatch, tmp_p
 
 def test_only_the_most_recently_used_are_kept(loads, monkeypatch):
     calls, load = loads
-    monkeypatch.setattr(library_cache, "KEPT_SIZE", 2)
+    monkeypatch.setattr(library_cache, "_KEPT", LeastRecentlyUsed(2))
     for key in ("a", "b", "a", "c"):  # "a" used again before "c" comes in: "b" goes
         library_cache.kept(key, load, kind="mpc")
     assert len(calls) == 3
