@@ -72,6 +72,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import subprocess
 import sys
@@ -303,6 +304,7 @@ class BreakdownSQP:
         self.m = mixed
         self.settings, self.dims, self.info = mixed.settings, mixed.dims, mixed.info
         self.assemble_s, self.qp_s, self.update_s, self.iterations = [], [], [], []
+        self.kept: list[bool] = []
 
     def solve(self, it, R) -> int:
         from controllers.mpc.sqp_step import take_steps
@@ -313,7 +315,6 @@ class BreakdownSQP:
         import casadi as ca
 
         from controllers.mpc.compiled_step import QP_INPUTS
-        from controllers.mpc.sqp_step import QPFailure
         from controllers.mpc.stage_qp import pack, unpack
 
         m = self.m
@@ -321,18 +322,20 @@ class BreakdownSQP:
         v = ca.DM(pack(it, R, np.empty(m.assemble.nnz_in(0))))
         out = m.assemble.call([v])
         t1 = time.thread_time()
-        sol = m.qp.call(dict(zip(QP_INPUTS, out[: len(QP_INPUTS)])))
+        kept = m.equality_count
+        x = m.solve_qp(dict(zip(QP_INPUTS, out[: len(QP_INPUTS)])))
         t2 = time.thread_time()
-        stats = m.qp.stats()
-        if not stats.get("success", False):
-            raise QPFailure(f"QP solver: {stats.get('return_status', 'failed')}")
-        (nxt,) = m.update.call([v, sol["x"], *out[len(QP_INPUTS) :]])
+        # the whole QP's interior-point iterations; 0 where the QP without the
+        # inequalities gave the step (one Riccati pass)
+        whole = m.equality_count == kept
+        (nxt,) = m.update.call([v, x, *out[len(QP_INPUTS) :]])
         step = unpack(nxt.full().ravel(), it, "QP solver")
         t3 = time.thread_time()
         self.assemble_s.append(t1 - t0)
         self.qp_s.append(t2 - t1)
         self.update_s.append(t3 - t2)
-        self.iterations.append(stats.get("iter_count", np.nan))
+        self.iterations.append(m.qp.stats().get("iter_count", np.nan) if whole else 0)
+        self.kept.append(not whole)
         return step
 
 
@@ -350,14 +353,19 @@ def breakdown(args) -> dict:
         model, road, mpc, args.t_end, formulation="state-space", skip=0.0, conditions=IDEAL
     )
     it = np.asarray(b.iterations, dtype=float)
-    qp = np.asarray(b.qp_s)
+    qp, kept = np.asarray(b.qp_s), np.asarray(b.kept)
+    whole = it > 0
     return {
         "assembly_median_s": float(np.median(b.assemble_s)),
         "hpipm_median_s": float(np.median(qp)),
         "update_median_s": float(np.median(b.update_s)),
-        "iterations_median": float(np.median(it)),
+        "equality_share": float(np.mean(kept)),
+        "equality_median_s": float(np.median(qp[kept])) if kept.any() else math.nan,
+        "iterations_median": float(np.median(it[whole])) if whole.any() else math.nan,
         "iterations_max": float(np.max(it)),
-        "hpipm_per_iteration_s": float(np.median(qp / np.maximum(it, 1))),
+        "hpipm_per_iteration_s": (
+            float(np.median(qp[whole] / it[whole])) if whole.any() else math.nan
+        ),
     }
 
 
@@ -669,10 +677,12 @@ def main() -> None:
         b = breakdown(args)
         print(
             "ours, by parts (the mixed backend, CPU medians): linearisation + elimination + "
-            f"QP assembly (C) {b['assembly_median_s'] * 1e3:.3f} ms, HPIPM (through CasADi) "
-            f"{b['hpipm_median_s'] * 1e3:.3f} ms for {b['iterations_median']:.0f} iterations "
-            f"(max {b['iterations_max']:.0f}; {b['hpipm_per_iteration_s'] * 1e3:.3f} ms an "
-            f"iteration), step update {b['update_median_s'] * 1e3:.3f} ms",
+            f"QP assembly (C) {b['assembly_median_s'] * 1e3:.3f} ms, QP (through CasADi) "
+            f"{b['hpipm_median_s'] * 1e3:.3f} ms; the QP without its inequalities kept in "
+            f"{100 * b['equality_share']:.0f} % of the steps ({b['equality_median_s'] * 1e3:.3f} "
+            f"ms), else the whole QP by HPIPM, {b['iterations_median']:.0f} iterations (max "
+            f"{b['iterations_max']:.0f}; {b['hpipm_per_iteration_s'] * 1e3:.3f} ms an "
+            f"iteration); step update {b['update_median_s'] * 1e3:.3f} ms",
             flush=True,
         )
     if args.json:

@@ -85,6 +85,7 @@ class MeasuredRoad(RoadKnowledge):
         self.smoothing = _length("smoothing", smoothing)
         # the moving average's sample points, relative to the query
         self._offsets = np.linspace(-smoothing / 2, smoothing / 2, 9)
+        self._shifts = np.array([0.0, smoothing / 2, -smoothing / 2])  # centre, ahead, behind
         self.reset()
 
     def reset(self) -> None:
@@ -110,24 +111,22 @@ class MeasuredRoad(RoadKnowledge):
         self._reach = min(float(self._x[-1]), self._front + self.look_ahead)
 
     def _height(self, x: np.ndarray) -> np.ndarray:
-        """Moving average over the smoothing window of the piecewise-linear profile."""
-        xs = np.clip(x[:, None] + self._offsets[None, :], None, self._reach)
+        """Moving average over the smoothing window of the piecewise-linear profile (any
+        shape of ``x``)."""
+        xs = x[..., None] + self._offsets
+        np.minimum(xs, self._reach, out=xs)
         z = np.interp(xs, self._x, self._z, left=0.0)
-        z = np.where(xs < 0, 0.0, z)
-        return z.mean(axis=1)
+        z[xs < 0] = 0.0
+        return z.mean(axis=-1)
 
     def wheel_inputs(self, times):
         if self.speed is None:
             raise RuntimeError("MeasuredRoad has had no preview reading yet")
         t = np.atleast_1d(np.asarray(times, dtype=float))
         front = self.speed * t
-        out = np.empty((t.size, 4))
-        half = self.smoothing / 2
         x = np.stack([front - self.wheelbase, front])  # rear, front
         # heights at the wheels and half a window either side, in one evaluation
-        z = self._height(np.concatenate([x, x + half, x - half]).ravel()).reshape(3, 2, -1)
+        z = self._height(x + self._shifts[:, None, None])
         slope = (z[1] - z[2]) / self.smoothing
         slope[x > self._reach] = 0.0  # beyond what was measured the road is held flat
-        out[:, :2] = z[0].T
-        out[:, 2:] = self.speed * slope.T
-        return out
+        return np.concatenate([z[0], self.speed * slope]).T

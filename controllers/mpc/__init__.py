@@ -30,6 +30,7 @@ The package is split by responsibility:
 
 from controllers.mpc.controller import MPC
 from controllers.mpc.ocp import LINEARISATION_OUTPUTS, STAGE_OUTPUTS, OCPDims, OptimalControlProblem
+from controllers.mpc.qp_solve import QPFailure
 from controllers.mpc.settings import (
     BACKENDS,
     DEADLINE_MARGIN,
@@ -38,7 +39,7 @@ from controllers.mpc.settings import (
     QP_SOLVERS,
     MPCSettings,
 )
-from controllers.mpc.sqp_step import GaussNewtonSQP, Iterate, QPFailure
+from controllers.mpc.sqp_step import GaussNewtonSQP, Iterate
 
 __all__ = [
     "BACKENDS",

@@ -21,7 +21,8 @@ import numpy as np
 
 from controllers.mpc.c_library import BuildInfo, build_and_load, link_flags
 from controllers.mpc.compiled_step import COMPILED_FLAG, QP_INPUTS
-from controllers.mpc.sqp_step import GaussNewtonSQP, Iterate, QPFailure, solver_options, take_steps
+from controllers.mpc.qp_solve import QPSolvers
+from controllers.mpc.sqp_step import GaussNewtonSQP, Iterate, solver_options, take_steps
 from controllers.mpc.stage_qp import iterate_update, pack, qp_data, stacked_input, unpack
 
 
@@ -74,11 +75,11 @@ class MixedSQP:
         # called from Python, not from inside one CasADi graph: its stats (success)
         # are only readable so, and a failing conic inside a graph (error_on_fail)
         # writes some 40 kB of its inputs to stderr; the price is about 0.25 ms a step
-        self.qp = ca.conic(
-            "mpc_qp_solver",
-            self.settings.qp_solver,
+        self.solvers = QPSolvers(
+            self.dims,
+            self.settings,
             sparsity,
-            solver_options(self.dims, self.settings),
+            lambda eq: solver_options(sqp.dims, sqp.settings, eq),
         )
 
     def solve(self, it: Iterate, R: np.ndarray) -> int:
@@ -89,10 +90,20 @@ class MixedSQP:
         """One SQP step on ``it`` (in place); returns the largest scaled step."""
         v = ca.DM(pack(it, R, np.empty(self.assemble.nnz_in(0))))
         out = self.assemble.call([v])
-        sol = self.qp.call(dict(zip(QP_INPUTS, out[: len(QP_INPUTS)])))
-        stats = self.qp.stats()
-        if not stats.get("success", False):
-            status = stats.get("return_status", "failed")
-            raise QPFailure(f"QP solver {self.settings.qp_solver}: {status}")
-        (nxt,) = self.update.call([v, sol["x"], *out[len(QP_INPUTS) :]])
+        x = self.solve_qp(dict(zip(QP_INPUTS, out[: len(QP_INPUTS)])))
+        (nxt,) = self.update.call([v, x, *out[len(QP_INPUTS) :]])
         return unpack(nxt.full().ravel(), it, f"QP solver {self.settings.qp_solver}")
+
+    def solve_qp(self, qp: dict) -> np.ndarray:
+        """The scaled step solving ``qp`` (the ``conic`` inputs; see :class:`QPSolvers`)."""
+        return self.solvers.solve(qp)
+
+    @property
+    def qp_count(self) -> int:
+        """QPs solved so far."""
+        return self.solvers.qp_count
+
+    @property
+    def equality_count(self) -> int:
+        """QPs solved by the QP without its inequalities alone."""
+        return self.solvers.equality_count

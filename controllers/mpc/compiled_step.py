@@ -28,7 +28,8 @@ import casadi as ca
 import numpy as np
 
 from controllers.mpc.c_library import BuildInfo, build_and_load, link_flags
-from controllers.mpc.sqp_step import GaussNewtonSQP, Iterate, QPFailure, solver_options, take_steps
+from controllers.mpc.qp_solve import QPFailure
+from controllers.mpc.sqp_step import GaussNewtonSQP, Iterate, solver_options, take_steps
 from controllers.mpc.stage_qp import iterate_update, pack, qp_data, stacked_input, unpack
 from suspension.codegen import library_cache
 
@@ -40,30 +41,65 @@ QP_INPUTS = ("h", "g", "a", "lba", "uba", "lbx", "ubx")
 
 
 def step_function(sqp: GaussNewtonSQP) -> ca.Function:
-    """``mpc_step(v) -> next``: one Gauss–Newton step of ``sqp``, stacked in and out.
+    """``mpc_step(v) -> (next, unused, equality)``: one Gauss–Newton step of ``sqp``.
 
     v is :func:`~controllers.mpc.stage_qp.stacked_input`'s and
-    next = [W_next; vec K_next; step].  ``step`` is the largest scaled step.  A failed QP makes
-    the call fail (``error_on_fail``).
+    next = [W_next; vec K_next; step].  ``step`` is the largest scaled step;
+    ``equality`` is 1 where the QP without its inequalities gave the step
+    (``settings.equality_first``), else 0.  A failed QP makes the call fail
+    (``error_on_fail``).
     """
     dm, st = sqp.dims, sqp.settings
     v, W, K, R = stacked_input(dm)
     data = qp_data(sqp, W, K, R)
-    opts = {**solver_options(dm, st), "error_on_fail": True}
+    qp_in = {k: data[k] for k in QP_INPUTS}
     sparsity = {"h": data["h"].sparsity(), "a": data["a"].sparsity()}
-    qp = ca.conic("mpc_qp", st.qp_solver, sparsity, opts)
-    sol = qp(**{k: data[k] for k in QP_INPUTS})
-    W_next, K_next, step = iterate_update(sqp, W, K, sol["x"], data["k0"], data["S"])
-    # every QP output is used: the generated conic writes them all (a null
-    # pointer for an unused one crashes HPIPM's)
-    unused = ca.sum1(sol["lam_x"]) + ca.sum1(sol["lam_a"]) + sol["cost"]
+    whole = _solve_function(
+        "mpc_qp_whole", ca.conic("mpc_qp", st.qp_solver, sparsity, _options(sqp)), qp_in
+    )
+    if st.equality_first:
+        eq = sqp.equality
+        reduced = eq.problem(qp_in)
+        opts = _options(sqp, equality=True)
+        solver = ca.conic("mpc_qp_eq", st.qp_solver, eq.sparsity(**sparsity), opts)
+        x_r, unused_r = _solve_function("mpc_qp_equality", solver, reduced)(*reduced.values())
+        x_eq, ok = eq.candidate(sparsity["a"])(
+            x_r, qp_in["a"], qp_in["lba"], qp_in["uba"], qp_in["lbx"], qp_in["ubx"]
+        )
+        # the whole QP solved only where the candidate fails (a switch, not both)
+        args, cand = whole.mx_in(), ca.MX.sym("x", x_eq.sparsity())
+        keep = ca.Function("mpc_qp_keep", [*args, cand], [cand, ca.MX.zeros(1, 1)])
+        fallback = ca.Function("mpc_qp_fallback", [*args, cand], whole.call(args))
+        x, unused = ca.Function.if_else("mpc_qp_choose", keep, fallback)(ok, *qp_in.values(), x_eq)
+        unused, equality = unused + unused_r, ok
+    else:
+        x, unused = whole(*qp_in.values())
+        equality = ca.MX(0)
+    W_next, K_next, step = iterate_update(sqp, W, K, x, data["k0"], data["S"])
     return ca.Function(
         "mpc_step",
         [v],
-        [ca.vertcat(W_next, ca.vec(K_next), step), unused],
+        [ca.vertcat(W_next, ca.vec(K_next), step), unused, equality],
         ["v"],
-        ["next", "unused"],
+        ["next", "unused", "equality"],
     )
+
+
+def _options(sqp: GaussNewtonSQP, equality: bool = False) -> dict:
+    """The ``conic`` options inside the graph: a failed QP fails the call."""
+    return {**solver_options(sqp.dims, sqp.settings, equality), "error_on_fail": True}
+
+
+def _solve_function(name: str, solver: ca.Function, qp_in: dict) -> ca.Function:
+    """``name(*qp_in) -> (x, unused)``: ``solver`` on ``qp_in``'s inputs.
+
+    Every QP output is used (``unused``): the generated conic writes them all,
+    and a null pointer for an unused one crashes HPIPM's.
+    """
+    args = [ca.MX.sym(k, v.sparsity()) for k, v in qp_in.items()]
+    sol = solver(**dict(zip(qp_in, args)))
+    unused = ca.sum1(sol["lam_x"]) + ca.sum1(sol["lam_a"]) + sol["cost"]
+    return ca.Function(name, args, [sol["x"], unused], list(qp_in), ["x", "unused"])
 
 
 class CompiledSQP:
@@ -98,11 +134,14 @@ class CompiledSQP:
         # conversion to and from DM (about 0.2 ms a step)
         self._v = np.zeros(self.function.nnz_in(0))
         self._next = np.zeros(self.function.nnz_out(0))
-        self._unused = np.zeros(1)
+        self._unused, self._equality = np.zeros(1), np.zeros(1)
         self._buffer, self._evaluate = self.function.buffer()
         self._buffer.set_arg(0, memoryview(self._v))
         self._buffer.set_res(0, memoryview(self._next))
         self._buffer.set_res(1, memoryview(self._unused))
+        self._buffer.set_res(2, memoryview(self._equality))
+        #: QPs solved so far, and how many by the QP without its inequalities alone.
+        self.qp_count = self.equality_count = 0
 
     def solve(self, it: Iterate, R: np.ndarray) -> int:
         """SQP steps from ``it`` (updated in place); see :meth:`GaussNewtonSQP.solve`."""
@@ -119,4 +158,6 @@ class CompiledSQP:
             failed = True
         if failed:
             raise QPFailure(f"{solver}: failed")
+        self.qp_count += 1
+        self.equality_count += int(self._equality[0] > 0.5)
         return unpack(self._next, it, solver)

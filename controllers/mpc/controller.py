@@ -333,7 +333,8 @@ class MPC(Controller):
         return None if self.estimator is None else self.estimator.estimate()
 
     def timing(self) -> dict[str, float]:
-        """Whole-update wall times (s): median, p95, p99, max; solves, fallbacks, misses."""
+        """Whole-update wall times (s): median, p95, p99, max; solves, fallbacks, misses,
+        and the QPs solved and how many of them by the QP without its inequalities alone."""
         t = np.asarray(self.solve_times)
         stats = {"median": 0.0, "p95": 0.0, "p99": 0.0, "max": 0.0}
         if t.size:
@@ -349,4 +350,6 @@ class MPC(Controller):
             "fallbacks": len(self.events),
             "deadline_misses": self.deadline_misses,
             "wall_clock_misses": self.wall_clock_misses,
+            "qps": self.sqp.qp_count,
+            "equality_qps": self.sqp.equality_count,
         }

@@ -91,6 +91,13 @@ class MPCSettings:
         wheel off the road 13.6 % of the time instead of 18.9 %).
     qp_solver : str
         One of :data:`QP_SOLVERS`.
+    equality_first : bool
+        Solve each QP first without its inequalities (forces and states only,
+        the slacks at zero: one Riccati pass) and keep that solution where it
+        satisfies them all, as it is then the whole QP's exact solution; else
+        solve the whole QP (:mod:`~controllers.mpc.equality_qp`).  Default
+        True: on ISO C at 20 m/s about nine steps in ten need no more, and
+        the compiled step takes about half the time.
     mode : str
         One of :data:`MODES`.
     max_iter : int
@@ -140,6 +147,7 @@ class MPCSettings:
     slack_weight: float = 1e3
     tyre_contact_margin: float | None = 0.1
     qp_solver: str = "hpipm"
+    equality_first: bool = True
     mode: str = "rti"
     max_iter: int = 10
     tol: float = 1e-6
@@ -192,6 +200,7 @@ class MPCSettings:
             )
         check_integer("max_iter", self.max_iter, low=1)
         check_bool("jit", self.jit)
+        check_bool("equality_first", self.equality_first)
         budget = self.time_budget
         named = budget is None or (isinstance(budget, str) and budget == "auto")
         if not (named or (is_number(budget) and budget > 0)):

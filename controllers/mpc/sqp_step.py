@@ -16,12 +16,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from controllers.mpc.equality_qp import EqualityQP
 from controllers.mpc.ocp import LINEARISATION_OUTPUTS, OCPDims, OptimalControlProblem
+from controllers.mpc.qp_solve import QPSolvers
 from controllers.mpc.settings import MPCSettings
-
-
-class QPFailure(RuntimeError):
-    """The QP solver failed or returned a step that is not finite."""
 
 
 @dataclass
@@ -153,17 +151,21 @@ def constraint_bounds(dims: OCPDims) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(lba), np.concatenate(uba)
 
 
-def solver_options(dims: OCPDims, settings: MPCSettings) -> dict:
-    """Options of the CasADi ``conic`` for ``settings.qp_solver``."""
+def solver_options(dims: OCPDims, settings: MPCSettings, equality: bool = False) -> dict:
+    """Options of the CasADi ``conic`` for ``settings.qp_solver``: of the whole QP, or
+    (``equality``) of the QP without its inequalities (:class:`EqualityQP`)."""
     opts: dict = {"error_on_fail": False}
     if settings.qp_solver == "hpipm":
         # the OCP structure: HPIPM's Riccati recursion runs stage by stage
+        structure = {
+            "N": dims.N,
+            "nx": [dims.nxt] * (dims.N + 1),
+            "nu": [dims.nu] * dims.N + [0],
+            "ng": [dims.ng] * dims.N + [0],
+        }
         opts.update(
             {
-                "N": dims.N,
-                "nx": [dims.nxt] * (dims.N + 1),
-                "nu": [dims.nu] * dims.N + [0],
-                "ng": [dims.ng] * dims.N + [0],
+                **(EqualityQP.of(dims).solver_structure() if equality else structure),
                 # mu0 100 (HPIPM's "speed" default 10): about 1 interior-point
                 # iteration fewer per RTI step on the bump and the paper road,
                 # 0.5 on ISO D/E (4.4 against 5.5, 3.3 against 4.2, 8.2 against
@@ -251,12 +253,9 @@ class GaussNewtonSQP:
             self._A.add(("I", k), r0, c0 + dm.nz, dm.nxt, dm.nxt, diagonal=True)
             self._A.add(("con", k), r0 + dm.nxt, c0, dm.ng, dm.nz)
         self._H.add(("P",), dm.N * dm.nz, dm.N * dm.nz, dm.nxt, dm.nxt)
-        self.qp = ca.conic(
-            "mpc_qp_solver",
-            st.qp_solver,
-            {"h": self._H.sparsity(), "a": self._A.sparsity()},
-            solver_options(dm, st),
-        )
+        sparsity = {"h": self._H.sparsity(), "a": self._A.sparsity()}
+        self.solvers = QPSolvers(dm, st, sparsity, lambda eq: solver_options(dm, st, eq))
+        self.qp, self.equality = self.solvers.whole, self.solvers.map
 
     def solve(self, it: Iterate, R: np.ndarray) -> int:
         """SQP steps from ``it`` (updated in place) with road parameters ``R``.
@@ -282,7 +281,7 @@ class GaussNewtonSQP:
         dm = self.dims
         lin = self._linearise(it, R)
         sw = np.r_[np.tile(np.r_[self.sx, self.su], dm.N), self.sx]
-        step = sw * self._solve_qp(lin, it.W, sw, self.problem.terminal_state(R))
+        step = sw * self.solve_qp(self.qp_inputs(lin, it.W, sw, self.problem.terminal_state(R)))
         it.W = it.W + step
         dz = step[: dm.N * dm.nz].reshape(dm.N, dm.nz)
         it.K = it.K + lin.k0 + np.einsum("kij,kj->ki", lin.S, dz)
@@ -307,11 +306,12 @@ class GaussNewtonSQP:
         gap = x_next - np.column_stack([W[(k + 1) * nz : (k + 1) * nz + nxt] for k in range(N)])
         return _Linearisation(Hs, gs, A_gap, gap, g, gz, k0, S)
 
-    def _solve_qp(
+    def qp_inputs(
         self, lin: _Linearisation, W: np.ndarray, sw: np.ndarray, x_ref: np.ndarray
-    ) -> np.ndarray:
-        """The scaled QP's step w' (w = s ⊙ w'; dynamics rows divided by s_x)."""
-        dm, st, P = self.dims, self.settings, self.problem.terminal_cost
+    ) -> dict:
+        """The scaled QP of a step at ``W`` (w = s ⊙ w'; dynamics rows divided by s_x):
+        the ``conic`` inputs h, g, a, lba, uba, lbx, ubx."""
+        dm, P = self.dims, self.problem.terminal_cost
         N, nxt, nz = dm.N, dm.nxt, dm.nz
         sx, sz = self.sx, np.r_[self.sx, self.su]
         blocks: dict = {("P",): sx[:, None] * P * sx[None, :]}
@@ -325,18 +325,26 @@ class GaussNewtonSQP:
         gval = np.concatenate([np.r_[gap_scaled[:, k], lin.g[:, k]] for k in range(N)])
         lbx, ubx = (self.lbw - W) / sw, (self.ubw - W) / sw
         lbx[:nxt] = ubx[:nxt] = 0.0  # the initial state is fixed
-        # (a regular call: through the buffer interface HPIPM returned stale results)
-        sol = self.qp(
-            h=self._H.matrix(blocks),
-            g=grad,
-            a=self._A.matrix(blocks),
-            lba=self.lba - gval,
-            uba=self.uba - gval,
-            lbx=lbx,
-            ubx=ubx,
-        )
-        stats = self.qp.stats()
-        step = np.array(sol["x"]).ravel()
-        if not stats.get("success", False) or not np.all(np.isfinite(sw * step)):
-            raise QPFailure(f"QP solver {st.qp_solver}: {stats.get('return_status', 'failed')}")
-        return step
+        return {
+            "h": self._H.matrix(blocks),
+            "g": grad,
+            "a": self._A.matrix(blocks),
+            "lba": self.lba - gval,
+            "uba": self.uba - gval,
+            "lbx": lbx,
+            "ubx": ubx,
+        }
+
+    def solve_qp(self, qp: dict) -> np.ndarray:
+        """The scaled step w' solving ``qp`` (:meth:`qp_inputs`; see :class:`QPSolvers`)."""
+        return self.solvers.solve(qp)
+
+    @property
+    def qp_count(self) -> int:
+        """QPs solved so far."""
+        return self.solvers.qp_count
+
+    @property
+    def equality_count(self) -> int:
+        """QPs solved by the QP without its inequalities alone."""
+        return self.solvers.equality_count

@@ -22,7 +22,8 @@ import casadi as ca
 import numpy as np
 
 from controllers.mpc.ocp import OCPDims
-from controllers.mpc.sqp_step import GaussNewtonSQP, Iterate, QPFailure
+from controllers.mpc.qp_solve import QPFailure
+from controllers.mpc.sqp_step import GaussNewtonSQP, Iterate
 
 #: Entries of a constant block smaller than this share of its largest are
 #: rounding noise of the inverse and dropped (structural zeros in the C).

@@ -95,13 +95,20 @@ def _layout(controller: MPC, fn: ca.Function) -> str:
 
     names = state_names(controller.model)
     states = ", ".join(names[:10]) + ",\n *              " + ", ".join(names[10:])
+    first = (
+        "\n * The QP is solved first without its inequalities (one Riccati pass); where that"
+        "\n * solution satisfies them all it is kept, else the whole QP is solved."
+        if st.equality_first
+        else ""
+    )
     return f"""/* mpc_step_layout.h: what mpc_step (mpc_step.h) reads and writes, for the MPC
  * {controller.name!r} of the truck-suspension toolkit: horizon {dm.N} samples of
  * {controller.sample_time:g} s, {dm.d} Radau collocation points per sample.
  *
  * One call is one Gauss-Newton SQP step (the real-time iteration): the QP of the
  * collocation OCP linearised at the iterate, solved by HPIPM, and the iterate moved by
- * its step.  It returns nonzero if the QP fails.
+ * its step.{first}
+ * It returns nonzero if the QP fails.
  *
  * arg[0], v (MPC_NV doubles) = [ W ; K ; R ]:
  *   W (MPC_NW): the iterate, stage by stage: for k = 0..N-1 the stage vector
@@ -120,6 +127,7 @@ def _layout(controller: MPC, fn: ca.Function) -> str:
  *   largest scaled step.  The command to apply: W_next[MPC_NXT .. MPC_NXT + MPC_NA - 1]
  *   times MPC_FORCE_SCALE (N), meant to act MPC_LATENCY s after the measurement.
  * res[1]: one double, unused.
+ * res[2]: one double, 1 if the QP without its inequalities gave the step, else 0.
  */
 #ifndef MPC_STEP_LAYOUT_H
 #define MPC_STEP_LAYOUT_H

@@ -58,6 +58,9 @@ from suspension.validation import check_bool, check_positive, check_seed, is_num
 MOUNTINGS = ("absolute", "body")
 #: Longest front overhang (m ahead of the front axle) a mount may have on the rigid chassis.
 MAX_MOUNT_AHEAD = 3.0
+#: Points of its grid the sensor takes from the road at once: one evaluation on an even
+#: grid (summed by NumPy for an ISO road) instead of one small one per reading.
+READ_AHEAD = 4096
 #: Highest corner of the mount-height filter (Hz): well below the body modes (1.1 Hz).
 MAX_COMPENSATION_CORNER = 0.5
 #: The IMU's accelerometer: the toolkit's chassis accelerometer (noise per sample, bias).
@@ -251,6 +254,7 @@ class PreviewSensor:
             else None
         )
         self._imu_rng = np.random.default_rng([seed, 0x1A7C])
+        self._ahead = (0, np.zeros(0))  # the road's heights from a grid point on
         self._mount: MountHeightFilter | None = None
         if spec.body_mounted and spec.compensation:
             self._mount = MountHeightFilter(
@@ -286,13 +290,26 @@ class PreviewSensor:
             return PreviewReading(taken, np.zeros(0), np.zeros(0), v0 * scale)
         x = self._covered + spec.resolution * np.arange(1, n + 1)
         self._covered = float(x[-1])
-        z, _ = self._road.height(x)
+        z = self._road_heights(x)
         z = z + spec.height_noise * self._rng.standard_normal(x.size)
         if self._history:
             z = self._as_measured(x, z)
         if self._lost is not None and self._lost.random() < spec.dropout:
             x, z = x[:0], z[:0]  # this reading is lost: its points are never reported
         return PreviewReading(taken, x * scale, z, v0 * scale)
+
+    def _road_heights(self, x: np.ndarray) -> np.ndarray:
+        """The road's heights at ``x``, increasing points of the sensor's grid (multiples
+        of the resolution), from a block of :data:`READ_AHEAD` points read ahead."""
+        resolution = self.spec.resolution
+        k = np.rint(x / resolution).astype(np.int64)
+        start, block = self._ahead
+        if k[0] < start or k[-1] >= start + block.size:
+            start = int(k[0])
+            grid = resolution * np.arange(start, start + max(READ_AHEAD, k.size))
+            block = np.asarray(self._road.height(grid)[0], dtype=float)
+            self._ahead = (start, block)
+        return block[k - start]
 
     def _record(self, t: float, p, model) -> None:
         """The unit's own sample at ``t``: its mount's motion and its drift."""

@@ -145,7 +145,10 @@ def test_the_absolute_sensor_reads_what_it_always_read(model, spec):
     got = [sensor.read(t, p, model=model) if i % 2 else sensor.read(t) for i, t in enumerate(times)]
     for r, (taken, x, z, speed) in zip(got, _old_readings(road, spec, 7, times)):
         assert (r.taken, r.speed) == (taken, speed)
-        assert np.array_equal(r.positions, x) and np.array_equal(r.heights, z)
+        assert np.array_equal(r.positions, x)
+        # the road's heights now come from its even-grid sum read ahead, which the
+        # road's own test holds to its CasADi expression to 1e-12
+        assert np.max(np.abs(r.heights - z), initial=0.0) < 1e-12
 
 
 def test_drift_has_its_rms_and_time_constant():
