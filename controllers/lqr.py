@@ -58,8 +58,8 @@ def lqr_design(
         K, S, E = (np.asarray(M) for M in control.lqr(dp.A, dp.B, Q, R, N))
     except (Warning, ArithmeticError, np.linalg.LinAlgError) as exc:
         # SLICOT reports an inaccurate Riccati solution as a SlycotResultWarning raised
-        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-        raise RuntimeError(f"LQR design failed for weights {weights}: {first}") from None
+        why = " ".join(str(exc).split()) or type(exc).__name__
+        raise RuntimeError(f"LQR design failed for weights {weights}: {why}") from None
     if np.any(np.real(E) >= 0):
         raise RuntimeError(f"LQR design is not stabilising: poles {E}")
     return LQRDesign(dp, weights, K, S, E)

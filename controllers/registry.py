@@ -37,6 +37,7 @@ from controllers.design_range import COVERS, DesignRange
 from controllers.interface import Controller
 from controllers.road_knowledge import ExactRoad, MeasuredRoad, RoadKnowledge
 from suspension import TruckModel, defaults
+from suspension.codegen.compiler import CompilationFailed, CompilerNotFound
 from suspension.hardware.conditions import REALISTIC, Conditions, check_conditions
 from suspension.roads import Road, iso8608_gd0
 from suspension.simulation.engine import LinearFeedback, one_blas_thread
@@ -497,10 +498,23 @@ class DesignBuildError(ValueError):
     """A design of the user's that raised while building its controller."""
 
 
+class DesignFailed(ValueError):
+    """A built-in design whose synthesis failed for the conditions asked for (a Riccati
+    or H∞ solver that reports no accurate solution, a design that does not stabilise)."""
+
+
 def _build(design: Design, request: DesignRequest) -> Controller:
     """``design.build(request)``; a user's design that raises is named in the error."""
     if design.origin == "builtin":  # the toolkit's own errors say what went wrong already
-        return design.build(request)
+        try:
+            return design.build(request)
+        except (RuntimeError, Warning, ArithmeticError, np.linalg.LinAlgError) as exc:
+            if isinstance(exc, (CompilerNotFound, CompilationFailed)):  # not the conditions
+                raise
+            why = " ".join(str(exc).split()) or type(exc).__name__
+            raise DesignFailed(
+                f"design {design.name!r} could not be made for these conditions: {why}"
+            ) from exc
     try:
         return design.build(request)
     except Exception as exc:

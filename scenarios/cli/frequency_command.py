@@ -101,7 +101,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         lines = fq.default_lines(args.f_min, args.f_max, args.lines)
     except ValueError as exc:
-        flag = {"f_min": "--f-min", "f_max": "--f-max", "n": "--lines"}[str(exc).split()[0]]
+        flags = {"f_min": "--f-min", "f_max": "--f-max", "n": "--lines"}
+        flag = flags.get(str(exc).split()[0], "--f-min/--f-max")
         raise ValueError(f"{flag}: {exc}") from None
     if args.speed > defaults.MAX_SPEED:
         raise ValueError(f"--speed must be in (0, {defaults.MAX_SPEED:g}] m/s, got {args.speed:g}")

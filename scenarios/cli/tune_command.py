@@ -70,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
 
     result = tune(spec, progress=finished)
     unwritten.clear()
-    _written(out / "tuned.toml", result.toml(), unwritten)
+    if result.weights is not None:  # no design file at all rather than one of a comment
+        _written(out / "tuned.toml", result.toml(), unwritten)
     history = {"history": result.history, "held_out": result.held_out, "complete": True}
     _written(out / "history.json", json.dumps(history, default=str), unwritten)
     try:
@@ -81,6 +82,16 @@ def run(args: argparse.Namespace) -> int:
         print(result.toml())
         for line in unwritten:
             print(f"truck-suspension: error: {line}", file=sys.stderr)
+        return 1
+    if result.weights is None:
+        # nothing tuned is a failed tune: a script must not carry on with a design file
+        (out / "tuned.toml").unlink(missing_ok=True)
+        print(
+            f"truck-suspension: error: tune {spec.name}: none of the {len(result.history)} "
+            "trials met the constraints, so nothing was tuned (history.json, history.png "
+            "show how far each was; widen the search ranges or relax the constraints)",
+            file=sys.stderr,
+        )
         return 1
     if args.json:
         print(json.dumps({"tune": spec.name, "toml": result.toml(), "held_out": result.held_out}))

@@ -29,6 +29,7 @@ the amplitude asked for is not in the linear route: keep the amplitude small.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -145,9 +146,25 @@ def default_lines(
         raise ValueError(f"f_max must be at most {MAX_LINE_HZ:g} Hz, got {f_max!r}")
     if not (isinstance(n, int) and 2 <= n <= 400):
         raise ValueError(f"n must be an integer from 2 to 400 lines, got {n!r}")
-    odd = np.round((np.geomspace(f_min, f_max, n) / base - 1) / 2).astype(int) * 2 + 1
-    lines = np.unique(odd) * base
-    return lines[(lines >= f_min - 1e-12) & (lines <= f_max + 1e-12)]
+    # the odd multiples k = 2 i + 1 of base that lie in the band
+    lo = math.ceil((f_min / base - 1) / 2 - 1e-9)
+    hi = math.floor((f_max / base - 1) / 2 + 1e-9)
+    if hi < lo:
+        raise ValueError(
+            f"no line lies between f_min = {f_min:g} and f_max = {f_max:g} Hz (the lines "
+            f"are the odd multiples of base = {base:g} Hz): widen the band"
+        )
+    odd = 2 * np.arange(lo, hi + 1) + 1
+    if odd.size <= n:
+        return odd * base
+    # n of them, log-spaced from the first to the last: as many log-spaced targets as
+    # give n distinct lines (where lines are sparse several targets meet one line)
+    for targets in range(n, 100 * n):
+        nearest = np.round((np.geomspace(odd[0], odd[-1], targets) - 1) / 2).astype(int) - lo
+        picked = np.unique(np.clip(nearest, 0, odd.size - 1))
+        if picked.size >= n:
+            break
+    return odd[picked] * base
 
 
 def quiet_conditions(conditions: Conditions = REALISTIC) -> Conditions:

@@ -3,7 +3,7 @@
 ``distributions.png`` — each controller's a_w over the study's points (box
 plot, points on top); ``pareto.png`` — a_w against rear tyre-load RMS, each
 run in its controller's colour and marker, each controller's mean labelled
-at its point, the non-dominated runs joined; ``sensitivity.png`` — mean a_w
+at its point, the non-dominated means joined; ``sensitivity.png`` — mean a_w
 with its 95 % interval against every swept parameter that is not a seed, at
 most six lines a panel (the reference in each).
 
@@ -100,7 +100,7 @@ def summary_table(summary: pd.DataFrame, reference: str = "passive") -> Table:
         align_first_left=True,
     )
     for name, part in summary.groupby("controller", sort=False):
-        cells = [name, str(int(part["n"].iloc[0]))]
+        cells = [name, str(int(part["runs"].iloc[0]))]
         by = part.set_index("metric")
         for m in metrics:
             cells.append(_mean_ci(by.loc[m], display_scale(m)))
@@ -108,7 +108,7 @@ def summary_table(summary: pd.DataFrame, reference: str = "passive") -> Table:
         rel = a.get("rel_mean", np.nan)
         flagged = int(a.get("infeasible_runs", 0) or 0)
         if flagged:  # no performance figure: the flag, never a percentage
-            cells.append(f"infeasible in {flagged} of {int(a['n'])} runs")
+            cells.append(f"infeasible in {flagged} of {int(a['runs'])} runs")
         elif name != reference and np.isfinite(rel):
             lo, hi = (100 * a[k] / a["ref_mean"] for k in ("diff_ci_low", "diff_ci_high"))
             ci = f"[{lo:+.1f}, {hi:+.1f}]" if np.isfinite(lo) else "(one pair: no interval)"
@@ -157,17 +157,35 @@ def plot_distributions(results: pd.DataFrame, path=None, metric: str = "a_w"):
 def plot_pareto(results: pd.DataFrame, path=None):
     """Comfort (a_w) against road holding (rear tyre-load RMS), one colour and marker
     per controller; each controller's mean a large marker labelled beside it, the
-    non-dominated runs joined; the legend (with each force RMS) outside the data."""
-    ok = results[results["error"] == ""]
-    names = list(dict.fromkeys(ok["controller"]))
+    non-dominated means joined; the legend (with each force RMS) outside the data.
+
+    Infeasible runs (diverged, or held by the saturation) are drawn as grey crosses
+    and counted in no mean: their scores are no performance figure.  The front is
+    over the means, not single runs, so that a run is not "non-dominated" only
+    because its seed's road was smoother.
+    """
+    done = results[results["error"] == ""]
+    flags = done["infeasible"].fillna("") if "infeasible" in done else done["error"]
+    ok, flagged = done[flags == ""], done[flags != ""]
+    names = list(dict.fromkeys(done["controller"]))
     colours = controller_colours(names)
     markers = "osD^vP*Xh<>p"
     fig, ax = new_figure(path, nrows=1, ncols=1, figsize=(9.5, 5.6))
-    front = _pareto_front(ok[["tyre_load_rms_rear", "a_w"]].to_numpy())
-    ax.plot(*front.T, "k--", lw=0.8, label="non-dominated runs", zorder=1)
+    if len(flagged):
+        ax.scatter(
+            flagged["tyre_load_rms_rear"],
+            flagged["a_w"],
+            s=22,
+            color="0.55",
+            marker="x",
+            label=f"infeasible runs ({len(flagged)}: in no mean)",
+            zorder=2,
+        )
     centres = []
     for i, name in enumerate(names):
         part = ok[ok["controller"] == name]
+        if part.empty:
+            continue
         marker = markers[i % len(markers)]
         force = 1e-3 * float(part["actuator_rms"].mean())
         ax.scatter(
@@ -183,6 +201,9 @@ def plot_pareto(results: pd.DataFrame, path=None):
         centre = (float(part["tyre_load_rms_rear"].mean()), float(part["a_w"].mean()))
         ax.scatter(*centre, s=90, color=colours[name], marker=marker, edgecolor="k", zorder=3)
         centres.append((name, centre))
+    if centres:
+        front = _pareto_front(np.array([c for _, c in centres]))
+        ax.plot(*front.T, "k--", lw=0.8, label="non-dominated means", zorder=1)
     ax.set_xlabel("rear tyre-load RMS [of static load]")
     ax.set_ylabel("a_w [m/s²]")
     ax.set_title("comfort against road holding (lower left is better; large: each mean)")

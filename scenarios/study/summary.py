@@ -36,6 +36,7 @@ CONFIDENCE = 0.95
 SUMMARY_COLUMNS = (
     "controller",
     "metric",
+    "runs",
     "n",
     "mean",
     "std",
@@ -81,6 +82,13 @@ def _distinct(runs: pd.DataFrame, axes: list[str]) -> pd.DataFrame:
     return runs.drop_duplicates(subset=axes) if axes else runs.iloc[:1]
 
 
+def _feasible(runs: pd.DataFrame) -> pd.DataFrame:
+    """The runs not flagged infeasible (all of them in a table without the flag)."""
+    if "infeasible" not in runs:
+        return runs
+    return runs[runs["infeasible"].fillna("") == ""]
+
+
 def axis_columns(results: pd.DataFrame) -> list[str]:
     """The point's parameter columns of a results table (a case's name among them)."""
     return [c for c in results.columns if "." in c or c == CASE_COLUMN]
@@ -91,12 +99,13 @@ def summarize(
 ) -> pd.DataFrame:
     """One row per controller (and value of axis ``by``) and metric.
 
-    Columns: n, mean, std, ci_low, ci_high, and — against ``reference`` at
-    the same points — diff_mean, diff_ci_low, diff_ci_high (absolute) and
-    rel_mean (the mean difference over the reference's mean, per cent; NaN when
-    that mean is below :data:`NOISE`);
-    infeasible_runs, how many of the runs diverged or were held by the
-    saturation (their scores are no performance figure).
+    Columns: runs; n, mean, std, ci_low, ci_high over the feasible runs, and —
+    against ``reference`` at the same points, where both are feasible —
+    diff_mean, diff_ci_low, diff_ci_high (absolute) and rel_mean (the mean
+    difference over the reference's mean, per cent; NaN when that mean is below
+    :data:`NOISE`); infeasible_runs, how many of the runs diverged or were held
+    by the saturation: their scores are no performance figure, so no mean,
+    interval or difference counts them.
     """
     ok = results[results["error"] == ""] if "error" in results else results
     if ok.empty:  # every run failed: nothing to summarise
@@ -106,23 +115,25 @@ def summarize(
     rows = []
     for value, part in groups:
         ref_axes = own_axes(axes, reference)
-        ref = _distinct(part[part["controller"] == reference], ref_axes)
+        ref = _feasible(_distinct(part[part["controller"] == reference], ref_axes))
         for name, runs in part.groupby("controller", sort=False):
             mine = own_axes(axes, name)
             # a controller that does not use an axis ran the same point at each of its
             # values: count each distinct run once
             runs = _distinct(runs, mine)
+            feasible = _feasible(runs)
             common = [a for a in mine if a in ref_axes]
             paired = None
             if len(ref):  # the reference at the same points (at its one point, if none)
                 how = {"on": common} if common else {"how": "cross"}
-                paired = runs.merge(ref, suffixes=("", "_ref"), **how)
-            flagged = int((runs["infeasible"] != "").sum()) if "infeasible" in runs else 0
+                paired = feasible.merge(ref, suffixes=("", "_ref"), **how)
+            flagged = len(runs) - len(feasible)
             for metric in METRICS:
-                mean, sd, lo, hi, n = interval(runs[metric])
+                mean, sd, lo, hi, n = interval(feasible[metric])
                 row = {
                     "controller": name,
                     "metric": metric,
+                    "runs": len(runs),
                     "n": n,
                     "mean": mean,
                     "std": sd,

@@ -30,6 +30,10 @@ from suspension.validation import check_bool, check_positive
 
 #: Default actuator force bandwidth (Hz); see the module docstring.
 ACTUATOR_BANDWIDTH = 10.0
+#: Highest bandwidth an actuator with a lag may have (Hz): a tenth of a millisecond's lag,
+#: far below a sample at any rate the loop runs; above it, an ideal force source
+#: (``bandwidth_hz=None``) is the same actuator without the stiff state.
+MAX_BANDWIDTH = 1000.0
 #: Default actuator force-rate limit (N/s), the MPC's own bound.
 ACTUATOR_RATE_LIMIT = 1.5e6
 #: Default computational latency (s): sensing, computing and the bus.
@@ -43,8 +47,8 @@ class Actuator:
     Attributes
     ----------
     bandwidth_hz : float or None
-        Corner frequency of the lag (Hz), > 0; None: the force follows the
-        command at once (and ``rate_limit`` is not applied).
+        Corner frequency of the lag (Hz), in (0, :data:`MAX_BANDWIDTH`]; None:
+        the force follows the command at once (and ``rate_limit`` is not applied).
     rate_limit : float or None
         Largest |ḟ| (N/s), > 0; None: no rate limit.
 
@@ -56,6 +60,12 @@ class Actuator:
 
     def __post_init__(self) -> None:
         check_positive("bandwidth_hz", self.bandwidth_hz, "Hz", allow_none=True)
+        if self.bandwidth_hz is not None and self.bandwidth_hz > MAX_BANDWIDTH:
+            raise ValueError(
+                f"bandwidth_hz must be at most {MAX_BANDWIDTH:g} Hz (a lag of "
+                f"{1e3 / (2 * math.pi * MAX_BANDWIDTH):.2g} ms), got {self.bandwidth_hz!r}; "
+                "for a faster actuator use bandwidth_hz=None, an ideal force source"
+            )
         check_positive("rate_limit", self.rate_limit, "N/s", allow_none=True)
         if self.rate_limit is not None and self.bandwidth_hz is None:
             raise ValueError("rate_limit needs a bandwidth_hz: an ideal force source has no rate")

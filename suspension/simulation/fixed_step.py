@@ -60,6 +60,9 @@ def held_forces(per_interval: np.ndarray) -> np.ndarray:
 
 #: Longest Runge–Kutta step the engine takes unless told otherwise (s).
 MAX_STEP = 0.002
+#: Longest step per actuator time constant: |λ h| ≤ 1 on the lag keeps RK4 accurate
+#: (it is stable to 2.78); a fast actuator makes the engine take more steps.
+LAG_STEPS = 1.0
 #: Compiled sample steps per truck: {model: {(outputs per sample, h, substeps): function}}.
 _STEP_FUNCTIONS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -94,14 +97,30 @@ class FixedStepEngine(ClosedLoopEngine):
         self._steps = _STEP_FUNCTIONS.setdefault(plant.model, {})
         self._calls: dict[tuple, BufferedFunction] = {}
 
-    def _use_output_interval(self, dt: float) -> float:
+    def _use_output_interval(self, dt: float, actuator: Actuator | None = None) -> float:
         """Set the Runge–Kutta steps per output interval for ``dt``; returns the step h.
 
         Unless given, as many as keep h ≤ :data:`MAX_STEP` (the accuracy the
-        engine is tested at).
+        engine is tested at) and, with an actuator lag, h ≤ :data:`LAG_STEPS` τ.
+
+        Raises
+        ------
+        ValueError
+            If the steps asked for are too long for the actuator's lag (RK4
+            would be unstable on it).
         """
-        self.substeps = self._requested or max(1, math.ceil(dt / MAX_STEP - 1e-9))
-        return dt / self.substeps
+        longest = MAX_STEP
+        if actuator is not None and actuator.dynamic:
+            longest = min(longest, LAG_STEPS * actuator.time_constant)
+        self.substeps = self._requested or max(1, math.ceil(dt / longest - 1e-9))
+        h = dt / self.substeps
+        if actuator is not None and actuator.dynamic and h > 2.5 * actuator.time_constant:
+            raise ValueError(
+                f"substeps = {self.substeps} gives a {h * 1e3:g} ms step, too long for the "
+                f"actuator's {actuator.time_constant * 1e3:.3g} ms lag (RK4 is unstable on it): "
+                f"take at least {math.ceil(dt / (LAG_STEPS * actuator.time_constant))}, or None"
+            )
+        return h
 
     def _call(self, key: tuple) -> BufferedFunction:
         if key not in self._calls:
@@ -181,8 +200,8 @@ class FixedStepEngine(ClosedLoopEngine):
         actuation = IDEAL_ACTUATION if actuation is None else actuation
         tic = time.perf_counter()
         layout = self._layout(grid, hold, law, actuation)
-        h, x0, U = self._start(grid, p0, v0)
         actuator = layout.actuator
+        h, x0, U = self._start(grid, p0, v0, actuator)
         ny = len(law.measurements)
         if sensors is None:
             bias, sigma, draws = np.zeros(ny), np.zeros(ny), np.zeros((n_samples, ny))
@@ -231,7 +250,8 @@ class FixedStepEngine(ClosedLoopEngine):
         if actuation.measured_latency:
             raise ValueError("run_linear needs a fixed latency; measured_latency is sampled")
         dt = float(grid[1] - grid[0])
-        h = self._use_output_interval(dt)
+        dynamic = actuation.actuator if actuation.actuator.dynamic else None
+        h = self._use_output_interval(dt, dynamic)
         return LoopLayout(
             hold,
             h,
@@ -250,7 +270,7 @@ class FixedStepEngine(ClosedLoopEngine):
         actuation = IDEAL_ACTUATION if actuation is None else actuation
         actuator = actuation.actuator if actuation.actuator.dynamic else None
         tic = time.perf_counter()
-        h, x, U = self._start(grid, p0, v0)
+        h, x, U = self._start(grid, p0, v0, actuator)
         n_x = x.size
         if actuator is not None:
             x = np.r_[x, np.zeros(n_a)]
@@ -281,9 +301,11 @@ class FixedStepEngine(ClosedLoopEngine):
             return self._finish(grid, xs, held_forces(schedule.commands), U, h, wall, setup)
         return self._finish(grid, xs[:n_x], xs[n_x:].T, U, h, wall, setup)
 
-    def _start(self, grid: np.ndarray, p0, v0) -> tuple[float, np.ndarray, np.ndarray]:
+    def _start(
+        self, grid: np.ndarray, p0, v0, actuator: Actuator | None = None
+    ) -> tuple[float, np.ndarray, np.ndarray]:
         """(h, x0, U): the step, the consistent start, the road inputs at every half step."""
-        h = self._use_output_interval(float(grid[1] - grid[0]))
+        h = self._use_output_interval(float(grid[1] - grid[0]), actuator)
         x0, _ = self.plant.initial_state(p0, v0, float(grid[0]), np.zeros(self.plant.model.n_a))
         half_steps = grid[0] + 0.5 * h * np.arange(2 * self.substeps * (grid.size - 1) + 1)
         return h, x0, self.plant.road_numeric(half_steps).T

@@ -70,6 +70,7 @@ def test_a_plant_the_design_was_not_told_of_is_run_and_said(capsys):
         (["--design-road-class", "Q"], "--design-road-class: design_road_class = 'Q'"),
         (["--plant-payload", "500"], "--plant-payload: plant.payload = 500.0"),
         (["--ideal", "--latency", "0.02"], "needs the realistic loop's actuators"),
+        (["--actuator-bandwidth", "1e9"], "bandwidth_hz must be at most 1000 Hz"),
     ],
 )
 def test_a_bad_setting_is_one_line_naming_the_option(capsys, argv, fragment):
@@ -78,3 +79,13 @@ def test_a_bad_setting_is_one_line_naming_the_option(capsys, argv, fragment):
     assert (code, raised) == (2, "")
     lines = error_lines(err)
     assert len(lines) == 1 and fragment in lines[0], err
+
+
+def test_a_design_its_solver_cannot_make_for_the_conditions_is_one_line(capsys):
+    # sensor noise a million times the catalogue's: the Kalman filter's Riccati has no
+    # accurate solution (it was slycot's SlycotResultWarning, raised as a traceback)
+    code, raised, _ = run_cli([*FAST, "--controllers", "lqg", "--noise-scale", "1e6"])
+    err = capsys.readouterr().err
+    assert (code, raised) == (2, "")
+    lines = error_lines(err)
+    assert len(lines) == 1 and "design 'lqg' could not be made for these conditions" in lines[0]

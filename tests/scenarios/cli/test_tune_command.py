@@ -59,3 +59,17 @@ def test_a_finished_tune_writes_its_history_complete(tmp_path, capsys):
     kept = json.loads((out / "history.json").read_text(encoding="utf-8"))
     assert len(kept["history"]) == 2 and kept["complete"] is True and kept["held_out"]
     assert (out / "tuned.toml").exists() and (out / "history.png").exists()
+
+
+@pytest.mark.slow
+def test_a_tune_with_no_feasible_trial_fails_and_leaves_no_design_file(tmp_path, capsys):
+    path = _tune_file(tmp_path)
+    path.write_text(path.read_text().replace("force_rms = 8000.0", "force_rms = 1.0"))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "tuned.toml").write_text("# an old tune's file\n")  # not left to be read as this one's
+    assert main(["tune", str(path), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "none of the 2 trials met the constraints" in err
+    assert not (out / "tuned.toml").exists()
+    assert json.loads((out / "history.json").read_text())["complete"] is True

@@ -205,3 +205,20 @@ def test_the_phase_is_the_responses_angle_unwrapped_along_the_lines():
     np.testing.assert_allclose(r.phase("travel_rear"), expected, atol=1e-9)
     assert r.phase("travel_rear")[-1] < -720  # unwrapped, not folded into (-180, 180]
     np.testing.assert_allclose(np.abs(r.magnitude("travel_rear")), np.abs(h))
+
+
+@pytest.mark.parametrize("n", [2, 5, 10, 20])
+def test_default_lines_span_the_band_in_odd_multiples(n):
+    lines = default_lines(0.75, 20.0, n=n)
+    assert lines.size == n and lines[0] == 0.75 and lines[-1] == 19.75  # the top kept
+    k = lines / 0.25
+    assert np.all(k % 2 == 1) and np.all(np.diff(lines) > 0)
+    # log-spaced: the ratio of neighbours shrinks no faster than the grid allows
+    assert np.max(lines[1:] / lines[:-1]) < 3 * (19.75 / 0.75) ** (1 / (n - 1))
+
+
+def test_a_band_with_no_odd_multiple_is_refused():
+    with pytest.raises(
+        ValueError, match=r"no line lies between .* odd multiples of base = 0.25 Hz"
+    ):
+        default_lines(0.3, 0.4)

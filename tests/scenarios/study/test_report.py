@@ -1,5 +1,6 @@
 """A study's report (scenarios/study/report.py): every swept parameter, a line each."""
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -208,3 +209,21 @@ def test_no_controller_but_the_reference_is_drawn_grey():
     colours = controller_colours(names)
     greys = [n for n, c in colours.items() if np.ptp(to_rgb(c)) < 0.05]
     assert greys == ["passive"]
+
+
+def test_the_pareto_plot_keeps_infeasible_runs_out_of_the_means_and_the_front():
+    names = ["passive", "lqr", "hinf"]
+    results = _results(names).assign(infeasible="")
+    hit = (results["controller"] == "lqr") & (results["road.seed"] == 0)
+    results.loc[hit, "infeasible"] = "held by the saturation"
+    results.loc[hit, "a_w"] = 0.01  # a saturated loop's score, far below the rest
+    ax = plot_pareto(results).axes[0]
+    labels = {t.get_text(): t for t in ax.texts}
+    feasible = results[(results["controller"] == "lqr") & ~hit]
+    assert labels["lqr"].xy == pytest.approx(
+        (feasible["tyre_load_rms_rear"].mean(), feasible["a_w"].mean())
+    )
+    (front,) = [line for line in ax.lines if line.get_label() == "non-dominated means"]
+    assert np.min(front.get_ydata()) > 0.2  # not the infeasible runs' 0.01
+    crosses = [c for c in ax.collections if "infeasible" in str(c.get_label())]
+    assert len(crosses) == 1 and len(crosses[0].get_offsets()) == hit.sum()

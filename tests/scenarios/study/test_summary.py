@@ -87,6 +87,31 @@ def test_a_controller_with_infeasible_runs_gets_the_flag_not_a_percentage():
     assert cells["B"] == "infeasible in 2 of 4 runs" and cells["C"].startswith("-33.3 %")
 
 
+def test_infeasible_runs_count_in_no_mean_interval_or_difference():
+    # B's two infeasible runs scored a_w 5 (a saturated loop): they must not move its mean
+    rows = [
+        {
+            "road.seed": i,
+            "controller": c,
+            "error": "",
+            "infeasible": "held by the saturation" if (c == "B" and i < 2) else "",
+            "a_w": 5.0 if (c == "B" and i < 2) else 0.30 - 0.1 * (c == "B") + 0.01 * i,
+            **dict.fromkeys(OTHER_METRICS, 1.0),
+        }
+        for i in range(5)
+        for c in ("A", "B")
+    ]
+    s = summarize(pd.DataFrame(rows), reference="A")
+    b = s[(s["controller"] == "B") & (s["metric"] == "a_w")].iloc[0]
+    assert b["runs"] == 5 and b["n"] == 3 and b["infeasible_runs"] == 2
+    assert b["mean"] == pytest.approx(np.mean([0.22, 0.23, 0.24]))
+    assert b["diff_mean"] == pytest.approx(-0.1) and b["ci_high"] < 1.0
+    from scenarios.study.report import summary_table
+
+    (row,) = [r for r in summary_table(s, reference="A").rows if r[0] == "B"]
+    assert row[1] == "5" and row[-1] == "infeasible in 2 of 5 runs"
+
+
 @pytest.mark.parametrize("scale", [1.0, 1e-9])
 def test_no_relative_change_against_a_reference_that_is_noise(scale):
     """A truck that barely moves (1e-9 m/s: passive a_w 5e-10) gave "+488956673.5 %":

@@ -124,3 +124,37 @@ def test_fixed_step_engine_refuses_bad_substeps(substeps):
     plant = Simulator(_model(), FlatRoad(), "state-space", engine="fixed-step").plant
     with pytest.raises(ValueError, match="substeps"):
         FixedStepEngine(plant, substeps=substeps)
+
+
+@pytest.mark.slow
+def test_a_fast_actuator_makes_the_engine_take_steps_its_lag_can_follow(model, iso_c):
+    # 300 Hz: τ = 0.53 ms, |λ h| = 3.8 at the 2 ms step, beyond RK4's stability (2.78)
+    from suspension.hardware.actuator import Actuation, Actuator
+    from suspension.hardware.conditions import REALISTIC
+
+    conditions = REALISTIC.replace(
+        actuation=Actuation(Actuator(300.0, None), REALISTIC.actuation.latency)
+    )
+    runs = {}
+    for engine in ("fixed-step", "adaptive"):
+        c = make_controller("skyhook", model, iso_c, conditions=conditions)
+        options = {"engine": "fixed-step"} if engine == "fixed-step" else {"rtol": 1e-8}
+        runs[engine] = run_closed_loop(
+            model, iso_c, c, 3.0, formulation="state-space", conditions=conditions, **options
+        )
+    fast, ref = runs["fixed-step"], runs["adaptive"]
+    assert fast.result.stats.steps >= 4 * (fast.result.t.size - 1)  # h ≤ τ: 4 steps per 2 ms
+    assert fast.scorecard.a_w == pytest.approx(ref.scorecard.a_w, rel=1e-3)
+    assert fast.scorecard.actuator_rms == pytest.approx(ref.scorecard.actuator_rms, rel=1e-3)
+
+
+def test_an_actuator_faster_than_the_bound_is_refused_and_too_few_steps_are_named():
+    from suspension.hardware.actuator import MAX_BANDWIDTH, Actuator
+
+    with pytest.raises(ValueError, match="bandwidth_hz must be at most"):
+        Actuator(2 * MAX_BANDWIDTH, None)
+    plant = Simulator(_model(), FlatRoad(), "state-space", engine="fixed-step").plant
+    engine = FixedStepEngine(plant, substeps=1)  # one 2 ms step per interval
+    with pytest.raises(ValueError, match="substeps = 1 gives a 2 ms step, too long"):
+        engine._use_output_interval(0.002, Actuator(300.0, None))
+    assert FixedStepEngine(plant)._use_output_interval(0.002, Actuator(300.0, None)) <= 0.53e-3
