@@ -11,9 +11,9 @@ import argparse
 import contextlib
 import json
 import sys
-import warnings
 from pathlib import Path
 
+from scenarios.cli.warning_lines import said_warnings
 from scenarios.experiments.road_names import make_road
 from suspension import FORMULATIONS, SimulationError, TruckModel, defaults, simulate
 from suspension.metrics import ImplausibleResultWarning
@@ -84,9 +84,9 @@ def simulate_command(args: argparse.Namespace) -> int:
     model = TruckModel()
     road = _road(args)
     try:
-        with warnings.catch_warnings():
-            # printed below as the command's own warning lines
-            warnings.simplefilter("ignore", ImplausibleResultWarning)
+        # printed below as the command's own warning lines (the implausible ones from the
+        # result's findings)
+        with said_warnings(ImplausibleResultWarning) as said:
             result = simulate(
                 model,
                 road,
@@ -108,16 +108,16 @@ def simulate_command(args: argparse.Namespace) -> int:
             except OSError as exc:
                 unwritten.append(cannot_write(exc, f"--{option}"))
                 setattr(args, option, None)
-    _print_simulation(args, model, road, result)
+    _print_simulation(args, model, road, result, said)
     for line in unwritten:
         print(f"truck-suspension: error: {line}", file=sys.stderr)
     return 1 if unwritten else 0
 
 
-def _print_simulation(args: argparse.Namespace, model, road, result) -> None:
+def _print_simulation(args: argparse.Namespace, model, road, result, said=()) -> None:
     st = result.stats
     summary = result.ride_summary()
-    findings = result.implausible
+    findings = [*said, *result.implausible]
     if args.json:
         print(
             json.dumps(
@@ -311,10 +311,9 @@ def compare(args: argparse.Namespace) -> int:
     # between stops at a safe point, and the report holds every run that finished
     with InterruptGuard() as guard:
         try:
-            with warnings.catch_warnings():
-                # said once, in the notes after the table (warnings_for), not as each run ends
-                warnings.simplefilter("ignore", OutsideDesignRangeWarning)
-                warnings.simplefilter("ignore", ImplausibleResultWarning)
+            # said once, in the notes after the table (and in --json's warnings), not as
+            # each run ends: these two by warnings_for, the others as they came
+            with said_warnings(OutsideDesignRangeWarning, ImplausibleResultWarning) as said:
                 runs = compare_runs(
                     plan.road,
                     plan.controllers,
@@ -349,7 +348,7 @@ def compare(args: argparse.Namespace) -> int:
         try:
             files = write_report(runs, args.out, plan.title, interrupt=guard) if args.out else {}
         except ReportNotWritten as exc:
-            _print_comparison(args, sc, plan, runs, {})  # the numbers, at least, on screen
+            _print_comparison(args, sc, plan, runs, {}, said)  # the numbers, at least, on screen
             print(f"truck-suspension: error: {exc}", file=sys.stderr)
             return 1
         except ReportInterrupted as cut:
@@ -362,10 +361,10 @@ def compare(args: argparse.Namespace) -> int:
             return 130
         if args.save_runs:
             if not _histories_written(args, runs):
-                _print_comparison(args, sc, plan, runs, files)
+                _print_comparison(args, sc, plan, runs, files, said)
                 return 1
             files = {**files, "runs": Path(args.save_runs)}
-        _print_comparison(args, sc, plan, runs, files)
+        _print_comparison(args, sc, plan, runs, files, said)
         if guard.requested:  # it came after the last piece that could be left out
             print(
                 "Ctrl-C came as the last piece was being written: nothing was cut short, "
@@ -462,10 +461,13 @@ def _plan(args: argparse.Namespace):
     return sc, plan
 
 
-def _print_comparison(args: argparse.Namespace, sc, plan, runs, files) -> None:
+def _print_comparison(
+    args: argparse.Namespace, sc, plan, runs, files, said: list[str] = ()
+) -> None:
+    """The table and its notes (or ``--json``); ``said``: the warnings the runs gave."""
     from scenarios.experiments.compare import table, to_records, warnings_for
 
-    notes = _option_notes(args) + warnings_for(runs)
+    notes = _option_notes(args) + list(said) + warnings_for(runs)
     if args.equal_effort is not None:
         from controllers import get_design
 

@@ -7,6 +7,7 @@ import json
 
 from scenarios.cli.argument_types import integer_at_least, positive_number
 from scenarios.cli.condition_options import add_condition_options
+from scenarios.cli.warning_lines import said_warnings
 from suspension import defaults
 from suspension.output_files import check_output_folder
 
@@ -108,16 +109,17 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--speed must be in (0, {defaults.MAX_SPEED:g}] m/s, got {args.speed:g}")
     conditions = options_over(args, IDEAL if args.ideal else REALISTIC)
     out = check_output_folder(args.out, "--out")
-    responses = fq.frequency_analysis(
-        names,
-        lines,
-        amplitude=args.amplitude * 1e-3,
-        force_amplitude=args.force_amplitude,
-        speed=args.speed,
-        conditions=conditions,
-        measured=not args.no_measured,
-        progress=not args.json,
-    )
+    with said_warnings() as said:  # in the notes (and --json), each once
+        responses = fq.frequency_analysis(
+            names,
+            lines,
+            amplitude=args.amplitude * 1e-3,
+            force_amplitude=args.force_amplitude,
+            speed=args.speed,
+            conditions=conditions,
+            measured=not args.no_measured,
+            progress=not args.json,
+        )
     out.mkdir(parents=True, exist_ok=True)
     records = [row for r in responses for row in r.records()]
     # f_hz -> f_Hz: the header names its unit as every CSV does (suspension.tables); the
@@ -137,7 +139,8 @@ def run(args: argparse.Namespace) -> int:
     ]
     files = [str(out / f) for f in FILES]
     if args.json:
-        print(json.dumps({"controllers": summary, "notes": notes, "files": files}, indent=2))
+        body = {"controllers": summary, "notes": notes, "warnings": said, "files": files}
+        print(json.dumps(body, indent=2))
         return 0
     table = Table(
         [
@@ -172,6 +175,8 @@ def run(args: argparse.Namespace) -> int:
     print(table.text())
     for line in notes:
         print(f"note: {line}")
+    for line in said:
+        print(f"warning: {line}")
     print(f"written: {', '.join(files)}")
     return 0
 

@@ -89,3 +89,16 @@ def test_a_design_its_solver_cannot_make_for_the_conditions_is_one_line(capsys):
     assert (code, raised) == (2, "")
     lines = error_lines(err)
     assert len(lines) == 1 and "design 'lqg' could not be made for these conditions" in lines[0]
+
+
+def test_a_warning_the_runs_give_is_in_the_json_and_said_once(capsys):
+    # ISO C at 20 m/s is 500 m long: a 30 s run drives its last 5 s on flat road
+    code, raised, _ = run_cli(
+        ["compare", "--t-end", "30", "--engine", "fixed-step", "--out", ""]
+        + ["--controllers", "passive,skyhook", "--json"]
+    )
+    out = capsys.readouterr()
+    assert (code, raised) == (0, "")
+    said = [w for w in json.loads(out.out)["warnings"] if "road is 500 m long" in w]
+    assert len(said) == 1  # both runs warned: one line
+    assert "road is 500 m long" not in out.err  # said in the report, not as a Python warning
