@@ -368,8 +368,8 @@ def test_cli_refuses_a_folder_it_cannot_write(argv, tmp_path, capsys):
 def test_cli_loose_rtol_is_accepted_with_a_warning(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     assert main(["simulate", "--t-end", "0.2", "--plot", "", "--rtol", "1"]) == 0
-    err = capsys.readouterr().err
-    assert "warning" in err and "rtol" in err
+    out = capsys.readouterr().out  # among the run's warning lines, after its summary
+    assert any(line.startswith("warning: ") and "rtol" in line for line in out.splitlines())
 
 
 def test_equal_effort_without_a_tunable_controller_is_refused(tmp_path, monkeypatch, capsys):
