@@ -14,7 +14,8 @@ def infeasibility(
     """Why a run's scores are no performance figure, or None when they are one.
 
     A loop that diverged (a score not finite, a travel beyond
-    :data:`~suspension.defaults.DIVERGED_TRAVEL_FACTOR` travel limits, or an
+    :data:`~suspension.defaults.DIVERGED_TRAVEL_FACTOR` travel limits (or default strokes,
+    :data:`~suspension.defaults.TRAVEL_LIMIT`, where the limit is tighter), or an
     estimator whose velocity estimate is off by more than
     :data:`~suspension.defaults.DIVERGED_ESTIMATION_ERROR` RMS: its forces act on
     a truck that is not there) or that
@@ -25,10 +26,14 @@ def infeasibility(
     travel = max(card.travel_peak_rear, card.travel_peak_front)
     if not all(np.isfinite(v) for v in (card.a_w, travel, card.actuator_rms)):
         return "diverged: a score is not finite"
-    if travel > defaults.DIVERGED_TRAVEL_FACTOR * card.travel_limit:
+    # against the truck's own stroke where the run asks for less: a run over a tighter
+    # limit than the truck's breaks that limit, it has not diverged
+    stroke = max(card.travel_limit, defaults.TRAVEL_LIMIT)
+    if travel > defaults.DIVERGED_TRAVEL_FACTOR * stroke:
+        what = "limit" if stroke == card.travel_limit else "stroke"
         return (
             f"diverged: {1e3 * travel:.0f} mm of travel, beyond "
-            f"{defaults.DIVERGED_TRAVEL_FACTOR:g} x the {1e3 * card.travel_limit:.0f} mm limit"
+            f"{defaults.DIVERGED_TRAVEL_FACTOR:g} x the {1e3 * stroke:.0f} mm {what}"
         )
     errors = estimation_error or {}
     # a NaN error is the worst of all (max() would pass it over)

@@ -422,13 +422,21 @@ def per_axis_summary(results: pd.DataFrame, reference: str = "passive") -> pd.Da
     return out[["axis", "value", *[c for c in out.columns if c not in ("axis", "value")]]]
 
 
+def _value(v) -> str:
+    """An axis value as a heading: six significant digits for a float (a log-spaced
+    axis gives 3.1622776601683795; a payload of 11515 stays 11515), else the value."""
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+
 def axis_table(summary: pd.DataFrame, axis: str, metric: str = "a_w") -> Table:
     """``metric`` mean [95 % CI] per controller (rows) and value of ``axis`` (columns)."""
     part = summary[(summary["axis"] == axis) & (summary["metric"] == metric)]
     values = list(dict.fromkeys(part["value"]))
     unit = axis_unit(axis)
     unit = "" if unit in ("", "—") else f" {unit}"
-    table = Table(["controller", *(f"{axis} = {v}{unit}" for v in values)], align_first_left=True)
+    table = Table(
+        ["controller", *(f"{axis} = {_value(v)}{unit}" for v in values)], align_first_left=True
+    )
     for name, rows in part.groupby("controller", sort=False):
         by = rows.set_index("value")
         table.add([name, *(_mean_ci(by.loc[v], display_scale(metric)) for v in values)])

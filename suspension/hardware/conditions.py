@@ -151,7 +151,9 @@ class Conditions:
         if self.sensors is not None and latency > 0 and sample_time <= latency:
             raise ValueError(
                 f"{flag} = {sample_time:g} s must be longer than the {latency:g} s latency "
-                f"of the realistic loop; use {flag} = {2 * latency:g} or the ideal mode"
+                f"the designs are told of in the realistic loop: a latency below "
+                f"{sample_time:g} s (--latency, or --design-latency for what the designs "
+                f"assume), a longer {flag} such as {2 * latency:g} s, or the ideal mode"
             )
 
     def told(self) -> Conditions:

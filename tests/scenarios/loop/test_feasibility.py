@@ -77,3 +77,11 @@ def test_a_lqr_gain_held_by_the_saturation_is_flagged_not_scored():
         "lqr", model, road, 20.0, weights=weights, engine="fixed-step", force_limit=300e3
     )
     assert unbounded.infeasible.startswith("diverged")
+
+
+def test_a_travel_over_a_tight_limit_breaks_the_limit_it_does_not_diverge(passive_card):
+    # a 1 mm limit asked for: the passive truck's 29 mm is a limit broken, not a divergence
+    tight = dataclasses.replace(passive_card, travel_limit=0.001, travel_peak_rear=0.029)
+    assert infeasibility(tight, 0.0) is None
+    far = dataclasses.replace(tight, travel_peak_rear=0.31)
+    assert "beyond 3 x the 100 mm stroke" in infeasibility(far, 0.0)

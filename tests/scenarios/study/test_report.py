@@ -227,3 +227,12 @@ def test_the_pareto_plot_keeps_infeasible_runs_out_of_the_means_and_the_front():
     assert np.min(front.get_ydata()) > 0.2  # not the infeasible runs' 0.01
     crosses = [c for c in ax.collections if "infeasible" in str(c.get_label())]
     assert len(crosses) == 1 and len(crosses[0].get_offsets()) == hit.sum()
+
+
+def test_an_axis_tables_headings_round_a_log_spaced_value():
+    from scenarios.study.report import axis_table, per_axis_summary
+
+    results = _results(["passive", "lqr"])
+    results["truck.payload"] = results["truck.payload"].map({2500.0: 10**3.5, 11515.0: 11515.0})
+    heading = axis_table(per_axis_summary(results), "truck.payload").headers
+    assert "truck.payload = 3162.28 kg" in heading and "truck.payload = 11515 kg" in heading
