@@ -14,6 +14,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``truck-suspension``: :func:`scenarios.cli.parser.main`, loaded here
     so that a Ctrl-C while Python loads NumPy, SciPy and CasADi is one line, not a
     traceback."""
+    epoch = os.environ.get("SOURCE_DATE_EPOCH")
+    if epoch is not None and not _whole_seconds(epoch):
+        # NumPy reads it as it is imported and fails with a traceback on anything else
+        print(
+            "truck-suspension: error: SOURCE_DATE_EPOCH must be whole seconds since 1970 "
+            f"(digits only), got {epoch!r}; unset it or give a number",
+            file=sys.stderr,
+        )
+        return 2
     # nothing to keep while the modules load: a Ctrl-C then ends the process at once
     # (a KeyboardInterrupt inside an extension module's import is not always caught)
     if threading.current_thread() is not threading.main_thread():  # no signals there
@@ -26,6 +35,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         signal.signal(signal.SIGINT, previous)
     return run(argv)
+
+
+def _whole_seconds(text: str) -> bool:
+    """Whether ``text`` is what NumPy's import reads as SOURCE_DATE_EPOCH: an int."""
+    try:
+        int(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _interrupted_while_loading(signum, frame) -> None:

@@ -126,3 +126,14 @@ def test_ctrl_c_while_python_loads_the_toolkit_is_one_line(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "Traceback" not in err and err.strip().splitlines() == ["interrupted"], err
+
+
+@pytest.mark.parametrize("epoch", ["abc", "1.5", ""])
+def test_a_source_date_epoch_numpy_cannot_read_is_one_line(monkeypatch, capsys, epoch):
+    # NumPy's import reads it with int(): anything else was a traceback before any command
+    from scenarios.cli import main
+
+    monkeypatch.setenv("SOURCE_DATE_EPOCH", epoch)
+    assert main(["scenarios"]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert "SOURCE_DATE_EPOCH must be whole seconds since 1970" in line
