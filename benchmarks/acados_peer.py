@@ -322,12 +322,12 @@ class BreakdownSQP:
         v = ca.DM(pack(it, R, np.empty(m.assemble.nnz_in(0))))
         out = m.assemble.call([v])
         t1 = time.thread_time()
-        kept = m.equality_count
+        kept = m.counts.equality
         x = m.solve_qp(dict(zip(QP_INPUTS, out[: len(QP_INPUTS)])))
         t2 = time.thread_time()
         # the whole QP's interior-point iterations; 0 where the QP without the
         # inequalities gave the step (one Riccati pass)
-        whole = m.equality_count == kept
+        whole = m.counts.equality == kept
         (nxt,) = m.update.call([v, x, *out[len(QP_INPUTS) :]])
         step = unpack(nxt.full().ravel(), it, "QP solver")
         t3 = time.thread_time()

@@ -81,6 +81,7 @@ class MixedSQP:
             sparsity,
             lambda eq: solver_options(sqp.dims, sqp.settings, eq),
         )
+        self.counts = self.solvers.counts
 
     def solve(self, it: Iterate, R: np.ndarray) -> int:
         """SQP steps from ``it`` (updated in place); see :meth:`GaussNewtonSQP.solve`."""
@@ -97,13 +98,3 @@ class MixedSQP:
     def solve_qp(self, qp: dict) -> np.ndarray:
         """The scaled step solving ``qp`` (the ``conic`` inputs; see :class:`QPSolvers`)."""
         return self.solvers.solve(qp)
-
-    @property
-    def qp_count(self) -> int:
-        """QPs solved so far."""
-        return self.solvers.qp_count
-
-    @property
-    def equality_count(self) -> int:
-        """QPs solved by the QP without its inequalities alone."""
-        return self.solvers.equality_count

@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from controllers.mpc.c_library import BuildInfo, build_and_load, link_flags
-from controllers.mpc.qp_solve import QPFailure
+from controllers.mpc.qp_solve import QPCounts, QPFailure
 from controllers.mpc.sqp_step import GaussNewtonSQP, Iterate, solver_options, take_steps
 from controllers.mpc.stage_qp import iterate_update, pack, qp_data, stacked_input, unpack
 from suspension.codegen import library_cache
@@ -141,7 +141,7 @@ class CompiledSQP:
         self._buffer.set_res(1, memoryview(self._unused))
         self._buffer.set_res(2, memoryview(self._equality))
         #: QPs solved so far, and how many by the QP without its inequalities alone.
-        self.qp_count = self.equality_count = 0
+        self.counts = QPCounts()
 
     def solve(self, it: Iterate, R: np.ndarray) -> int:
         """SQP steps from ``it`` (updated in place); see :meth:`GaussNewtonSQP.solve`."""
@@ -158,6 +158,6 @@ class CompiledSQP:
             failed = True
         if failed:
             raise QPFailure(f"{solver}: failed")
-        self.qp_count += 1
-        self.equality_count += int(self._equality[0] > 0.5)
+        self.counts.qps += 1
+        self.counts.equality += int(self._equality[0] > 0.5)
         return unpack(self._next, it, solver)

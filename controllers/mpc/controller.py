@@ -350,6 +350,6 @@ class MPC(Controller):
             "fallbacks": len(self.events),
             "deadline_misses": self.deadline_misses,
             "wall_clock_misses": self.wall_clock_misses,
-            "qps": self.sqp.qp_count,
-            "equality_qps": self.sqp.equality_count,
+            "qps": self.sqp.counts.qps,
+            "equality_qps": self.sqp.counts.equality,
         }

@@ -6,6 +6,8 @@ satisfies the inequalities, is the whole QP's.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import casadi as ca
 import numpy as np
 
@@ -15,6 +17,15 @@ from controllers.mpc.ocp import OCPDims
 
 class QPFailure(RuntimeError):
     """The QP solver failed or returned a step that is not finite."""
+
+
+@dataclass
+class QPCounts:
+    """QPs an SQP solved so far, and how many of them the QP without its inequalities
+    solved alone."""
+
+    qps: int = 0
+    equality: int = 0
 
 
 class QPSolvers:
@@ -37,7 +48,7 @@ class QPSolvers:
     ----------
     whole, equality : casadi.Function
         The two ``conic`` solvers.
-    qp_count, equality_count : int
+    counts : QPCounts
         QPs solved so far, and how many by the QP without its inequalities alone.
     """
 
@@ -48,7 +59,7 @@ class QPSolvers:
         reduced = self.map.sparsity(sparsity["h"], sparsity["a"])
         self.equality = ca.conic("mpc_qp_equality", solver, reduced, options(True))
         self._candidate = self.map.candidate(sparsity["a"])
-        self.qp_count = self.equality_count = 0
+        self.counts = QPCounts()
 
     def solve(self, qp: dict) -> np.ndarray:
         """The solution of ``qp`` (the ``conic`` inputs h, g, a, lba, uba, lbx, ubx).
@@ -58,12 +69,12 @@ class QPSolvers:
         QPFailure
             If a solver fails or returns a solution that is not finite.
         """
-        self.qp_count += 1
+        self.counts.qps += 1
         if self.settings.equality_first:
             x_r = self._checked(self.equality, self.map.problem(qp))
             x, ok = self._candidate(x_r, *(qp[k] for k in ("a", "lba", "uba", "lbx", "ubx")))
             if bool(ok):
-                self.equality_count += 1
+                self.counts.equality += 1
                 return np.array(x).ravel()
         # (a regular call: through the buffer interface HPIPM returned stale results)
         return self._checked(self.whole, qp)

@@ -256,6 +256,7 @@ class GaussNewtonSQP:
         sparsity = {"h": self._H.sparsity(), "a": self._A.sparsity()}
         self.solvers = QPSolvers(dm, st, sparsity, lambda eq: solver_options(dm, st, eq))
         self.qp, self.equality = self.solvers.whole, self.solvers.map
+        self.counts = self.solvers.counts
 
     def solve(self, it: Iterate, R: np.ndarray) -> int:
         """SQP steps from ``it`` (updated in place) with road parameters ``R``.
@@ -338,13 +339,3 @@ class GaussNewtonSQP:
     def solve_qp(self, qp: dict) -> np.ndarray:
         """The scaled step w' solving ``qp`` (:meth:`qp_inputs`; see :class:`QPSolvers`)."""
         return self.solvers.solve(qp)
-
-    @property
-    def qp_count(self) -> int:
-        """QPs solved so far."""
-        return self.solvers.qp_count
-
-    @property
-    def equality_count(self) -> int:
-        """QPs solved by the QP without its inequalities alone."""
-        return self.solvers.equality_count

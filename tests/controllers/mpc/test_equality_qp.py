@@ -109,11 +109,13 @@ def test_trying_it_first_keeps_the_forces_and_counts_the_steps_it_gave(model):
             model, BUMP, c, 0.6, formulation="state-space", skip=0.0, conditions=IDEAL
         )
         runs[first] = (run.result.actuator_forces, c.sqp)
+        timing = c.timing()  # the counts as the run's timing reports them
+        assert (timing["qps"], timing["equality_qps"]) == (c.sqp.counts.qps, c.sqp.counts.equality)
     (a, tried), (b, whole) = runs[True], runs[False]
     assert np.max(np.abs(b)) > 5e3  # the bump is in the horizon
     assert np.max(np.abs(a - b)) < 1e-5 * np.max(np.abs(b))
-    assert whole.equality_count == 0 and whole.qp_count == tried.qp_count
-    assert 0 < tried.equality_count < tried.qp_count
+    assert whole.counts.equality == 0 and whole.counts.qps == tried.counts.qps
+    assert 0 < tried.counts.equality < tried.counts.qps
 
 
 def test_equality_first_must_be_a_bool():
