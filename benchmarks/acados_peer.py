@@ -303,6 +303,7 @@ class BreakdownSQP:
     def __init__(self, mixed) -> None:
         self.m = mixed
         self.settings, self.dims, self.info = mixed.settings, mixed.dims, mixed.info
+        self.counts = mixed.counts
         self.assemble_s, self.qp_s, self.update_s, self.iterations = [], [], [], []
         self.kept: list[bool] = []
 
@@ -314,6 +315,7 @@ class BreakdownSQP:
     def step(self, it, R) -> float:
         import casadi as ca
 
+        from controllers.mpc.compiled_assembly import assembled
         from controllers.mpc.compiled_step import QP_INPUTS
         from controllers.mpc.stage_qp import pack, unpack
 
@@ -323,18 +325,18 @@ class BreakdownSQP:
         out = m.assemble.call([v])
         t1 = time.thread_time()
         kept = m.counts.equality
-        x = m.solve_qp(dict(zip(QP_INPUTS, out[: len(QP_INPUTS)])))
+        x = m.solve_qp(*assembled(out))
         t2 = time.thread_time()
         # the whole QP's interior-point iterations; 0 where the QP without the
         # inequalities gave the step (one Riccati pass)
         whole = m.counts.equality == kept
-        (nxt,) = m.update.call([v, x, *out[len(QP_INPUTS) :]])
+        (nxt,) = m.update.call([v, x, *out[len(QP_INPUTS) : len(QP_INPUTS) + 2]])
         step = unpack(nxt.full().ravel(), it, "QP solver")
         t3 = time.thread_time()
         self.assemble_s.append(t1 - t0)
         self.qp_s.append(t2 - t1)
         self.update_s.append(t3 - t2)
-        self.iterations.append(m.qp.stats().get("iter_count", np.nan) if whole else 0)
+        self.iterations.append(m.solvers.whole.stats().get("iter_count", np.nan) if whole else 0)
         self.kept.append(not whole)
         return step
 

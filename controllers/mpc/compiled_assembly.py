@@ -27,7 +27,8 @@ from controllers.mpc.stage_qp import iterate_update, pack, qp_data, stacked_inpu
 
 
 def qp_function(sqp: GaussNewtonSQP) -> tuple[ca.Function, ca.Function]:
-    """``mpc_qp_data(v) -> (h, g, a, lba, uba, lbx, ubx, k0, S)`` and
+    """``mpc_qp_data(v) -> (h, g, a, lba, uba, lbx, ubx, k0, S, equality_h, …)`` (the
+    QP, the elimination, the QP without its inequalities: :mod:`~controllers.mpc.equality_qp`) and
     ``mpc_qp_update(v, x, k0, S) -> (W_next, vec K_next, step)`` stacked.
 
     v is :func:`~controllers.mpc.stage_qp.stacked_input`'s.
@@ -38,7 +39,11 @@ def qp_function(sqp: GaussNewtonSQP) -> tuple[ca.Function, ca.Function]:
     v, W, K, R = stacked_input(dm)
     data = qp_data(sqp, W, K, R)
     names = [*QP_INPUTS, "k0", "S"]
-    assemble = ca.Function("mpc_qp_data", [v], [data[n] for n in names], ["v"], names)
+    # the QP without its inequalities too, assembled in the C (not indexed in Python)
+    reduced = sqp.equality.problem({k: data[k] for k in QP_INPUTS})
+    outputs = [data[n] for n in names] + list(reduced.values())
+    names += [f"equality_{k}" for k in reduced]
+    assemble = ca.Function("mpc_qp_data", [v], outputs, ["v"], names)
     x = ca.MX.sym("x", n_w)
     k0, S = ca.MX.sym("k0", nK, N), ca.MX.sym("S", nK, N * nz)
     W_next, K_next, step = iterate_update(sqp, W, K, x, k0, S)
@@ -50,6 +55,12 @@ def qp_function(sqp: GaussNewtonSQP) -> tuple[ca.Function, ca.Function]:
         ["next"],
     )
     return assemble, update
+
+
+def assembled(out: list) -> tuple[dict, dict]:
+    """(the QP, the QP without its inequalities) from ``mpc_qp_data``'s outputs."""
+    n = len(QP_INPUTS)
+    return dict(zip(QP_INPUTS, out[:n])), dict(zip(("h", "g", "a", "lba", "uba"), out[n + 2 :]))
 
 
 class MixedSQP:
@@ -91,10 +102,11 @@ class MixedSQP:
         """One SQP step on ``it`` (in place); returns the largest scaled step."""
         v = ca.DM(pack(it, R, np.empty(self.assemble.nnz_in(0))))
         out = self.assemble.call([v])
-        x = self.solve_qp(dict(zip(QP_INPUTS, out[: len(QP_INPUTS)])))
-        (nxt,) = self.update.call([v, x, *out[len(QP_INPUTS) :]])
+        x = self.solve_qp(*assembled(out))
+        (nxt,) = self.update.call([v, x, *out[len(QP_INPUTS) : len(QP_INPUTS) + 2]])
         return unpack(nxt.full().ravel(), it, f"QP solver {self.settings.qp_solver}")
 
-    def solve_qp(self, qp: dict) -> np.ndarray:
-        """The scaled step solving ``qp`` (the ``conic`` inputs; see :class:`QPSolvers`)."""
-        return self.solvers.solve(qp)
+    def solve_qp(self, qp: dict, reduced: dict | None = None) -> np.ndarray:
+        """The scaled step solving ``qp`` (the ``conic`` inputs; ``reduced``, the QP
+        without its inequalities, if assembled; see :class:`QPSolvers`)."""
+        return self.solvers.solve(qp, reduced)

@@ -61,8 +61,10 @@ class QPSolvers:
         self._candidate = self.map.candidate(sparsity["a"])
         self.counts = QPCounts()
 
-    def solve(self, qp: dict) -> np.ndarray:
-        """The solution of ``qp`` (the ``conic`` inputs h, g, a, lba, uba, lbx, ubx).
+    def solve(self, qp: dict, reduced: dict | None = None) -> np.ndarray:
+        """The solution of ``qp`` (the ``conic`` inputs h, g, a, lba, uba, lbx, ubx);
+        ``reduced``: the QP without its inequalities where the caller has it
+        (:meth:`EqualityQP.problem`), else it is taken from ``qp``.
 
         Raises
         ------
@@ -71,7 +73,7 @@ class QPSolvers:
         """
         self.counts.qps += 1
         if self.settings.equality_first:
-            x_r = self._checked(self.equality, self.map.problem(qp))
+            x_r = self._checked(self.equality, reduced or self.map.problem(qp))
             x, ok = self._candidate(x_r, *(qp[k] for k in ("a", "lba", "uba", "lbx", "ubx")))
             if bool(ok):
                 self.counts.equality += 1
