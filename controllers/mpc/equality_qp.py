@@ -119,7 +119,7 @@ class EqualityQP:
         )
         # a slack's lower bound is its step to zero
         x = ca.mtimes(place, x_r) + ca.mtimes(at_zero, lbx)
-        rows = [i for i in range(self.n_rows) if i not in set(self.dynamics.tolist())]
+        rows = np.setdiff1d(np.arange(self.n_rows), self.dynamics).tolist()  # inequalities
         Ax = ca.mtimes(A, x)[rows]
         margins = ca.vertcat(x - lbx, ubx - x, Ax - lba[rows], uba[rows] - Ax)
         ok = ca.mmin(margins) >= -FEASIBILITY_TOLERANCE
