@@ -151,6 +151,24 @@ def test_the_absolute_sensor_reads_what_it_always_read(model, spec):
         assert np.max(np.abs(r.heights - z), initial=0.0) < 1e-12
 
 
+@pytest.mark.parametrize("block", [3, 16, 4096])
+def test_the_road_read_ahead_in_blocks_is_the_road_across_every_block_edge(
+    model, monkeypatch, block
+):
+    # blocks shorter than one reading (3), a few readings (16) and the default
+    import suspension.hardware.preview_sensor as preview
+
+    monkeypatch.setattr(preview, "READ_AHEAD", block)
+    road = roads.ISO8608Road("D", speed=25.0, seed=2, length=300.0)
+    spec = PreviewSpec(look_ahead=12.0, height_noise=0.0, resolution=0.05)
+    sensor = PreviewSensor(road, spec, seed=1)
+    times = np.arange(0.0, 4.0, 0.02)
+    for (taken, x, z, _), t in zip(_old_readings(road, spec, 1, times), times):
+        r = sensor.read(t)
+        assert np.array_equal(r.positions, x)
+        assert np.max(np.abs(r.heights - z), initial=0.0) < 1e-12
+
+
 def test_drift_has_its_rms_and_time_constant():
     drift = RangeDrift(0.01, 2.0, np.random.default_rng(0))
     values = np.array([drift.update(0.1) for _ in range(40_000)])  # 4000 s, 2000 τ
