@@ -165,7 +165,7 @@ def test_the_road_read_ahead_in_blocks_is_the_road_across_every_block_edge(
     times = np.arange(0.0, 4.0, 0.02)
     for (taken, x, z, _), t in zip(_old_readings(road, spec, 1, times), times):
         r = sensor.read(t)
-        assert np.array_equal(r.positions, x)
+        assert r.taken == taken and np.array_equal(r.positions, x)
         assert np.max(np.abs(r.heights - z), initial=0.0) < 1e-12
 
 
