@@ -100,12 +100,18 @@ class _BlockPattern:
         )
         return self._sparsity
 
-    def matrix(self, blocks: dict) -> ca.DM:
-        """The matrix with these block values (a value for every key added)."""
+    def values(self, blocks: dict) -> np.ndarray:
+        """The matrix's nonzeros (column-major) with these block values."""
         data = np.empty(self._nnz)
         for key, pos in self._positions.items():
             data[pos] = np.asarray(blocks[key]).ravel()
-        return ca.DM(self._sparsity, data)
+        return data
+
+    def submatrix(self, rows: list[int], cols: list[int]) -> tuple[ca.Sparsity, np.ndarray]:
+        """The sparsity of the matrix's (rows, cols) part, and where its nonzeros are
+        among the matrix's (:meth:`values`): the part without indexing a DM each time."""
+        where = ca.DM(self._sparsity, np.arange(self._nnz, dtype=float))[rows, cols]
+        return where.sparsity(), np.array(where.nonzeros(), dtype=int)
 
 
 def variable_scaling(problem: OptimalControlProblem) -> tuple[np.ndarray, np.ndarray]:
@@ -253,10 +259,12 @@ class GaussNewtonSQP:
             self._A.add(("I", k), r0, c0 + dm.nz, dm.nxt, dm.nxt, diagonal=True)
             self._A.add(("con", k), r0 + dm.nxt, c0, dm.ng, dm.nz)
         self._H.add(("P",), dm.N * dm.nz, dm.N * dm.nz, dm.nxt, dm.nxt)
-        sparsity = {"h": self._H.sparsity(), "a": self._A.sparsity()}
+        self._sparsity = sparsity = {"h": self._H.sparsity(), "a": self._A.sparsity()}
         self.solvers = QPSolvers(dm, st, sparsity, lambda eq: solver_options(dm, st, eq))
         self.qp, self.equality = self.solvers.whole, self.solvers.map
         self.counts = self.solvers.counts
+        v, r = self.equality.variables.tolist(), self.equality.dynamics.tolist()
+        self._reduced = {"h": self._H.submatrix(v, v), "a": self._A.submatrix(r, v)}
 
     def solve(self, it: Iterate, R: np.ndarray) -> int:
         """SQP steps from ``it`` (updated in place) with road parameters ``R``.
@@ -282,7 +290,7 @@ class GaussNewtonSQP:
         dm = self.dims
         lin = self._linearise(it, R)
         sw = np.r_[np.tile(np.r_[self.sx, self.su], dm.N), self.sx]
-        step = sw * self.solve_qp(self.qp_inputs(lin, it.W, sw, self.problem.terminal_state(R)))
+        step = sw * self.solve_qp(*self.qp_inputs(lin, it.W, sw, self.problem.terminal_state(R)))
         it.W = it.W + step
         dz = step[: dm.N * dm.nz].reshape(dm.N, dm.nz)
         it.K = it.K + lin.k0 + np.einsum("kij,kj->ki", lin.S, dz)
@@ -309,9 +317,10 @@ class GaussNewtonSQP:
 
     def qp_inputs(
         self, lin: _Linearisation, W: np.ndarray, sw: np.ndarray, x_ref: np.ndarray
-    ) -> dict:
+    ) -> tuple[dict, dict]:
         """The scaled QP of a step at ``W`` (w = s ⊙ w'; dynamics rows divided by s_x):
-        the ``conic`` inputs h, g, a, lba, uba, lbx, ubx."""
+        the ``conic`` inputs h, g, a, lba, uba, lbx, ubx; and those of the QP without
+        its inequalities (:class:`EqualityQP`)."""
         dm, P = self.dims, self.problem.terminal_cost
         N, nxt, nz = dm.N, dm.nxt, dm.nz
         sx, sz = self.sx, np.r_[self.sx, self.su]
@@ -326,16 +335,22 @@ class GaussNewtonSQP:
         gval = np.concatenate([np.r_[gap_scaled[:, k], lin.g[:, k]] for k in range(N)])
         lbx, ubx = (self.lbw - W) / sw, (self.ubw - W) / sw
         lbx[:nxt] = ubx[:nxt] = 0.0  # the initial state is fixed
-        return {
-            "h": self._H.matrix(blocks),
+        values = {"h": self._H.values(blocks), "a": self._A.values(blocks)}
+        qp = {
+            "h": ca.DM(self._sparsity["h"], values["h"]),
             "g": grad,
-            "a": self._A.matrix(blocks),
+            "a": ca.DM(self._sparsity["a"], values["a"]),
             "lba": self.lba - gval,
             "uba": self.uba - gval,
             "lbx": lbx,
             "ubx": ubx,
         }
+        reduced = {k: ca.DM(sp, values[k][where]) for k, (sp, where) in self._reduced.items()}
+        v, r = self.equality.variables, self.equality.dynamics
+        reduced.update(g=grad[v], lba=qp["lba"][r], uba=qp["uba"][r])
+        return qp, reduced
 
-    def solve_qp(self, qp: dict) -> np.ndarray:
-        """The scaled step w' solving ``qp`` (:meth:`qp_inputs`; see :class:`QPSolvers`)."""
-        return self.solvers.solve(qp)
+    def solve_qp(self, qp: dict, reduced: dict | None = None) -> np.ndarray:
+        """The scaled step w' solving ``qp`` (``reduced``: the QP without its inequalities;
+        both from :meth:`qp_inputs`; see :class:`QPSolvers`)."""
+        return self.solvers.solve(qp, reduced)

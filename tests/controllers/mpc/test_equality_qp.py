@@ -26,9 +26,12 @@ def _captured_qps(model, settings, t_end):
     qps = []
     solve = c.sqp.solve_qp
 
-    def keep(qp):
+    def keep(qp, reduced=None):
+        # the reduced QP the step assembled from its blocks is the whole QP's part
+        for k, part in c.sqp.equality.problem(qp).items():
+            assert np.array_equal(np.array(ca.DM(reduced[k])), np.array(ca.DM(part))), k
         qps.append(qp)
-        return solve(qp)
+        return solve(qp, reduced)
 
     c.sqp.solve_qp = keep
     run_closed_loop(model, BUMP, c, t_end, formulation="state-space", skip=0.0, conditions=IDEAL)
