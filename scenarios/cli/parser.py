@@ -36,8 +36,9 @@ LINEAR_MAT = "truck_linear.mat"
 OUTPUT_RULES = """\
 output files, the same for every command:
   a command replaces the files it writes (each named in its --help) and no other
-  file; a folder it writes into is created if missing; an output that cannot be
-  written is refused before anything is computed; `study` resumes from the runs
+  file; an output folder (--out) is created if missing, while a file's folder
+  must exist; an output that cannot be written is refused before anything is
+  computed; `study` resumes from the runs
   its folder already holds instead of running them again.
 exit codes: 0 done, 1 a run or a write failed, 2 bad input, 130 interrupted.
 """
