@@ -66,7 +66,7 @@ def step_function(sqp: GaussNewtonSQP) -> ca.Function:
         x_eq, ok = eq.candidate(sparsity["a"])(
             x_r, qp_in["a"], qp_in["lba"], qp_in["uba"], qp_in["lbx"], qp_in["ubx"]
         )
-        # the whole QP solved only where the candidate fails (a switch, not both)
+        # a switch: the whole QP is solved only where the candidate fails (then after it)
         args, cand = whole.mx_in(), ca.MX.sym("x", x_eq.sparsity())
         keep = ca.Function("mpc_qp_keep", [*args, cand], [cand, ca.MX.zeros(1, 1)])
         fallback = ca.Function("mpc_qp_fallback", [*args, cand], whole.call(args))

@@ -317,10 +317,10 @@ class GaussNewtonSQP:
 
     def qp_inputs(
         self, lin: _Linearisation, W: np.ndarray, sw: np.ndarray, x_ref: np.ndarray
-    ) -> tuple[dict, dict]:
+    ) -> tuple[dict, dict | None]:
         """The scaled QP of a step at ``W`` (w = s ⊙ w'; dynamics rows divided by s_x):
         the ``conic`` inputs h, g, a, lba, uba, lbx, ubx; and those of the QP without
-        its inequalities (:class:`EqualityQP`)."""
+        its inequalities (:class:`EqualityQP`), None unless ``settings.equality_first``."""
         dm, P = self.dims, self.problem.terminal_cost
         N, nxt, nz = dm.N, dm.nxt, dm.nz
         sx, sz = self.sx, np.r_[self.sx, self.su]
@@ -345,6 +345,8 @@ class GaussNewtonSQP:
             "lbx": lbx,
             "ubx": ubx,
         }
+        if not self.settings.equality_first:
+            return qp, None
         reduced = {k: ca.DM(sp, values[k][where]) for k, (sp, where) in self._reduced.items()}
         v, r = self.equality.variables, self.equality.dynamics
         reduced.update(g=grad[v], lba=qp["lba"][r], uba=qp["uba"][r])

@@ -20,7 +20,14 @@ import numpy as np
 import pandas as pd
 
 from scenarios.study.spec import CASE_COLUMN
-from scenarios.study.summary import METRICS, axis_columns, case_summary, display_summary, summarize
+from scenarios.study.summary import (
+    METRICS,
+    axis_columns,
+    case_summary,
+    display_summary,
+    feasible_runs,
+    summarize,
+)
 from suspension.plot_style import (
     PALETTE_SIZE,
     REFERENCE_COLOUR,
@@ -122,10 +129,13 @@ def summary_table(summary: pd.DataFrame, reference: str = "passive") -> Table:
 
 
 def plot_distributions(results: pd.DataFrame, path=None, metric: str = "a_w"):
-    """Each controller's ``metric`` over the study's points: a box (the mean a triangle),
-    the points on top in the controller's colour."""
-    ok = results[results["error"] == ""]
-    names = list(dict.fromkeys(ok["controller"]))
+    """Each controller's ``metric`` over the study's points: a box (the mean a triangle)
+    over its feasible runs, those on top in the controller's colour, and its infeasible
+    runs (no performance figure, in no box) as grey crosses."""
+    done = results[results["error"] == ""]
+    ok = feasible_runs(done)
+    flagged = done.drop(index=ok.index)
+    names = list(dict.fromkeys(done["controller"]))
     colours = controller_colours(names)
     fig, ax = new_figure(path, nrows=1, ncols=1, figsize=(max(6, 0.9 * len(names) + 2), 4.8))
     scale = display_scale(metric)
@@ -141,12 +151,17 @@ def plot_distributions(results: pd.DataFrame, path=None, metric: str = "a_w"):
     for i, (d, name) in enumerate(zip(data, names), 1):
         x = np.full(d.size, i) + np.linspace(-0.12, 0.12, d.size)
         ax.plot(x, d, ".", color=colours[name], alpha=0.7)
+        cut = scale * flagged.loc[flagged["controller"] == name, metric].to_numpy()
+        if cut.size:
+            ax.plot(np.full(cut.size, i), cut, "x", color="0.55", label="infeasible runs")
     ax.set_ylabel(METRICS.get(metric, metric))
     ax.set_xlabel("controller")
     ax.tick_params(axis="x", labelrotation=30 if len(names) > 6 else 0)
     ax.set_title(
-        f"{metric} over {len(data[0]) if data else 0} points per controller\n"
-        "(box: quartiles, line: median, triangle: mean, dots: the runs)",
+        f"{metric} over {(done['controller'] == names[0]).sum() if names else 0} points "
+        "per controller\n"
+        "(box: quartiles, line: median, triangle: mean, dots: the runs"
+        + (", x: infeasible runs, in no box)" if len(flagged) else ")"),
         fontsize=9,
     )
     ax.grid(True, axis="y", alpha=0.3)
@@ -165,8 +180,8 @@ def plot_pareto(results: pd.DataFrame, path=None):
     because its seed's road was smoother.
     """
     done = results[results["error"] == ""]
-    flags = done["infeasible"].fillna("") if "infeasible" in done else done["error"]
-    ok, flagged = done[flags == ""], done[flags != ""]
+    ok = feasible_runs(done)
+    flagged = done.drop(index=ok.index)
     names = list(dict.fromkeys(done["controller"]))
     colours = controller_colours(names)
     markers = "osD^vP*Xh<>p"

@@ -82,7 +82,7 @@ def _distinct(runs: pd.DataFrame, axes: list[str]) -> pd.DataFrame:
     return runs.drop_duplicates(subset=axes) if axes else runs.iloc[:1]
 
 
-def _feasible(runs: pd.DataFrame) -> pd.DataFrame:
+def feasible_runs(runs: pd.DataFrame) -> pd.DataFrame:
     """The runs not flagged infeasible (all of them in a table without the flag)."""
     if "infeasible" not in runs:
         return runs
@@ -115,13 +115,13 @@ def summarize(
     rows = []
     for value, part in groups:
         ref_axes = own_axes(axes, reference)
-        ref = _feasible(_distinct(part[part["controller"] == reference], ref_axes))
+        ref = feasible_runs(_distinct(part[part["controller"] == reference], ref_axes))
         for name, runs in part.groupby("controller", sort=False):
             mine = own_axes(axes, name)
             # a controller that does not use an axis ran the same point at each of its
             # values: count each distinct run once
             runs = _distinct(runs, mine)
-            feasible = _feasible(runs)
+            feasible = feasible_runs(runs)
             common = [a for a in mine if a in ref_axes]
             paired = None
             if len(ref):  # the reference at the same points (at its one point, if none)

@@ -60,9 +60,12 @@ def held_forces(per_interval: np.ndarray) -> np.ndarray:
 
 #: Longest Runge–Kutta step the engine takes unless told otherwise (s).
 MAX_STEP = 0.002
-#: Longest step per actuator time constant: |λ h| ≤ 1 on the lag keeps RK4 accurate
-#: (it is stable to 2.78); a fast actuator makes the engine take more steps.
+#: Longest step per actuator time constant: |λ h| ≤ 1 on the lag keeps RK4 accurate;
+#: a fast actuator makes the engine take more steps.
 LAG_STEPS = 1.0
+#: Longest step per time constant a requested step count may give: RK4 is stable on a
+#: lag to |λ h| = 2.78, and this keeps a margin.
+LAG_STEPS_STABLE = 2.5
 #: Compiled sample steps per truck: {model: {(outputs per sample, h, substeps): function}}.
 _STEP_FUNCTIONS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -101,7 +104,8 @@ class FixedStepEngine(ClosedLoopEngine):
         """Set the Runge–Kutta steps per output interval for ``dt``; returns the step h.
 
         Unless given, as many as keep h ≤ :data:`MAX_STEP` (the accuracy the
-        engine is tested at) and, with an actuator lag, h ≤ :data:`LAG_STEPS` τ.
+        engine is tested at) and, with ``actuator`` (one with a lag, or None),
+        h ≤ :data:`LAG_STEPS` τ.
 
         Raises
         ------
@@ -109,16 +113,15 @@ class FixedStepEngine(ClosedLoopEngine):
             If the steps asked for are too long for the actuator's lag (RK4
             would be unstable on it).
         """
-        longest = MAX_STEP
-        if actuator is not None and actuator.dynamic:
-            longest = min(longest, LAG_STEPS * actuator.time_constant)
+        tau = actuator.time_constant if actuator is not None else math.inf
+        longest = min(MAX_STEP, LAG_STEPS * tau)
         self.substeps = self._requested or max(1, math.ceil(dt / longest - 1e-9))
         h = dt / self.substeps
-        if actuator is not None and actuator.dynamic and h > 2.5 * actuator.time_constant:
+        if h > LAG_STEPS_STABLE * tau:
             raise ValueError(
                 f"substeps = {self.substeps} gives a {h * 1e3:g} ms step, too long for the "
-                f"actuator's {actuator.time_constant * 1e3:.3g} ms lag (RK4 is unstable on it): "
-                f"take at least {math.ceil(dt / (LAG_STEPS * actuator.time_constant))}, or None"
+                f"actuator's {tau * 1e3:.3g} ms lag (RK4 is unstable on it): "
+                f"take at least {math.ceil(dt / (LAG_STEPS * tau))}, or None"
             )
         return h
 
@@ -250,15 +253,15 @@ class FixedStepEngine(ClosedLoopEngine):
         if actuation.measured_latency:
             raise ValueError("run_linear needs a fixed latency; measured_latency is sampled")
         dt = float(grid[1] - grid[0])
-        dynamic = actuation.actuator if actuation.actuator.dynamic else None
-        h = self._use_output_interval(dt, dynamic)
+        lagged = actuation.actuator if actuation.actuator.dynamic else None
+        h = self._use_output_interval(dt, lagged)
         return LoopLayout(
             hold,
             h,
             self.substeps,
             law.measurements,
             law.A.shape[0],
-            actuation.actuator if actuation.actuator.dynamic else None,
+            lagged,
             actuation.delay_intervals(dt),
         )
 

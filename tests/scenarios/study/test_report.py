@@ -236,3 +236,19 @@ def test_an_axis_tables_headings_round_a_log_spaced_value():
     results["truck.payload"] = results["truck.payload"].map({2500.0: 10**3.5, 11515.0: 11515.0})
     heading = axis_table(per_axis_summary(results), "truck.payload").headers
     assert "truck.payload = 3162.28 kg" in heading and "truck.payload = 11515 kg" in heading
+
+
+def test_the_distributions_keep_infeasible_runs_out_of_the_boxes():
+    from scenarios.study.report import plot_distributions
+
+    results = _results(["passive", "lqr"]).assign(infeasible="")
+    hit = (results["controller"] == "lqr") & (results["road.seed"] == 0)
+    results.loc[hit, "infeasible"] = "held by the saturation"
+    results.loc[hit, "a_w"] = 5.0  # a saturated loop's score, far above the rest
+    ax = plot_distributions(results).axes[0]
+    crosses = [line for line in ax.lines if line.get_label() == "infeasible runs"]
+    assert len(crosses) == 1 and list(crosses[0].get_ydata()) == [5.0] * int(hit.sum())
+    dots = [
+        line for line in ax.lines if line.get_marker() == "." and np.any(line.get_xdata() > 1.5)
+    ]
+    assert len(dots) == 1 and np.max(dots[0].get_ydata()) < 1.0  # lqr's box: feasible only
