@@ -25,6 +25,7 @@ TABLE_COLUMNS = (
     ("tyre_load_rms_rear", "tyre rms R", 1.0, ".3f"),
     ("tyre_load_rms_front", "tyre rms F", 1.0, ".3f"),
     ("tyre_load_min_rear", "min load R kN", 1e-3, ".1f"),
+    ("tyre_load_min_front", "min load F kN", 1e-3, ".1f"),
     ("travel_peak_rear", "travel R mm", 1e3, ".1f"),
     ("travel_peak_front", "travel F mm", 1e3, ".1f"),
     ("stop_impacts", "stop impacts", 1.0, ".0f"),

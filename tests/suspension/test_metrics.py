@@ -95,6 +95,7 @@ def test_scorecard_of_a_passive_bump_run(model):
     assert sc.a_w > 0 and sc.mtvv >= sc.a_w and sc.crest_factor >= 1.0
     assert sc.vdv >= sc.a_w * 4.0**0.25 * 0.99  # VDV ≥ a_w T^(1/4) for any signal
     assert sc.tyre_load_min_rear == pytest.approx(res.tyre_loads[:, 0].min())
+    assert sc.tyre_load_min_front == pytest.approx(res.tyre_loads[:, 1].min())
     assert sc.actuator_rms == 0.0 and sc.actuator_power_mean == 0.0
     assert sc.travel_within_limit and 0 < sc.travel_peak_rear < 0.1
     f, P = weighted_spectrum(res)

@@ -93,9 +93,10 @@ def test_the_csv_is_in_display_units_named_in_its_header(report):
         assert float(row["actuator_rms_kN"]) == pytest.approx(
             1e-3 * record["actuator_rms"], rel=1e-12, abs=1e-15
         )
-        assert float(row["tyre_load_min_rear_kN"]) == pytest.approx(
-            1e-3 * record["tyre_load_min_rear"], rel=1e-12
-        )
+        for axle in ("rear", "front"):
+            assert float(row[f"tyre_load_min_{axle}_kN"]) == pytest.approx(
+                1e-3 * record[f"tyre_load_min_{axle}"], rel=1e-12
+            )
         assert float(row["saturated_pct"]) == pytest.approx(100 * record["saturated_fraction"])
         bandwidth = record["actuator_bandwidth_hz"]  # None in the ideal loop
         assert row["actuator_bandwidth_Hz"] == ("" if bandwidth is None else str(bandwidth))
@@ -109,9 +110,10 @@ def test_the_csv_is_in_display_units_named_in_its_header(report):
 def test_the_markdown_and_page_tables_carry_a_unit_in_every_header(report):
     out, _, _ = report
     parsed = _parse((out / "index.html").read_text())
-    assert len(parsed.headers) == 1 + 18
+    assert len(parsed.headers) == 1 + 19
     assert all(re.search(r"\[[^\]]+\]$", h) for h in parsed.headers[1:]), parsed.headers
     assert "travel R [mm]" in parsed.headers and "force rms [kN]" in parsed.headers
+    assert "min load F [kN]" in parsed.headers
     md_header = (out / "scorecard.md").read_text().split("\n\n")[1].splitlines()[0]
     assert md_header.split(" | ")[1:3] == ["a_w [m/s²]", "VDV [m/s^1.75]"]
 
