@@ -5,6 +5,14 @@ realisations), so a controller's difference from the reference (passive) is
 taken point by point — a paired comparison, whose confidence interval is
 much narrower than the two unpaired ones would suggest.
 
+What is random in a study is the road: where a study varies the road's seed
+(:data:`REPLICATE`), the seeds are its independent replicates.  Its other axes
+(a speed, a payload, a limit) are fixed conditions, so an interval rests on
+one value per seed, the mean over that seed's other points: the runs at one
+seed share their road, and a grid of conditions is no sample of them.  A
+study without a seed axis (one road, or its axes sampled at random) has one
+replicate per run.
+
 The summaries are in SI, as the results are; :func:`display_summary` gives
 the display units summary.csv holds (:mod:`suspension.tables`).
 """
@@ -56,6 +64,10 @@ SUMMARY_COLUMNS = (
 NOISE = 1e-6
 
 
+#: The axis whose values are a study's independent replicates: the road's seed.
+REPLICATE = "road.seed"
+
+
 def interval(values) -> tuple[float, float, float, float, int]:
     """(mean, standard deviation, CI low, CI high, n) with a Student-t interval."""
     x = np.asarray(values, dtype=float)
@@ -69,6 +81,25 @@ def interval(values) -> tuple[float, float, float, float, int]:
     sd = float(x.std(ddof=1))
     half = float(stats.t.ppf(0.5 + CONFIDENCE / 2, n - 1)) * sd / np.sqrt(n)
     return mean, sd, mean - half, mean + half, n
+
+
+def replicated(runs: pd.DataFrame, values: pd.Series) -> tuple[float, float, float, float, int]:
+    """(mean, std, CI low, CI high, n) of ``values`` (one per row of ``runs``).
+
+    The mean and standard deviation are those of the runs; the interval and n
+    are over the replicates: one value per seed (its runs' mean) where ``runs``
+    has the :data:`REPLICATE` column, else one per run.
+    """
+    values = pd.Series(np.asarray(values, dtype=float), index=runs.index)
+    values = values[np.isfinite(values)]
+    mean, sd, lo, hi, n = interval(values)
+    if REPLICATE in runs and n > 0:
+        per_seed = values.groupby(runs.loc[values.index, REPLICATE]).mean()
+        centre, _, s_lo, s_hi, n = interval(per_seed)
+        # the interval of the replicates' mean, about the runs' mean (equal where
+        # every seed has as many runs)
+        lo, hi = s_lo - centre + mean, s_hi - centre + mean
+    return mean, sd, lo, hi, n
 
 
 def own_axes(axes: list[str], controller: str) -> list[str]:
@@ -99,7 +130,8 @@ def summarize(
 ) -> pd.DataFrame:
     """One row per controller (and value of axis ``by``) and metric.
 
-    Columns: runs; n, mean, std, ci_low, ci_high over the feasible runs, and —
+    Columns: runs; n, mean, std, ci_low, ci_high over the feasible runs (n
+    and the interval over their replicates: see the module docstring), and —
     against ``reference`` at the same points, where both are feasible —
     diff_mean, diff_ci_low, diff_ci_high (absolute) and rel_mean (the mean
     difference over the reference's mean, per cent; NaN when that mean is below
@@ -129,7 +161,7 @@ def summarize(
                 paired = feasible.merge(ref, suffixes=("", "_ref"), **how)
             flagged = len(runs) - len(feasible)
             for metric in METRICS:
-                mean, sd, lo, hi, n = interval(feasible[metric])
+                mean, sd, lo, hi, n = replicated(feasible, feasible[metric])
                 row = {
                     "controller": name,
                     "metric": metric,
@@ -144,8 +176,8 @@ def summarize(
                 if by is not None:
                     row = {by: value, **row}
                 if paired is not None and name != reference:
-                    diff = (paired[metric] - paired[f"{metric}_ref"]).dropna()
-                    d_mean, _, d_lo, d_hi, _ = interval(diff)
+                    diff = paired[metric] - paired[f"{metric}_ref"]
+                    d_mean, _, d_lo, d_hi, _ = replicated(paired, diff)
                     ref_mean = float(paired[f"{metric}_ref"].mean())
                     row.update(
                         diff_mean=d_mean,

@@ -62,7 +62,51 @@ def test_a_run_repeated_across_another_design_s_weights_counts_once():
     passive = s[(s["controller"] == "passive") & (s["metric"] == "a_w")].iloc[0]
     assert passive["n"] == 3  # three distinct roads, not six rows
     lqr = s[(s["controller"] == "lqr") & (s["metric"] == "a_w")].iloc[0]
-    assert lqr["n"] == 6 and lqr["ref_mean"] == pytest.approx(0.26)
+    # six runs, on three roads: the interval rests on the three seeds
+    assert lqr["runs"] == 6 and lqr["n"] == 3 and lqr["ref_mean"] == pytest.approx(0.26)
+
+
+def test_the_interval_rests_on_the_seeds_not_on_the_runs_of_a_grid():
+    """A fixed axis (a limit that changes no run, a speed) repeats or varies each
+    seed's runs; the seeds are the replicates: the runs at a seed share their road.
+    Pooling the nine runs of three roads as nine samples gave a paired interval that
+    excluded zero where the three roads' does not."""
+    seeds = {0: (0.30, 0.20), 1: (0.14, 0.17), 2: (0.21, 0.16)}  # (passive, B) a_w
+    rows = [
+        {
+            "road.seed": seed,
+            "run.travel_limit": limit,
+            "controller": c,
+            "error": "",
+            "a_w": a_w[c == "B"],
+            **dict.fromkeys(OTHER_METRICS, 1.0),
+        }
+        for seed, a_w in seeds.items()
+        for limit in (0.1, 0.15, 0.2)
+        for c in ("passive", "B")
+    ]
+    s = summarize(pd.DataFrame(rows)).set_index(["controller", "metric"])
+    b = s.loc[("B", "a_w")]
+    diff = np.array([v[1] - v[0] for v in seeds.values()])
+    want = stats.t.interval(0.95, 2, loc=diff.mean(), scale=stats.sem(diff))
+    assert b["runs"] == 9 and b["n"] == 3
+    assert (b["diff_ci_low"], b["diff_ci_high"]) == pytest.approx(want)
+    assert b["diff_ci_low"] < 0 < b["diff_ci_high"]  # not significant over three roads
+    passive = np.array([v[0] for v in seeds.values()])
+    want = stats.t.interval(0.95, 2, loc=passive.mean(), scale=stats.sem(passive))
+    assert (s.loc[("passive", "a_w"), "ci_low"], s.loc[("passive", "a_w"), "ci_high"]) == (
+        pytest.approx(want)
+    )
+    # a speed axis: the runs at a seed differ, and their mean is the seed's value
+    for row in rows:
+        row["a_w"] *= 1.0 + row["run.travel_limit"]
+    s = summarize(pd.DataFrame(rows)).set_index(["controller", "metric"])
+    per_seed = np.array(
+        [np.mean([v[0] * (1 + x) for x in (0.1, 0.15, 0.2)]) for v in seeds.values()]
+    )
+    want = stats.t.interval(0.95, 2, loc=per_seed.mean(), scale=stats.sem(per_seed))
+    got = s.loc[("passive", "a_w")]
+    assert (got["ci_low"], got["ci_high"]) == pytest.approx(want) and got["n"] == 3
 
 
 def test_a_controller_with_infeasible_runs_gets_the_flag_not_a_percentage():
