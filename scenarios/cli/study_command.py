@@ -94,8 +94,9 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         return _not_written(exc, study)
     summary = summarize(done.results)
-    status = 1 if len(done.results) and done.failed == len(done.results) else 0
-    if status:
+    # a failed run fails the command (the command-line guide's exit codes)
+    status = 1 if done.failed else 0
+    if len(done.results) and done.failed == len(done.results):
         print(
             f"every one of the {done.failed} runs failed; the errors are in "
             f"{done.results_path} and {files['summary_md']}",

@@ -8,6 +8,7 @@ runs on a cluster.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -223,6 +224,8 @@ def _weight_value(weights, field: str, value) -> None:
     number = isinstance(default, (int, float)) and not isinstance(default, bool)
     if number and (isinstance(value, bool) or not isinstance(value, (int, float))):
         raise ValueError(f"{field} must be a number, got {value!r}")
+    if number and not math.isfinite(value):  # as a design table refuses it
+        raise ValueError(f"{field} must be finite, got {value!r}")
     weights.replace(**{field: value})
 
 

@@ -108,6 +108,9 @@ def summary_table(summary: pd.DataFrame, reference: str = "passive") -> Table:
     )
     for name, part in summary.groupby("controller", sort=False):
         cells = [name, str(int(part["runs"].iloc[0]))]
+        if int(part["runs"].iloc[0]) == 0:  # every run of it failed (summarize)
+            table.add([*cells, *("—" for _ in metrics), "every run failed"])
+            continue
         by = part.set_index("metric")
         for m in metrics:
             cells.append(_mean_ci(by.loc[m], display_scale(m)))

@@ -140,8 +140,16 @@ def summarize(
     interval or difference counts them.
     """
     ok = results[results["error"] == ""] if "error" in results else results
+    # a controller whose every run failed keeps a row (runs 0): it must not vanish
+    lost = [] if by is not None else list(dict.fromkeys(results["controller"]))
+    lost = [
+        {"controller": name, "metric": metric, "runs": 0, "n": 0, "infeasible_runs": 0}
+        for name in lost
+        if name not in set(ok["controller"])
+        for metric in METRICS
+    ]
     if ok.empty:  # every run failed: nothing to summarise
-        return pd.DataFrame(columns=[*([by] if by else []), *SUMMARY_COLUMNS])
+        return pd.DataFrame(lost, columns=[*([by] if by else []), *SUMMARY_COLUMNS])
     axes = axis_columns(ok)
     groups = [(None, ok)] if by is None else list(ok.groupby(by, sort=True))
     rows = []
@@ -188,7 +196,7 @@ def summarize(
                         rel_mean=100 * d_mean / ref_mean if abs(ref_mean) >= NOISE else np.nan,
                     )
                 rows.append(row)
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows + lost)
 
 
 #: The columns of a summary in the unit of its metric (scaled to display units in CSV).

@@ -117,8 +117,11 @@ def test_the_command_reports_a_partly_failed_study(tmp_path, monkeypatch, capsys
     path = write_study(tmp_path, _HEAVY)
     code, raised, _ = run_cli(["study", str(path), "--executor", "serial", "--out", "out"])
     captured = capsys.readouterr()
-    assert not raised and code == 0, (raised, captured.err)
+    # a failed run fails the command (exit 1), after the report of the rest
+    assert not raised and code == 1, (raised, captured.err)
     assert "1 failed" in captured.out, captured.out
+    assert "warning: 1 run(s) of passive failed" in captured.err, captured.err
+    assert (tmp_path / "out" / "summary.md").is_file()
 
 
 def test_a_study_whose_every_run_failed_says_so_and_exits_non_zero(tmp_path, monkeypatch, capsys):

@@ -426,3 +426,13 @@ def test_a_design_weight_axis_takes_the_controller_in_any_case_and_names_its_wei
     with pytest.raises(StudyError, match=r"skyhook\.\{rear, front\}") as refused:
         load_study(bad)
     assert "comfort', 'cabin'" not in str(refused.value)
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
+def test_a_design_weight_axis_refuses_what_is_not_finite_before_any_run(tmp_path, value):
+    """NaN as a design table's weight was refused up front, but as an axis value it ran
+    and failed at run time."""
+    head = 'scenario = "iso-c-20"\ncontrollers = ["passive", "skyhook"]\n'
+    bad = write_study(tmp_path, study_text(head=head, axes=f'"skyhook.rear" = [1e4, {value}]'))
+    with pytest.raises(StudyError, match=r"skyhook\.rear.*rear must be finite"):
+        load_study(bad)

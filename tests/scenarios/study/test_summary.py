@@ -211,3 +211,27 @@ def test_a_study_whose_only_axis_is_a_design_weight_is_summarised():
     one = summarize(pd.DataFrame([r for r in rows if r["skyhook.rear"] == 1e4]))
     line = next(ln for ln in summary_table(one).text().splitlines() if ln.startswith("skyhook"))
     assert "-5.0 % (one pair: no interval)" in line and "nan" not in line
+
+
+def test_a_controller_whose_every_run_failed_keeps_its_row():
+    from scenarios.study.report import summary_table
+
+    rows = [
+        {
+            "road.seed": i,
+            "controller": c,
+            "error": "SimulationError: not finite" if c == "B" else "",
+            "a_w": 0.2 + 0.01 * i,
+            **dict.fromkeys(OTHER_METRICS, 0.1),
+        }
+        for i in range(3)
+        for c in ("passive", "B")
+    ]
+    s = summarize(pd.DataFrame(rows))
+    b = s[(s["controller"] == "B") & (s["metric"] == "a_w")].iloc[0]
+    assert b["runs"] == 0 and np.isnan(b["mean"])
+    (row,) = [r for r in summary_table(s).rows if r[0] == "B"]
+    assert row[1] == "0" and row[-1] == "every run failed"
+    # and when no run at all succeeded
+    s = summarize(pd.DataFrame([r for r in rows if r["controller"] == "B"]))
+    assert [r[-1] for r in summary_table(s).rows] == ["every run failed"]
