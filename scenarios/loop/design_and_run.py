@@ -13,7 +13,7 @@ previewing designs) is built again for every road.
 from __future__ import annotations
 
 from controllers import Controller, RideWeights, RoadDisturbance, get_design, make_controller
-from scenarios.loop.runner import ClosedLoopResult, run_closed_loop
+from scenarios.loop.runner import ClosedLoopResult, check_road, run_closed_loop
 from suspension import TruckModel, defaults
 from suspension.hardware.conditions import REALISTIC, Conditions
 from suspension.lru import LeastRecentlyUsed
@@ -106,6 +106,7 @@ def design_and_run(
     run_options
         Further keywords of :func:`~scenarios.loop.runner.run_closed_loop`.
     """
+    check_road(road)  # before the design, which may take a while
     options = {"sample_time": sample_time, "weights": weights, "force_limit": force_limit}
     if designs is None:
         controller = make_controller(name, model, road, conditions=conditions, **options)

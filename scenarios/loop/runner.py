@@ -268,7 +268,7 @@ def run_closed_loop(
     """
     conditions = _checked_conditions(controller, conditions)
     sensors, preview = conditions.sensors, conditions.preview
-    _check_controller(model, controller, force_limit)
+    _check_controller(model, road, controller, force_limit)
     check_number("travel_limit", travel_limit, "m", low=0.0, open_low=True)
     designed = model
     model = plant_for(model, conditions)
@@ -323,7 +323,21 @@ def run_closed_loop(
     )
 
 
-def _check_controller(model: TruckModel, controller: Controller, force_limit: float) -> None:
+def check_road(road: Road) -> None:
+    """Refuse a run's road that is not a :class:`~suspension.roads.Road`: None would
+    drive a flat road without a word."""
+    if not isinstance(road, Road):
+        raise TypeError(
+            f"road must be a suspension.roads.Road (FlatRoad() for none), got {type(road).__name__}"
+        )
+
+
+def _check_controller(
+    model: TruckModel, road: Road, controller: Controller, force_limit: float
+) -> None:
+    if not isinstance(model, TruckModel):
+        raise TypeError(f"model must be a TruckModel, got {type(model).__name__}")
+    check_road(road)
     if not isinstance(controller, Controller):
         raise TypeError(
             f"controller must be a controllers.Controller, got {type(controller).__name__}"

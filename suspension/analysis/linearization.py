@@ -72,8 +72,15 @@ def linearize(
     control.StateSpace
         With named states, inputs and outputs (SI units).
     """
+    if not isinstance(model, TruckModel):
+        raise TypeError(f"model must be a TruckModel, got {type(model).__name__}")
     if isinstance(outputs, str):
         outputs = (outputs,)
+    if outputs is None or not len(outputs):
+        raise ValueError(
+            f"outputs must name at least one signal, got {outputs!r}; the default is "
+            f"{list(DEFAULT_OUTPUTS)}"
+        )
     try:
         outputs = check_signals(model, outputs)
     except ValueError as exc:

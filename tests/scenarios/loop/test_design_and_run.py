@@ -7,7 +7,7 @@ import pytest
 
 from controllers import design_names
 from scenarios.experiments.compare import compare
-from scenarios.loop import IDEAL, REALISTIC
+from scenarios.loop import IDEAL, REALISTIC, design_and_run
 from scenarios.study import Study, study_from_dict
 from suspension import ISO8608Road, TruckModel
 
@@ -59,3 +59,9 @@ def test_a_study_of_every_design_equals_compare_run_by_run(mode, tmp_path):
             assert np.nan_to_num(row["deadline_misses"].iloc[0]) == (
                 run.solve_times.get("deadline_misses") or 0
             ), name
+
+
+def test_a_run_without_a_road_is_refused_before_the_design():
+    """None drove a flat road without a word (a_w 0.006, a plausible score)."""
+    with pytest.raises(TypeError, match=r"road must be a suspension\.roads\.Road.*NoneType"):
+        design_and_run("skyhook", TruckModel(), None, 1.0, engine="fixed-step")

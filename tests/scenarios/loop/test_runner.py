@@ -67,6 +67,9 @@ CLOSED_LOOP_CASES = [
     pytest.param(dict(formulation="index7"), ValueError, "formulation", id="formulation-index7"),
     pytest.param(dict(rtol=0.0), ValueError, "rtol", id="rtol-0"),
     pytest.param(dict(road="paper"), TypeError, "road", id="road-is-a-string"),
+    pytest.param(dict(road=None), TypeError, ("road", "FlatRoad"), id="road-is-none"),
+    pytest.param(dict(model=None), TypeError, ("model", "TruckModel"), id="model-is-none"),
+    pytest.param(dict(model="truck"), TypeError, ("model", "str"), id="model-is-a-string"),
     pytest.param(
         dict(controller=lambda: "lqr"), TypeError, "controller", id="controller-is-a-string"
     ),

@@ -100,6 +100,19 @@ def test_unknown_output_is_refused(model):
         linearize(model, outputs=("seat_jerk",))
 
 
+@pytest.mark.parametrize("outputs", [None, [], ()])
+def test_no_outputs_are_refused_by_name(model, outputs):
+    with pytest.raises(ValueError, match=r"outputs must name at least one signal.*default"):
+        linearize(model, outputs=outputs)
+
+
+@pytest.mark.parametrize("model", ["truck", None, 3.0])
+def test_what_is_not_a_truck_is_refused_by_name(model):
+    # was: "cannot create weak reference to 'str' object"
+    with pytest.raises(TypeError, match="model must be a TruckModel"):
+        linearize(model)
+
+
 def test_other_actuators_change_the_inputs():
     m = TruckModel(actuators=("56",))
     s = linearize(m, outputs=("seat_acc",))
