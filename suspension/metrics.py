@@ -234,11 +234,38 @@ def implausible(
     return out
 
 
+#: A static tyre load above this multiple of the paper's full truck's is no truck its
+#: parameters describe (an assumption: twice the full load on an axle, where the
+#: paper's full truck already carries its rear axle's legal load).
+STATIC_LOAD_FACTOR = 2.0
+#: The paper's full truck's static tyre loads (N), rear and front (its equilibrium).
+_FULL_TRUCK_TYRE_LOADS = (122654.0, 53926.0)
+
+
+def static_load_implausible(model) -> list[str]:
+    """A line for each tyre whose static load is above :data:`STATIC_LOAD_FACTOR` times
+    the paper's full truck's: the model is linear about any rest state, so its scores
+    look normal under a load no tyre or air spring of these parameters could carry."""
+    out = []
+    loads = (model.equilibrium.Feq["10"], model.equilibrium.Feq["20"])
+    stiffness = (model.parameters.k10, model.parameters.k20)
+    for side, load, full, k in zip(("rear", "front"), loads, _FULL_TRUCK_TYRE_LOADS, stiffness):
+        if load > STATIC_LOAD_FACTOR * full:
+            out.append(
+                f"{side} tyre carries {load / 1e3:.0f} kN at rest, {load / full:.1f} times the "
+                f"paper's full truck ({full / 1e3:.0f} kN; a {1e2 * load / k:.0f} cm static "
+                "deflection): no truck these parameters describe"
+            )
+    return out
+
+
 def result_implausible(result: SimulationResult, travel_limit: float = TRAVEL_LIMIT) -> list[str]:
-    """:func:`implausible` of a whole simulation result."""
+    """:func:`implausible` of a whole simulation result, and its truck's static loads
+    (:func:`static_load_implausible`)."""
     travel = np.max(np.abs(result.signals(["x13", "x23"])), axis=0)
     tyres = np.min(result.tyre_loads, axis=0)
-    return implausible(tuple(travel), tuple(tyres), travel_limit, result.model.end_stops)
+    found = implausible(tuple(travel), tuple(tyres), travel_limit, result.model.end_stops)
+    return static_load_implausible(result.model) + found
 
 
 def weighted_seat_acceleration(result: SimulationResult) -> np.ndarray:

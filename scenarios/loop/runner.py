@@ -19,7 +19,13 @@ from suspension import SimulationError, SimulationResult, Simulator, TruckModel,
 from suspension.hardware.conditions import REALISTIC, Conditions, check_conditions
 from suspension.hardware.preview_sensor import PreviewSensor, PreviewSpec
 from suspension.hardware.sensors import SensorReader, SensorSet
-from suspension.metrics import ImplausibleResultWarning, RideScorecard, implausible, scorecard
+from suspension.metrics import (
+    ImplausibleResultWarning,
+    RideScorecard,
+    implausible,
+    scorecard,
+    static_load_implausible,
+)
 from suspension.roads import Road
 from suspension.simulation.buffered_function import BufferedFunction
 from suspension.simulation.engine import checked_forces, one_blas_thread
@@ -298,7 +304,7 @@ def run_closed_loop(
     wall = time.perf_counter() - start
     card = scorecard(res, travel_limit, skip)
     errors = loop.estimation_error_rms()
-    findings = implausible(
+    findings = static_load_implausible(res.model) + implausible(
         (card.travel_peak_rear, card.travel_peak_front),
         (card.tyre_load_min_rear, card.tyre_load_min_front),
         card.travel_limit,

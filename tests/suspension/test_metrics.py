@@ -5,7 +5,7 @@ import control
 import numpy as np
 import pytest
 
-from suspension import ImplausibleResultWarning, simulate
+from suspension import ImplausibleResultWarning, TruckModel, simulate
 from suspension.metrics import ISO2631Weighting, running_rms, scorecard, weighted_spectrum
 from suspension.roads import CosineBump, FlatRoad
 
@@ -115,3 +115,30 @@ def test_bad_ride_input_is_refused(model):
     res = simulate(model, FlatRoad(), 0.5, "state-space")
     with pytest.raises(ValueError, match="travel_limit"):
         scorecard(res, travel_limit=-1.0)
+
+
+def test_the_paper_trucks_static_tyre_loads_are_its_equilibriums():
+    from suspension.metrics import _FULL_TRUCK_TYRE_LOADS
+
+    eq = TruckModel().equilibrium.Feq
+    assert _FULL_TRUCK_TYRE_LOADS == pytest.approx((eq["10"], eq["20"]), abs=1.0)
+
+
+def test_a_truck_loaded_past_any_tyre_is_flagged_implausible_not_scored_as_normal():
+    """A 1 000 t load ran with normal-looking scores (a_w 0.51, 2.3 mm travel) and no
+    warning: the model is linear about any rest state."""
+    from controllers import make_controller
+    from scenarios import run_closed_loop
+    from suspension.metrics import static_load_implausible
+    from suspension.roads import ISO8608Road
+    from suspension.truck.parameters import TruckParameters
+
+    assert static_load_implausible(TruckModel()) == []
+    assert static_load_implausible(TruckModel(TruckParameters(m7=20000.0))) == []
+    heavy = TruckModel(TruckParameters(m7=1e6))
+    road = ISO8608Road("C", speed=20.0, length=100.0)
+    with pytest.warns(ImplausibleResultWarning, match="rear tyre carries 8505 kN at rest"):
+        run = run_closed_loop(
+            heavy, road, make_controller("passive", heavy, road), 1.0, engine="fixed-step"
+        )
+    assert any("no truck these parameters describe" in line for line in run.implausible)
