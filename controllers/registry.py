@@ -530,6 +530,13 @@ def _check_built(design: Design, controller, request: DesignRequest) -> None:
     if not isinstance(controller, Controller):
         kind = TypeError if design.origin == "builtin" else DesignBuildError
         raise kind(f"design {design.name!r} built a {type(controller).__name__}, not a Controller")
+    missing = [a for a in ("model", "measurements", "sample_time") if not hasattr(controller, a)]
+    if missing:  # a subclass whose __init__ did not call Controller.__init__
+        raise DesignBuildError(
+            f"design {design.name!r} built a {type(controller).__name__} without "
+            f"{', '.join(missing)}: its __init__ must call "
+            "super().__init__(model, measurements, sample_time)"
+        )
     if abs(controller.sample_time - request.sample_time) > 1e-12 * request.sample_time:
         raise ValueError(
             f"design {design.name!r} built a controller sampling every "

@@ -149,6 +149,26 @@ def test_a_design_that_builds_no_controller_is_refused(model):
         unregister_design("not-a-controller")
 
 
+def test_a_controller_that_skipped_the_base_init_is_refused_by_name(model):
+    """A subclass whose __init__ forgot super().__init__ gave an AttributeError traceback
+    ('no attribute sample_time') from deep in the registry."""
+    from controllers import Controller
+
+    class NoSuper(Controller):
+        def __init__(self, model) -> None:
+            self.gain = 1.0
+
+        def update(self, t, y):
+            return np.zeros(2)
+
+    register_design("no-super", lambda r: NoSuper(r.model))
+    try:
+        with pytest.raises(ValueError, match=r"NoSuper without model.*super\(\).__init__"):
+            make_controller("no-super", model)
+    finally:
+        unregister_design("no-super")
+
+
 def test_weights_for_a_design_without_any_are_refused(model):
     with pytest.raises(ValueError, match="'passive' has no ride-cost weights"):
         make_controller("passive", model, weights=RideWeights())
