@@ -372,12 +372,20 @@ def design_names() -> tuple[str, ...]:
 
 
 def get_design(name: str) -> Design:
-    """The design registered as ``name`` (any case, blanks ignored) or declared by an
-    installed package's entry point, or a clear ValueError."""
+    """The design registered as ``name`` (any case, blanks ignored), declared by an
+    installed package's entry point, or at the import path ``module:attribute``
+    (:func:`~controllers.design_sources.import_design`), or a clear ValueError."""
+    if isinstance(name, str) and ":" in name:  # module:attribute, as on the command line
+        from controllers.design_sources import import_design  # it imports this module
+
+        return import_design(name)
     key = str(name).strip().lower()
     if key not in DESIGNS:
         if not any(find(key) is not None for find in FINDERS):
-            raise ValueError(f"unknown controller {name!r}; choose from {', '.join(DESIGNS)}")
+            raise ValueError(
+                f"unknown controller {name!r}; choose from {', '.join(DESIGNS)}, or name "
+                "your own by its import path, module:attribute"
+            )
     return DESIGNS[key]
 
 

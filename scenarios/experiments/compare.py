@@ -80,7 +80,11 @@ def compare(
     check_conditions(conditions)
     check_number("equal_effort", equal_effort, "N", low=0.0, open_low=True, allow_none=True)
     runs: dict[str, ClosedLoopResult] = {}
+    if isinstance(controllers, str):  # as on the command line ("lqr" was l, q, r)
+        controllers = [n.strip() for n in controllers.split(",") if n.strip()]
     names = list(controllers)
+    if not names:
+        raise ValueError("controllers must name at least one controller, got none")
     designs = _users_designs_built(names, model, road, conditions, sample_time, run_options)
     bar = tqdm(names, desc="closed-loop runs", unit="controller", disable=not progress)
     with InterruptGuard() as guard:

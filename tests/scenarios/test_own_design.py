@@ -338,6 +338,30 @@ def test_a_controller_subclass_is_a_controller_the_registry_builds(user):
     assert Path(design.origin).name == "mine_designs:SkyGroundhook"
 
 
+def test_the_python_functions_take_a_design_by_its_import_path(user):
+    """The guide says module:attribute works from Python: make_controller, design_and_run
+    and compare refused it as an unknown controller."""
+    from scenarios import design_and_run
+    from scenarios.experiments.compare import compare
+
+    road = ISO8608Road("C", speed=20.0, length=100.0)
+    built = make_controller("mine_designs:SkyGroundhook", TruckModel(), road)
+    assert built.name == "sky-ground"
+    run = design_and_run("mine_designs:SkyGroundhook", TruckModel(), road, 1.0, engine="fixed-step")
+    same = design_and_run("sky-ground", TruckModel(), road, 1.0, engine="fixed-step")
+    assert run.scorecard.a_w == same.scorecard.a_w
+    # one string is a comma-separated list, as on the command line
+    runs = compare(
+        road, "passive, mine_designs:SkyGroundhook", 1.0, progress=False, engine="fixed-step"
+    )
+    assert list(runs) == ["passive", "mine_designs:SkyGroundhook"]
+    assert runs["mine_designs:SkyGroundhook"].scorecard.a_w == run.scorecard.a_w
+    with pytest.raises(ValueError, match="at least one controller"):
+        compare(road, [], 1.0, progress=False)
+    with pytest.raises(ValueError, match="module:attribute"):
+        make_controller("sky-grund", TruckModel())
+
+
 def test_a_study_keeps_each_runs_histories_on_request_and_reruns_those_without(user, capsys):
     """Histories beside each row; a study run first without them runs again for them."""
     (user / "h-study.toml").write_text(
