@@ -103,8 +103,8 @@ def samples_per_period(
         )
     if sample_time >= t_end:
         raise ValueError(
-            f"sample_time = {sample_time:g} s of {who} is not shorter than the "
-            f"t_end = {t_end:g} s run: it would act only once"
+            f"t_end = {t_end:g} s is not longer than the sample time of {who} "
+            f"({sample_time:g} s): it would act only once"
         )
     return hold
 

@@ -457,8 +457,20 @@ def axis_table(summary: pd.DataFrame, axis: str, metric: str = "a_w") -> Table:
     )
     for name, rows in part.groupby("controller", sort=False):
         by = rows.set_index("value")
-        table.add([name, *(_mean_ci(by.loc[v], display_scale(metric)) for v in values)])
+        table.add([name, *(_axis_cell(by.loc[v], display_scale(metric)) for v in values)])
     return table
+
+
+def _axis_cell(row: pd.Series, scale: float) -> str:
+    """A cell of :func:`axis_table`: the mean [CI] of the feasible runs, and how many of
+    the cell's runs were infeasible (all of them: no mean, the flag, never "nan")."""
+    flagged, runs = int(row.get("infeasible_runs", 0) or 0), int(row["runs"])
+    if flagged and flagged == runs:
+        return f"infeasible in {flagged} of {runs} runs"
+    if not np.isfinite(row["mean"]):
+        return "—"
+    cell = _mean_ci(row, scale)
+    return f"{cell} ({flagged} of {runs} infeasible)" if flagged else cell
 
 
 #: The case tables of a study with cases: column of case_summary, title, cell format.

@@ -235,3 +235,29 @@ def test_a_controller_whose_every_run_failed_keeps_its_row():
     # and when no run at all succeeded
     s = summarize(pd.DataFrame([r for r in rows if r["controller"] == "B"]))
     assert [r[-1] for r in summary_table(s).rows] == ["every run failed"]
+
+
+def test_the_per_axis_table_flags_infeasible_cells_instead_of_nan():
+    """A cell whose every run was infeasible read "nan"; one with some, a bare mean."""
+    from scenarios.study.report import axis_table, per_axis_summary
+
+    rows = [
+        {
+            "road.seed": i,
+            "run.force_limit": limit,
+            "controller": c,
+            "error": "",
+            "infeasible": "held by the saturation"
+            if c == "skyhook" and (limit == 500.0 or i == 0)
+            else "",
+            "a_w": 0.2 + 0.01 * i - 0.05 * (c == "skyhook"),
+            **dict.fromkeys(OTHER_METRICS, 0.1),
+        }
+        for i in range(3)
+        for limit in (500.0, 30000.0)
+        for c in ("passive", "skyhook")
+    ]
+    summary = per_axis_summary(pd.DataFrame(rows))
+    (row,) = [r for r in axis_table(summary, "run.force_limit").rows if r[0] == "skyhook"]
+    assert row[1] == "infeasible in 3 of 3 runs"
+    assert row[2].endswith("(1 of 3 infeasible)") and "nan" not in row[2]
