@@ -30,7 +30,7 @@ from suspension.roads import Road
 from suspension.simulation.buffered_function import BufferedFunction
 from suspension.simulation.engine import checked_forces, one_blas_thread
 from suspension.simulation.simulator import ENGINE_FORMULATIONS, output_grid, warn_if_the_road_ends
-from suspension.truck.signals import signal_function
+from suspension.truck.signals import check_signals, signal_function
 from suspension.truck.variation import NO_VARIATION
 from suspension.validation import check_number
 
@@ -348,6 +348,11 @@ def _check_controller(
         raise TypeError(
             f"controller must be a controllers.Controller, got {type(controller).__name__}"
         )
+    if controller.measurements:  # unknown or repeated signals, named with the controller
+        try:
+            check_signals(model, controller.measurements)
+        except ValueError as exc:
+            raise ValueError(f"controller {controller.name!r}: measurements: {exc}") from None
     if controller.model.actuators != model.actuators:
         raise ValueError(
             f"controller {controller.name!r} drives actuators "

@@ -217,7 +217,14 @@ class CommandSchedule:
 
 def checked_forces(values, n_a: int, t: float, who: str) -> np.ndarray:
     """``values`` as n_a finite forces, or a ValueError naming ``who`` and the time."""
-    a = np.asarray(values, dtype=float)
+    if values is None:  # np.asarray(None, float) is one NaN: "1 force(s)" misled
+        raise ValueError(f"{who} returned None at t = {t:.6g} s, not {n_a} force(s)")
+    try:
+        a = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"{who} returned {values!r} at t = {t:.6g} s, not {n_a} numbers (forces in N)"
+        ) from None
     if a.size != n_a:
         raise ValueError(
             f"{who} returned {a.size} force(s) at t = {t:.6g} s; the truck has {n_a} actuator(s)"

@@ -274,13 +274,31 @@ def test_the_runner_refuses_a_controller_it_cannot_run(model):
         lambda n: np.zeros(n + 1),
         lambda n: np.zeros(n - 1),
         lambda n: None,
+        lambda n: "ab",
     ],
-    ids=["plus-inf", "minus-inf", "nan", "too-many-forces", "too-few-forces", "returns-none"],
+    ids=[
+        "plus-inf",
+        "minus-inf",
+        "nan",
+        "too-many-forces",
+        "too-few-forces",
+        "returns-none",
+        "returns-text",
+    ],
 )
 def test_closed_loop_refuses_bad_controller_output(bad):
     controller = _Scripted(truck(), "broken-ctrl", bad)
     run = lambda: run_closed_loop(truck(), flat_road(), controller, 0.2, conditions=IDEAL)
     assert_refuses(run, ValueError, ("broken-ctrl", "t = 0.05"))
+    if bad(2) is None or isinstance(bad(2), str):  # said as it is, not as one NaN force
+        assert_refuses(run, ValueError, f"returned {bad(2)!r}")
+
+
+def test_a_controller_reading_a_signal_twice_is_named():
+    controller = _Scripted(truck(), "twice", lambda n: np.zeros(n))
+    controller.measurements = ("x13", "x13")
+    run = lambda: run_closed_loop(truck(), flat_road(), controller, 0.2, conditions=IDEAL)
+    assert_refuses(run, ValueError, ("controller 'twice'", "x13", "more than once"))
 
 
 def test_closed_loop_refuses_an_actuation_of_the_wrong_type():
