@@ -321,11 +321,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     shown, warnings.showwarning = warnings.showwarning, _show_warning
     try:
         return args.func(args)
-    except ValueError as exc:
-        parser.exit(2, f"truck-suspension: error: {exc}\n")
     except SimulationError as exc:  # a run that failed (the integrator, a controller's bug)
+        # first: a controller's output that is no forces is a ValueError too
         print(f"truck-suspension: error: {exc}", file=sys.stderr)
         return 1
+    except ValueError as exc:
+        parser.exit(2, f"truck-suspension: error: {exc}\n")
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -24,7 +24,7 @@ from threadpoolctl import ThreadpoolController
 
 from suspension.hardware.actuator import Actuation
 from suspension.simulation.result import SimulationResult
-from suspension.simulation.sundials import PlantIntegration
+from suspension.simulation.sundials import PlantIntegration, SimulationError
 
 #: ``feedback(t, p, v, u, a_prev) -> forces``: the plant's coordinates and velocities
 #: and the road inputs at the sample time t, and the forces held until then; returns
@@ -215,23 +215,34 @@ class CommandSchedule:
         return np.repeat(np.array(self._commands), counts, axis=0)
 
 
+class ControllerOutputError(SimulationError, ValueError):
+    """A controller returned what are no forces (None, text, the wrong count, NaN or
+    inf): the run failed at that sample, as one whose controller raised does (exit
+    status 1 on the command line); a ValueError too, as it always was."""
+
+    def __init__(self, message: str, t: float) -> None:
+        super().__init__("closed loop", float(t), message)
+        self.args = (message,)
+
+
 def checked_forces(values, n_a: int, t: float, who: str) -> np.ndarray:
-    """``values`` as n_a finite forces, or a ValueError naming ``who`` and the time."""
+    """``values`` as n_a finite forces, or a :class:`ControllerOutputError` naming ``who``
+    and the time."""
     if values is None:  # np.asarray(None, float) is one NaN: "1 force(s)" misled
-        raise ValueError(f"{who} returned None at t = {t:.6g} s, not {n_a} force(s)")
+        raise ControllerOutputError(f"{who} returned None at t = {t:.6g} s, not {n_a} force(s)", t)
     try:
         a = np.asarray(values, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(
-            f"{who} returned {values!r} at t = {t:.6g} s, not {n_a} numbers (forces in N)"
+        raise ControllerOutputError(
+            f"{who} returned {values!r} at t = {t:.6g} s, not {n_a} numbers (forces in N)", t
         ) from None
     if a.size != n_a:
-        raise ValueError(
-            f"{who} returned {a.size} force(s) at t = {t:.6g} s; the truck has {n_a} actuator(s)"
+        raise ControllerOutputError(
+            f"{who} returned {a.size} force(s) at t = {t:.6g} s; the truck has {n_a} actuator(s)", t
         )
     a = a.reshape(n_a)
     if not np.all(np.isfinite(a)):
-        raise ValueError(f"{who} returned non-finite forces {a} at t = {t:.6g} s")
+        raise ControllerOutputError(f"{who} returned non-finite forces {a} at t = {t:.6g} s", t)
     return a
 
 

@@ -106,6 +106,15 @@ class RaisesInUpdate(SkyGroundhook):
         return super().update(t, y)
 
 
+class NaNInUpdate(SkyGroundhook):
+    design_name = "nan-in-update"
+
+    def update(self, t, y):
+        if t > 0.1:
+            return np.full(2, np.nan)
+        return super().update(t, y)
+
+
 # a design the module registers as it is imported, then named by its path
 from controllers import register_design  # noqa: E402
 
@@ -393,6 +402,16 @@ def test_a_controller_that_raises_ends_the_run_in_one_line(user, capsys):
         capsys,
     )
     assert "'raises-in-update' raised at t = 0.12 s: ZeroDivisionError: the user's bug" in err
+
+
+def test_a_controller_returning_nan_fails_its_run_as_one_that_raises(user, capsys):
+    """NaN forces at run time exited 2, "bad input", where a raise exited 1: both are a
+    run that failed at a sample."""
+    argv = ["compare", "--json", "--out", "", "--t-end", "0.4"]
+    for name, said in (("NaNInUpdate", "non-finite forces"), ("RaisesInUpdate", "raised")):
+        code = main([*argv, "--controllers", f"mine_designs:{name}"])
+        err = capsys.readouterr().err
+        assert code == 1 and said in err and len(err.strip().splitlines()) == 1, (code, err)
 
 
 def test_a_design_registered_on_import_is_named_by_its_path(user, capsys):
