@@ -163,7 +163,7 @@ def plot_distributions(results: pd.DataFrame, path=None, metric: str = "a_w"):
     ax.set_title(
         f"{metric} over {(done['controller'] == names[0]).sum() if names else 0} points "
         "per controller\n"
-        "(box: quartiles, line: median, triangle: mean, dots: the runs"
+        "(box: quartiles, line: median, triangle: mean,\ndots: the runs"
         + (", x: infeasible runs, in no box)" if len(flagged) else ")"),
         fontsize=9,
     )
