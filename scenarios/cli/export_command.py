@@ -63,7 +63,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(
             f"--mat: controller {design.name!r} is no linear law: there is no state space to "
             "export (linear designs: lqr, lqg, hinf, skyhook and their payload variants, or "
-            "yours registered with linear=True; an MPC's RTI step goes out as C with --c)"
+            "yours: a Controller subclass with linear_law = True and a linear_form(), or a "
+            "build registered with linear=True; an MPC's RTI step goes out as C with --c)"
         )
     name = design.name
     conditions = _conditions(args, scenario)

@@ -44,8 +44,16 @@ exit codes: 0 done, 1 a run or a write failed, 2 bad input, 130 interrupted.
 """
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser whose bad-input error is one line: the usage block (29 lines
+    for ``compare``) buried the error under it; ``--help`` still shows it."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="truck-suspension",
         description="The nonlinear truck of Simeon et al. (1994): simulate it and design "
         "its active suspension.",

@@ -628,3 +628,20 @@ def test_a_seed_with_ideal_is_said_to_do_nothing(capsys):
     assert not json.loads(capsys.readouterr().out)["warnings"]
     assert main([*args, "--seed", "5"]) == 0
     assert "warning: --seed 5 does nothing with --ideal" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv, said",
+    [
+        (["compare", "--t-end", "-1"], "--t-end: must be a finite number > 0"),
+        (["compre"], "invalid choice: 'compre'"),
+        ([], "required: command"),
+    ],
+)
+def test_a_bad_argument_is_one_line_not_under_the_usage_block(argv, said, capsys):
+    """argparse printed 29 lines of usage above the one line that said what was wrong."""
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and said in err and "--help" in err
+    assert len(err.strip().splitlines()) == 1 and "usage:" not in err, err
