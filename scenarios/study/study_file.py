@@ -178,6 +178,11 @@ def _axis(path: str, spec, road_type: str, names, where: str) -> Axis:
     if isinstance(spec, list):
         if not spec:
             raise StudyError(f"{where}: axis {path!r} has no values")
+        repeated = [v for i, v in enumerate(spec) if v in spec[:i] and not isinstance(v, bool)]
+        if repeated:  # the same run again, counted as another point
+            raise StudyError(
+                f"{where}: axis {path!r} repeats {repeated[0]!r}: give each value once"
+            )
         return Axis(path, tuple(spec))
     if not isinstance(spec, dict):
         raise StudyError(f"{where}: axis {path!r} must be a list or a table, got {spec!r}")

@@ -115,7 +115,7 @@ SPEC_CASES = [
     ),
     pytest.param(
         study_text(run="duration = 1.0\nsample_time = 2.0"),
-        "run.sample_time",
+        ("run.duration", "sample time of passive (2 s)"),
         id="sample-time-longer-than-run",
     ),
     pytest.param(
@@ -435,4 +435,12 @@ def test_a_design_weight_axis_refuses_what_is_not_finite_before_any_run(tmp_path
     head = 'scenario = "iso-c-20"\ncontrollers = ["passive", "skyhook"]\n'
     bad = write_study(tmp_path, study_text(head=head, axes=f'"skyhook.rear" = [1e4, {value}]'))
     with pytest.raises(StudyError, match=r"skyhook\.rear.*rear must be finite"):
+        load_study(bad)
+
+
+@pytest.mark.parametrize("values", ["[20.0, 20.0, 20.0]", "[10.0, 20, 20.0]"])
+def test_an_axis_that_repeats_a_value_is_refused(tmp_path, values):
+    """[20, 20, 20] printed "6 runs", ran 2 and summarised 1."""
+    bad = write_study(tmp_path, study_text(axes=f'"road.speed" = {values}'))
+    with pytest.raises(StudyError, match=r"road\.speed.*repeats 20"):
         load_study(bad)
