@@ -198,7 +198,12 @@ def entry_point_design(name: str) -> Design | None:
     return None
 
 
-FINDERS.append(entry_point_design)
+def import_path_design(name: str) -> Design | None:
+    """The design at ``name`` if it is an import path (:func:`import_design`), else None."""
+    return import_design(name) if is_import_path(name) else None
+
+
+FINDERS.extend([import_path_design, entry_point_design])
 
 
 def entry_point_names() -> tuple[str, ...]:

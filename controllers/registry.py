@@ -275,7 +275,7 @@ class Design:
 DESIGNS: dict[str, Design] = {}
 #: Where :func:`get_design` looks for a name not registered: ``find(name)`` registers
 #: and returns a design, or None (:mod:`controllers.design_sources` adds the
-#: installed packages' entry points).
+#: installed packages' entry points and import paths, ``module:attribute``).
 FINDERS: list[Callable[[str], Design | None]] = []
 
 
@@ -376,9 +376,10 @@ def get_design(name: str) -> Design:
     installed package's entry point, or at the import path ``module:attribute``
     (:func:`~controllers.design_sources.import_design`), or a clear ValueError."""
     if isinstance(name, str) and ":" in name:  # module:attribute, as on the command line
-        from controllers.design_sources import import_design  # it imports this module
-
-        return import_design(name)
+        for find in FINDERS:  # case kept: a module's path is case-sensitive
+            design = find(name.strip())
+            if design is not None:
+                return design
     key = str(name).strip().lower()
     if key not in DESIGNS:
         if not any(find(key) is not None for find in FINDERS):

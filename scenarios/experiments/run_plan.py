@@ -63,8 +63,12 @@ def check_run_plan(
         try:
             samples_per_period(duration, period, who=name)
         except ValueError as exc:
-            key = "duration" if str(exc).startswith("t_end") else "sample_time"
-            raise PlanError(key, str(exc).replace("t_end", "duration")) from None
+            text = str(exc)
+            # a run too short for the rate: the sample time's fault where one was given
+            too_short = "not longer than the sample time" in text
+            key = "sample_time" if too_short and sample_time is not None else "duration"
+            key = key if text.startswith("t_end") else "sample_time"
+            raise PlanError(key, text.replace("t_end", "duration")) from None
         try:
             design.check_rate(period)
         except ValueError as exc:

@@ -542,6 +542,11 @@ CLI_CASES = [
         id="compare-sample-time-longer-than-run",
     ),
     pytest.param(
+        ["compare", "--out", "", "--t-end", "0.01", "--engine", "fixed-step"],
+        "--t-end",
+        id="compare-t-end-shorter-than-a-sample",
+    ),
+    pytest.param(
         [*_CMP, "--sample-time", "0.003"],
         "--sample-time",
         id="compare-sample-time-not-multiple-of-output-interval",

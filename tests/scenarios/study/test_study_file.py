@@ -115,7 +115,7 @@ SPEC_CASES = [
     ),
     pytest.param(
         study_text(run="duration = 1.0\nsample_time = 2.0"),
-        ("run.duration", "sample time of passive (2 s)"),
+        ("run.sample_time", "sample time of passive (2 s)"),
         id="sample-time-longer-than-run",
     ),
     pytest.param(
