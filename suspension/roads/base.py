@@ -96,6 +96,8 @@ class Road(ABC):
     def height(self, x: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
         """Height z (m) and slope dz/dx at distances ``x`` (m)."""
         x = np.atleast_1d(np.asarray(x, dtype=float))
+        if not np.isfinite(x).all():
+            raise ValueError(f"x must be finite distances (m), got {x[~np.isfinite(x)][:3]}")
         if x.size not in self._maps:
             self._maps[x.size] = self._height_function.map(x.size)
         z, dz = self._maps[x.size](x.reshape(1, -1))
@@ -114,6 +116,8 @@ class Road(ABC):
             z_f, dz_f = self._height_function(v * t)
             return ca.vertcat(z_r, z_f, v * dz_r, v * dz_f)
         t = np.atleast_1d(np.asarray(t, dtype=float))
+        if not np.isfinite(t).all():  # NaN read as x < 0: a flat road, without a word
+            raise ValueError(f"t must be finite times (s), got {t[~np.isfinite(t)][:3]}")
         z_r, dz_r = self.height(v * (t - tau))
         z_f, dz_f = self.height(v * t)
         return np.column_stack([z_r, z_f, v * dz_r, v * dz_f])

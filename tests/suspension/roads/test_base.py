@@ -74,3 +74,13 @@ API_CASES = [
 @pytest.mark.parametrize("call, error, fragments", API_CASES)
 def test_api_refuses_bad_input(call, error, fragments):
     assert_refuses(call, error, fragments)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_a_time_or_distance_that_is_not_finite_is_refused(bad):
+    """A NaN time read as before the road (x < 0) and gave a height of 0."""
+    for road in (PaperRoad(), ISO8608Road("C", speed=20.0, length=100.0), CosineBump()):
+        with pytest.raises(ValueError, match="t must be finite"):
+            road.wheel_inputs(np.array([0.0, bad]), WB)
+        with pytest.raises(ValueError, match="x must be finite"):
+            road.height(np.array([1.0, bad, 3.0]))
