@@ -103,6 +103,15 @@ class IntegratorSettings:
                 RuntimeWarning,
                 stacklevel=3,
             )
+        if self.atol > LOOSE_ATOL:
+            warnings.warn(
+                f"atol = {self.atol:g} is loose (above {LOOSE_ATOL:g}) for the truck's motions, "
+                "a few millimetres and milliradians: measured on the paper road (4 s, "
+                "state-space), atol 1e-4 put the rear tyre's dynamic load peak 24 % off and "
+                "atol 1 put it 35 % off, against 0.2 % at the default 1e-5; use 1e-5 or less",
+                RuntimeWarning,
+                stacklevel=3,
+            )
         if not (isinstance(self.max_num_steps, int) and self.max_num_steps > 0):
             raise ValueError(
                 f"max_num_steps must be a positive integer, got {self.max_num_steps!r}"
@@ -115,6 +124,8 @@ class IntegratorSettings:
 MIN_RTOL = 1e-14
 #: Above this relative tolerance a run is allowed but warned about.
 LOOSE_RTOL = 1e-2
+#: Above this absolute tolerance too (m, rad, m/s): the truck moves by millimetres.
+LOOSE_ATOL = 3e-5
 #: Measured looseness: the paper road, 10 s, atol 1e-5, each formulation at each rtol
 #: against the state-space ODE at rtol 1e-10: the largest position error over the
 #: output grid, as a fraction of the largest swing of any coordinate (17 mm).  None:

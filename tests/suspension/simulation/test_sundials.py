@@ -83,3 +83,26 @@ def test_a_tolerance_below_double_precision_is_refused(rtol):
     with pytest.raises(ValueError, match=r"rtol must be in \[1e-14, 1e3\).*double precision"):
         IntegratorSettings(rtol=rtol)
     assert IntegratorSettings(rtol=1e-14).rtol == 1e-14
+
+
+def test_a_loose_atol_is_warned_about_with_what_it_measured():
+    """atol 1 ran without a word and put the rear tyre's dynamic load peak 35 % off: the
+    truck moves by millimetres.  The warning's figures are re-measured here."""
+    import warnings
+
+    def peak(atol):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            res = simulate(TruckModel(), PaperRoad(), 4.0, "state-space", atol=atol)
+        return np.abs(res.tyre_loads[:, 0] - res.tyre_loads[0, 0]).max()
+
+    tight = simulate(TruckModel(), PaperRoad(), 4.0, "state-space", rtol=1e-9, atol=1e-9)
+    ref = np.abs(tight.tyre_loads[:, 0] - tight.tyre_loads[0, 0]).max()
+    assert abs(peak(1e-5) / ref - 1) < 0.005  # the default: 0.2 %
+    assert peak(1e-4) / ref - 1 == pytest.approx(0.24, abs=0.02)
+    assert 1 - peak(1.0) / ref == pytest.approx(0.35, abs=0.02)
+    with pytest.warns(RuntimeWarning, match=r"atol = 0.0001 is loose.*24 %.*35 %"):
+        simulate(TruckModel(), PaperRoad(), 0.1, "state-space", atol=1e-4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        simulate(TruckModel(), PaperRoad(), 0.1, "state-space", atol=3e-5)  # no warning
