@@ -10,6 +10,7 @@
  *
  * Build: cc -O2 -std=c99 main.c truck_model.c -o truck_driver -lm
  * Usage: ./truck_driver [h = 0.005] [t_end = 20] [k = 1]
+ * A state that is no longer finite (h too long for RK4) stops it with exit status 1.
  */
 #include <math.h>
 #include <stdio.h>
@@ -71,6 +72,7 @@ int main(int argc, char **argv) {
     const long n = lround(t_end / h), k = lround(every);
     double x[TRUCK_NX] = {0.0};
     long i;
+    int j;
     if (argc > 4 || n < 1 || fabs(n * h - t_end) > 1e-9 * t_end || k < 1 || k != every) {
         fprintf(stderr, "usage: truck_driver [h] [t_end, a multiple of h] [k, an integer]\n");
         return 2;
@@ -87,6 +89,14 @@ int main(int argc, char **argv) {
         if (rk4_step(i * h, h, x)) {
             fprintf(stderr, "truck_driver: evaluation failed at t = %g s\n", i * h);
             return 1;
+        }
+        for (j = 0; j < TRUCK_NX; j++) {
+            if (!isfinite(x[j])) { /* RK4 unstable at this h: no number is a result */
+                fprintf(stderr, "truck_driver: the state is not finite at t = %g s: h = %g s "
+                        "is too long for RK4 on this truck (its fastest mode; 0.005 s is stable)\n",
+                        (i + 1) * h, h);
+                return 1;
+            }
         }
         if ((i + 1) % k == 0 || i + 1 == n) printf("%.17g %.17g\n", (i + 1) * h, x[TRUCK_X_P9]);
     }

@@ -52,6 +52,15 @@ def test_driver_says_when_a_slope_jump_falls_inside_a_step(built):
     assert bad.returncode == 2 and "h (step, s) must be a finite number > 0" in bad.stderr
 
 
+def test_driver_stops_where_rk4_goes_unstable_instead_of_printing_nan(built):
+    """h = 0.05 s printed "20 nan" and exited 0."""
+    proc = subprocess.run(
+        [str(built["made"].driver), "0.05", "20", "40"], capture_output=True, text=True
+    )
+    assert proc.returncode == 1 and "not finite" in proc.stderr and "too long" in proc.stderr
+    assert "nan" not in proc.stdout.lower()
+
+
 @pytest.mark.slow
 def test_cli_writes_the_sources_and_says_how_to_build(tmp_path, capsys):
     assert main(["codegen", str(tmp_path / "c"), "--tyre-contact", "lift-off", "--json"]) == 0
