@@ -244,9 +244,19 @@ _FULL_TRUCK_TYRE_LOADS = (122654.0, 53926.0)
 
 def static_load_implausible(model) -> list[str]:
     """A line for each tyre whose static load is above :data:`STATIC_LOAD_FACTOR` times
-    the paper's full truck's: the model is linear about any rest state, so its scores
-    look normal under a load no tyre or air spring of these parameters could carry."""
+    the paper's full truck's (the model is linear about any rest state, so its scores
+    look normal under a load no tyre or air spring of these parameters could carry), and
+    for each air spring loaded below pa·A at rest, where its law's stiffness is negative."""
     out = []
+    P = model.parameters
+    for element in ("13", "23"):  # f_j = (Feq + pa A)(...)^κ − pa A: its slope's sign
+        load = -model.equilibrium.Feq[element]
+        if load < P.pa * P.A:
+            out.append(
+                f"air spring {element} carries {load / 1e3:.2f} kN at rest, less than pa·A = "
+                f"{P.pa * P.A / 1e3:.2f} kN: its stiffness is negative and the truck is "
+                "unstable at rest"
+            )
     loads = (model.equilibrium.Feq["10"], model.equilibrium.Feq["20"])
     stiffness = (model.parameters.k10, model.parameters.k20)
     for side, load, full, k in zip(("rear", "front"), loads, _FULL_TRUCK_TYRE_LOADS, stiffness):

@@ -23,6 +23,7 @@ from suspension.output_files import (
     check_output_folder,
     check_plot_file,
 )
+from suspension.simulation.simulator import output_grid
 from suspension.tables import Table
 from suspension.truck.model import ELEMENTS
 
@@ -65,13 +66,19 @@ def _flagged(flag: str):
 
 
 def _road(args: argparse.Namespace):
-    with _flagged("--road"):
+    try:
         return make_road(args.road, args.speed)
+    except ValueError as exc:  # a bad speed is --speed's, not --road's
+        flag = "--speed" if str(exc).startswith("speed") else "--road"
+        raise ValueError(f"{flag}: {exc}") from None
 
 
 def simulate_command(args: argparse.Namespace) -> int:
     if args.save:
         check_output_file(args.save, "--save")
+        suffix = Path(args.save).suffix.lower()
+        if suffix and suffix != ".csv":  # it writes CSV; /dev/stdout has no suffix
+            raise ValueError(f"--save {args.save!r} writes CSV: its name must end in .csv")
     if args.plot:
         check_plot_file(args.plot, "--plot")
     if args.dt > args.t_end:
@@ -81,6 +88,8 @@ def simulate_command(args: argparse.Namespace) -> int:
             f"--t-end {args.t_end:g} s at --dt {args.dt:g} s would make more than "
             f"the {defaults.MAX_OUTPUT_POINTS:.0e} output points a run may hold"
         )
+    with _flagged("--dt"):  # a --dt that does not divide --t-end, before the run
+        output_grid(0.0, args.t_end, args.dt)
     model = TruckModel()
     road = _road(args)
     try:

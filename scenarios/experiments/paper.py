@@ -8,6 +8,7 @@ and draws them.
 from __future__ import annotations
 
 import json
+import warnings
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -20,6 +21,16 @@ from suspension.truck.formulations import Index1
 
 #: Tolerances of the paper's failed index-3 DASSL run (Fig. 2).
 INDEX3_TOLERANCES = {"rtol": 1e-3, "atol": 1e-4, "atol_lambda": 1.0}
+
+
+def _simulate_as_published(*args, **kwargs) -> SimulationResult:
+    """:func:`simulate` at the paper's own tolerances: its atol 1e-4 is loose, and the
+    experiments reproduce it as published, so the looseness warning is not repeated."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", r"atol = .* is loose", RuntimeWarning)
+        return simulate(*args, **kwargs)
+
+
 #: Tolerances of the paper's stabilised ODASSL road run (Fig. 4).
 ODASSL_TOLERANCES = {"rtol": 1e-4, "atol": 1e-5, "atol_lambda": 1e-1}
 #: What ODASSL reported for that run.
@@ -46,7 +57,7 @@ def index3_failure(
     road = PaperRoad() if road is None else road
     tol = {**INDEX3_TOLERANCES, **tolerances}
     try:
-        simulate(model, road, t_end, "index3", lambda_scale=lambda_scale, **tol)
+        _simulate_as_published(model, road, t_end, "index3", lambda_scale=lambda_scale, **tol)
     except SimulationError as exc:
         return Index3Outcome(lambda_scale, True, exc.t_fail, exc.step, exc.reason)
     return Index3Outcome(lambda_scale, False, None, None, "completed")
@@ -82,7 +93,7 @@ def drift_study(
     tol = {**ODASSL_TOLERANCES, **tolerances}
     out = {}
     for name in formulations:
-        res = simulate(model, road, t_end, name, **tol)
+        res = _simulate_as_published(model, road, t_end, name, **tol)
         out[name] = {
             "times": list(times),
             "drift": drift_profile(res, times),

@@ -34,9 +34,11 @@ from pathlib import Path
 
 from controllers import design_names, get_design
 from controllers.design_sources import DesignSourceError, find_design, is_import_path
+from controllers.registry import default_sample_time
 from scenarios import toml_tables as tables
 from scenarios.experiments.scenario_file import DEFAULT_SCENARIO, ScenarioError, load_scenario
-from scenarios.loop import MODES
+from scenarios.loop import MODES, conditions_for
+from scenarios.loop.runner import samples_per_period
 
 #: Where the shipped tune files live.
 TUNE_LIBRARY = Path(__file__).resolve().parents[1] / "library" / "tunes"
@@ -106,9 +108,11 @@ def _search(table, controller: str, where: str) -> dict[str, Range]:
             )
         if not isinstance(spec, dict) or not {"low", "high"} <= set(spec) <= {"low", "high", "log"}:
             raise TuneError(f"{where}: search.{name} must be {{low, high[, log]}}, got {spec!r}")
-        lo = tables.positive(spec["low"], f"search.{name}.low", where, TuneError, allow_zero=True)
-        hi = tables.positive(spec["high"], f"search.{name}.high", where, TuneError)
         log = spec.get("log", False)
+        # a log range needs low > 0, not only >= 0 (the message said ">= 0" for either)
+        zero = not (isinstance(log, bool) and log)
+        lo = tables.positive(spec["low"], f"search.{name}.low", where, TuneError, allow_zero=zero)
+        hi = tables.positive(spec["high"], f"search.{name}.high", where, TuneError)
         if not isinstance(log, bool) or lo >= hi or (log and lo <= 0):
             raise TuneError(
                 f"{where}: search.{name}: need low < high (low > 0 with log = true) and log "
@@ -157,13 +161,19 @@ def tune_from_dict(data: dict, name: str = "tune", where: str = "tune") -> TuneS
         raise TuneError(f"{where}: test_seeds must be held out: {sorted(set(train) & set(test))}")
     if trials * len(train) > MAX_RUNS:
         raise TuneError(f"{where}: trials x train_seeds is more than {MAX_RUNS} closed loops")
+    duration = tables.positive(data.get("duration", 6.0), "duration", where, TuneError)
+    period = default_sample_time(controller, conditions_for(mode))
+    try:  # a run too short for one sample, said before any trial
+        samples_per_period(duration, period, who=repr(controller))
+    except ValueError as exc:
+        raise TuneError(f"{where}: duration: {str(exc).replace('t_end', 'duration')}") from None
     return TuneSpec(
         name=name,
         scenario=scenario,
         controller=controller,
         design_source=source.strip() if is_import_path(source) else controller,
         mode=mode,
-        duration=tables.positive(data.get("duration", 6.0), "duration", where, TuneError),
+        duration=duration,
         train_seeds=train,
         test_seeds=test,
         trials=trials,

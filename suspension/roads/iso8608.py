@@ -87,7 +87,10 @@ class ISO8608Road(Road):
                 f"n_waves must be an integer from 1 to {MAX_WAVES} (each wave is a "
                 f"sine the integrator evaluates at every step), got {n_waves!r}"
             )
-        lo, hi = (float(b) for b in band)
+        try:
+            lo, hi = (float(b) for b in band)
+        except (TypeError, ValueError):  # not two numbers: said as the band's rule below
+            lo = hi = math.nan
         if not (0 < lo < hi and math.isfinite(hi)):
             raise ValueError(f"band must be (low, high) with 0 < low < high cycles/m, got {band!r}")
         check_seed(seed)

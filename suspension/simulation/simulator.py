@@ -9,6 +9,7 @@ intervals (an array of values, or a feedback decided as the run goes).
 
 from __future__ import annotations
 
+import numbers
 import warnings
 
 import numpy as np
@@ -57,12 +58,22 @@ def warn_if_the_road_ends(road: Road | None, t_end: float) -> None:
 
 
 def output_grid(t0: float, t_end: float, dt_out: float) -> np.ndarray:
-    """Uniform output times from ``t0`` to ``t_end`` at ``dt_out`` (checked)."""
+    """Uniform output times from ``t0`` to ``t_end`` at ``dt_out`` (checked: ``dt_out``
+    must divide the run, whose outputs would otherwise be stretched to another spacing)."""
+    for name, value in (("t0", t0), ("t_end", t_end), ("dt_out", dt_out)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise TypeError(f"{name} must be a number (s), got {value!r}")
     if not (np.isfinite(t0) and np.isfinite(t_end) and t_end > t0):
         raise ValueError(f"t_end must be a finite time > t0 = {t0}, got {t_end!r}")
     if not (np.isfinite(dt_out) and 0 < dt_out <= t_end - t0):
         raise ValueError(f"dt_out must be in (0, t_end - t0 = {t_end - t0:g}] s, got {dt_out!r}")
     n_out = int(round((t_end - t0) / dt_out))
+    if abs(n_out * dt_out - (t_end - t0)) > 1e-9 * (t_end - t0):
+        raise ValueError(
+            f"dt_out = {dt_out:g} s does not divide t_end - t0 = {t_end - t0:g} s: the outputs "
+            f"would be {(t_end - t0) / max(n_out, 1):.6g} s apart; give a dt_out that divides "
+            "the run"
+        )
     if n_out + 1 > defaults.MAX_OUTPUT_POINTS:
         raise ValueError(
             f"t_end - t0 = {t_end - t0:g} s at dt_out = {dt_out:g} s would make "

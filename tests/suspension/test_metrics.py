@@ -142,3 +142,17 @@ def test_a_truck_loaded_past_any_tyre_is_flagged_implausible_not_scored_as_norma
             heavy, road, make_controller("passive", heavy, road), 1.0, engine="fixed-step"
         )
     assert any("no truck these parameters describe" in line for line in run.implausible)
+
+
+def test_an_air_spring_loaded_below_pa_a_is_flagged_and_is_really_unstable():
+    """Below pa·A at rest the pneumatic law's stiffness is negative: the linearisation
+    has an eigenvalue in the right half-plane, and nothing said so."""
+    from suspension import linearize
+    from suspension.metrics import static_load_implausible
+    from suspension.truck.parameters import TruckParameters
+
+    light = TruckModel(TruckParameters(gravity=1.0))  # Feq23 = −4.9 kN, pa·A = 5.62 kN
+    (line,) = static_load_implausible(light)
+    assert "air spring 23" in line and "unstable at rest" in line
+    assert np.linalg.eigvals(linearize(light).A).real.max() > 0
+    assert np.linalg.eigvals(linearize(TruckModel()).A).real.max() < 0

@@ -650,3 +650,28 @@ def test_a_bad_argument_is_one_line_not_under_the_usage_block(argv, said, capsys
     err = capsys.readouterr().err
     assert stop.value.code == 2 and said in err and "--help" in err
     assert len(err.strip().splitlines()) == 1 and "usage:" not in err, err
+
+
+@pytest.mark.parametrize("name", ["run.parquet", "run.json", "run.mat"])
+def test_simulate_save_refuses_a_name_of_another_format(tmp_path, name, capsys):
+    """It wrote CSV under a .parquet name, which pandas.read_parquet then failed on."""
+    with pytest.raises(SystemExit) as stop:
+        main(["simulate", "--t-end", "0.5", "--plot", "", "--save", str(tmp_path / name)])
+    assert stop.value.code == 2 and "must end in .csv" in capsys.readouterr().err
+    assert not (tmp_path / name).exists()
+
+
+def test_simulate_refuses_a_dt_that_does_not_divide_the_run(capsys):
+    """--dt 0.3 over 1 s gave outputs 0.333 s apart without a word."""
+    with pytest.raises(SystemExit) as stop:
+        main(["simulate", "--t-end", "1", "--dt", "0.3", "--plot", ""])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "--dt" in err and "does not divide" in err
+
+
+def test_simulate_names_speed_for_a_bad_speed(capsys):
+    """--speed 70 was refused as "--road: speed must be ..."."""
+    with pytest.raises(SystemExit) as stop:
+        main(["simulate", "--speed", "70", "--plot", ""])
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "--speed: speed" in err and "--road" not in err

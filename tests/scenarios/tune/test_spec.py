@@ -19,6 +19,11 @@ from scenarios.tune import TuneError, load_tune, tune_from_dict
         ({"also_hold_on": "large-bump"}, "also_hold_on must be a list"),
         ({"also_hold_on": ["no-such-road"]}, "also_hold_on"),
         ({"also_hold_on": ["large-bump", "large-bump"]}, "twice"),
+        # said before any trial, naming the file's key (was t_end, from the first run)
+        ({"duration": 0.01}, r"duration: duration = 0.01 s is not longer than the sample"),
+        # a log range needs low > 0 (the message said ">= 0")
+        ({"search": {"effort": {"low": -5.0, "high": 1.0, "log": True}}}, r"low.*> 0"),
+        ({"search": {"effort": {"low": 0.0, "high": 1.0, "log": True}}}, r"low.*> 0"),
     ],
 )
 def test_bad_tune_files_name_the_key(change, word):

@@ -75,6 +75,16 @@ API_CASES = [
     pytest.param(
         lambda: roads.ISO8608Road(band=(3.0, 1.0)), ValueError, "band", id="iso-band-reversed"
     ),
+    # one number, None, text: "not enough values to unpack", "'NoneType' is not iterable"
+    pytest.param(
+        lambda: roads.ISO8608Road(band=(0.011,)), ValueError, "band must be", id="iso-band-one"
+    ),
+    pytest.param(
+        lambda: roads.ISO8608Road(band=None), ValueError, "band must be", id="iso-band-none"
+    ),
+    pytest.param(
+        lambda: roads.ISO8608Road(band=("a", "b")), ValueError, "band must be", id="iso-band-text"
+    ),
     pytest.param(lambda: roads.ISO8608Road(seed=-1), ValueError, "seed", id="iso-seed-negative"),
     pytest.param(lambda: roads.ISO8608Road(seed=1.5), ValueError, "seed", id="iso-seed-float"),
     pytest.param(
