@@ -145,8 +145,9 @@ def _print_simulation(args: argparse.Namespace, model, road, result, said=()) ->
                     "setup_s": st.setup_s,
                     "lambda_equilibrium": model.equilibrium.lam,
                     **summary,
-                    "csv": args.save,
-                    "plot": args.plot,
+                    # the files written, null where none was (--plot '' writes none)
+                    "csv": args.save or None,
+                    "plot": args.plot or None,
                     "warnings": findings,
                 },
                 indent=2,

@@ -44,7 +44,9 @@ class FourierRoad(Road):
         decay_length: float | None = None,
     ) -> None:
         super().__init__(speed)
-        y = np.asarray(samples, dtype=float).ravel()
+        y = np.asarray(samples, dtype=float)
+        if y.ndim != 1:  # a table of samples is no profile: raveling it made one silently
+            raise ValueError(f"samples must be one sequence of heights, got shape {y.shape}")
         if y.size < 2 or not np.all(np.isfinite(y)):
             raise ValueError(f"samples must hold at least 2 finite values, got {y.size}")
         self.samples = y
@@ -72,7 +74,8 @@ class FourierRoad(Road):
         return alpha, beta
 
     def breakpoints(self) -> tuple[float, ...]:
-        # the road starts at x = 0 with the series' slope: u̇ jumps there
+        # the road starts at x = 0 with the series' slope, so u̇ jumps there; and with
+        # its first sample's height, so u steps there unless that sample is 0
         return (0.0,)
 
     def feature_length(self) -> float:

@@ -53,6 +53,11 @@ def test_simulate_json_csv_and_plot(tmp_path, capsys):
     data = np.loadtxt(csv, delimiter=",", skiprows=1)
     assert data.shape[0] == 201
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert out["csv"] == str(csv) and out["plot"] == str(png)
+    # no file asked for: null for both (--plot '' gave "", no --save gave null)
+    assert main(["simulate", "--t-end", "0.5", "--json", "--plot", ""]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["csv"] is None and out["plot"] is None
 
 
 @pytest.mark.parametrize("road", ["iso:C", "bump", "pothole"])

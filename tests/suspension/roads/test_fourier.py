@@ -62,6 +62,12 @@ API_CASES = [
         lambda: roads.FourierRoad([1.0], 1.0), ValueError, "samples", id="fourier-one-sample"
     ),
     pytest.param(
+        lambda: roads.FourierRoad([[1.0, 2.0], [3.0, 4.0]], 1.0),
+        ValueError,
+        ("samples", "shape (2, 2)"),
+        id="fourier-samples-2d",
+    ),
+    pytest.param(
         lambda: roads.FourierRoad([0.0, 1.0], 0.0), ValueError, "spacing", id="fourier-spacing-0"
     ),
     pytest.param(
