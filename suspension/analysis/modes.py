@@ -74,7 +74,7 @@ def modes(model: TruckModel) -> list[Mode]:
 
 def modes_table(mode_list: Sequence[Mode]) -> Table:
     """The modes as a :class:`~suspension.tables.Table` (``.text()``, ``.markdown()``)."""
-    table = Table(["#", "f [Hz]", "ζ [—]", "body", "dominant coordinates"])
+    table = Table(["#", "f [Hz]", "ζ [—]", "body (most energy)", "largest amplitudes (m, rad)"])
     for i, m in enumerate(mode_list, 1):
         order = np.argsort(-np.abs(m.shape))[:3]
         coords = ", ".join(f"{COORDINATES[j][0]} {abs(m.shape[j]):.2f}" for j in order)
