@@ -29,7 +29,12 @@ from suspension.metrics import (
 from suspension.roads import Road
 from suspension.simulation.buffered_function import BufferedFunction
 from suspension.simulation.engine import checked_forces, one_blas_thread
-from suspension.simulation.simulator import ENGINE_FORMULATIONS, output_grid, warn_if_the_road_ends
+from suspension.simulation.simulator import (
+    ENGINE_FORMULATIONS,
+    output_grid,
+    warn_if_the_road_ends,
+    warn_if_the_road_is_finer,
+)
 from suspension.truck.signals import check_signals, signal_function
 from suspension.truck.variation import NO_VARIATION
 from suspension.validation import check_number
@@ -296,6 +301,7 @@ def run_closed_loop(
     grid = output_grid(0.0, t_end, dt_out)
     _check_rate(controller, conditions)  # once every setting of the run is known good
     warn_if_the_road_ends(road, t_end)
+    warn_if_the_road_is_finer(road, dt_out)
     # a linear law's compiled loop is built (or loaded) as the simulator is: before the clock
     law = compiled_law(sim.engine, controller, loop, actuation, grid, hold)
     start = time.perf_counter()

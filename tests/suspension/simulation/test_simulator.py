@@ -278,3 +278,25 @@ def test_an_implausible_run_warns_in_python_as_on_the_command_line(model):
     assert any("tyre load falls to" in s for s in said)
     small, quiet = run(0.05)
     assert small.implausible == [] and quiet == []
+
+
+def test_a_road_feature_finer_than_the_outputs_is_warned_about():
+    """A 1 cm bump at 20 m/s, crossed in 0.5 ms between two 2 ms outputs, scored a_w 0 on
+    the fixed-step engine without a word."""
+    import warnings
+
+    from controllers import make_controller
+    from scenarios import run_closed_loop
+    from suspension.roads import CosineBump
+
+    model = TruckModel()
+    fine = CosineBump(height=0.02, length=0.01, start=0.5, speed=20.0)
+    with pytest.warns(RuntimeWarning, match=r"0\.01 m, is crossed in 0\.0005 s"):
+        simulate(model, fine, 1.0, "state-space", dt_out=0.002)
+    with pytest.warns(RuntimeWarning, match="steps over it"):
+        passive = make_controller("passive", model, fine)
+        run_closed_loop(model, fine, passive, 1.0, engine="fixed-step")
+    with warnings.catch_warnings():  # resolved by the outputs: no warning
+        warnings.simplefilter("error", RuntimeWarning)
+        simulate(model, fine, 0.6, "state-space", dt_out=0.0001)
+        simulate(model, CosineBump(length=1.0, speed=20.0), 1.0, "state-space", dt_out=0.002)
