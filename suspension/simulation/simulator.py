@@ -58,17 +58,17 @@ def warn_if_the_road_ends(road: Road | None, t_end: float) -> None:
 
 
 def warn_if_the_road_is_finer(road: Road | None, dt_out: float) -> None:
-    """Warn when a wheel crosses the road's shortest feature in less than two output
-    intervals: the outputs, the scores computed from them and the fixed-step engine's
-    steps (the output interval) cannot follow it (a 1 cm bump at 20 m/s scored a_w 0)."""
+    """Warn when a wheel crosses the road's shortest feature within one output interval:
+    the outputs, the scores computed from them and the fixed-step engine's steps (the
+    output interval) may miss it whole (a 1 cm bump at 20 m/s scored a_w 0)."""
     if road is None:
         return
     crossing = road.feature_length() / road.speed
-    if crossing < 2 * dt_out:
+    if crossing < dt_out:
         warnings.warn(
             f"the road's shortest feature, {road.feature_length():.3g} m, is crossed in "
-            f"{crossing:.3g} s at {road.speed:g} m/s, less than two output intervals "
-            f"(dt_out = {dt_out:g} s): the outputs and scores cannot show it, and a "
+            f"{crossing:.3g} s at {road.speed:g} m/s, within one output interval "
+            f"(dt_out = {dt_out:g} s): the outputs and scores may miss it, and a "
             f"fixed-step engine steps over it; give a dt_out of {crossing / 4:.2g} s or less",
             RuntimeWarning,
             stacklevel=3,

@@ -282,12 +282,13 @@ def test_an_implausible_run_warns_in_python_as_on_the_command_line(model):
 
 def test_a_road_feature_finer_than_the_outputs_is_warned_about():
     """A 1 cm bump at 20 m/s, crossed in 0.5 ms between two 2 ms outputs, scored a_w 0 on
-    the fixed-step engine without a word."""
+    the fixed-step engine without a word.  An ISO road's shortest waves (0.36 m, 18 ms
+    at 20 m/s) at the default 10 ms outputs are no such feature: no warning."""
     import warnings
 
     from controllers import make_controller
     from scenarios import run_closed_loop
-    from suspension.roads import CosineBump
+    from suspension.roads import CosineBump, ISO8608Road
 
     model = TruckModel()
     fine = CosineBump(height=0.02, length=0.01, start=0.5, speed=20.0)
@@ -300,3 +301,4 @@ def test_a_road_feature_finer_than_the_outputs_is_warned_about():
         warnings.simplefilter("error", RuntimeWarning)
         simulate(model, fine, 0.6, "state-space", dt_out=0.0001)
         simulate(model, CosineBump(length=1.0, speed=20.0), 1.0, "state-space", dt_out=0.002)
+        simulate(model, ISO8608Road("C", speed=20.0, length=100.0), 1.0, "state-space")
