@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -18,6 +19,25 @@ PLOT_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg", ".eps", ".tif", ".tiff
 
 class OutputPathError(ValueError):
     """A file or folder that cannot be written, and why."""
+
+
+def _writable(folder: Path) -> bool:
+    """Whether a file can be made in ``folder``: permission bits, then a real try.
+
+    ``os.access`` says yes to root everywhere, on a read-only file system (``/proc``)
+    too, where the work would run and only its writing fail; an empty file made and
+    removed at once says what the write will meet.
+    """
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return False
+    try:
+        handle, probe = tempfile.mkstemp(dir=folder, prefix=".truck-write-check-")
+    except OSError:
+        return False
+    os.close(handle)
+    with contextlib.suppress(OSError):
+        os.unlink(probe)
+    return True
 
 
 def check_output_file(
@@ -45,7 +65,7 @@ def check_output_file(
         raise OutputPathError(f"{what} {str(path)!r}: the folder {str(folder)!r} {why}")
     if path.exists() and not os.access(path, os.W_OK):
         raise OutputPathError(f"{what} {str(path)!r} exists and is not writable")
-    if not os.access(folder, os.W_OK | os.X_OK):
+    if not _writable(folder):
         raise OutputPathError(f"{what} {str(path)!r}: the folder {str(folder)!r} is not writable")
     return path
 
@@ -62,7 +82,7 @@ def check_output_folder(path: str | Path, what: str = "output folder") -> Path:
         existing = existing.parent
     if not existing.is_dir():
         raise OutputPathError(f"{what} {str(path)!r}: {str(existing)!r} is a file, not a folder")
-    if not os.access(existing, os.W_OK | os.X_OK):
+    if not _writable(existing):
         raise OutputPathError(f"{what} {str(path)!r}: the folder {str(existing)!r} is not writable")
     return path
 

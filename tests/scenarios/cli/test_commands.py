@@ -680,3 +680,24 @@ def test_simulate_names_speed_for_a_bad_speed(capsys):
         main(["simulate", "--speed", "70", "--plot", ""])
     err = capsys.readouterr().err
     assert stop.value.code == 2 and "--speed: speed" in err and "--road" not in err
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux's /proc")
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "--t-end", "0.5", "--save", "/proc/x.csv"],
+        ["linearize", "--mat", "/proc/x.mat"],
+        ["compare", "--out", "/proc/report"],
+        ["fmu", "/proc/x.fmu"],
+    ],
+)
+def test_a_read_only_file_system_is_refused_before_any_work(argv, capsys, tmp_path, monkeypatch):
+    """Root's os.access calls /proc writable: the work ran and only its writing failed
+    (exit 1, naming the FMU's temporary file).  A real write is tried first now."""
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    err = capsys.readouterr().err
+    assert stop.value.code == 2 and "/proc" in err and "not writable" in err, err
+    assert not list(tmp_path.iterdir()), "work was done before the refusal"
