@@ -341,6 +341,17 @@ class PlantIntegration:
             or not (np.all(np.isfinite(p0)) and np.all(np.isfinite(v0)))
         ):
             raise ValueError(f"p0 and v0 must be {m.n_p} finite values each")
+        P = m.parameters
+        springs = {  # x13, x23 of p0 (p1..p4 are entries 0..3): the air springs' travel
+            "13": (p0[2] + P.a13 * np.sin(p0[3]) - p0[0], P.l13),
+            "23": (p0[2] - P.a23 * np.sin(p0[3]) - p0[1], P.l23),
+        }
+        for element, (x, l) in springs.items():
+            if 1 + P.s * (x + l) <= 0:  # the law's pole: no integrator starts there
+                raise ValueError(
+                    f"p0 puts air spring {element} at x{element} = {x:.4g} m, past its "
+                    f"bottoming at {-(1 / P.s + l):.4g} m, where its force law has a pole"
+                )
         return self.formulation.initial_values(p0, v0, self.road_numeric(np.array([t0]))[0], a0)
 
     def result(

@@ -302,3 +302,18 @@ def test_a_road_feature_finer_than_the_outputs_is_warned_about():
         simulate(model, fine, 0.6, "state-space", dt_out=0.0001)
         simulate(model, CosineBump(length=1.0, speed=20.0), 1.0, "state-space", dt_out=0.002)
         simulate(model, ISO8608Road("C", speed=20.0, length=100.0), 1.0, "state-space")
+
+
+def test_a_start_past_an_air_springs_bottoming_is_refused_by_name():
+    """p0 = 0.5 everywhere failed as IDA_REP_RES_ERR at t = 0, not saying why."""
+    model = TruckModel()
+    P = model.parameters
+    with pytest.raises(ValueError, match=r"air spring 23 at x23 = -1\.169 m, past its bottoming"):
+        simulate(model, FlatRoad(), 0.1, p0=np.full(11, 0.5))
+    # just inside the bottoming (x13 = p3 − p1 here) starts
+    edge = -(1 / P.s + P.l13)
+    p0 = np.zeros(11)
+    p0[0] = -0.9 * edge  # p1 up: x13 = −p1, 90 % of the way to the pole
+    with pytest.raises(ValueError, match="air spring 13"):
+        simulate(model, FlatRoad(), 0.1, p0=np.r_[-1.01 * edge, np.zeros(10)])
+    assert simulate(model, FlatRoad(), 0.05, "state-space", p0=p0).t[-1] == pytest.approx(0.05)
