@@ -322,6 +322,13 @@ class PlantIntegration:
         )
         if flag and flag.group(1) not in reason:
             reason = f"{flag.group(1)}: {reason}"
+        if "TOO_MUCH_WORK" in reason and self.max_step is not None:
+            # the step limit met where the road caps the steps: say which cap it was
+            reason += (
+                f" (the road caps steps at {self.max_step:.3g} s, a quarter of a wheel's "
+                f"crossing of its shortest feature, {self.road.feature_length():.3g} m; "
+                f"max_num_steps = {self.settings.max_num_steps} per interval)"
+            )
         t_fail = h = None
         hits = _AT_T.findall(log)
         if hits:

@@ -317,3 +317,19 @@ def test_a_start_past_an_air_springs_bottoming_is_refused_by_name():
     with pytest.raises(ValueError, match="air spring 13"):
         simulate(model, FlatRoad(), 0.1, p0=np.r_[-1.01 * edge, np.zeros(10)])
     assert simulate(model, FlatRoad(), 0.05, "state-space", p0=p0).t[-1] == pytest.approx(0.05)
+
+
+def test_a_road_that_caps_the_steps_is_named_when_the_step_limit_is_met():
+    """A 1 µm bump failed as IDA_TOO_MUCH_WORK at t = 0.00025 s, long before the bump,
+    without saying that the road had capped the steps at 1.25e-8 s."""
+    import warnings
+
+    from suspension import SimulationError
+    from suspension.roads import CosineBump
+
+    with (
+        warnings.catch_warnings(),
+        pytest.raises(SimulationError, match=r"caps steps at 1\.25e-08 s"),
+    ):
+        warnings.simplefilter("ignore", RuntimeWarning)  # the feature-finer-than-outputs one
+        simulate(TruckModel(), CosineBump(length=1e-6, start=1.0), 1.0)
