@@ -51,6 +51,41 @@ def _signal_units(model: TruckModel, names) -> list[str]:
     return [known[n] for n in names]
 
 
+def _sample_time(sys) -> float:
+    """0 for a continuous system, its sample time (s) for a discrete one."""
+    return 0.0 if control.isctime(sys, strict=True) else float(sys.dt)
+
+
+def _check_system(sys, model: TruckModel) -> None:
+    """A clear error unless ``sys`` is a state space of ``model``'s truck: its states the
+    truck's, its inputs among the truck's actuators and road inputs, a known sample time.
+    A reduced or transformed system (``minreal``, a similarity transform) has states of
+    its own, and a system of another truck other inputs: the file would contradict itself.
+    """
+    from suspension.analysis.linearization import input_names, state_names
+
+    if not isinstance(model, TruckModel):
+        raise TypeError(f"model must be a TruckModel, got {type(model).__name__}")
+    if not isinstance(sys, control.StateSpace):
+        raise TypeError(f"sys must be a control.StateSpace (linearize's), got {type(sys).__name__}")
+    if sys.dt is True:
+        raise ValueError("sys is discrete with an unspecified sample time (dt=True): give it one")
+    states, inputs = state_names(model), input_names(model)
+    if list(sys.state_labels) != states:
+        raise ValueError(
+            f"sys's states {list(sys.state_labels)[:4]}... are not the truck's {states[:4]}...: "
+            "a reduced or transformed system (minreal, a sub-system) has states of its own; "
+            "export linearize()'s, or the matrices with scipy.io.savemat"
+        )
+    foreign = [n for n in sys.input_labels if n not in inputs]
+    if foreign:
+        raise ValueError(
+            f"sys's inputs {foreign} are not the truck's (its actuators "
+            f"{list(model.actuators)} and road inputs {inputs[len(model.actuators) :]}): "
+            "linearize the truck the file describes"
+        )
+
+
 def export_mat(path: str | Path, sys: control.StateSpace, model: TruckModel) -> Path:
     """Write the linear model ``sys`` of ``model`` to ``path`` (.mat, MATLAB v5).
 
@@ -63,6 +98,7 @@ def export_mat(path: str | Path, sys: control.StateSpace, model: TruckModel) -> 
     parameter_units (structs); f11_arm; description.
     """
     path = check_output_file(path, "the .mat file", suffix=".mat")
+    _check_system(sys, model)
     if (
         len(set(sys.output_labels)) != sys.noutputs
         or len(sys.output_labels) != np.asarray(sys.C).shape[0]
@@ -84,11 +120,16 @@ def export_mat(path: str | Path, sys: control.StateSpace, model: TruckModel) -> 
         "B": np.asarray(sys.B, dtype=float)[:, order],
         "C": np.asarray(sys.C, dtype=float),
         "D": np.asarray(sys.D, dtype=float)[:, order],
-        "Ts": 0.0,
+        "Ts": _sample_time(sys),
         "note": (
-            "continuous time (Ts = 0): x, u and y are deviations from the operating point "
-            "x0, u0, y0 (the truck at rest); c2d(ss(A, B, C, D), h) samples it. Inputs in "
-            "the FMU's order and names."
+            (
+                "continuous time (Ts = 0): x, u and y are deviations from the operating "
+                "point x0, u0, y0 (the truck at rest); c2d(ss(A, B, C, D), h) samples it."
+                if not _sample_time(sys)
+                else "discrete time, sampled every Ts s: ss(A, B, C, D, Ts); x, u and y are "
+                "deviations from the operating point x0, u0, y0 (the truck at rest)."
+            )
+            + " Inputs in the FMU's order and names."
         ),
         "x0": np.zeros((np.asarray(sys.A).shape[0], 1)),
         "u0": np.zeros((len(order), 1)),

@@ -5,6 +5,7 @@ checked before anything is written.
 from __future__ import annotations
 
 import functools
+import re
 import shutil
 import subprocess
 
@@ -13,8 +14,10 @@ import pytest
 from refusals import assert_refuses, make_paths
 
 import suspension
+from suspension import TruckModel
 from suspension.analysis.linearization import linearize
 from suspension.analysis.mat_export import export_mat, load_mat
+from suspension.lazy_modules import control
 
 
 @pytest.fixture(scope="module")
@@ -88,3 +91,37 @@ def test_export_mat_checks_the_path_before_writing(name, fragment, tmp_path):
     export = lambda: suspension.export_mat(tmp_path / name, _linear_sys(), _model())
     assert_refuses(export, ValueError, (fragment, str(tmp_path / name)))
     assert sorted(p.name for p in tmp_path.rglob("*")) == before
+
+
+def test_a_discrete_system_is_written_with_its_sample_time(model, sys, tmp_path):
+    """A c2d'd system was written with Ts = 0 and the note "continuous time"."""
+    discrete = control.c2d(sys, 0.01)
+    data = load_mat(export_mat(tmp_path / "d.mat", discrete, model))
+    assert float(np.squeeze(data["Ts"])) == 0.01 and "discrete time" in str(data["note"])
+    assert np.allclose(data["A"], discrete.A)
+    data = load_mat(export_mat(tmp_path / "c.mat", sys, model))
+    assert float(np.squeeze(data["Ts"])) == 0.0 and "continuous time" in str(data["note"])
+
+
+@pytest.mark.parametrize(
+    "make, error, fragment",
+    [
+        (lambda m, s: None, TypeError, "control.StateSpace"),
+        (lambda m, s: control.tf([1.0], [1.0, 1.0]), TypeError, "TransferFunction"),
+        (lambda m, s: control.minreal(s, verbose=False), ValueError, "states of its own"),
+        (
+            lambda m, s: linearize(TruckModel(actuators=(13, 23, 56)), outputs=("seat_acc",)),
+            ValueError,
+            "inputs ['a56'] are not the truck's",
+        ),
+    ],
+    ids=["none", "transfer-function", "minreal", "another-truck"],
+)
+def test_a_system_that_is_not_this_trucks_linearisation_is_refused(
+    model, sys, tmp_path, make, error, fragment
+):
+    """These gave internal errors (KeyError 'x[0]', AttributeError) or, for another
+    truck's system, a file whose inputs and actuators contradicted each other."""
+    with pytest.raises(error, match=re.escape(fragment)):
+        export_mat(tmp_path / "x.mat", make(model, sys), model)
+    assert not (tmp_path / "x.mat").exists()
