@@ -110,8 +110,10 @@ def run(args: argparse.Namespace) -> int:
     conditions = options_over(args, IDEAL if args.ideal else REALISTIC)
     out = check_output_folder(args.out, "--out")
     with said_warnings() as said:  # in the notes (and --json), each once
+        # with --no-measured a design without a linear law draws nothing: a note below
+        drawn = [n for n in names if not args.no_measured or find_design(n).linear]
         responses = fq.frequency_analysis(
-            names,
+            drawn,
             lines,
             amplitude=args.amplitude * 1e-3,
             force_amplitude=args.force_amplitude,

@@ -41,7 +41,7 @@ from scenarios.loop.runner import run_closed_loop
 from scenarios.loop.settings import apply_settings
 from suspension import TruckModel, defaults
 from suspension.analysis.linearization import linearize
-from suspension.hardware.conditions import REALISTIC, Conditions
+from suspension.hardware.conditions import REALISTIC, Conditions, check_conditions
 from suspension.hardware.preview_sensor import PreviewSensor
 from suspension.metrics import ISO2631Weighting
 from suspension.roads.base import FlatRoad
@@ -176,6 +176,28 @@ def quiet_conditions(conditions: Conditions = REALISTIC) -> Conditions:
     if conditions.preview is not None:
         quiet.update(_QUIET_PREVIEW)
     return apply_settings(conditions, quiet)
+
+
+def checked_lines(frequencies_hz) -> np.ndarray:
+    """``frequencies_hz`` as an array, if at least one distinct finite line in
+    (0, :data:`MAX_LINE_HZ`] Hz; else a ValueError naming the rule."""
+    try:
+        lines = np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
+    except (TypeError, ValueError):
+        lines = np.array([np.nan])
+    if (
+        lines.ndim != 1
+        or not lines.size
+        or not np.all(np.isfinite(lines))
+        or np.any(lines <= 0)
+        or np.any(lines > MAX_LINE_HZ)
+        or np.unique(lines).size != lines.size
+    ):
+        raise ValueError(
+            f"frequencies_hz must be one or more distinct lines in (0, {MAX_LINE_HZ:g}] Hz, "
+            f"got {frequencies_hz!r}"
+        )
+    return lines
 
 
 def _lines_period(lines: np.ndarray) -> float:
@@ -509,9 +531,22 @@ def frequency_analysis(
 
     from controllers import get_design
 
+    if isinstance(names, str):  # as on the command line ("lqg" was l, q, g)
+        names = [n.strip() for n in names.split(",") if n.strip()]
     names = list(dict.fromkeys(["passive", *(get_design(n).name for n in names)]))
-    lines = default_lines() if frequencies_hz is None else np.asarray(frequencies_hz, float)
+    lines = default_lines() if frequencies_hz is None else checked_lines(frequencies_hz)
     model = TruckModel() if model is None else model
+    if not isinstance(model, TruckModel):
+        raise TypeError(f"model must be a TruckModel, got {type(model).__name__}")
+    check_conditions(conditions)
+    check_number("amplitude", amplitude, "m", low=0.0, open_low=True)
+    check_number("force_amplitude", force_amplitude, "N", low=0.0, open_low=True)
+    unanswered = [n for n in names if not measured and not get_design(n).linear]
+    if unanswered:  # they were left out without a word
+        raise ValueError(
+            f"{unanswered} have no linear route (no linear law): measured=False would "
+            "draw nothing for them; measure them, or leave them out"
+        )
     inputs = ["road", *(f"force {e}" for e in model.actuators)]
     jobs = []
     for name in names:

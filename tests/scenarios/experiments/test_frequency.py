@@ -4,6 +4,7 @@ the linearised truck, and the nonlinear loop measured against the linear route."
 from __future__ import annotations
 
 import csv
+import json
 
 import numpy as np
 import pytest
@@ -107,12 +108,23 @@ def test_the_multisine_road_is_its_phasors_once_the_ramp_is_past():
 
 
 def test_analysis_gives_every_route_and_refuses_bad_input():
-    out = frequency_analysis(["mpc-no-preview"], LINES[:4], measured=False, progress=False)
+    out = frequency_analysis(["lqr"], LINES[:4], measured=False, progress=False)
     assert [(r.controller, r.route, r.input) for r in out] == [
-        ("passive", "linear", "road"),
-        ("passive", "linear", "force 13"),
-        ("passive", "linear", "force 23"),
-    ]  # the MPC is no linear law: measured only
+        (name, "linear", source)
+        for name in ("passive", "lqr")
+        for source in ("road", "force 13", "force 23")
+    ]
+    # the MPC is no linear law: measured only; it was left out without a word
+    with pytest.raises(ValueError, match=r"\['mpc-no-preview'\] have no linear route"):
+        frequency_analysis(["mpc-no-preview"], LINES[:4], measured=False, progress=False)
+    # no line, a zero line, one above the analysis's 50 Hz (NaN, a ZeroDivisionError)
+    for lines in ([], [0.0], [1e6], [1.0, 1.0]):
+        with pytest.raises(ValueError, match="frequencies_hz must be one or more distinct"):
+            frequency_analysis(["lqr"], lines, measured=False, progress=False)
+    with pytest.raises(TypeError, match="conditions must be a Conditions"):
+        frequency_analysis(["lqr"], LINES[:4], conditions="realistic", progress=False)
+    with pytest.raises(ValueError, match="force_amplitude"):
+        frequency_analysis(["lqr"], LINES[:4], force_amplitude=0.0, progress=False)
     with pytest.raises(ValueError, match="amplitude"):
         measured_response("passive", LINES, input="force 13", amplitude=-5.0)
     with pytest.raises(ValueError, match="input must be one of"):
@@ -222,3 +234,10 @@ def test_a_band_with_no_odd_multiple_is_refused():
         ValueError, match=r"no line lies between .* odd multiples of base = 0.25 Hz"
     ):
         default_lines(0.3, 0.4)
+
+
+def test_the_command_notes_a_design_it_cannot_draw_without_measuring(tmp_path, capsys):
+    argv = ["frequency", "--controllers", "lqr,mpc", "--out", str(tmp_path / "fr")]
+    assert main([*argv, "--f-max", "4", "--lines", "4", "--no-measured", "--json"]) == 0
+    body = json.loads(capsys.readouterr().out)
+    assert any(n.startswith("mpc: no response drawn") for n in body["notes"]), body["notes"]
