@@ -213,7 +213,10 @@ def preview_lq_design(
     Q, N, M, R, L = H[ix, ix], H[ix, ia], H[ix, idd], H[ia, ia], H[ia, idd]
     # the Riccati equation in forces per force_scale: R of order one, not 1e-9
     Gs, Rs, Ns, Ls = Gamma * fs, R * fs**2, N * fs, L * fs
-    P = sla.solve_discrete_are(Phi, Gs, Q, Rs, s=Ns)
+    try:
+        P = sla.solve_discrete_are(Phi, Gs, Q, Rs, s=Ns)
+    except (ValueError, np.linalg.LinAlgError) as exc:  # SciPy's: an ill-posed ratio of weights
+        raise RuntimeError(f"LQ preview's Riccati equation has no solution here: {exc}") from None
     P = (P + P.T) / 2
     Rbar = Rs + Gs.T @ P @ Gs
     Ks = np.linalg.solve(Rbar, Gs.T @ P @ Phi + Ns.T)

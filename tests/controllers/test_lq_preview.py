@@ -361,3 +361,16 @@ def test_a_road_raised_by_a_constant_is_a_steady_state_without_force(model, tau,
     classical = -d.K @ x - np.einsum("jad,d->a", d.Kd, raised)
     assert np.abs(force).max() < share * np.abs(classical).max()
     assert np.abs(classical).max() > 100.0  # newtons the zero-beyond design would push
+
+
+def test_an_ill_posed_weight_is_the_toolkits_design_failure_not_scipys():
+    """comfort = 1e9 escaped as SciPy's "Reordering of (A, B) failed" ValueError, where
+    the same weight on lqr, lqg, hinf and mpc gives DesignFailed."""
+    from controllers import DesignFailed, get_design, make_controller
+    from scenarios.loop import REALISTIC
+    from suspension import ISO8608Road, TruckModel
+
+    weights = get_design("lq-preview").default_weights(REALISTIC).replace(comfort=1e9)
+    road = ISO8608Road("C", speed=20.0, length=100.0)
+    with pytest.raises(DesignFailed, match="lq-preview.*Riccati equation has no solution"):
+        make_controller("lq-preview", TruckModel(), road, weights=weights)
