@@ -125,6 +125,10 @@ def _lq_preview(r: DesignRequest) -> Controller:
 
 def _mpc(r: DesignRequest, *, prediction: str = "nonlinear", look_ahead: bool = True):
     limit = {} if r.force_limit is None else {"force_limit": r.force_limit}
+    actuation = r.conditions.actuation
+    if not actuation.ideal and actuation.actuator.rate_limit is not None:
+        # the hard rate bound of the actuator it is told of, as the H∞ design is told
+        limit["rate_limit"] = actuation.actuator.rate_limit
     settings = MPCSettings(
         weights=r.weights,
         prediction=prediction,

@@ -47,3 +47,32 @@ def test_make_controller_designs_lqg_and_hinf_for_the_road_given(model):
     assert np.max(np.abs(lqg_d.estimator.L - lqg_c.estimator.L)) > 0.1 * np.max(
         np.abs(lqg_c.estimator.L)
     )
+
+
+def test_the_mpc_is_told_the_actuators_rate_limit_as_the_hinf_is(model, monkeypatch):
+    """The MPC kept its own 1.5 MN/s whatever the loop's actuator: its hard rate bound
+    and its rate weight's normalisation described an actuator the truck did not have.
+    (The MPC itself is not built: its settings are caught on the way in.)"""
+    import controllers.builtin_designs as builtin
+    from scenarios.loop import REALISTIC
+    from scenarios.loop.settings import apply_settings
+
+    class Told(Exception):
+        pass
+
+    def caught(*args, **kwargs):
+        raise Told(args[2])  # MPC(model, road knowledge, settings, ...)
+
+    monkeypatch.setattr(builtin, "MPC", caught)
+
+    def rate_limit(name, conditions):
+        road = ISO8608Road("C", speed=20.0, length=100.0)
+        with pytest.raises(Told) as told:
+            make_controller(name, model, road, conditions=conditions)
+        return told.value.args[0].rate_limit
+
+    slow = apply_settings(REALISTIC, {"rate_limit": 2e4})
+    for name in ("mpc", "linear-mpc"):
+        assert rate_limit(name, slow) == 2e4
+        assert rate_limit(name, REALISTIC) == REALISTIC.actuation.actuator.rate_limit == 1.5e6
+    assert rate_limit("mpc", IDEAL) == 1.5e6  # an ideal force source: its own default
