@@ -372,5 +372,5 @@ def test_an_ill_posed_weight_is_the_toolkits_design_failure_not_scipys():
 
     weights = get_design("lq-preview").default_weights(REALISTIC).replace(comfort=1e9)
     road = ISO8608Road("C", speed=20.0, length=100.0)
-    with pytest.raises(DesignFailed, match="lq-preview.*Riccati equation has no solution"):
+    with pytest.raises(DesignFailed, match=r"lq-preview.*Riccati equation has no solution"):
         make_controller("lq-preview", TruckModel(), road, weights=weights)
