@@ -19,10 +19,11 @@ from scenarios.experiments import design_files
 from scenarios.experiments.design_files import design_tables
 from scenarios.experiments.run_plan import PlanError, check_run_plan
 from scenarios.experiments.scenario_file import Scenario, check_skip, road_from_table
-from scenarios.loop import MODES, REALISTIC, conditions_for
+from scenarios.loop import MODES, conditions_for
 from scenarios.loop.settings import apply_settings
 from scenarios.study.spec import ENGINES, RUN_KEYS, SAMPLING_METHODS, Axis, StudyError
 from scenarios.study.worker import truck_parameters
+from suspension import defaults
 from suspension.validation import check_positive, is_integer, is_number
 
 _SAMPLING_KEYS = ("method", "samples", "seed")
@@ -185,7 +186,16 @@ def sampling(table, axes, where: str) -> tuple[str, int, int]:
     return method, samples, seed
 
 
-def axis_values(axis: Axis, scenario: Scenario, where: str) -> None:
+def _loop_settings(scenario: Scenario, mode: str, settings: dict) -> None:
+    """``settings`` over the scenario's loop in ``mode``, checked as a run would meet them:
+    applied (a latency needs the realistic loop), told to a design (its assumed actuator
+    in range), and the latency on the output grid."""
+    conditions = apply_settings(scenario.conditions_for(conditions_for(mode)), settings)
+    conditions.told()
+    conditions.actuation.delay_intervals(defaults.CLOSED_LOOP_OUTPUT_INTERVAL)
+
+
+def axis_values(axis: Axis, scenario: Scenario, where: str, mode: str = "realistic") -> None:
     """Every value of ``axis`` checked by the validator a run would use.
 
     For a range only its ends are checked (sampled values lie between them),
@@ -205,9 +215,9 @@ def axis_values(axis: Axis, scenario: Scenario, where: str) -> None:
             elif head == "truck":
                 truck_parameters({axis.path: value})
             elif head == "conditions":
-                apply_settings(scenario.conditions_for(REALISTIC), {tail: value})
+                _loop_settings(scenario, mode, {tail: value})
             elif head == "plant":
-                apply_settings(scenario.conditions_for(REALISTIC), {axis.path: value})
+                _loop_settings(scenario, mode, {axis.path: value})
             elif head in DESIGNS:
                 _weight_value(DESIGNS[head].weights, tail, value)
             else:  # run.force_limit, run.travel_limit

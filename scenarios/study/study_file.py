@@ -75,7 +75,7 @@ def study_from_dict(
     run = checks.run_table(data.get("run", {}), scenario, names, where)
     checks.users_designs(names, scenario, run, where)
     kind = _road_type(scenario.road)
-    cases = _cases(data.get("cases"), scenario, kind, names, where)
+    cases = _cases(data.get("cases"), scenario, kind, names, where, run.get("mode", "realistic"))
     axes_table = checks.axes_table(data.get("axes", {}), where, optional=bool(cases))
     axes = tuple(_axis(path, spec, kind, names, where) for path, spec in axes_table.items())
     method, samples, seed = checks.sampling(data.get("sampling", {}), axes, where)
@@ -87,8 +87,9 @@ def study_from_dict(
         raise StudyError(
             f"{where}: {n_points * len(names)} runs is more than the {MAX_RUNS} a study may hold"
         )
+    mode = run.get("mode", "realistic")  # the loop the axes' settings are checked in
     for axis in axes:
-        checks.axis_values(axis, scenario, where)
+        checks.axis_values(axis, scenario, where, mode)
     return StudySpec(
         name=name,
         scenario=scenario_name,
@@ -103,7 +104,9 @@ def study_from_dict(
     )
 
 
-def _cases(table, scenario, road_type: str, names, where: str) -> tuple[tuple[str, dict], ...]:
+def _cases(
+    table, scenario, road_type: str, names, where: str, mode: str = "realistic"
+) -> tuple[tuple[str, dict], ...]:
     """The [cases] table: named cases, each {parameter path: value}, every value checked."""
     if table is None:
         return ()
@@ -118,7 +121,7 @@ def _cases(table, scenario, road_type: str, names, where: str) -> tuple[tuple[st
             )
         for path, value in values.items():
             axis = _axis(path, [value], road_type, names, f"{where}: case {name!r}")
-            checks.axis_values(axis, scenario, f"{where}: case {name!r}")
+            checks.axis_values(axis, scenario, f"{where}: case {name!r}", mode)
         out.append((str(name), dict(values)))
     return tuple(out)
 

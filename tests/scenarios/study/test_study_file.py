@@ -444,3 +444,19 @@ def test_an_axis_that_repeats_a_value_is_refused(tmp_path, values):
     bad = write_study(tmp_path, study_text(axes=f'"road.speed" = {values}'))
     with pytest.raises(StudyError, match=r"road\.speed.*repeats 20"):
         load_study(bad)
+
+
+@pytest.mark.parametrize(
+    "axes, run, said",
+    [
+        ('"conditions.latency" = [0.003]', "", "whole multiple of the output interval"),
+        ('"conditions.design_actuator_bandwidth" = [1e9]', "", "at most 1000 Hz"),
+        ('"conditions.latency" = [0.01]', 'mode = "ideal"', "needs the realistic loop"),
+    ],
+    ids=["latency-off-grid", "design-bandwidth", "latency-in-ideal-mode"],
+)
+def test_a_loop_setting_every_run_would_refuse_is_refused_before_any_run(tmp_path, axes, run, said):
+    """These passed the pre-check, and every run failed (its error kept in the results)."""
+    text = study_text(axes=axes, run=f"duration = 1.0\n{run}")
+    with pytest.raises(StudyError, match=said):
+        load_study(write_study(tmp_path, text))
