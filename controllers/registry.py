@@ -371,6 +371,14 @@ def design_names() -> tuple[str, ...]:
     return tuple(DESIGNS)
 
 
+def name_list(names) -> list:
+    """``names`` as a list: one string is a comma-separated list, as on the command line
+    (iterating ``"lqr"`` gave l, q, r)."""
+    if isinstance(names, str):
+        return [n.strip() for n in names.split(",") if n.strip()]
+    return list(names)
+
+
 def get_design(name: str) -> Design:
     """The design registered as ``name`` (any case, blanks ignored), declared by an
     installed package's entry point, or at the import path ``module:attribute``

@@ -258,7 +258,7 @@ def static_load_implausible(model) -> list[str]:
                 "unstable at rest"
             )
     loads = (model.equilibrium.Feq["10"], model.equilibrium.Feq["20"])
-    stiffness = (model.parameters.k10, model.parameters.k20)
+    stiffness = (P.k10, P.k20)
     for side, load, full, k in zip(("rear", "front"), loads, _FULL_TRUCK_TYRE_LOADS, stiffness):
         if load > STATIC_LOAD_FACTOR * full:
             out.append(

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from tqdm.auto import tqdm
 
 from controllers import get_design
+from controllers.registry import name_list
 from scenarios.experiments.equal_effort import tune_effort
 from scenarios.loop import REALISTIC, Conditions, DesignCache, design_and_run
 from scenarios.loop.interrupts import InterruptGuard
@@ -80,9 +81,7 @@ def compare(
     check_conditions(conditions)
     check_number("equal_effort", equal_effort, "N", low=0.0, open_low=True, allow_none=True)
     runs: dict[str, ClosedLoopResult] = {}
-    if isinstance(controllers, str):  # as on the command line ("lqr" was l, q, r)
-        controllers = [n.strip() for n in controllers.split(",") if n.strip()]
-    names = list(controllers)
+    names = name_list(controllers)
     if not names:
         raise ValueError("controllers must name at least one controller, got none")
     designs = _users_designs_built(names, model, road, conditions, sample_time, run_options)

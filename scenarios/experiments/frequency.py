@@ -530,10 +530,9 @@ def frequency_analysis(
     from tqdm.auto import tqdm
 
     from controllers import get_design
+    from controllers.registry import name_list
 
-    if isinstance(names, str):  # as on the command line ("lqg" was l, q, g)
-        names = [n.strip() for n in names.split(",") if n.strip()]
-    names = list(dict.fromkeys(["passive", *(get_design(n).name for n in names)]))
+    names = list(dict.fromkeys(["passive", *(get_design(n).name for n in name_list(names))]))
     lines = default_lines() if frequencies_hz is None else checked_lines(frequencies_hz)
     model = TruckModel() if model is None else model
     if not isinstance(model, TruckModel):

@@ -64,10 +64,10 @@ def check_run_plan(
             samples_per_period(duration, period, who=name)
         except ValueError as exc:
             text = str(exc)
-            # a run too short for the rate: the sample time's fault where one was given
-            too_short = "not longer than the sample time" in text
-            key = "sample_time" if too_short and sample_time is not None else "duration"
-            key = key if text.startswith("t_end") else "sample_time"
+            # the duration's fault, unless the error is the rate's or a run too short for
+            # a sample time that was given
+            given_rate = sample_time is not None and "not longer than the sample" in text
+            key = "duration" if text.startswith("t_end") and not given_rate else "sample_time"
             raise PlanError(key, text.replace("t_end", "duration")) from None
         try:
             design.check_rate(period)
